@@ -1,0 +1,42 @@
+"""Input errors with a source location: ``path:line:col: error: message``.
+
+Every piece of user input (a mission, a scene, a log, a CLI argument) that is
+wrong becomes one :class:`Diagnostic`; a loader collects all of them and
+raises one :class:`InputError`, which the CLI prints line by line and exits
+with code 2 -- never a traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One problem in one input file. ``line`` and ``col`` are 1-based."""
+
+    path: str
+    line: int
+    col: int
+    message: str
+    hint: str | None = None
+
+    def __str__(self) -> str:
+        text = f"{self.path}:{self.line}:{self.col}: error: {self.message}"
+        if self.hint:
+            text += f" ({self.hint})"
+        return text
+
+
+class InputError(Exception):
+    """Bad user input: one or more diagnostics. CLI exit code 2."""
+
+    def __init__(self, diagnostics: list[Diagnostic] | Diagnostic):
+        if isinstance(diagnostics, Diagnostic):
+            diagnostics = [diagnostics]
+        self.diagnostics = list(diagnostics)
+        super().__init__("\n".join(str(d) for d in self.diagnostics))
+
+
+class InternalError(Exception):
+    """A bug or an environment failure (CLI exit code 3)."""
