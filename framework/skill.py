@@ -1,0 +1,261 @@
+"""The skill API: what a plugin author writes.
+
+A skill is a py_trees behaviour with a declared interface, in the spirit of
+BehaviorTree.CPP's ports and Nav2's plugin parameters::
+
+    class Wave(Skill):
+        '''Wave the arm a few times.'''
+        name = "wave"
+        params = {"times": Param(int, default=3, min=1, max=10, doc="how often")}
+        writes = {"waved": Port(int, "how many waves were done")}
+
+        def on_start(self):
+            self.done = 0
+
+        def on_tick(self):
+            self.done += 1
+            self.bb_set("waved", self.done)
+            return Status.SUCCESS if self.done >= self.p.times else Status.RUNNING
+
+and registers with one line in its distribution's ``pyproject.toml``::
+
+    [project.entry-points."reparto.skills"]
+    wave = "my_package.wave:Wave"
+
+Lifecycle (py_trees' own, renamed so the base class can do the book-keeping
+around it): ``setup`` once when the tree is built; ``on_start`` when the node
+goes from not-running to running (``initialise``; ``${...}`` parameters are
+resolved from the blackboard just before); ``on_tick`` every tick while
+running (``update``); ``on_stop(status)`` when it finishes or is preempted
+(``terminate``). An exception in any of them turns the node into FAILURE
+with the error as its feedback instead of crashing the mission.
+
+A skill receives the :class:`~reparto.framework.world.World` and the
+blackboard, nothing else: no ground truth, no file formats, no log.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import traceback
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any, ClassVar
+
+import py_trees
+from py_trees.common import Access, Status
+
+from .world import World
+
+__all__ = ["Skill", "Param", "Port", "Status", "REQUIRED", "resolve_references", "find_references", "REF_PATTERN"]
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED: Any = _Required()
+"""Default marker of a parameter the mission must give."""
+
+REF_PATTERN = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_./]*)\}")
+"""``${name}``: a blackboard value read when the node starts."""
+
+_TYPE_NAMES = {int: "integer", float: "number", str: "string", bool: "boolean", list: "list", dict: "mapping"}
+
+
+@dataclass(frozen=True)
+class Param:
+    """A typed skill parameter with its default, range and documentation.
+
+    ``type`` is one of int, float, str, bool, list, dict, or a tuple of them
+    (a float parameter also accepts an integer). ``min``/``max`` bound
+    numbers; ``choices`` restricts to a set of values.
+    """
+
+    type: type | tuple
+    default: Any = REQUIRED
+    doc: str = ""
+    min: float | None = None
+    max: float | None = None
+    choices: tuple | None = None
+    unit: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    @property
+    def types(self) -> tuple:
+        return self.type if isinstance(self.type, tuple) else (self.type,)
+
+    def type_name(self) -> str:
+        return " or ".join(_TYPE_NAMES.get(t, t.__name__) for t in self.types)
+
+    def check(self, value: Any) -> str | None:
+        """Return why ``value`` is invalid for this parameter, or None."""
+        types = self.types
+        ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in types)
+        if not ok and float in types and isinstance(value, int) and not isinstance(value, bool):
+            ok = True
+        if not ok:
+            return f"expected {self.type_name()}, got {_TYPE_NAMES.get(type(value), type(value).__name__)} {value!r}"
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if isinstance(value, float) and not math.isfinite(value):
+                return f"must be finite, got {value!r}"
+            if self.min is not None and value < self.min:
+                return f"must be >= {self.min}, got {value!r}"
+            if self.max is not None and value > self.max:
+                return f"must be <= {self.max}, got {value!r}"
+        if self.choices is not None and value not in self.choices:
+            return f"must be one of {', '.join(map(repr, self.choices))}, got {value!r}"
+        return None
+
+    def coerce(self, value: Any) -> Any:
+        """Convert an accepted value to the declared type (int -> float)."""
+        if float in self.types and int not in self.types and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        return value
+
+
+@dataclass(frozen=True)
+class Port:
+    """A blackboard key a skill reads or writes, with its type and meaning."""
+
+    type: type | tuple | None = None
+    doc: str = ""
+    optional: bool = False
+
+
+def resolve_references(value: Any, lookup) -> Any:
+    """Replace ``${name}`` in ``value`` (recursively) using ``lookup(name)``.
+
+    A string that is exactly one reference takes the referenced value with
+    its type; a reference inside a longer string is formatted into it.
+    """
+    if isinstance(value, str):
+        match = REF_PATTERN.fullmatch(value)
+        if match:
+            return lookup(match.group(1))
+        return REF_PATTERN.sub(lambda m: str(lookup(m.group(1))), value)
+    if isinstance(value, list):
+        return [resolve_references(v, lookup) for v in value]
+    if isinstance(value, dict):
+        return {k: resolve_references(v, lookup) for k, v in value.items()}
+    return value
+
+
+def find_references(value: Any) -> set[str]:
+    """All ``${name}`` names used anywhere in ``value``."""
+    if isinstance(value, str):
+        return set(REF_PATTERN.findall(value))
+    if isinstance(value, (list, tuple)):
+        return set().union(*map(find_references, value)) if value else set()
+    if isinstance(value, dict):
+        return set().union(*map(find_references, value.values())) if value else set()
+    return set()
+
+
+class Skill(py_trees.behaviour.Behaviour):
+    """Base class of every skill. Subclasses set the class attributes and
+    override ``on_start`` / ``on_tick`` / ``on_stop`` (and ``setup_skill``)."""
+
+    name: ClassVar[str] = ""
+    """Registered name, used as the node key in missions (``pick: {...}``)."""
+    params: ClassVar[dict[str, Param]] = {}
+    reads: ClassVar[dict[str, Port]] = {}
+    writes: ClassVar[dict[str, Port]] = {}
+
+    def __init__(self, node_name: str, world: World | None, params: dict[str, Any]):
+        self.skill_name = type(self).name
+        super().__init__(name=node_name)
+        self.world = world
+        self._raw_params = dict(params)
+        self.p = SimpleNamespace()
+        self.failure_reason: str | None = None
+        self.bb = self.attach_blackboard_client(name=node_name)
+        for key in self.reads:
+            self.bb.register_key(key=key, access=Access.READ)
+        for key in self.writes:
+            self.bb.register_key(key=key, access=Access.WRITE)
+        for ref in sorted(find_references(self._raw_params) - set(self.reads) - set(self.writes)):
+            self.bb.register_key(key=ref, access=Access.READ)
+        self.messages: list[tuple[str, str]] = []
+
+    # --- hooks for subclasses -------------------------------------------
+    def setup_skill(self) -> None:
+        """Once, after the tree is built (load models, warm caches)."""
+
+    def on_start(self) -> None:
+        """The node starts running; ``self.p`` holds resolved parameters."""
+
+    def on_tick(self) -> Status:
+        """One tick; return RUNNING, SUCCESS or FAILURE."""
+        raise NotImplementedError
+
+    def on_stop(self, new_status: Status) -> None:
+        """The node finished (SUCCESS/FAILURE) or was preempted (INVALID)."""
+
+    # --- helpers ----------------------------------------------------------
+    def fail(self, reason: str, detail: str = "") -> Status:
+        """Return FAILURE with a machine-readable ``reason`` (``no_path``)."""
+        self.failure_reason = reason
+        self.feedback_message = f"{reason}: {detail}" if detail else reason
+        return Status.FAILURE
+
+    def bb_get(self, key: str, default: Any = None) -> Any:
+        try:
+            return self.bb.get(key)
+        except KeyError:
+            return default
+
+    def bb_set(self, key: str, value: Any) -> None:
+        self.bb.set(key, value, overwrite=True)
+
+    def log(self, text: str, level: str = "INFO") -> None:
+        """A message for the mission log (``/log``)."""
+        self.messages.append((level, text))
+
+    # --- py_trees lifecycle, guarded --------------------------------------
+    def setup(self, **kwargs) -> None:
+        self.setup_skill()
+
+    def initialise(self) -> None:
+        self.failure_reason = None
+        self.feedback_message = ""
+        self._error: str | None = None
+        try:
+            resolved = resolve_references(self._raw_params, self._lookup)
+            self.p = SimpleNamespace(**{k: self.params[k].coerce(v) if k in self.params else v for k, v in resolved.items()})
+            self.on_start()
+        except Exception as exc:  # noqa: BLE001 - a skill bug must not kill the mission
+            self._record_error("on_start", exc)
+
+    def update(self) -> Status:
+        if self._error is not None:
+            return Status.FAILURE
+        try:
+            status = self.on_tick()
+        except Exception as exc:  # noqa: BLE001
+            self._record_error("on_tick", exc)
+            return Status.FAILURE
+        if not isinstance(status, Status):
+            self._record_error("on_tick", TypeError(f"returned {status!r}, not a py_trees Status"))
+            return Status.FAILURE
+        return status
+
+    def terminate(self, new_status: Status) -> None:
+        try:
+            self.on_stop(new_status)
+        except Exception as exc:  # noqa: BLE001
+            self._record_error("on_stop", exc)
+
+    def _lookup(self, key: str) -> Any:
+        return self.bb.get(key)
+
+    def _record_error(self, where: str, exc: BaseException) -> None:
+        self._error = f"{type(exc).__name__}: {exc}"
+        self.failure_reason = "exception"
+        self.feedback_message = f"exception in {where}: {self._error}"
+        self.messages.append(("ERROR", f"{self.feedback_message}\n{traceback.format_exc(limit=6)}"))

@@ -1,0 +1,85 @@
+"""The tick model: what one tick of a mission is, as the runner records it.
+
+The runner produces these plain records; the MCAP recorder writes them and
+replay reads them back into the same classes, so "what the tree did" has one
+definition that both sides share.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .world import JointStates, LaserScan, CameraFrame, Odometry, Pose2D
+
+STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
+
+
+@dataclass(frozen=True)
+class NodeInfo:
+    """One node of the built tree.
+
+    ``id`` is stable for a given mission file (pre-order index); ``kind`` is
+    the mission-format node type (``sequence``, ``retry``, ``skill``...);
+    ``skill`` the registered skill name for leaves; ``source`` the
+    ``path:line:col`` of the node in the mission file.
+    """
+
+    id: int
+    name: str
+    kind: str
+    parent: int | None
+    children: tuple[int, ...] = ()
+    skill: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class NodeTick:
+    """A visited node's state after a tick."""
+
+    id: int
+    status: str
+    feedback: str = ""
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """A message a skill or the runner emitted during a tick."""
+
+    level: str  # DEBUG, INFO, WARNING, ERROR
+    source: str  # node name or "runner"
+    text: str
+
+
+@dataclass(frozen=True)
+class TickRecord:
+    """Everything the tree did in one tick."""
+
+    tick: int
+    t_s: float
+    root_status: str
+    nodes: tuple[NodeTick, ...]
+    blackboard: dict[str, Any] = field(default_factory=dict)
+    messages: tuple[LogMessage, ...] = ()
+
+
+@dataclass
+class Telemetry:
+    """What the robot sensed and where things truly were, after a tick.
+
+    Filled by the world backend for the logger; ``*_true`` fields are ground
+    truth and must never reach a skill.
+    """
+
+    t_s: float
+    odometry: Odometry | None = None
+    scan: LaserScan | None = None
+    joints: JointStates | None = None
+    new_frames: list[CameraFrame] = field(default_factory=list)
+    robot_pose_true: Pose2D | None = None
+    object_poses_true: dict[str, np.ndarray] = field(default_factory=dict)
+    link_poses_true: dict[str, np.ndarray] = field(default_factory=dict)
