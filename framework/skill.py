@@ -182,6 +182,9 @@ class Skill(py_trees.behaviour.Behaviour):
         for ref in sorted(find_references(self._raw_params) - set(self.reads) - set(self.writes)):
             self.bb.register_key(key=ref, access=Access.READ)
         self.messages: list[tuple[str, str]] = []
+        self.services: dict = {}
+        """Shared with every skill of the mission by the builder (the runner
+        calls each service once before every tick)."""
 
     # --- hooks for subclasses -------------------------------------------
     def setup_skill(self) -> None:
@@ -212,6 +215,16 @@ class Skill(py_trees.behaviour.Behaviour):
 
     def bb_set(self, key: str, value: Any) -> None:
         self.bb.set(key, value, overwrite=True)
+
+    def start_service(self, service_name: str, callback) -> None:
+        """Keep ``callback()`` running once before every tree tick for the
+        rest of the mission, after this node has finished (e.g. a pose
+        estimator that goes on tracking once localization converged).
+        Starting a service under an existing name replaces it."""
+        self.services[service_name] = callback
+
+    def stop_service(self, service_name: str) -> None:
+        self.services.pop(service_name, None)
 
     def log(self, text: str, level: str = "INFO") -> None:
         """A message for the mission log (``/log``)."""

@@ -182,6 +182,29 @@ class SiteInfo:
     extras: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class RobotInfo:
+    """Fixed facts of the robot a skill may rely on (its datasheet and
+    calibration, not live state).
+
+    ``T_base_armbase``: the arm's base frame (DH frame 0) in the base frame;
+    ``T_base_platform``: the centre of the rear carrying platform's top
+    surface in the base frame; joint limits in radians, gripper width in
+    metres; base speed limits in m/s and rad/s.
+    """
+
+    T_base_armbase: np.ndarray
+    T_base_platform: np.ndarray
+    arm_joint_names: tuple[str, ...]
+    arm_lower_rad: np.ndarray
+    arm_upper_rad: np.ndarray
+    gripper_max_width_m: float
+    footprint_xy_m: tuple[float, float]
+    max_speed_m_s: float = 0.8
+    max_yaw_rate_rad_s: float = 1.5
+    extras: dict = field(default_factory=dict)
+
+
 @runtime_checkable
 class World(Protocol):
     """What a skill may do and sense. All methods are cheap unless noted."""
@@ -192,6 +215,9 @@ class World(Protocol):
 
     def site(self) -> SiteInfo:
         """The map and named places of the site."""
+
+    def robot(self) -> RobotInfo:
+        """The robot's fixed geometry and limits."""
 
     # --- base
     def set_wheel_speeds(self, wheel_rad_s: np.ndarray) -> None:
