@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any, ClassVar
 
+import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
@@ -81,6 +82,9 @@ class Param:
     max: float | None = None
     choices: tuple | None = None
     unit: str = ""
+    refers: str | None = None
+    """What a string value names in the scene, checked by the validator:
+    ``location`` (a named pose), ``table`` or ``marker`` (a marker id)."""
 
     @property
     def required(self) -> bool:
@@ -182,6 +186,9 @@ class Skill(py_trees.behaviour.Behaviour):
         for ref in sorted(find_references(self._raw_params) - set(self.reads) - set(self.writes)):
             self.bb.register_key(key=ref, access=Access.READ)
         self.messages: list[tuple[str, str]] = []
+        self.rng = np.random.default_rng(0)
+        """This node's random generator, seeded by the builder from the
+        mission seed and the node id: use it for all randomness."""
         self.services: dict = {}
         """Shared with every skill of the mission by the builder (the runner
         calls each service once before every tick)."""

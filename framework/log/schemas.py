@@ -1,0 +1,149 @@
+"""The channels of a Reparto log: topic, encoding, schema and rate.
+
+One table, :data:`CHANNELS`, is the single source of truth that the recorder
+writes by, the reader reads by, the tests validate against and
+docs/log-format.md describes. Reparto's own channels (tree, ticks,
+blackboard) are JSON with a JSON Schema; the robot's world uses Foxglove's
+well-known protobuf schemas so the file opens in Foxglove as it is.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+PROFILE = ""
+"""MCAP header profile: none (Foxglove needs none for protobuf/JSON)."""
+
+LIBRARY = "reparto-log/1"
+"""Prefix of the MCAP header's library string; tells a Reparto log apart."""
+
+FORMAT_VERSION = "1"
+
+_STATUS = {"type": "string", "enum": ["INVALID", "RUNNING", "SUCCESS", "FAILURE"]}
+
+TREE_STRUCTURE_SCHEMA = {
+    "title": "reparto.TreeStructure",
+    "description": "The built behaviour tree: every node with its parent and children.",
+    "type": "object",
+    "required": ["t_s", "nodes"],
+    "additionalProperties": False,
+    "properties": {
+        "t_s": {"type": "number", "description": "sim time, seconds since mission start"},
+        "nodes": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "required": ["id", "name", "kind", "parent", "children"],
+                "additionalProperties": False,
+                "properties": {
+                    "id": {"type": "integer", "minimum": 0},
+                    "name": {"type": "string"},
+                    "kind": {"type": "string"},
+                    "parent": {"type": ["integer", "null"]},
+                    "children": {"type": "array", "items": {"type": "integer"}},
+                    "skill": {"type": ["string", "null"]},
+                    "params": {"type": "object"},
+                    "source": {"type": "string"},
+                },
+            },
+        },
+    },
+}
+
+TREE_TICK_SCHEMA = {
+    "title": "reparto.TreeTick",
+    "description": "One tick: the visited nodes' status and feedback, in visiting order.",
+    "type": "object",
+    "required": ["tick", "t_s", "root_status", "nodes"],
+    "additionalProperties": False,
+    "properties": {
+        "tick": {"type": "integer", "minimum": 0},
+        "t_s": {"type": "number"},
+        "root_status": _STATUS,
+        "nodes": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "required": ["id", "status"],
+                "additionalProperties": False,
+                "properties": {
+                    "id": {"type": "integer"},
+                    "status": _STATUS,
+                    "feedback": {"type": "string"},
+                },
+            },
+        },
+    },
+}
+
+BLACKBOARD_SCHEMA = {
+    "title": "reparto.BlackboardWrites",
+    "description": (
+        "Blackboard keys written in one tick (or, on /blackboard/snapshot, the whole "
+        "blackboard). Values are JSON; arrays, floats that are not finite and "
+        "Reparto types are tagged objects (see docs/log-format.md)."
+    ),
+    "type": "object",
+    "required": ["tick", "t_s", "values"],
+    "additionalProperties": False,
+    "properties": {
+        "tick": {"type": "integer"},
+        "t_s": {"type": "number"},
+        "values": {"type": "object"},
+    },
+}
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One logged topic: how it is encoded and when it is written."""
+
+    topic: str
+    encoding: str  # "json" or "protobuf"
+    schema: str  # JSON Schema title, or protobuf full name
+    rate: str
+    what: str
+
+
+JSON_SCHEMAS = {
+    s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA)
+}
+
+CHANNELS: tuple[Channel, ...] = (
+    Channel("/tree/structure", "json", "reparto.TreeStructure", "at start; again if the tree changes",
+            "node ids, names, kinds, parameters, parent/children, mission-file source"),
+    Channel("/tree/ticks", "json", "reparto.TreeTick", "every tick",
+            "tick number, sim time, root status, each visited node's status and feedback"),
+    Channel("/blackboard", "json", "reparto.BlackboardWrites", "every tick with writes",
+            "the keys written that tick, values summarized when large"),
+    Channel("/blackboard/snapshot", "json", "reparto.BlackboardWrites", "first tick, then every 5 s of sim time",
+            "the whole blackboard, so replay can seek without reading from the start"),
+    Channel("/map", "protobuf", "foxglove.Grid", "once, at start (when the site is known)",
+            "occupancy map: uint8 cell 'occupied' 100 = obstacle, 0 = free, 255 = unknown"),
+    Channel("/tf", "protobuf", "foxglove.FrameTransforms", "every tick, when any pose changed, at most 10 Hz",
+            "world->base (estimate, else truth), world->base_true, arm links, parcel_<id>"),
+    Channel("/robot/pose", "protobuf", "foxglove.PoseInFrame", "every tick the estimate changed",
+            "blackboard 'robot_pose_est' (estimated base pose) in frame world"),
+    Channel("/robot/pose_true", "protobuf", "foxglove.PoseInFrame", "every tick the true pose changed",
+            "ground-truth base pose in frame world"),
+    Channel("/particles", "protobuf", "foxglove.PosesInFrame", "when changed, at most 2 Hz",
+            "blackboard 'particles' (Nx3 x, y, yaw), evenly subsampled to at most 200"),
+    Channel("/scan", "protobuf", "foxglove.LaserScan", "when the scan's stamp changed (laser rate)",
+            "planar laser scan in frame laser (child of base_true)"),
+    Channel("/route", "protobuf", "foxglove.PosesInFrame", "when blackboard 'route' changed",
+            "the planned route (list of Pose2D) in frame world"),
+    Channel("/camera/wrist", "protobuf", "foxglove.CompressedImage", "for every frame taken",
+            "wrist camera, JPEG (quality 85)"),
+    Channel("/joint_states", "protobuf", "foxglove.JointStates", "when the joints' stamp changed",
+            "arm joints (rad) and 'gripper' (opening width, m)"),
+    Channel("/log", "protobuf", "foxglove.Log", "for every message",
+            "skill and runner messages; name = the node that emitted it"),
+)
+
+BY_TOPIC = {c.topic: c for c in CHANNELS}
+
+
+def schema_bytes(title: str) -> bytes:
+    """The JSON Schema document for a JSON channel, as written into the file."""
+    return json.dumps(JSON_SCHEMAS[title], sort_keys=True, separators=(",", ":")).encode()

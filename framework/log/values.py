@@ -1,0 +1,111 @@
+"""Blackboard and parameter values to JSON and back.
+
+The blackboard holds anything a skill writes: numbers, strings, poses,
+particle arrays. The log keeps small values exactly and large ones as a
+summary, so a 1000-particle array costs a few bytes per tick instead of
+24 kB. Tagged objects (``{"__type__": ...}``) carry what JSON cannot:
+
+* ``Pose2D`` -> ``{"__type__": "Pose2D", "x": .., "y": .., "yaw": ..}``
+  (decoded back into a :class:`~reparto.framework.world.Pose2D`),
+* a non-finite float -> ``{"__type__": "float", "value": "inf"|"-inf"|"nan"}``,
+* a numpy array of at most :data:`MAX_EXACT_ELEMENTS` elements ->
+  ``{"__type__": "ndarray", "dtype", "shape", "data"}`` (decoded into a list),
+  a larger one -> ``{"__type__": "ndarray", "dtype", "shape", "min", "max",
+  "mean"}`` (kept as that summary),
+* a long list -> ``{"__type__": "list", "len", "head"}`` (first items),
+* anything else -> ``{"__type__": "repr", "type", "repr"}`` (truncated repr).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from ..world import Pose2D
+
+MAX_EXACT_ELEMENTS = 64
+"""Arrays and lists up to this many elements are logged exactly."""
+
+MAX_STRING = 2000
+"""Strings longer than this are cut (with a note of the full length)."""
+
+_DEPTH = 6
+
+
+def to_json(value: Any, depth: int = 0) -> Any:
+    """A JSON-ready form of one blackboard or parameter value (deterministic)."""
+    if value is None or isinstance(value, (bool, str)):
+        if isinstance(value, str) and len(value) > MAX_STRING:
+            return value[:MAX_STRING] + f"...[{len(value)} chars]"
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if math.isfinite(f) else {"__type__": "float", "value": repr(f)}
+    if isinstance(value, Pose2D):
+        return {"__type__": "Pose2D", "x": to_json(value.x), "y": to_json(value.y), "yaw": to_json(value.yaw)}
+    if isinstance(value, np.ndarray):
+        return _array_to_json(value)
+    if depth >= _DEPTH:
+        return _repr(value)
+    if isinstance(value, dict):
+        return {str(k): to_json(v, depth + 1) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        if len(value) > MAX_EXACT_ELEMENTS:
+            return {"__type__": "list", "len": len(value), "head": [to_json(v, depth + 1) for v in value[:8]]}
+        return [to_json(v, depth + 1) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = {f.name: to_json(getattr(value, f.name), depth + 1) for f in dataclasses.fields(value)}
+        return {"__type__": type(value).__name__, **fields}
+    if hasattr(value, "name") and hasattr(value, "value") and type(value).__module__.startswith(("py_trees", "enum")):
+        return str(value.name)
+    return _repr(value)
+
+
+def _repr(value: Any) -> dict:
+    return {"__type__": "repr", "type": type(value).__name__, "repr": repr(value)[:200]}
+
+
+def _array_to_json(a: np.ndarray) -> dict:
+    out: dict[str, Any] = {"__type__": "ndarray", "dtype": str(a.dtype), "shape": list(a.shape)}
+    if a.size <= MAX_EXACT_ELEMENTS:
+        out["data"] = to_json(a.tolist())
+    elif a.dtype.kind in "biuf" and a.size:
+        finite = a[np.isfinite(a)] if a.dtype.kind == "f" else a
+        if finite.size:
+            out["min"] = to_json(float(finite.min()))
+            out["max"] = to_json(float(finite.max()))
+            out["mean"] = to_json(float(finite.mean()))
+    return out
+
+
+def from_json(value: Any) -> Any:
+    """Undo :func:`to_json` where it was lossless (Pose2D, floats, small arrays)."""
+    if isinstance(value, list):
+        return [from_json(v) for v in value]
+    if not isinstance(value, dict):
+        return value
+    tag = value.get("__type__")
+    if tag == "Pose2D":
+        return Pose2D(float(from_json(value["x"])), float(from_json(value["y"])), float(from_json(value["yaw"])))
+    if tag == "float":
+        return float(value["value"])
+    if tag == "ndarray" and "data" in value:
+        return from_json(value["data"])
+    if tag is not None:
+        return value
+    return {k: from_json(v) for k, v in value.items()}
+
+
+def dumps(obj: Any) -> bytes:
+    """Canonical compact JSON: sorted keys, no NaN, so equal input -> equal bytes."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False).encode()
+
+
+def loads(data: bytes) -> Any:
+    return json.loads(data)

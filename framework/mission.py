@@ -1,0 +1,353 @@
+"""The mission format: YAML text -> :class:`Mission` model.
+
+This module checks the *shape* of a mission (top-level keys, one-key node
+mappings, ``children`` lists, ``child`` fields, subtree references) and
+collects every problem as a located :class:`Diagnostic`. What the shape
+*means* (does skill ``pik`` exist, is ``particles: -3`` allowed, is
+``${parcel}`` defined, is ``table_Z`` in the scene) is
+:mod:`reparto.framework.validate`'s job.
+
+See docs/missions.md for the format.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import Diagnostic, InputError
+from .nodes import ALIASES, CONTROL_NODES, SUBTREE_FIELDS
+from .skill import REF_PATTERN
+from .yamlsrc import Loc, YList, YMap, loc_of, parse_yaml, read_text
+
+TOP_LEVEL = {
+    "mission": "the mission's name (required)",
+    "description": "what it does, for people",
+    "scene": "scene name (scenes/NAME.yaml) or a path",
+    "blackboard": "mission parameters, overridable with --set key=value",
+    "tree": "the root node (required)",
+    "subtrees": "named reusable trees with declared params",
+    "run": "runner settings: tick_hz, time_limit_s",
+    "world": "world options: start (location, 'random' or {x, y, yaw}), sensor noise, events",
+}
+RUN_SETTINGS = {"tick_hz": (float, 1.0, 1000.0), "time_limit_s": (float, 0.1, 86400.0)}
+
+
+@dataclass
+class MissionNode:
+    """One node as written. ``type`` is a control-node type, a skill name,
+    or ``subtree``. ``fields`` holds the options or skill parameters (raw:
+    ``${...}`` not yet resolved)."""
+
+    type: str
+    loc: Loc
+    fields: dict[str, Any] = field(default_factory=dict)
+    field_locs: dict[str, Loc] = field(default_factory=dict)
+    children: list["MissionNode"] = field(default_factory=list)
+    subtree: str | None = None
+    with_args: dict[str, Any] = field(default_factory=dict)
+    call_chain: tuple[str, ...] = ()
+    """Subtree names this node was expanded through (outermost first)."""
+
+    @property
+    def name(self) -> str | None:
+        return self.fields.get("name")
+
+    def walk(self):
+        yield self
+        for child in self.children:
+            yield from child.walk()
+
+
+@dataclass
+class SubtreeDef:
+    name: str
+    params: list[str]
+    tree: MissionNode
+    loc: Loc
+
+
+@dataclass
+class Mission:
+    path: str
+    text: str
+    name: str
+    description: str = ""
+    scene: str | None = None
+    scene_loc: Loc = Loc(1, 1)
+    blackboard: dict[str, Any] = field(default_factory=dict)
+    blackboard_locs: dict[str, Loc] = field(default_factory=dict)
+    tree: MissionNode | None = None
+    subtrees: dict[str, SubtreeDef] = field(default_factory=dict)
+    run: dict[str, float] = field(default_factory=dict)
+    world: dict[str, Any] = field(default_factory=dict)
+    world_loc: Loc = Loc(1, 1)
+
+    def where(self, loc: Loc) -> str:
+        return f"{self.path}:{loc.line}:{loc.col}"
+
+    def with_overrides(self, overrides: dict[str, Any]) -> "Mission":
+        """A copy whose blackboard has ``--set`` values applied."""
+        copy = Mission(**{k: getattr(self, k) for k in self.__dataclass_fields__})
+        copy.blackboard = {**self.blackboard, **overrides}
+        return copy
+
+
+def suggest(word: str, options) -> str | None:
+    """``did you mean 'pick'?`` for a misspelt name, or None."""
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'?" if close else None
+
+
+class _Parser:
+    def __init__(self, path: str):
+        self.path = path
+        self.errors: list[Diagnostic] = []
+
+    def error(self, loc: Loc, message: str, hint: str | None = None) -> None:
+        self.errors.append(Diagnostic(self.path, loc.line, loc.col, message, hint))
+
+    def node(self, value: Any, loc: Loc) -> MissionNode | None:
+        if not isinstance(value, YMap):
+            self.error(loc, f"a node must be a one-key mapping such as 'sequence: {{...}}', got {_describe(value)}")
+            return None
+        if "subtree" in value:
+            return self.subtree_ref(value)
+        if len(value) != 1:
+            keys = ", ".join(map(str, value)) or "nothing"
+            self.error(value.loc, f"a node is a one-key mapping, this one has {len(value)} keys ({keys})",
+                       "indent the options under the node type")
+            return None
+        (key, body), = value.items()
+        key_loc, body_loc = value.key_loc(key), value.loc_of(key)
+        if not isinstance(key, str):
+            self.error(key_loc, f"node type must be a name, got {key!r}")
+            return None
+        node_type = ALIASES.get(key, key)
+        if body is None:
+            body = YMap()
+            body.loc, body.key_locs, body.value_locs = body_loc, {}, {}
+        if not isinstance(body, YMap):
+            self.error(body_loc, f"the body of '{key}' must be a mapping of its options, got {_describe(body)}")
+            return None
+        node = MissionNode(node_type, key_loc)
+        spec = CONTROL_NODES.get(node_type)
+        child_field = spec.child_field if spec else None
+        for name, val in body.items():
+            if name == child_field:
+                continue
+            node.fields[name] = val
+            node.field_locs[name] = body.loc_of(name)
+        if child_field == "children":
+            children = body.get("children")
+            if children is None:
+                self.error(body.loc if "children" not in body else body.loc_of("children"),
+                           f"'{key}' needs a 'children' list")
+            elif not isinstance(children, YList):
+                self.error(body.loc_of("children"), f"'children' must be a list of nodes, got {_describe(children)}")
+            else:
+                if not children:
+                    self.error(body.loc_of("children"), f"'{key}' has no children")
+                for i, child in enumerate(children):
+                    built = self.node(child, children.loc_of(i))
+                    if built:
+                        node.children.append(built)
+        elif child_field == "child":
+            if "child" not in body:
+                self.error(body.loc, f"'{key}' needs a 'child' node")
+            else:
+                built = self.node(body["child"], body.loc_of("child"))
+                if built:
+                    node.children.append(built)
+        return node
+
+    def subtree_ref(self, value: YMap) -> MissionNode | None:
+        for key in value:
+            if key not in SUBTREE_FIELDS:
+                self.error(value.key_loc(key), f"unknown field '{key}' in a subtree reference",
+                           suggest(str(key), SUBTREE_FIELDS) or "a subtree reference takes subtree, with, name")
+        name = value["subtree"]
+        if not isinstance(name, str):
+            self.error(value.loc_of("subtree"), f"subtree name must be a string, got {_describe(name)}")
+            return None
+        args = value.get("with", {}) or {}
+        if not isinstance(args, dict):
+            self.error(value.loc_of("with"), f"'with' must be a mapping of subtree parameters, got {_describe(args)}")
+            args = {}
+        node = MissionNode("subtree", value.key_loc("subtree"), subtree=name, with_args=dict(args))
+        if "name" in value:
+            node.fields["name"] = value["name"]
+        node.field_locs = {k: getattr(args, "loc_of", lambda _k: value.loc)(k) for k in args}
+        node.field_locs["subtree"] = value.loc_of("subtree")
+        return node
+
+
+def _describe(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return f"{type(value).__name__} {value!r}"
+
+
+def parse_mission(text: str, path: str = "<string>") -> Mission:
+    """Parse mission text; raise :class:`InputError` with every shape error."""
+    doc = parse_yaml(text, path)
+    p = _Parser(path)
+    if not isinstance(doc, YMap):
+        raise InputError(Diagnostic(path, 1, 1, f"a mission file must be a mapping, got {_describe(doc)}"))
+    for key in doc:
+        if key not in TOP_LEVEL:
+            p.error(doc.key_loc(key), f"unknown top-level key '{key}'", suggest(str(key), TOP_LEVEL))
+    name = doc.get("mission")
+    if "mission" not in doc:
+        p.error(doc.loc, "missing 'mission' (the mission's name)")
+    elif not isinstance(name, str) or not name:
+        p.error(doc.loc_of("mission"), "'mission' must be a non-empty string")
+    mission = Mission(path=path, text=text, name=str(name or Path(path).stem))
+    if isinstance(doc.get("description"), str):
+        mission.description = doc["description"]
+    if "scene" in doc:
+        mission.scene_loc = doc.loc_of("scene")
+        if isinstance(doc["scene"], str) and doc["scene"]:
+            mission.scene = doc["scene"]
+        else:
+            p.error(mission.scene_loc, "'scene' must be a scene name such as 'office'")
+    bb = doc.get("blackboard", {})
+    if bb is None:
+        bb = {}
+    if not isinstance(bb, dict):
+        p.error(doc.loc_of("blackboard"), "'blackboard' must be a mapping of key: value")
+    else:
+        for key, value in bb.items():
+            if not isinstance(key, str) or not key.isidentifier():
+                p.error(bb.key_loc(key), f"blackboard key {key!r} must be an identifier")
+            mission.blackboard[str(key)] = value
+            mission.blackboard_locs[str(key)] = bb.key_loc(key)
+    _parse_run(doc, mission, p)
+    world = doc.get("world", {})
+    if world is not None and not isinstance(world, dict):
+        p.error(doc.loc_of("world"), "'world' must be a mapping of world options")
+    elif world:
+        mission.world, mission.world_loc = dict(world), doc.loc_of("world")
+    if "tree" not in doc:
+        p.error(doc.loc, "missing 'tree' (the root node of the mission)")
+    else:
+        mission.tree = p.node(doc["tree"], doc.loc_of("tree"))
+    subtrees = doc.get("subtrees", {}) or {}
+    if not isinstance(subtrees, dict):
+        p.error(doc.loc_of("subtrees"), "'subtrees' must be a mapping of name: {params, tree}")
+        subtrees = {}
+    for sname, sdef in subtrees.items():
+        _parse_subtree(str(sname), sdef, subtrees, mission, p)
+    if p.errors:
+        raise InputError(p.errors)
+    return mission
+
+
+def _parse_run(doc: YMap, mission: Mission, p: _Parser) -> None:
+    run = doc.get("run", {}) or {}
+    if not isinstance(run, dict):
+        p.error(doc.loc_of("run"), "'run' must be a mapping (tick_hz, time_limit_s)")
+        return
+    for key, value in run.items():
+        if key not in RUN_SETTINGS:
+            p.error(run.key_loc(key), f"unknown run setting '{key}'", suggest(str(key), RUN_SETTINGS))
+            continue
+        _, lo, hi = RUN_SETTINGS[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+            p.error(run.loc_of(key), f"'{key}' must be a number in [{lo}, {hi}], got {value!r}")
+            continue
+        mission.run[key] = float(value)
+
+
+def _parse_subtree(name: str, sdef: Any, subtrees: YMap, mission: Mission, p: _Parser) -> None:
+    loc = subtrees.key_loc(name)
+    if not isinstance(sdef, YMap):
+        p.error(subtrees.loc_of(name), f"subtree '{name}' must be a mapping with 'tree' (and 'params')")
+        return
+    for key in sdef:
+        if key not in ("params", "tree", "description"):
+            p.error(sdef.key_loc(key), f"unknown field '{key}' in subtree '{name}'", suggest(str(key), ("params", "tree")))
+    params = sdef.get("params", []) or []
+    if not isinstance(params, list) or not all(isinstance(x, str) and x.isidentifier() for x in params):
+        p.error(sdef.loc_of("params"), "'params' must be a list of parameter names")
+        params = []
+    if "tree" not in sdef:
+        p.error(sdef.loc, f"subtree '{name}' needs a 'tree'")
+        return
+    tree = p.node(sdef["tree"], sdef.loc_of("tree"))
+    if tree:
+        mission.subtrees[name] = SubtreeDef(name, list(params), tree, loc)
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read, parse and shape-check a mission file."""
+    return parse_mission(read_text(path), str(path))
+
+
+# --- subtree expansion ---------------------------------------------------
+
+def substitute(value: Any, args: dict[str, Any]) -> Any:
+    """Replace ``${param}`` of a subtree's declared params by the call's
+    arguments; other references stay for run time."""
+    if isinstance(value, str):
+        m = REF_PATTERN.fullmatch(value)
+        if m and m.group(1) in args:
+            return args[m.group(1)]
+        return REF_PATTERN.sub(lambda mm: str(args[mm.group(1)]) if mm.group(1) in args else mm.group(0), value)
+    if isinstance(value, list):
+        return [substitute(v, args) for v in value]
+    if isinstance(value, dict):
+        return {k: substitute(v, args) for k, v in value.items()}
+    return value
+
+
+def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
+    """Inline every subtree reference; report unknown and recursive subtrees
+    and wrong ``with`` arguments. The result has no ``subtree`` nodes except
+    as the wrapper that keeps the subtree visible in the tree."""
+    errors: list[Diagnostic] = []
+
+    def err(loc: Loc, msg: str, hint: str | None = None):
+        errors.append(Diagnostic(mission.path, loc.line, loc.col, msg, hint))
+
+    def visit(node: MissionNode, args: dict, chain: tuple[str, ...]) -> MissionNode | None:
+        if node.type == "subtree":
+            name = node.subtree
+            sdef = mission.subtrees.get(name)
+            loc = node.field_locs.get("subtree", node.loc)
+            if sdef is None:
+                err(loc, f"unknown subtree '{name}'", suggest(name, mission.subtrees))
+                return None
+            if name in chain:
+                err(loc, f"recursive subtree '{name}' (via {' -> '.join(chain + (name,))})")
+                return None
+            call_args = {k: substitute(v, args) for k, v in node.with_args.items()}
+            for k in call_args:
+                if k not in sdef.params:
+                    err(node.field_locs.get(k, loc), f"subtree '{name}' has no parameter '{k}'",
+                        suggest(k, sdef.params) or f"its params: {', '.join(sdef.params) or 'none'}")
+            for k in sdef.params:
+                if k not in call_args:
+                    err(loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
+            body = visit(sdef.tree, call_args, chain + (name,))
+            if body is None:
+                return None
+            label = node.name or " ".join([name] + [f"{k}={v}" for k, v in call_args.items()])
+            wrapper = MissionNode("subtree", node.loc, {"name": label}, {}, [body], name, call_args, chain)
+            return wrapper
+        out = MissionNode(node.type, node.loc, substitute(node.fields, args), dict(node.field_locs), [],
+                          call_chain=chain)
+        for child in node.children:
+            built = visit(child, args, chain)
+            if built:
+                out.children.append(built)
+        return out
+
+    root = visit(mission.tree, {}, ()) if mission.tree else None
+    return root, errors
