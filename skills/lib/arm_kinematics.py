@@ -35,6 +35,9 @@ __all__ = [
     "IKResult",
     "YOUBOT_DH",
     "YOUBOT_ARM",
+    "YOUBOT_DH_ZUP",
+    "YOUBOT_ARM_ZUP",
+    "arm_model_from_robot_info",
     "dh_transform",
     "forward_kinematics",
     "link_frames",
@@ -103,6 +106,28 @@ class ArmModel:
 YOUBOT_ARM = ArmModel()
 """Table 1 with the published youBot joint ranges (A1 +-169 deg, A2 -65/+90,
 A3 -151/+146, A4 +-102.5, A5 +-167.5)."""
+
+YOUBOT_DH_ZUP: tuple[DHRow, ...] = (
+    DHRow(0.0, 0.147, 0.033, -math.pi / 2),
+    DHRow(-math.pi / 2, 0.0, 0.155, 0.0),
+    DHRow(0.0, 0.0, 0.135, 0.0),
+    DHRow(math.pi / 2, 0.0, 0.0, math.pi / 2),
+    DHRow(0.0, 0.218, 0.0, 0.0),
+)
+"""Table 1 written for a z-up frame 0 (``a1 = +0.033``, ``theta2 = q2 -
+pi/2``): ``q = 0`` is the arm straight up and positive ``q2..q4`` bend it
+forward. The simulated youBot uses this form."""
+
+YOUBOT_ARM_ZUP = ArmModel(dh=YOUBOT_DH_ZUP)
+
+
+def arm_model_from_robot_info(info) -> ArmModel:
+    """The arm model a robot declares in its :class:`RobotInfo`: the DH rows
+    in ``extras["dh_theta_offset_d_a_alpha"]`` (default: the z-up Table 1)
+    and its joint limits."""
+    rows = info.extras.get("dh_theta_offset_d_a_alpha") if info.extras else None
+    dh = tuple(DHRow(*map(float, r)) for r in rows) if rows else YOUBOT_DH_ZUP
+    return ArmModel(dh=dh, lower_rad=np.asarray(info.arm_lower_rad, float), upper_rad=np.asarray(info.arm_upper_rad, float))
 
 
 @dataclass(frozen=True)

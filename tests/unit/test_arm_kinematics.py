@@ -23,18 +23,18 @@ def test_zero_pose_matches_the_table():
     assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-12)
 
 
-def test_fk_of_ik_recovers_thousands_of_poses():
+@pytest.mark.parametrize("model", [ak.YOUBOT_ARM, ak.YOUBOT_ARM_ZUP], ids=["thesis", "zup"])
+def test_fk_of_ik_recovers_thousands_of_poses(model):
     rng = np.random.default_rng(42)
-    model = ak.YOUBOT_ARM
     worst = 0.0
     for _ in range(3000):
         q = rng.uniform(model.lower_rad, model.upper_rad)
-        T = ak.forward_kinematics(q)
-        res = ak.ik_pose(T, q_near_rad=q)
+        T = ak.forward_kinematics(q, model)
+        res = ak.ik_pose(T, model, q_near_rad=q)
         assert res.ok, res.reason
         assert np.all(np.isfinite(res.q_rad))
-        assert ak.within_limits(res.q_rad)
-        T2 = ak.forward_kinematics(res.q_rad)
+        assert ak.within_limits(res.q_rad, model)
+        T2 = ak.forward_kinematics(res.q_rad, model)
         worst = max(worst, np.linalg.norm(T2[:3, 3] - T[:3, 3]), np.abs(T2[:3, :3] - T[:3, :3]).max())
     assert worst < 1e-6
 
@@ -109,3 +109,20 @@ def test_ik_prefers_the_nearest_solution():
     for s in sols:
         picked = ak.solve_ik(p, 0.0, None, model, q_near_rad=s.q_rad + 0.01)
         assert np.allclose(picked.q_rad, s.q_rad)
+
+
+def test_zup_table_is_the_thesis_arm_upside_down_frame0():
+    # Same link lengths; q = 0 points straight up in the z-up form.
+    T = ak.forward_kinematics(np.zeros(5), ak.YOUBOT_ARM_ZUP)
+    assert np.allclose(T[:3, 3], [0.033, 0.0, 0.147 + 0.155 + 0.135 + 0.218], atol=1e-12)
+    # Positive q2 bends forward (+x).
+    assert ak.forward_kinematics([0, 0.3, 0, 0, 0], ak.YOUBOT_ARM_ZUP)[0, 3] > 0.033
+
+
+def test_model_from_robot_info_reads_dh_and_limits():
+    from types import SimpleNamespace
+
+    info = SimpleNamespace(extras={"dh_theta_offset_d_a_alpha": [list(r.__dict__.values()) for r in ak.YOUBOT_DH_ZUP]},
+                           arm_lower_rad=np.full(5, -1.0), arm_upper_rad=np.full(5, 1.0))
+    m = ak.arm_model_from_robot_info(info)
+    assert m.dh == ak.YOUBOT_DH_ZUP and np.all(m.lower_rad == -1.0)
