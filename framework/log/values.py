@@ -109,3 +109,8 @@ def dumps(obj: Any) -> bytes:
 
 def loads(data: bytes) -> Any:
     return json.loads(data)
+
+
+def as_logged(value: Any) -> Any:
+    """What the log gives back for ``value``: the round trip through the file's JSON."""
+    return from_json(loads(dumps(to_json(value))))

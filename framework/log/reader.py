@@ -1,0 +1,311 @@
+"""Reading a Reparto log back, without the simulator.
+
+:class:`LogReader` opens a log and answers the questions replay and report
+ask: the tree structure, the tick at a time or number, the blackboard at a
+time, every tick in order, and the world channels decoded. A finished log
+has an MCAP summary and index, and seeking reads only the chunks it needs
+(a periodic full blackboard snapshot bounds how far back it reads; a tick
+index in the metadata maps tick numbers to times). A log without a summary
+(the writer was killed) is read once, sequentially, up to the last readable
+record, with a warning; everything else works the same on it.
+
+Every way a file can be wrong (missing, empty, not MCAP, another program's
+MCAP, truncated before the first tick) raises
+:class:`~reparto.framework.errors.InputError` with a one-line diagnostic.
+"""
+
+from __future__ import annotations
+
+import bisect
+import json
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from ..errors import Diagnostic, InputError
+from ..ticks import LogMessage, NodeInfo, NodeTick, TickRecord
+from . import foxglove as fx
+from .recorder import _PROTO_CLASSES
+from .schemas import BY_TOPIC, LIBRARY
+from .values import from_json, loads
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+_LEVEL_NAMES = {fx.Log.DEBUG: "DEBUG", fx.Log.INFO: "INFO", fx.Log.WARNING: "WARNING", fx.Log.ERROR: "ERROR",
+                fx.Log.FATAL: "ERROR", fx.Log.UNKNOWN: "INFO"}
+
+
+def _bad(path: str, msg: str) -> InputError:
+    return InputError(Diagnostic(path, 1, 1, msg))
+
+
+@dataclass
+class _Sequential:
+    """Everything of a log read front to back (used when there is no summary)."""
+
+    messages: list[tuple[str, int, int, bytes]] = field(default_factory=list)  # topic, ns, seq, data
+    times: list[int] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    library: str = ""
+
+
+class LogReader:
+    """A Reparto MCAP log opened for reading. Use as a context manager or call close()."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = os.fspath(path)
+        self.warnings: list[str] = []
+        if not os.path.exists(self.path):
+            raise _bad(self.path, "no such log file")
+        if os.path.isdir(self.path):
+            candidate = os.path.join(self.path, "log.mcap")
+            if not os.path.isfile(candidate):
+                raise _bad(self.path, "is a directory without a log.mcap")
+            self.path = candidate
+        size = os.path.getsize(self.path)
+        if size == 0:
+            raise _bad(self.path, "empty file, not an MCAP log")
+        self._f = open(self.path, "rb")
+        head = self._f.read(8)
+        if head != MCAP_MAGIC:
+            self._f.close()
+            raise _bad(self.path, "not an MCAP file (bad magic bytes)")
+        self._seq: _Sequential | None = None
+        self._reader: SeekingReader | None = None
+        self._channels: dict[int, Channel] = {}
+        try:
+            self._f.seek(0)
+            self._reader = SeekingReader(self._f)
+            summary = self._reader.get_summary()
+            if summary is None or not summary.chunk_indexes:
+                raise ValueError("no summary")
+            self._channels = dict(summary.channels)
+            self._metadata = {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
+            self._library = self._reader.get_header().library
+        except Exception:  # noqa: BLE001 - any damage here means: read it sequentially
+            self._reader = None
+            self._read_sequentially(size)
+        topics = {c.topic for c in self._channels.values()}
+        if "/tree/ticks" not in topics or not self._library.startswith(LIBRARY):
+            self.close()
+            raise _bad(self.path, f"not a Reparto log (written by {self._library or 'an unknown program'!r}, "
+                                  "no /tree/ticks channel)")
+        self._tick_index: list[tuple[int, int]] = []
+        idx = self._metadata.get("reparto.tick_index")
+        if idx:
+            self._tick_index = [tuple(e) for e in json.loads(idx["ticks_ns"])]  # type: ignore[misc]
+        self._structures: list[tuple[int, list[NodeInfo]]] | None = None
+
+    def _read_sequentially(self, size: int) -> None:
+        seq = _Sequential()
+        self._f.seek(0)
+        records = StreamReader(self._f, record_size_limit=size).records
+        good_until = 0
+        try:
+            for r in records:
+                if isinstance(r, Message):
+                    ch = self._channels.get(r.channel_id)
+                    if ch is not None:
+                        seq.messages.append((ch.topic, r.log_time, r.sequence, r.data))
+                elif isinstance(r, Channel):
+                    self._channels[r.id] = r
+                elif isinstance(r, Metadata):
+                    seq.metadata[r.name] = dict(r.metadata)
+                elif hasattr(r, "library") and hasattr(r, "profile"):
+                    seq.library = r.library
+                good_until = self._f.tell()
+        except Exception as e:  # noqa: BLE001 - a torn record ends the readable part
+            self.warnings.append(
+                f"{self.path}: warning: log has no summary and ends in a damaged record near byte "
+                f"{good_until} of {size} ({type(e).__name__}); read everything before it "
+                f"(the writer was probably killed)")
+        else:
+            if not any(w for w in self.warnings):
+                self.warnings.append(f"{self.path}: warning: log has no summary or index; read sequentially")
+        seq.messages.sort(key=lambda m: m[1])  # stable: keeps file order within one time
+        seq.times = [m[1] for m in seq.messages]
+        self._seq = seq
+        self._metadata = seq.metadata
+        self._library = seq.library
+
+    # ------------------------------------------------------------ plumbing
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> "LogReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def indexed(self) -> bool:
+        """Whether the file was finalized (has a summary and index)."""
+        return self._reader is not None
+
+    def raw(self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None,
+            reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
+        """(topic, log time ns, sequence, data) of messages in [start_ns, end_ns], by time."""
+        topics = [topics] if isinstance(topics, str) else list(topics)
+        if self._reader is not None:
+            it = self._reader.iter_messages(topics=topics, starting_at=start_ns, ending_at=end_ns,
+                                            log_time_order=True, reverse=reverse)
+            for _schema, ch, m in it:
+                yield ch.topic, m.log_time, m.sequence, m.data
+            return
+        seq = self._seq
+        assert seq is not None
+        lo = 0 if start_ns is None else bisect.bisect_left(seq.times, start_ns)
+        hi = len(seq.times) if end_ns is None else bisect.bisect_right(seq.times, end_ns)
+        wanted = set(topics)
+        rng = range(hi - 1, lo - 1, -1) if reverse else range(lo, hi)
+        for i in rng:
+            m = seq.messages[i]
+            if m[0] in wanted:
+                yield m
+
+    def decoded(self, topic: str, start_ns: int | None = None, end_ns: int | None = None) -> Iterator[tuple[float, Any]]:
+        """(t_s, message) of one channel: JSON as dicts, protobuf as Foxglove message objects."""
+        ch = BY_TOPIC[topic]
+        cls = _PROTO_CLASSES.get(ch.schema)
+        for _t, ns, _s, data in self.raw(topic, start_ns, end_ns):
+            yield ns * 1e-9, (loads(data) if cls is None else cls.FromString(data))
+
+    # ------------------------------------------------------------- answers
+    @property
+    def metadata(self) -> dict[str, dict[str, str]]:
+        return self._metadata
+
+    @property
+    def run_info(self) -> dict[str, str]:
+        return self._metadata.get("reparto.run", {})
+
+    @property
+    def outcome(self) -> dict[str, str] | None:
+        """The outcome close() recorded, or None when the writer never closed."""
+        return self._metadata.get("reparto.outcome")
+
+    def structures(self) -> list[tuple[int, list[NodeInfo]]]:
+        """Every /tree/structure message: (log time ns, nodes)."""
+        if self._structures is None:
+            self._structures = [(ns, _nodes(loads(d))) for _t, ns, _s, d in self.raw("/tree/structure")]
+            if not self._structures:
+                raise _bad(self.path, "log holds no tree structure (truncated before the first chunk?)")
+        return self._structures
+
+    def structure_at(self, t_s: float | None = None) -> list[NodeInfo]:
+        """The tree as it was at ``t_s`` (the latest structure not after it)."""
+        s = self.structures()
+        if t_s is None:
+            return s[-1][1]
+        ns = fx.time_ns(t_s)
+        best = s[0][1]
+        for when, nodes in s:
+            if when <= ns:
+                best = nodes
+        return best
+
+    def ticks(self) -> Iterator[TickRecord]:
+        """Every tick in order, with its blackboard writes and messages."""
+        pending: dict[str, Any] | None = None
+        bb: dict[str, Any] = {}
+        msgs: list[LogMessage] = []
+        for topic, _ns, _seq, data in self.raw(("/tree/ticks", "/blackboard", "/log")):
+            if topic == "/tree/ticks":
+                if pending is not None:
+                    yield _tick(pending, bb, msgs)
+                pending, bb, msgs = loads(data), {}, []
+            elif topic == "/blackboard":
+                bb = from_json(loads(data)["values"])
+            else:
+                msgs.append(_log_message(data))
+        if pending is not None:
+            yield _tick(pending, bb, msgs)
+
+    def tick(self, n: int) -> TickRecord:
+        """Tick number ``n`` (InputError when the log has no such tick)."""
+        start_ns = None
+        if self._tick_index:
+            i = bisect.bisect_right([e[0] for e in self._tick_index], n) - 1
+            if i >= 0:
+                start_ns = self._tick_index[i][1]
+        for _t, ns, _s, data in self.raw("/tree/ticks", start_ns):
+            body = loads(data)
+            if body["tick"] == n:
+                return self._complete(body, ns)
+            if body["tick"] > n:
+                break
+        raise _bad(self.path, f"log has no tick {n} (ticks {self.first_tick()}..{self.last_tick()})")
+
+    def tick_at(self, t_s: float) -> TickRecord:
+        """The last tick at or before ``t_s`` seconds (the first tick if ``t_s`` is earlier)."""
+        for _t, ns, _s, data in self.raw("/tree/ticks", None, fx.time_ns(t_s), reverse=True):
+            return self._complete(loads(data), ns)
+        for _t, ns, _s, data in self.raw("/tree/ticks"):
+            return self._complete(loads(data), ns)
+        raise _bad(self.path, "log holds no ticks (truncated before the first chunk was written?)")
+
+    def _complete(self, body: dict, ns: int) -> TickRecord:
+        bb: dict[str, Any] = {}
+        msgs = []
+        for topic, _ns, _seq, data in self.raw(("/blackboard", "/log"), ns, ns):
+            if topic == "/blackboard":
+                b = loads(data)
+                if b["tick"] == body["tick"]:
+                    bb = from_json(b["values"])
+            else:
+                msgs.append(_log_message(data))
+        return _tick(body, bb, msgs)
+
+    def blackboard_at(self, t_s: float) -> dict[str, Any]:
+        """The whole blackboard after the last tick at or before ``t_s``."""
+        ns = fx.time_ns(t_s)
+        values: dict[str, Any] = {}
+        since = None
+        for _t, sns, _s, data in self.raw("/blackboard/snapshot", None, ns, reverse=True):
+            values = loads(data)["values"]
+            since = sns + 1
+            break
+        for _t, _ns, _s, data in self.raw("/blackboard", since, ns):
+            values.update(loads(data)["values"])
+        return {k: from_json(v) for k, v in sorted(values.items())}
+
+    def first_tick(self) -> int | None:
+        for _t, _ns, _s, data in self.raw("/tree/ticks"):
+            return loads(data)["tick"]
+        return None
+
+    def last_tick(self) -> int | None:
+        for _t, _ns, _s, data in self.raw("/tree/ticks", reverse=True):
+            return loads(data)["tick"]
+        return None
+
+
+def open_log(path: str | os.PathLike) -> LogReader:
+    """Open a log for reading; InputError if it is not a readable Reparto log."""
+    return LogReader(path)
+
+
+def _nodes(body: dict) -> list[NodeInfo]:
+    return [NodeInfo(id=n["id"], name=n["name"], kind=n["kind"], parent=n["parent"], children=tuple(n["children"]),
+                     skill=n.get("skill"), params=from_json(n.get("params", {})), source=n.get("source", ""))
+            for n in body["nodes"]]
+
+
+def _tick(body: dict, bb: dict, msgs: list) -> TickRecord:
+    return TickRecord(tick=body["tick"], t_s=body["t_s"], root_status=body["root_status"],
+                      nodes=tuple(NodeTick(n["id"], n["status"], n.get("feedback", "")) for n in body["nodes"]),
+                      blackboard=bb, messages=tuple(msgs))
+
+
+def _log_message(data: bytes) -> LogMessage:
+    m = fx.Log.FromString(data)
+    return LogMessage(level=_LEVEL_NAMES.get(m.level, "INFO"), source=m.name, text=m.message)
+
+
+__all__ = ["LogReader", "open_log", "Schema"]
