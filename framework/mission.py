@@ -179,7 +179,7 @@ class _Parser:
         node = MissionNode("subtree", value.key_loc("subtree"), subtree=name, with_args=dict(args))
         if "name" in value:
             node.fields["name"] = value["name"]
-        node.field_locs = {k: getattr(args, "loc_of", lambda _k: value.loc)(k) for k in args}
+        node.field_locs = {k: args.key_loc(k) if isinstance(args, YMap) else value.loc for k in args}
         node.field_locs["subtree"] = value.loc_of("subtree")
         return node
 
@@ -332,9 +332,11 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
                 if k not in sdef.params:
                     err(node.field_locs.get(k, loc), f"subtree '{name}' has no parameter '{k}'",
                         suggest(k, sdef.params) or f"its params: {', '.join(sdef.params) or 'none'}")
-            for k in sdef.params:
-                if k not in call_args:
-                    err(loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
+            missing = [k for k in sdef.params if k not in call_args]
+            for k in missing:
+                err(loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
+            if missing:
+                return None
             body = visit(sdef.tree, call_args, chain + (name,))
             if body is None:
                 return None

@@ -1,0 +1,79 @@
+"""``reparto``: the command line.
+
+Every module in :mod:`reparto.framework.commands` contributes one
+subcommand through ``add_parser(subparsers)``; its handler returns the exit
+code. Exit codes: 0 success (mission succeeded / command done), 1 mission
+failed, 2 invalid input, 3 internal error. Bad input is printed as
+``path:line:col: error: ...`` lines, never as a traceback (set
+``REPARTO_DEBUG=1`` to see tracebacks of internal errors).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import pkgutil
+import sys
+import traceback
+
+from . import commands
+from .errors import InputError
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports bad arguments as one line and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="reparto", description="Behaviour-tree missions for a mobile manipulator.")
+    parser.add_argument("--version", action="version", version=f"reparto {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        if hasattr(module, "add_parser"):
+            module.add_parser(sub)
+    return parser
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("reparto")
+    except Exception:  # noqa: BLE001
+        return "unknown"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_INPUT
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        for d in exc.diagnostics:
+            print(d, file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("reparto: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # noqa: BLE001 - the last line of defence
+        if os.environ.get("REPARTO_DEBUG"):
+            traceback.print_exc()
+        print(f"reparto: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""``reparto schema``: the JSON Schema of the mission format."""
+
+from __future__ import annotations
+
+import json
+
+from ..registry import installed
+from ..schema import mission_schema
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("schema", help="print the JSON Schema of missions (for editors / yaml-language-server)")
+    p.add_argument("-o", "--output", help="write to a file instead of stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    text = json.dumps(mission_schema(installed()), indent=2)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as f:
+            f.write(text + "\n")
+    else:
+        print(text)
+    return 0

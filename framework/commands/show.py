@@ -1,0 +1,52 @@
+"""``reparto show MISSION``: draw the mission's tree (py_trees' display)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import py_trees
+
+from ..builder import build
+from ..errors import Diagnostic, InputError
+from ..registry import installed
+from ..validate import load_and_check
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("show", help="draw a mission's tree as ascii, Graphviz dot or PNG")
+    p.add_argument("mission", metavar="MISSION")
+    p.add_argument("--format", choices=("ascii", "dot", "png"), default="ascii")
+    p.add_argument("-o", "--output", help="output file (png: default MISSION_NAME.png)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    mission = load_and_check(args.mission)
+    tree = build(mission, installed(), None, lambda: 0.0)
+    if args.format == "ascii":
+        text = py_trees.display.unicode_tree(tree.root) if _utf8() else py_trees.display.ascii_tree(tree.root)
+        print(f"{mission.name}: {mission.description}".rstrip(": "))
+        print(text.rstrip())
+        return 0
+    graph = py_trees.display.dot_tree(tree.root, with_blackboard_variables=False)
+    if args.format == "dot":
+        text = graph.to_string()
+        if args.output:
+            Path(args.output).write_text(text)
+        else:
+            print(text)
+        return 0
+    if shutil.which("dot") is None:
+        raise InputError(Diagnostic("--format", 1, 1, "png needs Graphviz's 'dot' program",
+                                    "install it: apt-get install graphviz"))
+    out = args.output or f"{mission.name}.png"
+    Path(out).write_bytes(graph.create_png())
+    print(out)
+    return 0
+
+
+def _utf8() -> bool:
+    import sys
+
+    return (getattr(sys.stdout, "encoding", "") or "").lower().startswith("utf")

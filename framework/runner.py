@@ -1,0 +1,281 @@
+"""The runner: tick the tree at a fixed rate of mission time.
+
+One loop iteration is one tick::
+
+    services (estimators started by skills) -> tree tick -> record -> step world
+
+The world advances by exactly ``1 / tick_hz`` seconds between ticks, so a run
+depends only on the mission, its parameters and the seed. The loop stops when
+the root succeeds or fails, at the mission time limit, or on SIGINT/SIGTERM;
+in every case running skills are stopped, the world is closed and the log is
+finalized.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import py_trees
+from py_trees.common import Status
+
+from .builder import BuiltTree, SkillFactory, build
+from .mission import Mission
+from .registry import Registry, installed
+from .skill import Skill
+from .ticks import LogMessage, NodeTick, TickRecord
+from .world import WorldBackend
+
+DEFAULT_TICK_HZ = 20.0
+DEFAULT_TIME_LIMIT_S = 900.0
+
+EXIT_CODES = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": 1, "ERROR": 3}
+
+
+@dataclass
+class Outcome:
+    """How a run ended."""
+
+    status: str
+    """SUCCESS, FAILURE, TIMEOUT (mission time limit), INTERRUPTED (signal), ERROR."""
+    reason: str = ""
+    ticks: int = 0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    failure_chain: list[dict[str, Any]] = field(default_factory=list)
+    """Root to failing leaf: ``{"id", "name", "kind", "feedback"}`` each."""
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_CODES[self.status]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"status": self.status, "reason": self.reason, "ticks": self.ticks,
+                "sim_time_s": round(self.sim_time_s, 6), "wall_time_s": round(self.wall_time_s, 3),
+                "failure_chain": self.failure_chain}
+
+
+Progress = Callable[[float, int, str, str], None]
+"""``(mission time s, tick, running leaf, its feedback)``."""
+
+
+class Runner:
+    """Runs one mission once. ``backend`` may be None for tree-only runs
+    (mocked skills, no robot)."""
+
+    def __init__(self, mission: Mission, registry: Registry | None = None, backend: WorldBackend | None = None,
+                 *, seed: int = 0, tick_hz: float | None = None, time_limit_s: float | None = None,
+                 recorder=None, progress: Progress | None = None, skill_factory: SkillFactory | None = None,
+                 keep_trace: bool = False, realtime: bool = False):
+        self.mission = mission
+        self.registry = registry or installed()
+        self.backend = backend
+        self.seed = seed
+        self.tick_hz = tick_hz or mission.run.get("tick_hz", DEFAULT_TICK_HZ)
+        self.time_limit_s = time_limit_s or mission.run.get("time_limit_s", DEFAULT_TIME_LIMIT_S)
+        self.recorder = recorder
+        self.progress = progress
+        self.skill_factory = skill_factory
+        self.keep_trace = keep_trace
+        self.realtime = realtime
+        self.trace: list[TickRecord] = []
+        self.tree: BuiltTree | None = None
+        self.tick = 0
+        self._stop_reason: str | None = None
+
+    # --- clock ------------------------------------------------------------
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.tick_hz
+
+    def now_s(self) -> float:
+        """Mission time: tick count times the tick period (exact, no drift)."""
+        return self.tick * self.dt_s
+
+    def request_stop(self, reason: str = "interrupted") -> None:
+        """Ask the loop to stop after the current tick (signal-safe)."""
+        self._stop_reason = reason
+
+    # --- the loop -----------------------------------------------------------
+    def run(self, handle_signals: bool = False) -> Outcome:
+        wall0 = time.perf_counter()
+        outcome = Outcome("ERROR", "did not start")
+        py_trees.blackboard.Blackboard.clear()
+        try:
+            with _signals(self) if handle_signals else _nothing():
+                outcome = self._run()
+        except Exception as exc:  # noqa: BLE001 - reported as exit 3, the log is still closed
+            outcome = Outcome("ERROR", f"{type(exc).__name__}: {exc}", self.tick, self.now_s())
+            self._shutdown_tree()
+            raise
+        finally:
+            outcome.wall_time_s = time.perf_counter() - wall0
+            self._close(outcome)
+        return outcome
+
+    def _run(self) -> Outcome:
+        writer = py_trees.blackboard.Client(name="mission")
+        for key, value in self.mission.blackboard.items():
+            writer.register_key(key=key, access=py_trees.common.Access.WRITE)
+            writer.set(key, value)
+        world = self.backend.world if self.backend is not None else None
+        self.tree = tree = build(self.mission, self.registry, world, self.now_s, self.seed, self.skill_factory)
+        tree.root.setup_with_descendants()
+        if self.recorder is not None:
+            self.recorder.write_structure(tree.nodes, 0.0)
+        storage = py_trees.blackboard.Blackboard.storage
+        last_values: dict[str, Any] = {}
+        running: set[int] = set()
+        wall_start = time.perf_counter()
+        while True:
+            for service in list(tree.services.values()):
+                service()
+            visited = {tree.ids[b.id]: b for b in tree.root.tick()}
+            record = self._record(tree, visited, running, storage, last_values)
+            running = {i for i, b in visited.items() if b.status == Status.RUNNING}
+            if self.keep_trace:
+                self.trace.append(record)
+            if self.recorder is not None:
+                telemetry = self.backend.telemetry() if self.backend is not None and hasattr(self.backend, "telemetry") else None
+                self.recorder.write_tick(record, telemetry, _BlackboardView(storage))
+            if self.progress is not None:
+                leaf = self._running_leaf(tree)
+                self.progress(self.now_s(), self.tick, leaf.name if leaf else "", leaf.feedback_message if leaf else "")
+            status = tree.root.status
+            if status in (Status.SUCCESS, Status.FAILURE):
+                return self._finish(tree, status.value)
+            if self._stop_reason is not None:
+                return self._finish(tree, "INTERRUPTED", self._stop_reason)
+            if self.now_s() + self.dt_s > self.time_limit_s + 1e-9:
+                return self._finish(tree, "TIMEOUT", f"mission time limit of {self.time_limit_s:g} s reached")
+            if self.backend is not None:
+                self.backend.step(self.dt_s)
+            self.tick += 1
+            if self.realtime:
+                ahead = self.now_s() - (time.perf_counter() - wall_start)
+                if ahead > 0:
+                    time.sleep(ahead)
+
+    def _record(self, tree: BuiltTree, visited: dict, running_before: set[int], storage: dict,
+                last_values: dict) -> TickRecord:
+        nodes = [NodeTick(i, b.status.value, b.feedback_message) for i, b in sorted(visited.items())]
+        for i in sorted(running_before - visited.keys()):
+            b = tree.behaviours[i]
+            nodes.append(NodeTick(i, b.status.value, b.feedback_message))  # preempted this tick
+        writes = {}
+        for key, value in storage.items():
+            old = last_values.get(key, _MISSING)
+            if old is not value and not _same(old, value):
+                writes[key.lstrip("/")] = value
+                last_values[key] = value
+        messages = []
+        for b in visited.values():
+            if isinstance(b, Skill) and b.messages:
+                messages += [LogMessage(level, b.name, text) for level, text in b.messages]
+                b.messages.clear()
+        return TickRecord(self.tick, self.now_s(), tree.root.status.value, tuple(nodes), writes, tuple(messages))
+
+    @staticmethod
+    def _running_leaf(tree: BuiltTree):
+        node = tree.root
+        while node.children:
+            running = [c for c in node.children if c.status == Status.RUNNING]
+            if not running:
+                break
+            node = running[0]
+        return node if node is not tree.root or not tree.root.children else None
+
+    def _finish(self, tree: BuiltTree, status: str, reason: str = "") -> Outcome:
+        chain = failure_chain(tree) if status == "FAILURE" else []
+        if status == "FAILURE" and chain:
+            reason = chain[-1]["feedback"] or f"{chain[-1]['name']} failed"
+        if status != "SUCCESS":
+            self._shutdown_tree()
+        return Outcome(status, reason, self.tick + 1, self.now_s(), failure_chain=chain)
+
+    def _shutdown_tree(self) -> None:
+        if self.tree is not None and self.tree.root.status == Status.RUNNING:
+            self.tree.root.stop(Status.INVALID)
+
+    def _close(self, outcome: Outcome) -> None:
+        try:
+            if self.backend is not None:
+                self.backend.close()
+        finally:
+            if self.recorder is not None:
+                self.recorder.close(outcome.as_dict())
+
+
+def failure_chain(tree: BuiltTree) -> list[dict[str, Any]]:
+    """Follow FAILURE from the root down to the leaf that caused it."""
+    chain, node = [], tree.root
+    while node is not None and node.status == Status.FAILURE:
+        info = tree.nodes[tree.ids[node.id]]
+        entry = {"id": info.id, "name": info.name, "kind": info.kind, "feedback": node.feedback_message}
+        if isinstance(node, Skill) and node.failure_reason:
+            entry["reason"] = node.failure_reason
+        chain.append(entry)
+        failed = [c for c in node.children if c.status == Status.FAILURE]
+        node = failed[-1] if failed else None
+    return chain
+
+
+class _Missing:
+    pass
+
+
+_MISSING = _Missing()
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Cheap equality for change detection (arrays compare by identity)."""
+    if type(a) is not type(b) or hasattr(a, "__array__"):
+        return False
+    try:
+        return bool(a == b)
+    except Exception:  # noqa: BLE001
+        return False
+
+
+class _BlackboardView:
+    """Read-only view of the blackboard storage without leading slashes."""
+
+    def __init__(self, storage: dict):
+        self._storage = storage
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self._storage.get("/" + key, default)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._storage["/" + key]
+
+    def __contains__(self, key: str) -> bool:
+        return "/" + key in self._storage
+
+    def keys(self):
+        return [k.lstrip("/") for k in self._storage]
+
+    def items(self):
+        return [(k.lstrip("/"), v) for k, v in self._storage.items()]
+
+
+@contextmanager
+def _nothing():
+    yield
+
+
+@contextmanager
+def _signals(runner: Runner):
+    """SIGINT/SIGTERM ask the runner to stop cleanly after this tick."""
+    def handler(signum, _frame):
+        runner.request_stop(f"stopped by {signal.Signals(signum).name}")
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)

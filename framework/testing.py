@@ -1,0 +1,171 @@
+"""Tree-level unit tests: run a mission with scripted skills and no robot.
+
+::
+
+    from reparto.framework.testing import run_tree
+
+    def test_pick_is_retried():
+        trace = run_tree("missions/deliver_parcel.yaml",
+                         mocks={"pick": ["FAILURE", "SUCCESS"]}, default="SUCCESS")
+        assert trace.result == "SUCCESS"
+        assert trace.outcomes("pick") == ["FAILURE", "SUCCESS"]
+
+A mock keeps the real skill's declared parameters and blackboard ports (so
+the mission is still validated against them) and replays a script: each
+entry is the status of one tick, shared by every node of that skill, the
+last entry repeating. An entry may also be a mapping
+``{"status": "SUCCESS", "write": {"route": [...]}}`` that writes blackboard
+keys. With the pytest plugin (installed with reparto) the same runner is the
+``mission_runner`` fixture.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import pytest
+from py_trees.common import Status
+
+from .mission import Mission, parse_mission
+from .registry import Registry, installed
+from .runner import Outcome, Runner
+from .skill import Port, Skill
+from .ticks import NodeInfo, TickRecord
+from .validate import check_mission, load_and_check
+from .errors import InputError
+
+Script = list
+
+
+class _ScriptCursor:
+    """One script shared by all nodes of a skill: the next tick's status."""
+
+    def __init__(self, script: Script):
+        if not script:
+            raise ValueError("a mock script needs at least one status")
+        self.script, self.index = list(script), 0
+
+    def next(self) -> dict:
+        entry = self.script[min(self.index, len(self.script) - 1)]
+        self.index += 1
+        if isinstance(entry, str):
+            entry = {"status": entry}
+        return entry
+
+
+def mock_skill(real: type[Skill], script: Script) -> type[Skill]:
+    """A skill class with ``real``'s interface whose ticks follow ``script``."""
+    cursor = _ScriptCursor(script)
+    writes = dict(real.writes)
+    for entry in script:
+        if isinstance(entry, dict):
+            writes.update({k: Port(doc="mock write") for k in entry.get("write", {}) if k not in writes})
+
+    class Mock(Skill):
+        name = real.name
+        params = real.params
+        reads = real.reads
+
+        def on_tick(self) -> Status:
+            entry = cursor.next()
+            for key, value in entry.get("write", {}).items():
+                self.bb_set(key, value)
+            self.feedback_message = entry.get("feedback", f"mock {entry['status'].lower()}")
+            if entry["status"] == "FAILURE" and "reason" in entry:
+                return self.fail(entry["reason"])
+            return Status[entry["status"]]
+
+    Mock.writes = writes
+    Mock.__name__ = Mock.__qualname__ = f"Mock_{real.__name__}"
+    return Mock
+
+
+@dataclass
+class Trace:
+    """What a tree-level run did, tick by tick."""
+
+    outcome: Outcome
+    ticks: list[TickRecord]
+    nodes: list[NodeInfo]
+    mission: Mission = field(repr=False, default=None)
+
+    @property
+    def result(self) -> str:
+        return self.outcome.status
+
+    def ids(self, name: str) -> set[int]:
+        """Node ids with this display name or skill/node type."""
+        found = {n.id for n in self.nodes if name in (n.name, n.kind)}
+        if not found:
+            raise KeyError(f"no node named {name!r}; nodes: {sorted({n.name for n in self.nodes})}")
+        return found
+
+    def statuses(self, name: str) -> list[str]:
+        """Status of the named node(s) at every tick they were visited."""
+        ids = self.ids(name)
+        return [nt.status for t in self.ticks for nt in t.nodes if nt.id in ids]
+
+    def outcomes(self, name: str) -> list[str]:
+        """Each finished run of the named node: SUCCESS or FAILURE."""
+        return [s for s in self.statuses(name) if s in ("SUCCESS", "FAILURE")]
+
+    def ticked(self, name: str) -> int:
+        return len(self.statuses(name))
+
+    def order(self, *names: str) -> list[str]:
+        """The names among ``names`` in the order they first finished."""
+        ids = {name: self.ids(name) for name in names}
+        seen: list[str] = []
+        for t in self.ticks:
+            for nt in t.nodes:
+                if nt.status in ("SUCCESS", "FAILURE"):
+                    for name, idset in ids.items():
+                        if nt.id in idset and name not in seen:
+                            seen.append(name)
+        return seen
+
+
+def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = None, *,
+             default: str | None = "SUCCESS", blackboard: dict[str, Any] | None = None,
+             registry: Registry | None = None, extra_skills: Iterable[type[Skill]] = (),
+             seed: int = 0, max_ticks: int = 10_000, tick_hz: float = 20.0) -> Trace:
+    """Run ``mission`` with no world; skills in ``mocks`` follow their
+    scripts, the other skills either all return ``default`` at once (a
+    status name) or, with ``default=None``, run for real (they then get no
+    world)."""
+    reg = (registry or installed()).copy()
+    for cls in extra_skills:
+        reg.register(cls)
+    if isinstance(mission, Mission):
+        m = mission.with_overrides(blackboard or {})
+        errors = check_mission(m, reg, check_scene=False)
+        if errors:
+            raise InputError(errors)
+    elif isinstance(mission, str) and "\n" in mission:
+        m = parse_mission(mission, "<test>").with_overrides(blackboard or {})
+        errors = check_mission(m, reg, check_scene=False)
+        if errors:
+            raise InputError(errors)
+    else:
+        m = load_and_check(mission, reg, blackboard, check_scene=False)
+    scripts = dict(mocks or {})
+    for name in scripts:
+        if name not in reg:
+            raise KeyError(f"cannot mock unknown skill {name!r}")
+    if default is not None:
+        for name in reg.names():
+            scripts.setdefault(name, [default])
+    mocked = {name: mock_skill(reg.get(name), script) for name, script in scripts.items()}
+    runner = Runner(m, reg, None, seed=seed, tick_hz=tick_hz, time_limit_s=max_ticks / tick_hz,
+                    keep_trace=True,
+                    skill_factory=lambda cls, node, params: mocked.get(cls.name, cls)(node, None, params))
+    outcome = runner.run()
+    return Trace(outcome, runner.trace, runner.tree.nodes if runner.tree else [], m)
+
+
+@pytest.fixture
+def mission_runner():
+    """The :func:`run_tree` function, as a pytest fixture."""
+    return run_tree

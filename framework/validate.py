@@ -1,0 +1,222 @@
+"""Semantic validation of a mission: every error before anything runs.
+
+After :mod:`~reparto.framework.mission` has checked the shape, this module
+checks the meaning, against the installed skills and the mission's scene:
+
+* node types and skill names (with "did you mean"),
+* options and skill parameters: unknown, missing, ill-typed, out of range,
+* ``${name}`` references: defined by the mission's blackboard, a ``--set``,
+  a ``set`` node, or a blackboard key some skill in the tree writes,
+* subtrees: unknown, recursive, wrong ``with`` arguments,
+* the scene: it exists and loads, and names the locations, tables and
+  marker ids the mission uses.
+
+:func:`check_mission` returns the list of diagnostics; :func:`load_and_check`
+raises one :class:`InputError` with all of them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import Diagnostic, InputError
+from .mission import Mission, MissionNode, expand, load_mission, suggest
+from .nodes import CONTROL_NODES
+from .registry import Registry, installed
+from .skill import REF_PATTERN, Param, find_references
+from .yamlsrc import Loc
+
+
+def scene_search_path(mission_path: str | None) -> list[Path]:
+    """Where ``scene: NAME`` is looked for, in order: next to the mission,
+    ``../scenes`` from it, ``./scenes``, then ``$REPARTO_SCENE_PATH``."""
+    dirs: list[Path] = []
+    if mission_path and not mission_path.startswith("<"):
+        here = Path(mission_path).resolve().parent
+        dirs += [here, here.parent / "scenes"]
+    dirs.append(Path.cwd() / "scenes")
+    dirs += [Path(p) for p in os.environ.get("REPARTO_SCENE_PATH", "").split(os.pathsep) if p]
+    dirs.append(Path(__file__).resolve().parents[1] / "scenes")
+    return dirs
+
+
+def find_scene(name: str, mission_path: str | None) -> Path | None:
+    """Resolve a mission's ``scene:`` value to a scene file, or None."""
+    if name.endswith((".yaml", ".yml")) or "/" in name:
+        base = Path(mission_path).resolve().parent if mission_path and not mission_path.startswith("<") else Path.cwd()
+        for candidate in (base / name, Path(name)):
+            if candidate.is_file():
+                return candidate
+        return None
+    for d in scene_search_path(mission_path):
+        candidate = d / f"{name}.yaml"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+@dataclass
+class _Context:
+    mission: Mission
+    registry: Registry
+    scene: Any = None
+    errors: list[Diagnostic] = field(default_factory=list)
+    runtime_keys: set[str] = field(default_factory=set)
+
+    def err(self, loc: Loc, message: str, hint: str | None = None) -> None:
+        d = Diagnostic(self.mission.path, loc.line, loc.col, message, hint)
+        if d not in self.errors:
+            self.errors.append(d)
+
+
+def load_scene_for(mission: Mission):
+    """Load the mission's scene; raise :class:`InputError` located at the
+    ``scene:`` line if it cannot be found (its own errors point into it)."""
+    from .scene import load_scene  # the scene format lives with the world
+
+    path = find_scene(mission.scene, mission.path)
+    if path is None:
+        loc = mission.scene_loc
+        raise InputError(Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'",
+                                    _scene_hint(mission)))
+    return load_scene(path)
+
+
+def _scene_hint(mission: Mission) -> str | None:
+    names = {p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml")}
+    return suggest(mission.scene, names) or (f"known scenes: {', '.join(sorted(names))}" if names else None)
+
+
+def check_mission(mission: Mission, registry: Registry | None = None, *, check_scene: bool = True) -> list[Diagnostic]:
+    """All semantic errors of ``mission`` (empty list when it is valid)."""
+    ctx = _Context(mission, registry or installed())
+    if check_scene and mission.scene:
+        try:
+            ctx.scene = load_scene_for(mission)
+        except InputError as exc:
+            ctx.errors.extend(exc.diagnostics)
+        except ImportError:
+            ctx.scene = None
+    root, errors = expand(mission)
+    ctx.errors.extend(errors)
+    if root is None:
+        return ctx.errors
+    for node in root.walk():
+        ctx.runtime_keys |= _keys_written(node, ctx.registry)
+    for node in root.walk():
+        _check_node(node, ctx)
+    _check_world(ctx)
+    return ctx.errors
+
+
+def _keys_written(node: MissionNode, registry: Registry) -> set[str]:
+    cls = registry.get(node.type)
+    if cls is not None:
+        return set(cls.writes)
+    if node.type == "set" and isinstance(node.fields.get("key"), str):
+        return {node.fields["key"]}
+    return set()
+
+
+def _check_node(node: MissionNode, ctx: _Context) -> None:
+    if node.type == "subtree":
+        return
+    spec = CONTROL_NODES.get(node.type)
+    if spec is not None:
+        params, what = spec.fields, f"'{node.type}'"
+    else:
+        cls = ctx.registry.get(node.type)
+        if cls is None:
+            options = list(CONTROL_NODES) + ctx.registry.names()
+            ctx.err(node.loc, f"unknown skill '{node.type}'", suggest(node.type, options) or "see 'reparto skills'")
+            return
+        params, what = {"name": Param(str, default=None)} | cls.params, f"skill '{node.type}'"
+    for key, value in node.fields.items():
+        loc = node.field_locs.get(key, node.loc)
+        if key not in params:
+            ctx.err(loc, f"{what} has no parameter '{key}'",
+                    suggest(str(key), params) or f"it takes: {', '.join(k for k in params if k != 'name') or 'none'}")
+            continue
+        _check_value(key, value, params[key], loc, what, ctx)
+    for key, param in params.items():
+        if param.required and key not in node.fields:
+            ctx.err(node.loc, f"{what} needs parameter '{key}'" + (f" ({param.doc})" if param.doc else ""))
+    if node.type == "check" and node.fields.get("op") in ("exists", "missing"):
+        return
+    if node.type == "check" and isinstance(node.fields.get("key"), str):
+        _check_ref(node.fields["key"], node.field_locs.get("key", node.loc), ctx)
+
+
+def _check_ref(name: str, loc: Loc, ctx: _Context) -> bool:
+    """Report ``name`` if nothing defines it; True when it is static."""
+    bb = ctx.mission.blackboard
+    if name in bb:
+        return True
+    if name not in ctx.runtime_keys:
+        known = set(bb) | ctx.runtime_keys
+        ctx.err(loc, f"undefined blackboard value '${{{name}}}'",
+                suggest(name, known) or "define it under 'blackboard:' or pass --set")
+    return False
+
+
+def _check_value(key: str, value: Any, param: Param, loc: Loc, what: str, ctx: _Context) -> None:
+    refs = find_references(value)
+    static = all([_check_ref(r, loc, ctx) for r in sorted(refs)])
+    if refs and not static:
+        return  # known only at run time; the skill re-checks when it starts
+    if isinstance(value, str) and refs:
+        m = REF_PATTERN.fullmatch(value)
+        value = ctx.mission.blackboard[m.group(1)] if m else REF_PATTERN.sub(
+            lambda mm: str(ctx.mission.blackboard[mm.group(1)]), value)
+    if value is None and param.default is None:
+        return
+    problem = param.check(value)
+    if problem:
+        via = f" (from ${{{next(iter(refs))}}})" if refs else ""
+        ctx.err(loc, f"{what} parameter '{key}': {problem}{via}")
+        return
+    if param.refers and ctx.scene is not None:
+        _check_scene_name(key, value, param.refers, loc, what, ctx)
+
+
+def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, ctx: _Context) -> None:
+    scene = ctx.scene
+    if refers == "location" and isinstance(value, str):
+        known = scene.locations
+    elif refers == "table" and isinstance(value, str):
+        known = scene.tables
+    elif refers == "marker" and isinstance(value, int):
+        known = scene.marker_ids
+    else:
+        return
+    if value not in known:
+        options = sorted(map(str, known))
+        ctx.err(loc, f"{what} parameter '{key}': scene '{scene.name}' has no {refers} {value!r}",
+                suggest(str(value), options) or f"it has: {', '.join(options)}")
+
+
+def _check_world(ctx: _Context) -> None:
+    start = ctx.mission.world.get("start")
+    if isinstance(start, str) and start != "random" and ctx.scene is not None and start not in ctx.scene.locations:
+        ctx.err(ctx.mission.world_loc, f"world start '{start}' is not a location of scene '{ctx.scene.name}'",
+                suggest(start, ctx.scene.locations) or "use a location name, 'random' or {x, y, yaw}")
+
+
+def load_and_check(path: str | Path, registry: Registry | None = None, overrides: dict | None = None,
+                   *, check_scene: bool = True) -> Mission:
+    """Load a mission, apply ``--set`` overrides, validate; raise
+    :class:`InputError` with every problem, or return the mission."""
+    mission = load_mission(path)
+    if overrides:
+        unknown = [k for k in overrides if k not in mission.blackboard]
+        if unknown:
+            raise InputError([Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",
+                                         suggest(k, mission.blackboard)) for k in unknown])
+        mission = mission.with_overrides(overrides)
+    errors = check_mission(mission, registry, check_scene=check_scene)
+    if errors:
+        raise InputError(errors)
+    return mission

@@ -1,0 +1,4 @@
+# expect: 3:1 duplicate key 'mission'
+mission: a
+mission: b
+tree: {succeed: {}}

@@ -1,0 +1,3 @@
+# expect: 2:1 missing 'tree'
+mission: nothing_to_do
+description: no tree

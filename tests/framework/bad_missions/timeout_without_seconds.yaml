@@ -1,0 +1,3 @@
+# expect: 3:8 'timeout' needs parameter 'seconds'
+mission: m
+tree: {timeout: {child: {wave: {}}}}
