@@ -1,0 +1,339 @@
+"""A* route planning on an occupancy grid.
+
+The thesis binarized the scene, dilated it so routes keep clear of walls,
+built one networkx node per free pixel and ran A* on that graph. Here the
+same search runs directly on the grid array, compiled with numba:
+
+* **Inflation**: a cell is blocked when its centre is within the robot's
+  radius plus a margin of an obstacle cell's centre (one
+  ``cv2.distanceTransform``: the morphological dilation by a disc, exact).
+* **Search**: A* over 8-connected cells (step 1 or sqrt(2) cells, no
+  cutting of blocked corners) with the Euclidean heuristic, which is
+  admissible and consistent, so the cost is the grid optimum.
+* **Shortcutting**: the cell path is reduced to waypoints joined by straight
+  segments whose supercover stays in unblocked cells, so the clearance of
+  the inflation is kept.
+
+:func:`networkx_pixel_graph_plan` is the thesis' method, kept as the
+benchmark baseline.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import cv2
+import networkx as nx
+import numba
+import numpy as np
+
+from reparto.framework.world import OccupancyMap, Pose2D
+
+SQRT2 = math.sqrt(2.0)
+
+
+def inflate(occupied: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Cells whose centre is within ``radius_cells`` (cell units) of an
+    occupied cell's centre; occupied cells themselves included."""
+    free = (~occupied).astype(np.uint8)
+    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return dist <= radius_cells
+
+
+# --------------------------------------------------------------------------
+# A*
+
+
+_D_ROW = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
+_D_COL = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _astar(blocked, sr, sc, gr, gc):
+    rows, cols = blocked.shape
+    n = rows * cols
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    start = sr * cols + sc
+    goal = gr * cols + gc
+    g[start] = 0.0
+    heap = [(math.hypot(gr - sr, gc - sc), 0.0, start)]
+    sq2 = math.sqrt(2.0)
+    while len(heap) > 0:
+        f, gcur, cur = heapq.heappop(heap)
+        if closed[cur]:
+            continue
+        closed[cur] = True
+        if cur == goal:
+            break
+        r = cur // cols
+        c = cur - r * cols
+        for k in range(8):
+            nr = r + _D_ROW[k]
+            nc = c + _D_COL[k]
+            if nr < 0 or nr >= rows or nc < 0 or nc >= cols or blocked[nr, nc]:
+                continue
+            if k >= 4:
+                if blocked[r, nc] or blocked[nr, c]:
+                    continue
+                step = sq2
+            else:
+                step = 1.0
+            nxt = nr * cols + nc
+            if closed[nxt]:
+                continue
+            ng = gcur + step
+            if ng < g[nxt]:
+                g[nxt] = ng
+                parent[nxt] = cur
+                heapq.heappush(heap, (ng + math.hypot(gr - nr, gc - nc), ng, nxt))
+    if not closed[goal]:
+        return np.empty((0, 2), dtype=np.int64), np.inf
+    length = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        length += 1
+    path = np.empty((length, 2), dtype=np.int64)
+    cur = goal
+    for i in range(length - 1, -1, -1):
+        path[i, 0] = cur // cols
+        path[i, 1] = cur - (cur // cols) * cols
+        cur = parent[cur]
+    return path, g[goal]
+
+
+def astar(blocked: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int]) -> tuple[np.ndarray, float]:
+    """Optimal 8-connected cell path ``K x 2`` (row, col) from start to goal
+    and its cost in cells; ``(empty, inf)`` when there is none. Diagonal
+    steps may not cut a blocked corner."""
+    blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
+    (sr, sc), (gr, gc) = start_rc, goal_rc
+    if blocked[sr, sc] or blocked[gr, gc]:
+        return np.empty((0, 2), dtype=np.int64), math.inf
+    return _astar(blocked, int(sr), int(sc), int(gr), int(gc))
+
+
+def path_cost_cells(path: np.ndarray) -> float:
+    """Length of a polyline of cells, in cells."""
+    if len(path) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(path.astype(float), axis=0).T).sum())
+
+
+# --------------------------------------------------------------------------
+# line of sight and shortcutting
+
+
+@numba.njit(cache=True)
+def _segment_clear(blocked, r0, c0, r1, c1):
+    # supercover traversal (Amanatides-Woo) between cell centres
+    rows, cols = blocked.shape
+    r, c = r0, c0
+    dr = r1 - r0
+    dc = c1 - c0
+    sr = 1 if dr > 0 else -1
+    sc = 1 if dc > 0 else -1
+    adr = abs(dr)
+    adc = abs(dc)
+    t_max_r = 0.5 / adr if adr > 0 else np.inf
+    t_max_c = 0.5 / adc if adc > 0 else np.inf
+    t_d_r = 1.0 / adr if adr > 0 else np.inf
+    t_d_c = 1.0 / adc if adc > 0 else np.inf
+    if blocked[r, c]:
+        return False
+    while r != r1 or c != c1:
+        if abs(t_max_r - t_max_c) < 1e-12:
+            # passing exactly through a corner: both side cells must be free
+            if blocked[r + sr, c] or blocked[r, c + sc]:
+                return False
+            r += sr
+            c += sc
+            t_max_r += t_d_r
+            t_max_c += t_d_c
+        elif t_max_r < t_max_c:
+            r += sr
+            t_max_r += t_d_r
+        else:
+            c += sc
+            t_max_c += t_d_c
+        if r < 0 or r >= rows or c < 0 or c >= cols or blocked[r, c]:
+            return False
+    return True
+
+
+def line_of_sight(blocked: np.ndarray, a_rc, b_rc) -> bool:
+    """Whether every cell the straight segment between two cell centres
+    touches is unblocked."""
+    return bool(_segment_clear(np.ascontiguousarray(blocked, dtype=np.bool_), int(a_rc[0]), int(a_rc[1]),
+                               int(b_rc[0]), int(b_rc[1])))
+
+
+def shortcut(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Greedy line-of-sight reduction: from each kept cell, jump to the
+    farthest later cell of the path it can see. Keeps first and last."""
+    if len(path) <= 2:
+        return path.copy()
+    b = np.ascontiguousarray(blocked, dtype=np.bool_)
+    keep = [0]
+    i = 0
+    n = len(path)
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1 and not _segment_clear(b, path[i, 0], path[i, 1], path[j, 0], path[j, 1]):
+            j -= 1
+        keep.append(j)
+        i = j
+    return path[keep]
+
+
+# --------------------------------------------------------------------------
+# the thesis' baseline
+
+
+def networkx_pixel_graph(blocked: np.ndarray) -> nx.Graph:
+    """One node per free cell, 8-connected edges (same corner rule)."""
+    g = nx.Graph()
+    rows, cols = blocked.shape
+    free = ~blocked
+    for r, c in zip(*np.nonzero(free)):
+        r, c = int(r), int(c)
+        for dr, dc, w in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, SQRT2), (1, -1, SQRT2)):
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc]:
+                if dr and dc and (blocked[r, nc] or blocked[nr, c]):
+                    continue
+                g.add_edge((r, c), (nr, nc), weight=w)
+    return g
+
+
+def networkx_pixel_graph_plan(graph: nx.Graph, start_rc, goal_rc) -> tuple[list, float]:
+    """networkx A* with the Euclidean heuristic on the pixel graph."""
+    h = lambda a, b: math.hypot(a[0] - b[0], a[1] - b[1])  # noqa: E731
+    path = nx.astar_path(graph, tuple(start_rc), tuple(goal_rc), heuristic=h, weight="weight")
+    cost = sum(graph[a][b]["weight"] for a, b in zip(path, path[1:]))
+    return path, cost
+
+
+# --------------------------------------------------------------------------
+# planning in metres
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned route. ``reason`` is None on success, else ``no_path`` or
+    ``start_in_obstacle`` / ``goal_in_obstacle``."""
+
+    route: list[Pose2D]
+    cost_m: float
+    grid_cost_m: float
+    reason: str | None = None
+    detail: str = ""
+
+
+class GridPlanner:
+    """Plans collision-free routes for a round robot on an occupancy map.
+
+    ``radius_m`` is the robot's footprint radius plus the safety margin:
+    route cells keep at least that from every obstacle cell. Start and goal
+    may lie inside the inflation band (a robot parked close to a table) as
+    long as they keep ``contact_radius_m`` from obstacles: they are joined
+    in a straight line to the nearest cell with full clearance.
+    """
+
+    def __init__(self, occ: OccupancyMap, radius_m: float, contact_radius_m: float | None = None,
+                 snap_max_m: float = 0.6):
+        self.map = occ
+        self.radius_m = float(radius_m)
+        self.contact_radius_m = float(contact_radius_m if contact_radius_m is not None else 0.5 * radius_m)
+        self.snap_max_m = snap_max_m
+        self.occupied = occ.occupied.copy()
+        if occ.unknown is not None:
+            self.occupied |= occ.unknown
+        self._inflate()
+
+    def _inflate(self) -> None:
+        res = self.map.resolution_m
+        self.blocked = inflate(self.occupied, self.radius_m / res)
+        self.contact_blocked = inflate(self.occupied, self.contact_radius_m / res)
+
+    def add_obstacles(self, points_xy: np.ndarray) -> int:
+        """Mark world points (metres, ``K x 2``) as occupied, re-inflate;
+        returns how many cells were new."""
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if len(pts) == 0:
+            return 0
+        r, c = self.map.world_to_cell(pts[:, 0], pts[:, 1])
+        ok = (r >= 0) & (r < self.occupied.shape[0]) & (c >= 0) & (c < self.occupied.shape[1])
+        r, c = r[ok], c[ok]
+        new = int((~self.occupied[r, c]).sum())
+        self.occupied[r, c] = True
+        if new:
+            self._inflate()
+        return new
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
+        r, c = self.map.world_to_cell(x, y)
+        r, c = int(r), int(c)
+        if 0 <= r < self.occupied.shape[0] and 0 <= c < self.occupied.shape[1]:
+            return r, c
+        return None
+
+    def _snap(self, rc: tuple[int, int]) -> tuple[int, int] | None:
+        """Nearest fully-cleared cell visible from ``rc`` on the contact grid."""
+        if not self.blocked[rc]:
+            return rc
+        k = int(math.ceil(self.snap_max_m / self.map.resolution_m))
+        r0, c0 = rc
+        rows, cols = self.blocked.shape
+        rr, cc = np.mgrid[max(0, r0 - k):min(rows, r0 + k + 1), max(0, c0 - k):min(cols, c0 + k + 1)]
+        ok = ~self.blocked[rr, cc]
+        if not ok.any():
+            return None
+        d = np.hypot(rr - r0, cc - c0)
+        d[~ok] = np.inf
+        for i in np.argsort(d, axis=None)[: min(200, int(ok.sum()))]:
+            if not np.isfinite(d.flat[i]) or d.flat[i] > k:
+                break
+            cand = (int(rr.flat[i]), int(cc.flat[i]))
+            if line_of_sight(self.contact_blocked, rc, cand):
+                return cand
+        return None
+
+    def plan(self, start: Pose2D, goal: Pose2D) -> PlanResult:
+        """Route from ``start`` to ``goal``: world poses, the first the start,
+        the last the goal with its yaw, intermediate ones heading along the
+        segment that arrives at them."""
+        res = self.map.resolution_m
+        s_rc, g_rc = self.cell_of(start.x, start.y), self.cell_of(goal.x, goal.y)
+        if s_rc is None or self.contact_blocked[s_rc]:
+            return PlanResult([], math.inf, math.inf, "start_in_obstacle", f"start ({start.x:.2f}, {start.y:.2f}) is off the map or touches an obstacle")
+        if g_rc is None or self.contact_blocked[g_rc]:
+            return PlanResult([], math.inf, math.inf, "no_path", f"goal ({goal.x:.2f}, {goal.y:.2f}) is off the map or in an obstacle")
+        s_snap, g_snap = self._snap(s_rc), self._snap(g_rc)
+        if s_snap is None:
+            return PlanResult([], math.inf, math.inf, "start_in_obstacle", "no cell with full clearance near the start")
+        if g_snap is None:
+            return PlanResult([], math.inf, math.inf, "no_path", "no cell with full clearance near the goal")
+        cells, cost = astar(self.blocked, s_snap, g_snap)
+        if len(cells) == 0:
+            return PlanResult([], math.inf, math.inf, "no_path", "start and goal are not connected on the inflated map")
+        short = shortcut(self.blocked, cells)
+        xs, ys = self.map.cell_to_world(short[:, 0], short[:, 1])
+        pts = [(start.x, start.y)] + list(zip(map(float, xs), map(float, ys))) + [(goal.x, goal.y)]
+        # drop points closer than half a cell to their predecessor
+        dedup = [pts[0]]
+        for p in pts[1:]:
+            if math.hypot(p[0] - dedup[-1][0], p[1] - dedup[-1][1]) > 0.5 * res:
+                dedup.append(p)
+        if len(dedup) == 1:
+            dedup.append((goal.x, goal.y))
+        route = [Pose2D(start.x, start.y, start.yaw)]
+        for a, b in zip(dedup, dedup[1:-1]):
+            route.append(Pose2D(b[0], b[1], math.atan2(b[1] - a[1], b[0] - a[0])))
+        route.append(Pose2D(goal.x, goal.y, goal.yaw))
+        length = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(route, route[1:]))
+        return PlanResult(route, length, cost * res)

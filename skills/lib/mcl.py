@@ -1,0 +1,498 @@
+"""Monte Carlo localization: a particle filter over planar poses.
+
+The filter of the thesis (initialize, predict from odometry, weigh against
+the laser, resample, converge by spread), done the way probabilistic
+robotics does it:
+
+* **Sensor model**: a likelihood field (Thrun et al., ch. 6.4). Each beam
+  endpoint is projected from the particle into the map and scored by the
+  distance to the nearest obstacle, read from one ``cv2.distanceTransform``
+  of the map -- no per-particle ray casting. The per-cell log-likelihood is
+  tabulated once per ``sigma`` so one beam costs one table lookup; the loop
+  over particles x beams is compiled with numba (measured ~4x faster than
+  the vectorized numpy version at 10000 x 60, see bench/navigation.py).
+* **Motion model**: the odometry increment expressed in the previous odom
+  base frame ``(dx, dy, dyaw)`` (a mecanum base moves sideways, so the
+  rot-trans-rot decomposition of a differential drive does not fit), with
+  Gaussian noise growing with translation and rotation.
+* **Resampling**: low-variance (systematic), when the effective sample size
+  falls below a fraction of the particle count.
+* **Recovery**: augmented MCL (short- and long-term averages of the
+  per-beam likelihood); when the short one drops below the long one the
+  filter injects particles, seeded where the current scan fits best.
+* **Adaptive likelihood**: ``sigma`` and the tempering of the sum over beams
+  are smooth while the cloud is spread and peaked once it has converged.
+
+Poses are world-frame ``(x_m, y_m, yaw_rad)`` rows of an ``N x 3`` array.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numba
+import numpy as np
+
+from reparto.framework.world import OccupancyMap, Pose2D
+
+
+# --------------------------------------------------------------------------
+# small pure helpers
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Wrap angles (radians) to [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def relative_motion(prev: Pose2D, cur: Pose2D) -> np.ndarray:
+    """Odometry increment ``prev^-1 (+) cur`` as ``(dx_m, dy_m, dyaw_rad)``
+    in the previous base frame."""
+    d = prev.inverse().compose(cur)
+    return np.array([d.x, d.y, d.yaw])
+
+
+def circular_std(yaw: np.ndarray, w: np.ndarray) -> float:
+    """Weighted circular standard deviation of angles, radians."""
+    c = float(np.sum(w * np.cos(yaw)))
+    s = float(np.sum(w * np.sin(yaw)))
+    r = min(1.0, math.hypot(c, s))
+    return math.sqrt(-2.0 * math.log(max(r, 1e-12)))
+
+
+def pose_mean_cov(particles: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted mean pose (circular mean of yaw) and 3x3 covariance."""
+    w = w / w.sum()
+    mx = float(w @ particles[:, 0])
+    my = float(w @ particles[:, 1])
+    myaw = math.atan2(float(w @ np.sin(particles[:, 2])), float(w @ np.cos(particles[:, 2])))
+    d = np.column_stack([particles[:, 0] - mx, particles[:, 1] - my, wrap(particles[:, 2] - myaw)])
+    cov = (d * w[:, None]).T @ d
+    return np.array([mx, my, myaw]), cov
+
+
+def low_variance_resample(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``n`` draws by systematic (low-variance) resampling of the
+    normalized weights ``w`` (Thrun et al., Table 4.4)."""
+    c = np.cumsum(w)
+    c[-1] = 1.0
+    u = (rng.random() + np.arange(n)) / n
+    return np.searchsorted(c, u, side="left")
+
+
+def scan_endpoints_base(ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D,
+                        range_min_m: float, range_max_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Finite beam endpoints in the base frame, metres (no-return beams dropped)."""
+    ok = np.isfinite(ranges_m) & (ranges_m >= range_min_m) & (ranges_m < range_max_m)
+    r = ranges_m[ok]
+    a = angles_rad[ok] + T_base_laser.yaw
+    return T_base_laser.x + r * np.cos(a), T_base_laser.y + r * np.sin(a)
+
+
+def select_beams(n_total: int, n_used: int) -> np.ndarray:
+    """Evenly spaced beam indices, ``n_used`` of ``n_total``."""
+    if n_used >= n_total:
+        return np.arange(n_total)
+    return np.linspace(0, n_total - 1, n_used).round().astype(int)
+
+
+# --------------------------------------------------------------------------
+# the likelihood field
+
+
+@numba.njit(cache=True, fastmath=True)
+def _loglik_numba(particles, bx, by, table, ox, oy, inv_res, outside):
+    n = particles.shape[0]
+    m = bx.shape[0]
+    rows, cols = table.shape
+    out = np.empty(n)
+    for i in range(n):
+        x = particles[i, 0]
+        y = particles[i, 1]
+        c = math.cos(particles[i, 2])
+        s = math.sin(particles[i, 2])
+        acc = 0.0
+        for j in range(m):
+            col = int(math.floor((x + c * bx[j] - s * by[j] - ox) * inv_res))
+            row = int(math.floor((y + s * bx[j] + c * by[j] - oy) * inv_res))
+            if 0 <= row < rows and 0 <= col < cols:
+                acc += table[row, col]
+            else:
+                acc += outside
+        out[i] = acc
+    return out
+
+
+@dataclass
+class LikelihoodField:
+    """Distance to the nearest obstacle for every cell, and the per-beam
+    log-likelihood table derived from it for a given ``sigma_m``.
+
+    ``p(z) = z_hit * N(d; 0, sigma) + z_rand`` (unnormalized Gaussian, so a
+    perfect hit scores ``z_hit + z_rand``); endpoints outside the map score
+    ``z_rand``. The field is tabulated ``oversample`` times finer than the
+    map so the likelihood is not flat over a whole map cell (a 5 cm map
+    otherwise limits tracking to about a cell).
+    """
+
+    map: OccupancyMap
+    z_hit: float = 0.9
+    z_rand: float = 0.1
+    oversample: int = 4
+    dist_m: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        k = max(1, int(self.oversample))
+        occ = self.map.occupied
+        if k > 1:
+            occ = np.kron(occ, np.ones((k, k), dtype=bool))
+        free = (~occ).astype(np.uint8)
+        dt = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
+        # distance from a free cell's centre to the nearest obstacle cell's
+        # edge (where a real beam ends), not to that cell's centre
+        self.table_res_m = self.map.resolution_m / k
+        self.dist_m = np.maximum(dt - 0.5, 0.0) * self.table_res_m
+        self._tables: dict[float, tuple[np.ndarray, float]] = {}
+
+    def table(self, sigma_m: float) -> tuple[np.ndarray, float]:
+        """``(log p per cell, log p outside the map)`` for ``sigma_m``."""
+        key = round(float(sigma_m), 4)
+        if key not in self._tables:
+            d = self.dist_m
+            t = np.log(self.z_hit * np.exp(-0.5 * (d / key) ** 2) + self.z_rand).astype(np.float32)
+            self._tables[key] = (t, float(math.log(self.z_rand)))
+            if len(self._tables) > 32:
+                self._tables.pop(next(iter(self._tables)))
+        return self._tables[key]
+
+    def loglik(self, particles: np.ndarray, bx: np.ndarray, by: np.ndarray, sigma_m: float) -> np.ndarray:
+        """Sum over beams of log p(endpoint) for each particle (numba)."""
+        t, outside = self.table(sigma_m)
+        o = self.map.origin
+        return _loglik_numba(np.ascontiguousarray(particles, dtype=np.float64), np.ascontiguousarray(bx, dtype=np.float64),
+                             np.ascontiguousarray(by, dtype=np.float64), t, o.x, o.y, 1.0 / self.table_res_m, outside)
+
+    def loglik_numpy(self, particles: np.ndarray, bx: np.ndarray, by: np.ndarray, sigma_m: float) -> np.ndarray:
+        """The same sum, vectorized with numpy (the benchmark's reference)."""
+        t, outside = self.table(sigma_m)
+        o = self.map.origin
+        c = np.cos(particles[:, 2])[:, None]
+        s = np.sin(particles[:, 2])[:, None]
+        wx = particles[:, 0:1] + c * bx[None, :] - s * by[None, :]
+        wy = particles[:, 1:2] + s * bx[None, :] + c * by[None, :]
+        col = np.floor((wx - o.x) / self.table_res_m).astype(np.int64)
+        row = np.floor((wy - o.y) / self.table_res_m).astype(np.int64)
+        rows, cols = t.shape
+        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        vals = np.full(wx.shape, outside)
+        vals[inside] = t[row[inside], col[inside]]
+        return vals.sum(axis=1)
+
+
+def free_cells_world(m: OccupancyMap, clearance_m: float = 0.0) -> np.ndarray:
+    """World (x, y) centres of cells farther than ``clearance_m`` from any
+    obstacle (and known), as an ``K x 2`` array."""
+    free = (~m.occupied).astype(np.uint8)
+    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * m.resolution_m
+    ok = dist > clearance_m
+    if m.unknown is not None:
+        ok &= ~m.unknown
+    rows, cols = np.nonzero(ok)
+    x, y = m.cell_to_world(rows, cols)
+    return np.column_stack([x, y])
+
+
+# --------------------------------------------------------------------------
+# the filter
+
+
+@dataclass
+class MCLConfig:
+    """Filter parameters (SI units)."""
+
+    particles: int = 2000
+    """Particle count while tracking (global initialization may use more)."""
+    alpha_trans: float = 0.05
+    """Translation noise std per metre travelled."""
+    alpha_rot: float = 0.05
+    """Rotation noise std per radian turned."""
+    alpha_trans_rot: float = 0.01
+    """Translation noise std (m) per radian turned."""
+    alpha_rot_trans: float = 0.02
+    """Rotation noise std (rad) per metre travelled."""
+    min_trans_std_m: float = 0.003
+    min_rot_std_rad: float = 0.003
+    sigma_track_m: float = 0.05
+    """Likelihood-field std once converged (peaked)."""
+    sigma_spread_m: float = 0.25
+    """Likelihood-field std while the cloud is spread (smooth)."""
+    temper_track: float = 4.0
+    """Divide the sum of per-beam log-likelihoods by this once converged
+    (beams are not independent)."""
+    temper_spread: float = 30.0
+    """... and by this while the cloud is spread (smooth weights, so one
+    scan does not collapse the cloud onto a wrong mode)."""
+    roughen: float = 0.2
+    """After resampling, jitter particles by this fraction of the current
+    likelihood sigma (metres; the same number in radians for yaw), so
+    duplicates spread out and the cloud can climb to the true peak."""
+    particles_spread: int = 0
+    """Particle count kept while the cloud is wider than ``spread_m``
+    (0: the same as ``particles``)."""
+    spread_m: float = 0.5
+    resample_neff: float = 0.5
+    """Resample when N_eff < this fraction of N."""
+    alpha_slow: float = 0.01
+    alpha_fast: float = 0.2
+    max_inject: float = 0.2
+    """At most this fraction of particles injected per update."""
+    seed_oversample: int = 8
+    """Injected particles: best of this many uniform candidates each."""
+    conv_xy_m: float = 0.05
+    conv_yaw_rad: float = 0.05
+    conv_updates: int = 6
+    """Converged: spread under the thresholds for this many corrections."""
+    clearance_m: float = 0.15
+    """Uniform samples keep this far from obstacles (the robot's body)."""
+
+
+class ParticleFilter:
+    """MCL over an :class:`OccupancyMap` with a likelihood-field sensor model.
+
+    ``predict(delta)`` applies an odometry increment, ``correct(bx, by)``
+    weighs the particles by beam endpoints given in the base frame and
+    resamples, ``estimate()`` returns the weighted mean and covariance.
+    """
+
+    def __init__(self, occ: OccupancyMap, config: MCLConfig | None = None, seed: int = 0,
+                 field: LikelihoodField | None = None):
+        self.map = occ
+        self.cfg = config or MCLConfig()
+        self.rng = np.random.default_rng(seed)
+        self.field = field or LikelihoodField(occ)
+        self.free_xy = free_cells_world(occ, self.cfg.clearance_m)
+        if len(self.free_xy) == 0:
+            self.free_xy = free_cells_world(occ, 0.0)
+        self.particles = np.zeros((0, 3))
+        self.weights = np.zeros(0)
+        self.w_slow = 0.0
+        self.w_fast = 0.0
+        self.updates = 0
+        self.tight_updates = 0
+
+    # --- initialization
+    def uniform_poses(self, n: int) -> np.ndarray:
+        """``n`` poses uniform over free space, yaw uniform."""
+        idx = self.rng.integers(0, len(self.free_xy), n)
+        jitter = (self.rng.random((n, 2)) - 0.5) * self.map.resolution_m
+        yaw = self.rng.uniform(-np.pi, np.pi, n)
+        return np.column_stack([self.free_xy[idx] + jitter, yaw])
+
+    def init_global(self, n: int | None = None) -> None:
+        """Particles uniform over the free map."""
+        n = n or self.cfg.particles
+        self.particles = self.uniform_poses(n)
+        self.weights = np.full(n, 1.0 / n)
+        self.w_slow = self.w_fast = 0.0
+        self.tight_updates = 0
+
+    def init_local(self, pose: Pose2D, std_xy_m: float = 0.3, std_yaw_rad: float = 0.3, n: int | None = None) -> None:
+        """Particles Gaussian around ``pose``."""
+        n = n or self.cfg.particles
+        p = np.empty((n, 3))
+        p[:, 0] = pose.x + self.rng.normal(0, std_xy_m, n)
+        p[:, 1] = pose.y + self.rng.normal(0, std_xy_m, n)
+        p[:, 2] = wrap(pose.yaw + self.rng.normal(0, std_yaw_rad, n))
+        self.particles = p
+        self.weights = np.full(n, 1.0 / n)
+        self.w_slow = self.w_fast = 0.0
+        self.tight_updates = 0
+
+    # --- prediction
+    def predict(self, delta: np.ndarray) -> None:
+        """Apply the odometry increment ``(dx, dy, dyaw)`` (previous base
+        frame) to every particle, with noise."""
+        dx, dy, dth = (float(v) for v in delta)
+        n = len(self.particles)
+        trans = math.hypot(dx, dy)
+        cfg = self.cfg
+        st = cfg.alpha_trans * trans + cfg.alpha_trans_rot * abs(dth) + cfg.min_trans_std_m
+        sr = cfg.alpha_rot * abs(dth) + cfg.alpha_rot_trans * trans + cfg.min_rot_std_rad
+        if trans < 1e-6 and abs(dth) < 1e-6:
+            st, sr = cfg.min_trans_std_m * 0.2, cfg.min_rot_std_rad * 0.2
+        noise = self.rng.standard_normal((n, 3))
+        ddx = dx + st * noise[:, 0]
+        ddy = dy + st * noise[:, 1]
+        ddt = dth + sr * noise[:, 2]
+        p = self.particles
+        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+        p[:, 0] += c * ddx - s * ddy
+        p[:, 1] += s * ddx + c * ddy
+        p[:, 2] = wrap(p[:, 2] + ddt)
+
+    # --- correction
+    def spread(self) -> tuple[float, float]:
+        """(std of position in metres, circular std of yaw in radians)."""
+        w = self.weights
+        sx = math.sqrt(max(0.0, float(w @ (self.particles[:, 0] - w @ self.particles[:, 0]) ** 2)))
+        sy = math.sqrt(max(0.0, float(w @ (self.particles[:, 1] - w @ self.particles[:, 1]) ** 2)))
+        return math.hypot(sx, sy), circular_std(self.particles[:, 2], w)
+
+    def sigma_now(self) -> tuple[float, float]:
+        """Adaptive likelihood: ``(sigma_m, temper)``, smooth while the cloud
+        is spread, peaked once it has converged (interpolated by spread)."""
+        cfg = self.cfg
+        sxy, _ = self.spread()
+        sigma = float(np.clip(0.5 * sxy, cfg.sigma_track_m, cfg.sigma_spread_m))
+        f = (sigma - cfg.sigma_track_m) / max(1e-9, cfg.sigma_spread_m - cfg.sigma_track_m)
+        return sigma, cfg.temper_track + f * (cfg.temper_spread - cfg.temper_track)
+
+    def correct(self, bx: np.ndarray, by: np.ndarray, force_resample: bool = False) -> None:
+        """Weigh by the scan endpoints (base frame, metres), update the
+        recovery averages, resample when degenerate, inject when lost."""
+        if len(bx) == 0:
+            return
+        cfg = self.cfg
+        sigma, temper = self.sigma_now()
+        ll = self.field.loglik(self.particles, bx, by, sigma)
+        # per-beam mean likelihood of each particle: the scale-free quantity
+        # augmented MCL compares over time
+        per_beam = np.exp(ll / len(bx))
+        w_avg = float(self.weights @ per_beam)
+        if self.updates == 0 or self.w_slow == 0.0:
+            self.w_slow = self.w_fast = w_avg
+        else:
+            self.w_slow += cfg.alpha_slow * (w_avg - self.w_slow)
+            self.w_fast += cfg.alpha_fast * (w_avg - self.w_fast)
+        self.updates += 1
+        logw = np.log(self.weights + 1e-300) + ll / temper
+        logw -= logw.max()
+        w = np.exp(logw)
+        self.weights = w / w.sum()
+        neff = 1.0 / float(self.weights @ self.weights)
+        if force_resample or neff < cfg.resample_neff * len(self.weights):
+            sxy, _ = self.spread()
+            n = cfg.particles
+            if cfg.particles_spread and sxy > cfg.spread_m:
+                n = max(n, cfg.particles_spread)
+            self.resample(bx, by, sigma, n)
+        sxy, syaw = self.spread()
+        tight = sxy < cfg.conv_xy_m and syaw < cfg.conv_yaw_rad
+        self.tight_updates = self.tight_updates + 1 if tight else 0
+
+    def inject_fraction(self) -> float:
+        """Fraction of particles to replace (augmented MCL)."""
+        if self.w_slow <= 0.0:
+            return 0.0
+        return float(np.clip(1.0 - self.w_fast / self.w_slow, 0.0, self.cfg.max_inject))
+
+    def resample(self, bx: np.ndarray | None = None, by: np.ndarray | None = None, sigma: float | None = None,
+                 n: int | None = None) -> None:
+        """Low-variance resampling to ``n`` particles (default: the config's
+        count), replacing a fraction with scan-seeded random poses."""
+        n = n or self.cfg.particles
+        n_inj = int(round(self.inject_fraction() * n)) if bx is not None else 0
+        idx = low_variance_resample(self.weights, n - n_inj, self.rng)
+        kept = self.particles[idx]
+        if n_inj > 0:
+            kept = np.vstack([kept, self.seeded_poses(n_inj, bx, by, sigma or self.cfg.sigma_spread_m)])
+        if self.cfg.roughen > 0.0:
+            r = self.cfg.roughen * (sigma or self.cfg.sigma_track_m)
+            kept[:, :2] += self.rng.normal(0.0, r, (n, 2))
+            kept[:, 2] = wrap(kept[:, 2] + self.rng.normal(0.0, r, n))
+        self.particles = kept
+        self.weights = np.full(n, 1.0 / n)
+
+    def seeded_poses(self, n: int, bx: np.ndarray, by: np.ndarray, sigma: float) -> np.ndarray:
+        """``n`` uniform poses, each the best-fitting of ``seed_oversample``
+        candidates against the current scan."""
+        k = max(1, self.cfg.seed_oversample)
+        cand = self.uniform_poses(n * k)
+        ll = self.field.loglik(cand, bx, by, sigma).reshape(n, k)
+        best = np.argmax(ll, axis=1)
+        return cand.reshape(n, k, 3)[np.arange(n), best]
+
+    # --- output
+    def estimate(self) -> tuple[Pose2D, np.ndarray]:
+        mean, cov = pose_mean_cov(self.particles, self.weights)
+        return Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov
+
+    def converged(self) -> bool:
+        """The spread stayed under the thresholds for ``conv_updates``
+        corrections in a row."""
+        return self.tight_updates >= self.cfg.conv_updates
+
+
+# --------------------------------------------------------------------------
+# ray casting (simulated scans for tests and benchmarks; the naive baseline)
+
+
+@numba.njit(cache=True, fastmath=True)
+def _raycast_numba(occ, ox, oy, res, x, y, yaw, angles, max_range):
+    rows, cols = occ.shape
+    out = np.empty(angles.shape[0])
+    step = res * 0.25
+    n_steps = int(max_range / step) + 1
+    for j in range(angles.shape[0]):
+        c = math.cos(yaw + angles[j])
+        s = math.sin(yaw + angles[j])
+        r_hit = np.inf
+        for k in range(1, n_steps + 1):
+            r = k * step
+            col = int(math.floor((x + c * r - ox) / res))
+            row = int(math.floor((y + s * r - oy) / res))
+            if row < 0 or row >= rows or col < 0 or col >= cols or occ[row, col]:
+                r_hit = r
+                break
+        out[j] = r_hit if r_hit <= max_range else np.inf
+    return out
+
+
+def simulate_scan(m: OccupancyMap, pose: Pose2D, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
+    """Ranges (metres, ``inf`` for no return) a perfect laser at ``pose``
+    would measure on the occupancy grid: ray marching at a quarter cell."""
+    return _raycast_numba(m.occupied, m.origin.x, m.origin.y, m.resolution_m, pose.x, pose.y, pose.yaw,
+                          np.asarray(angles_rad, dtype=np.float64), max_range_m)
+
+
+def naive_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray, angles_rad: np.ndarray,
+                 max_range_m: float, sigma_m: float, delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The thesis' filter step, written plainly: for every particle (a
+    Python loop) apply the motion, ray-cast every beam on the grid (Python),
+    weigh by the squared range differences, then resample by drawing with
+    replacement. Returns the new particles. Only the benchmark's baseline."""
+    grid = occ.occupied
+    rows, cols = grid.shape
+    res = occ.resolution_m
+    step = res * 0.25
+    n = len(particles)
+    new = np.empty_like(particles)
+    logw = np.empty(n)
+    for i in range(n):
+        x, y, th = particles[i]
+        dx = delta[0] + rng.normal(0, 0.01)
+        dy = delta[1] + rng.normal(0, 0.01)
+        dt = delta[2] + rng.normal(0, 0.01)
+        x, y = x + math.cos(th) * dx - math.sin(th) * dy, y + math.sin(th) * dx + math.cos(th) * dy
+        th = th + dt
+        new[i] = (x, y, th)
+        acc = 0.0
+        for j in range(len(angles_rad)):
+            c, s = math.cos(th + angles_rad[j]), math.sin(th + angles_rad[j])
+            r = step
+            expected = max_range_m
+            while r <= max_range_m:
+                col = int(math.floor((x + c * r - occ.origin.x) / res))
+                row = int(math.floor((y + s * r - occ.origin.y) / res))
+                if row < 0 or row >= rows or col < 0 or col >= cols or grid[row, col]:
+                    expected = r
+                    break
+                r += step
+            z = ranges_m[j] if math.isfinite(ranges_m[j]) else max_range_m
+            acc += -0.5 * ((z - expected) / sigma_m) ** 2
+        logw[i] = acc
+    w = np.exp(logw - logw.max())
+    w /= w.sum()
+    return new[rng.choice(n, n, p=w)]

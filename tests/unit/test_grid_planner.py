@@ -1,0 +1,146 @@
+"""A* on the grid: optimal against Dijkstra, inflation keeps clearance,
+shortcuts keep line of sight, failures carry their reason."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from reparto.framework.world import OccupancyMap, Pose2D
+from reparto.skills.lib import grid_planner as gp
+
+
+def random_grid(seed: int, shape=(40, 50), density=0.3) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.random(shape) < density
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_astar_cost_equals_dijkstra_on_random_grids(seed):
+    blocked = random_grid(seed)
+    rng = np.random.default_rng(100 + seed)
+    free = np.argwhere(~blocked)
+    graph = gp.networkx_pixel_graph(blocked)
+    checked = 0
+    for _ in range(10):
+        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2, replace=False))
+        path, cost = gp.astar(blocked, s, g)
+        try:
+            ref = nx.dijkstra_path_length(graph, s, g, weight="weight")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            assert len(path) == 0 and math.isinf(cost)
+            continue
+        checked += 1
+        assert abs(cost - ref) < 1e-6
+        assert abs(gp.path_cost_cells(path) - cost) < 1e-6
+        assert tuple(path[0]) == s and tuple(path[-1]) == g
+        steps = np.abs(np.diff(path, axis=0))
+        assert steps.max() <= 1 and (steps.sum(axis=1) >= 1).all()
+        assert not blocked[path[:, 0], path[:, 1]].any()
+    assert checked > 0
+
+
+def test_networkx_baseline_matches():
+    blocked = random_grid(3, density=0.2)
+    free = np.argwhere(~blocked)
+    s, g = tuple(map(int, free[0])), tuple(map(int, free[-1]))
+    path, cost = gp.astar(blocked, s, g)
+    _, ref = gp.networkx_pixel_graph_plan(gp.networkx_pixel_graph(blocked), s, g)
+    assert abs(cost - ref) < 1e-6
+
+
+def test_inflation_keeps_clearance():
+    occ = random_grid(7, density=0.03)
+    blocked = gp.inflate(occ, 4.5)
+    obst = np.argwhere(occ)
+    for r, c in np.argwhere(~blocked)[::7]:
+        assert np.hypot(*(obst - (r, c)).T).min() > 4.5
+    # and it blocks only what is needed: a cell at 5 cells from the only obstacle is free
+    one = np.zeros((21, 21), bool)
+    one[10, 10] = True
+    b = gp.inflate(one, 4.5)
+    assert b[10, 14] and not b[10, 15] and not b[14, 14] and b[13, 13]
+
+
+def test_shortcut_keeps_line_of_sight_and_shortens():
+    blocked = random_grid(11, density=0.15)
+    free = np.argwhere(~blocked)
+    path, cost = gp.astar(blocked, tuple(free[0]), tuple(free[-1]))
+    assert len(path) > 0
+    short = gp.shortcut(blocked, path)
+    assert (short[0] == path[0]).all() and (short[-1] == path[-1]).all()
+    assert len(short) < len(path)
+    assert gp.path_cost_cells(short) <= cost + 1e-9
+    for a, b in zip(short, short[1:]):
+        assert gp.line_of_sight(blocked, a, b)
+
+
+def test_line_of_sight_blocked_and_corner():
+    g = np.zeros((10, 10), bool)
+    g[5, :] = True
+    assert not gp.line_of_sight(g, (0, 0), (9, 9))
+    assert gp.line_of_sight(g, (0, 0), (4, 9))
+    c = np.zeros((3, 3), bool)
+    c[0, 1] = True  # a diagonal through a blocked corner
+    assert not gp.line_of_sight(c, (0, 0), (1, 1))
+
+
+def room_map() -> OccupancyMap:
+    occ = np.zeros((80, 100), bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:60, 50:52] = True  # a wall with a 1 m opening at the top
+    return OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+
+
+def test_plan_in_metres_routes_around_wall_with_clearance():
+    m = room_map()
+    planner = gp.GridPlanner(m, radius_m=0.35)
+    res = planner.plan(Pose2D(1.0, 1.0, 0.0), Pose2D(4.0, 1.0, math.pi / 2))
+    assert res.reason is None
+    route = res.route
+    assert route[0] == Pose2D(1.0, 1.0, 0.0) and route[-1] == Pose2D(4.0, 1.0, math.pi / 2)
+    # passes the opening (y > 3 m) and never comes closer than 0.35 m to a wall cell
+    pts = np.array([(p.x, p.y) for p in route])
+    assert pts[:, 1].max() > 3.0
+    obst_xy = np.column_stack(m.cell_to_world(*np.nonzero(m.occupied)))
+    for a, b in zip(pts, pts[1:]):
+        for t in np.linspace(0, 1, 50):
+            q = a + t * (b - a)
+            d = np.hypot(*(obst_xy - q).T).min()
+            assert d > 0.35 - 0.5 * 0.05 * math.sqrt(2) - 1e-9
+    assert res.cost_m <= res.grid_cost_m + 2 * 0.05 * math.sqrt(2)
+
+
+def test_plan_failures_have_reasons():
+    m = room_map()
+    planner = gp.GridPlanner(m, radius_m=0.35)
+    assert planner.plan(Pose2D(2.5, 1.0, 0), Pose2D(4.0, 1.0, 0)).reason == "start_in_obstacle"
+    assert planner.plan(Pose2D(-3.0, 1.0, 0), Pose2D(4.0, 1.0, 0)).reason == "start_in_obstacle"
+    assert planner.plan(Pose2D(1.0, 1.0, 0), Pose2D(2.55, 1.0, 0)).reason == "no_path"
+    # close the opening: no path
+    planner.add_obstacles(np.column_stack([np.full(40, 2.55), np.linspace(2.9, 4.0, 40)]))
+    assert planner.plan(Pose2D(1.0, 1.0, 0), Pose2D(4.0, 1.0, 0)).reason == "no_path"
+
+
+def test_added_obstacle_makes_replan_go_around():
+    m = room_map()
+    planner = gp.GridPlanner(m, radius_m=0.3)
+    start, goal = Pose2D(0.5, 3.5, 0), Pose2D(1.8, 0.5, 0)
+    first = planner.plan(start, goal)
+    assert first.reason is None
+    # a box on the straight line
+    xs, ys = np.meshgrid(np.linspace(0.9, 1.5, 13), np.linspace(1.7, 2.3, 13))
+    assert planner.add_obstacles(np.column_stack([xs.ravel(), ys.ravel()])) > 0
+    second = planner.plan(start, goal)
+    assert second.reason is None and second.cost_m > first.cost_m
+    for a, b in zip(second.route, second.route[1:]):
+        assert gp.line_of_sight(planner.blocked, planner.cell_of(a.x, a.y), planner.cell_of(b.x, b.y)) or a is second.route[0] or b is second.route[-1]
+
+
+def test_start_inside_inflation_band_is_snapped():
+    m = room_map()
+    planner = gp.GridPlanner(m, radius_m=0.4, contact_radius_m=0.15)
+    start = Pose2D(2.25, 1.0, 0.0)  # 0.25 m from the wall: inside the 0.4 m band
+    res = planner.plan(start, Pose2D(1.0, 3.0, 0.0))
+    assert res.reason is None and res.route[0] == start

@@ -1,0 +1,145 @@
+"""Monte Carlo localization on synthetic maps and scans."""
+
+import math
+
+import numpy as np
+import pytest
+
+from reparto.framework.world import OccupancyMap, Pose2D
+from reparto.skills.lib import mcl
+
+ANGLES = np.linspace(-2 * np.pi / 3, 2 * np.pi / 3, 240)
+LASER = Pose2D(0.0, 0.0, 0.0)
+
+
+def asymmetric_map() -> OccupancyMap:
+    occ = np.zeros((160, 200), bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True
+    occ[60:64, 0:120] = True
+    occ[60:64, 150:200] = True
+    occ[100:130, 40:60] = True
+    occ[20:35, 140:170] = True
+    occ[110:160, 130:134] = True
+    return OccupancyMap(occ, 0.05, Pose2D(-5.0, -4.0, 0.0))
+
+
+def endpoints(m, pose, rng, beams=60, noise=0.01):
+    r = mcl.simulate_scan(m, pose, ANGLES, 5.0) + rng.normal(0, noise, len(ANGLES))
+    sel = mcl.select_beams(len(ANGLES), beams)
+    return mcl.scan_endpoints_base(r[sel], ANGLES[sel], LASER, 0.05, 5.0)
+
+
+def pose_error(est: Pose2D, truth: Pose2D) -> tuple[float, float]:
+    return math.hypot(est.x - truth.x, est.y - truth.y), abs(mcl.wrap(np.array(est.yaw - truth.yaw)))
+
+
+def test_low_variance_resampling_is_proportional():
+    rng = np.random.default_rng(0)
+    w = np.array([0.1, 0.6, 0.0, 0.3])
+    idx = mcl.low_variance_resample(w, 1000, rng)
+    counts = np.bincount(idx, minlength=4)
+    assert counts[2] == 0
+    assert np.allclose(counts / 1000, w, atol=0.0011)
+
+
+def test_likelihood_peaks_at_truth_and_numba_matches_numpy():
+    m = asymmetric_map()
+    field = mcl.LikelihoodField(m)
+    truth = Pose2D(1.0, 1.0, 0.3)
+    bx, by = endpoints(m, truth, np.random.default_rng(0), noise=0.0)
+    rng = np.random.default_rng(1)
+    others = np.column_stack([truth.x + rng.normal(0, 0.3, 500), truth.y + rng.normal(0, 0.3, 500),
+                              truth.yaw + rng.normal(0, 0.3, 500)])
+    parts = np.vstack([[truth.x, truth.y, truth.yaw], others])
+    ll = field.loglik(parts, bx, by, 0.05)
+    assert np.allclose(ll, field.loglik_numpy(parts, bx, by, 0.05))
+    far = np.hypot(others[:, 0] - truth.x, others[:, 1] - truth.y) > 0.1
+    assert ll[0] > ll[1:][far].max()
+
+
+def test_motion_model_moves_particles_in_their_own_frame():
+    m = asymmetric_map()
+    pf = mcl.ParticleFilter(m, mcl.MCLConfig(particles=2000), seed=3)
+    pf.init_local(Pose2D(0.0, 0.0, math.pi / 2), std_xy_m=1e-9, std_yaw_rad=1e-9)
+    pf.predict(np.array([1.0, 0.0, 0.0]))  # 1 m forward while facing +y
+    mean = pf.particles.mean(axis=0)
+    assert abs(mean[0]) < 0.01 and abs(mean[1] - 1.0) < 0.01
+    std = pf.particles.std(axis=0)
+    assert 0.02 < std[0] < 0.1 and 0.02 < std[1] < 0.1  # alpha_trans = 0.05 per metre
+
+
+def test_relative_motion_round_trip():
+    a, b = Pose2D(1.0, 2.0, 0.5), Pose2D(1.5, 1.0, -2.9)
+    d = mcl.relative_motion(a, b)
+    c = a.compose(Pose2D(*d))
+    assert math.isclose(c.x, b.x, abs_tol=1e-12) and math.isclose(c.y, b.y, abs_tol=1e-12)
+    assert abs(mcl.wrap(np.array(c.yaw - b.yaw))) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_global_localization_converges_on_asymmetric_map(seed):
+    m = asymmetric_map()
+    rng = np.random.default_rng(seed)
+    free = mcl.free_cells_world(m, 0.35)
+    xy = free[rng.integers(len(free))]
+    truth = Pose2D(float(xy[0]), float(xy[1]), float(rng.uniform(-np.pi, np.pi)))
+    pf = mcl.ParticleFilter(m, mcl.MCLConfig(particles=2000, particles_spread=20000), seed=seed)
+    pf.init_global(20000)
+    for _ in range(150):  # rotating in place, one scan per 0.05 rad
+        truth = truth.compose(Pose2D(0, 0, 0.05))
+        pf.predict(np.array([0.0, 0.0, 0.05]) + rng.normal(0, 0.002, 3))
+        pf.correct(*endpoints(m, truth, rng))
+        if pf.converged():
+            break
+    assert pf.converged()
+    e_xy, e_yaw = pose_error(pf.estimate()[0], truth)
+    assert e_xy < 0.1 and e_yaw < math.radians(5)
+
+
+def test_tracking_and_recovery_from_kidnapping():
+    m = asymmetric_map()
+    rng = np.random.default_rng(5)
+    truth = Pose2D(-1.0, 0.5, 0.0)
+    pf = mcl.ParticleFilter(m, mcl.MCLConfig(particles=1500), seed=5)
+    pf.init_local(truth, 0.1, 0.1)
+    step = Pose2D(0.05, 0.0, 0.02)
+    for _ in range(50):
+        truth = truth.compose(step)
+        pf.predict(np.array([step.x, step.y, step.yaw]) * (1 + rng.normal(0, 0.05)))
+        pf.correct(*endpoints(m, truth, rng))
+    e_xy, e_yaw = pose_error(pf.estimate()[0], truth)
+    assert e_xy < 0.05 and e_yaw < math.radians(3)
+    # kidnap: move the robot to the other side of the map without telling the filter
+    truth = Pose2D(2.5, 2.0, 2.0)
+    recovered = False
+    for k in range(400):
+        truth = truth.compose(Pose2D(0.0, 0.0, 0.05))
+        pf.predict(np.array([0.0, 0.0, 0.05]))
+        pf.correct(*endpoints(m, truth, rng))
+        e_xy, e_yaw = pose_error(pf.estimate()[0], truth)
+        if e_xy < 0.1 and e_yaw < math.radians(5) and pf.converged():
+            recovered = True
+            break
+    assert recovered, "augmented MCL did not recover from the kidnapping"
+
+
+def test_seeded_injection_fits_scan_better_than_uniform():
+    m = asymmetric_map()
+    rng = np.random.default_rng(2)
+    bx, by = endpoints(m, Pose2D(0.0, 2.0, 1.0), rng)
+    pf = mcl.ParticleFilter(m, seed=2)
+    seeded = pf.seeded_poses(300, bx, by, 0.25)
+    uniform = pf.uniform_poses(300)
+    f = pf.field
+    assert f.loglik(seeded, bx, by, 0.25).mean() > f.loglik(uniform, bx, by, 0.25).mean() + 5.0
+
+
+def test_naive_baseline_runs_and_keeps_count():
+    m = asymmetric_map()
+    rng = np.random.default_rng(0)
+    truth = Pose2D(0.0, 2.0, 1.0)
+    r = mcl.simulate_scan(m, truth, ANGLES[::40], 5.0)
+    parts = np.array([[0.0, 2.0, 1.0]] * 5 + [[3.0, -3.0, 0.0]] * 5)
+    out = mcl.naive_update(m, parts, r, ANGLES[::40], 5.0, 0.1, np.zeros(3), rng)
+    assert out.shape == parts.shape
+    assert (np.hypot(out[:, 0] - 0.0, out[:, 1] - 2.0) < 0.2).mean() > 0.9
