@@ -1,0 +1,45 @@
+"""``reparto report LOG``: the post-mortem of a recorded run (HTML or Markdown)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from ..errors import Diagnostic, InputError
+from ..log.reader import LogReader
+from ..log.report import build_report
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "report", help="write the post-mortem of a recorded run (HTML page or Markdown)",
+        description="Outcome, failure chain, per-skill timeline with retries, localization error, "
+                    "trajectory over the map and counts, from the log alone.")
+    p.add_argument("log", help="the run's log.mcap (or its run folder)")
+    p.add_argument("-o", "--output", metavar="PATH",
+                   help="where to write (default: report.html beside the log for html, stdout for md)")
+    p.add_argument("--format", choices=("html", "md"), default="html", help="html (default) or md")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    with LogReader(args.log) as log:
+        for w in log.warnings:
+            print(w, file=sys.stderr)
+        text = build_report(log, args.format)
+        log_path = log.path
+    out = args.output
+    if out is None and args.format == "html":
+        out = os.path.join(os.path.dirname(os.path.abspath(log_path)), "report.html")
+    if out is None or out == "-":
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(out, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as e:
+        raise InputError(Diagnostic(out, 1, 1, f"cannot write report: {e.strerror}")) from None
+    print(f"wrote {out}")
+    return 0
