@@ -1,0 +1,225 @@
+"""Route following for a holonomic (mecanum) base, and the laser watch that
+stops it in front of obstacles the map does not have.
+
+The controller is a carrot follower that exploits holonomy: the base
+translates toward a point ``lookahead_m`` ahead of its projection on the
+route (world frame), while its heading is controlled separately -- toward
+the direction of travel on the way, toward the goal's yaw near the end.
+Speeds are capped by the limits, by ``sqrt(2 a d)`` so the base can stop at
+the goal, and the commanded twist changes by at most the acceleration
+limits per step. The twist is returned in the base frame.
+
+Frames: poses are world ``(x_m, y_m, yaw_rad)``; the route is a list of
+world :class:`Pose2D`; the twist ``(vx, vy, wz)`` is in the base frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from reparto.framework.world import BodyTwist, OccupancyMap, Pose2D, wrap_angle
+
+
+@dataclass
+class TrackerConfig:
+    """Controller limits and gains (SI units)."""
+
+    max_speed_m_s: float = 0.4
+    max_accel_m_s2: float = 0.6
+    max_yaw_rate_rad_s: float = 1.0
+    max_yaw_accel_rad_s2: float = 2.0
+    lookahead_m: float = 0.35
+    k_pos: float = 2.0
+    """Proportional gain on the distance to the goal near the end, 1/s."""
+    k_yaw: float = 2.5
+    yaw_blend_m: float = 0.8
+    """Within this remaining distance the heading target is the goal yaw."""
+    goal_tol_m: float = 0.02
+    goal_tol_yaw_rad: float = math.radians(1.0)
+    face_travel: bool = True
+    """Turn the base to face the travel direction on the way (so a forward
+    laser sees what lies ahead)."""
+
+
+def polyline_lengths(pts: np.ndarray) -> np.ndarray:
+    """Cumulative arc length at each vertex, metres."""
+    seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def project_on_polyline(pts: np.ndarray, p: np.ndarray, first_seg: int = 0) -> tuple[int, float, float]:
+    """Closest point to ``p`` on segments ``first_seg..`` of the polyline:
+    ``(segment index, arc length at it, distance to it)``."""
+    cum = polyline_lengths(pts)
+    best = (first_seg, cum[first_seg], math.inf)
+    for i in range(first_seg, len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        ab = b - a
+        L2 = float(ab @ ab)
+        t = 0.0 if L2 < 1e-12 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
+        q = a + t * ab
+        d = float(np.hypot(*(p - q)))
+        if d < best[2] - 1e-9:
+            best = (i, cum[i] + t * math.sqrt(L2), d)
+    return best
+
+
+def point_at(pts: np.ndarray, s: float) -> tuple[np.ndarray, int]:
+    """Point at arc length ``s`` (clamped) and the segment holding it."""
+    cum = polyline_lengths(pts)
+    s = float(np.clip(s, 0.0, cum[-1]))
+    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(0, len(pts) - 2)))
+    L = cum[i + 1] - cum[i] if len(pts) > 1 else 0.0
+    t = 0.0 if L < 1e-12 else (s - cum[i]) / L
+    return pts[i] + t * (pts[min(i + 1, len(pts) - 1)] - pts[i]), i
+
+
+def world_to_body(vx_w: float, vy_w: float, yaw: float) -> tuple[float, float]:
+    """Rotate a world-frame velocity into the base frame."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * vx_w + s * vy_w, -s * vx_w + c * vy_w
+
+
+class PathTracker:
+    """Follows one route; call :meth:`command` once per control step."""
+
+    def __init__(self, route: list[Pose2D], config: TrackerConfig | None = None):
+        if len(route) < 1:
+            raise ValueError("empty route")
+        self.route = list(route)
+        self.cfg = config or TrackerConfig()
+        self.pts = np.array([(p.x, p.y) for p in route], dtype=float)
+        if len(self.pts) == 1:
+            self.pts = np.vstack([self.pts, self.pts])
+            self.route = self.route * 2
+        self.cum = polyline_lengths(self.pts)
+        self.goal = self.route[-1]
+        self.seg = 0
+        self.s = 0.0
+        self.v_world = np.zeros(2)
+        self.w = 0.0
+        self.done = False
+
+    def remaining_m(self) -> float:
+        """Distance left along the route from the last projection, metres."""
+        return float(self.cum[-1] - self.s)
+
+    def _heading_target(self, pose: Pose2D, remaining: float) -> float:
+        if remaining <= self.cfg.yaw_blend_m or not self.cfg.face_travel:
+            return self.goal.yaw
+        a, b = self.pts[self.seg], self.pts[self.seg + 1]
+        if np.hypot(*(b - a)) < 1e-6:
+            return self.goal.yaw
+        return math.atan2(b[1] - a[1], b[0] - a[0])
+
+    def command(self, pose: Pose2D, dt_s: float) -> BodyTwist:
+        """The base-frame twist for this step, given the estimated pose."""
+        cfg = self.cfg
+        p = np.array([pose.x, pose.y])
+        seg, s, _ = project_on_polyline(self.pts, p, self.seg)
+        # never move backwards along the route (loops stay monotone)
+        if s >= self.s - 1e-9:
+            self.seg, self.s = seg, s
+        remaining = self.remaining_m()
+        goal_xy = self.pts[-1]
+        d_goal = float(np.hypot(*(goal_xy - p)))
+        e_yaw_goal = wrap_angle(self.goal.yaw - pose.yaw)
+        arrived = d_goal < cfg.goal_tol_m and abs(e_yaw_goal) < cfg.goal_tol_yaw_rad
+        if arrived and not self.v_world.any() and self.w == 0.0:
+            self.done = True
+        if self.done:
+            return BodyTwist()
+        # translation: toward the carrot; near the end, toward the goal itself
+        if remaining <= cfg.lookahead_m:
+            target = goal_xy
+        else:
+            target, _ = point_at(self.pts, self.s + cfg.lookahead_m)
+        to_t = target - p
+        dist_t = float(np.hypot(*to_t))
+        v_stop = math.sqrt(2.0 * cfg.max_accel_m_s2 * 0.7 * max(d_goal, remaining))
+        speed = min(cfg.max_speed_m_s, v_stop, cfg.k_pos * max(d_goal, min(remaining, dist_t)))
+        v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
+        # heading
+        e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)
+        w_stop = math.sqrt(2.0 * cfg.max_yaw_accel_rad_s2 * 0.7 * abs(e_yaw))
+        w_des = 0.0 if arrived else math.copysign(min(cfg.max_yaw_rate_rad_s, w_stop, cfg.k_yaw * abs(e_yaw)), e_yaw)
+        # acceleration limits
+        dv = v_des - self.v_world
+        n = float(np.hypot(*dv))
+        lim = cfg.max_accel_m_s2 * dt_s
+        if n > lim:
+            dv *= lim / n
+        self.v_world = self.v_world + dv
+        dw = float(np.clip(w_des - self.w, -cfg.max_yaw_accel_rad_s2 * dt_s, cfg.max_yaw_accel_rad_s2 * dt_s))
+        self.w += dw
+        if arrived and float(np.hypot(*self.v_world)) < 1e-9:
+            self.v_world[:] = 0.0
+        if arrived and abs(self.w) < 1e-9:
+            self.w = 0.0
+        vx, vy = world_to_body(self.v_world[0], self.v_world[1], pose.yaw)
+        return BodyTwist(vx, vy, self.w)
+
+
+# --------------------------------------------------------------------------
+# obstacles the map lacks
+
+
+def scan_points_world(pose: Pose2D, ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D,
+                      range_min_m: float, range_max_m: float) -> np.ndarray:
+    """Finite beam endpoints in the world frame (``K x 2`` metres), seen
+    from ``pose`` (the estimate)."""
+    ok = np.isfinite(ranges_m) & (ranges_m >= range_min_m) & (ranges_m < range_max_m)
+    r, a = ranges_m[ok], angles_rad[ok]
+    lx = T_base_laser.x + r * np.cos(a + T_base_laser.yaw)
+    ly = T_base_laser.y + r * np.sin(a + T_base_laser.yaw)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return np.column_stack([pose.x + c * lx - s * ly, pose.y + s * lx + c * ly])
+
+
+def unmapped(points_xy: np.ndarray, occ: OccupancyMap, dist_m: np.ndarray, min_dist_m: float) -> np.ndarray:
+    """Mask of points farther than ``min_dist_m`` from every mapped obstacle
+    (``dist_m``: distance-to-obstacle grid of ``occ``, metres). Points off
+    the map count as mapped (nothing to plan around there)."""
+    r, c = occ.world_to_cell(points_xy[:, 0], points_xy[:, 1])
+    inside = (r >= 0) & (r < dist_m.shape[0]) & (c >= 0) & (c < dist_m.shape[1])
+    out = np.zeros(len(points_xy), dtype=bool)
+    out[inside] = dist_m[r[inside], c[inside]] > min_dist_m
+    return out
+
+
+def points_on_route_ahead(points_xy: np.ndarray, route_xy: np.ndarray, s_from_m: float, ahead_m: float,
+                          half_width_m: float) -> np.ndarray:
+    """Mask of points within ``half_width_m`` of the route between arc
+    lengths ``s_from_m`` and ``s_from_m + ahead_m``."""
+    if len(points_xy) == 0:
+        return np.zeros(0, dtype=bool)
+    cum = polyline_lengths(route_xy)
+    s_to = s_from_m + ahead_m
+    hit = np.zeros(len(points_xy), dtype=bool)
+    for i in range(len(route_xy) - 1):
+        if cum[i + 1] < s_from_m or cum[i] > s_to:
+            continue
+        a, b = route_xy[i], route_xy[i + 1]
+        ab = b - a
+        L = float(np.hypot(*ab))
+        if L < 1e-9:
+            continue
+        u = ab / L
+        t0 = max(0.0, s_from_m - cum[i])
+        t1 = min(L, s_to - cum[i])
+        rel = points_xy - a
+        along = rel @ u
+        across = np.abs(rel @ np.array([-u[1], u[0]]))
+        # a capsule around the piece [t0, t1] of the segment
+        t = np.clip(along, t0, t1)
+        d = np.hypot(along - t, across)
+        hit |= d <= half_width_m
+    return hit
+
+
+def stopping_distance_m(speed_m_s: float, accel_m_s2: float) -> float:
+    """Distance to brake from ``speed_m_s`` at ``accel_m_s2``."""
+    return speed_m_s * speed_m_s / (2.0 * accel_m_s2)

@@ -1,0 +1,125 @@
+"""The holonomic route follower on a kinematic base, and the laser watch."""
+
+import math
+
+import numpy as np
+import pytest
+
+from reparto.framework.world import BodyTwist, OccupancyMap, Pose2D, wrap_angle
+from reparto.skills.lib import path_tracking as pt
+
+DT = 0.05
+
+
+def integrate(pose: Pose2D, tw: BodyTwist, dt: float) -> Pose2D:
+    """Exact-enough kinematic step of a holonomic base (body twist)."""
+    n = 10
+    for _ in range(n):
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        pose = Pose2D(pose.x + (c * tw.vx - s * tw.vy) * dt / n, pose.y + (s * tw.vx + c * tw.vy) * dt / n,
+                      wrap_angle(pose.yaw + tw.wz * dt / n))
+    return pose
+
+
+def drive(route, start, cfg=None, steps=1500, lag=True):
+    tr = pt.PathTracker(route, cfg)
+    pose, applied, log = start, BodyTwist(), []
+    for k in range(steps):
+        cmd = tr.command(pose, DT)
+        # one-step actuation lag, as a real base has
+        pose = integrate(pose, applied if lag else cmd, DT)
+        applied = cmd
+        log.append((pose, cmd))
+        if tr.done and abs(cmd.vx) + abs(cmd.vy) + abs(cmd.wz) == 0.0:
+            break
+    return tr, pose, log
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_converges_to_goal_pose_within_tolerance(seed):
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.uniform(-1.5, 1.5, (5, 2)), axis=0)
+    route = [Pose2D(*pts[0], float(rng.uniform(-3, 3)))]
+    route += [Pose2D(*p, 0.0) for p in pts[1:-1]]
+    route += [Pose2D(*pts[-1], float(rng.uniform(-3, 3)))]
+    tr, pose, log = drive(route, route[0])
+    assert tr.done
+    goal = route[-1]
+    assert math.hypot(pose.x - goal.x, pose.y - goal.y) < 0.05
+    assert abs(wrap_angle(pose.yaw - goal.yaw)) < math.radians(3)
+
+
+def test_respects_speed_and_acceleration_limits():
+    cfg = pt.TrackerConfig(max_speed_m_s=0.3, max_accel_m_s2=0.5, max_yaw_rate_rad_s=0.8)
+    route = [Pose2D(0, 0, 0), Pose2D(3, 0, 0), Pose2D(3, 3, math.pi)]
+    tr, pose, log = drive(route, route[0], cfg, lag=False)
+    assert tr.done
+    v = np.array([(c.vx, c.vy, c.wz) for _, c in log])
+    speed = np.hypot(v[:, 0], v[:, 1])
+    assert speed.max() <= 0.3 + 1e-9 and np.abs(v[:, 2]).max() <= 0.8 + 1e-9
+    assert speed.max() > 0.29  # it does use the allowed speed
+    # world-frame acceleration
+    yaws = np.array([p.yaw for p, _ in log])
+    prev_yaw = np.concatenate([[0.0], yaws[:-1]])
+    vw = np.column_stack([np.cos(prev_yaw) * v[:, 0] - np.sin(prev_yaw) * v[:, 1],
+                          np.sin(prev_yaw) * v[:, 0] + np.cos(prev_yaw) * v[:, 1]])
+    acc = np.hypot(*np.diff(vw, axis=0).T) / DT
+    assert acc.max() <= 0.5 + 1e-6
+
+
+def test_stays_near_the_route():
+    route = [Pose2D(0, 0, 0), Pose2D(2, 0, 0), Pose2D(2, 2, 0), Pose2D(0, 2, math.pi / 2)]
+    tr, pose, log = drive(route, route[0])
+    pts = np.array([(p.x, p.y) for p in route])
+    dev = max(pt.project_on_polyline(pts, np.array([p.x, p.y]))[2] for p, _ in log)
+    assert dev < 0.2  # corners are cut by less than the lookahead
+
+
+def test_remaining_distance_decreases_to_zero():
+    route = [Pose2D(0, 0, 0), Pose2D(4, 0, 0)]
+    tr = pt.PathTracker(route)
+    assert math.isclose(tr.remaining_m(), 4.0)
+    pose = route[0]
+    rem = []
+    for _ in range(400):
+        pose = integrate(pose, tr.command(pose, DT), DT)
+        rem.append(tr.remaining_m())
+    assert rem[-1] < 0.03 and all(b <= a + 1e-9 for a, b in zip(rem, rem[1:]))
+
+
+def test_projection_and_point_at():
+    pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    seg, s, d = pt.project_on_polyline(pts, np.array([2.5, 1.0]))
+    assert seg == 1 and math.isclose(s, 3.0) and math.isclose(d, 0.5)
+    p, i = pt.point_at(pts, 3.5)
+    assert i == 1 and np.allclose(p, [2.0, 1.5])
+    assert np.allclose(pt.point_at(pts, 99.0)[0], [2.0, 2.0])
+
+
+def test_unmapped_obstacle_ahead_is_detected_and_mapped_wall_is_not():
+    occ = np.zeros((60, 100), bool)
+    occ[0, :] = occ[-1, :] = True
+    m = OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+    import cv2
+    dist = cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, 5) * 0.05
+    pose = Pose2D(0.5, 1.5, 0.0)
+    angles = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    # a box 1 m ahead, plus the two mapped walls at y = 0 and y = 3
+    ranges = np.full(181, np.inf)
+    ranges[90 - 5:90 + 6] = 1.0
+    ranges[0] = 1.5 - 0.05
+    ranges[-1] = 3.0 - 1.5 - 0.05
+    pts = pt.scan_points_world(pose, ranges, angles, Pose2D(0, 0, 0), 0.05, 5.0)
+    new = pt.unmapped(pts, m, dist, 0.15)
+    assert new.sum() == 11
+    route = np.array([[0.5, 1.5], [4.5, 1.5]])
+    ahead = pt.points_on_route_ahead(pts[new], route, 0.0, 1.2, 0.35)
+    assert ahead.sum() == 11
+    assert pt.points_on_route_ahead(pts[new], route, 0.0, 0.5, 0.35).sum() == 0  # 0.5 m + capsule end < 1 m
+    # an obstacle beside the route is not in the way
+    side = pt.points_on_route_ahead(np.array([[1.5, 2.2]]), route, 0.0, 2.0, 0.35)
+    assert not side.any()
+
+
+def test_stopping_distance():
+    assert math.isclose(pt.stopping_distance_m(0.4, 0.8), 0.1)
