@@ -1,0 +1,56 @@
+# Reparto: `make run` runs the default delivery, `make test` the test suite.
+# Both set up from nothing (.venv, the project, a CPU Vulkan driver if needed)
+# and are idempotent.
+
+PYTHON  ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed-stamp
+RENDER  := $(VENV)/.renderer-stamp
+MISSION ?= missions/deliver_parcel.yaml
+ARGS    ?=
+
+.PHONY: setup run test bench renderer clean
+
+setup: $(STAMP) $(RENDER)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test,bench]'
+	touch $@
+
+# Only where SAPIEN finds no Vulkan device that renders: install Mesa's
+# lavapipe from bookworm-backports (Mesa 25; bookworm's Mesa 22 lacks what
+# SAPIEN needs). Needs root or sudo; otherwise stop with what to install.
+$(RENDER): $(STAMP)
+	@if $(BIN)/python -m reparto.framework.doctor >/dev/null 2>&1; then \
+	  echo "renderer: ok"; \
+	else \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO="sudo -n"; \
+	  if [ -n "$$SUDO" ] && ! sudo -n true 2>/dev/null; then \
+	    $(BIN)/python -m reparto.framework.doctor; \
+	    echo "make: run the commands above as root, then 'make' again" >&2; exit 1; \
+	  fi; \
+	  echo "renderer: installing mesa-vulkan-drivers from bookworm-backports"; \
+	  grep -rqs bookworm-backports /etc/apt/sources.list /etc/apt/sources.list.d/ || \
+	    echo "deb http://deb.debian.org/debian bookworm-backports main" | $$SUDO tee /etc/apt/sources.list.d/backports.list >/dev/null; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq -t bookworm-backports mesa-vulkan-drivers >/dev/null && \
+	  $(BIN)/python -m reparto.framework.doctor; \
+	fi
+	touch $@
+
+renderer: $(RENDER)
+
+run: setup
+	$(BIN)/reparto run $(MISSION) $(ARGS)
+
+test: setup
+	$(BIN)/python -m pytest -q $(ARGS)
+
+bench: setup
+	$(BIN)/python bench/run_all.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache
