@@ -91,6 +91,9 @@ class LogReader:
             self._reader = None
             self._read_sequentially(size)
         topics = {c.topic for c in self._channels.values()}
+        if self._library.startswith(LIBRARY) and "/tree/ticks" not in topics:
+            self.close()
+            raise _bad(self.path, "log holds no ticks (truncated before its first chunk was written)")
         if "/tree/ticks" not in topics or not self._library.startswith(LIBRARY):
             self.close()
             raise _bad(self.path, f"not a Reparto log (written by {self._library or 'an unknown program'!r}, "

@@ -136,6 +136,7 @@ class McapRecorder:
         self._max_particles = max_particles
         self._jpeg_quality = jpeg_quality
         self._last: dict[str, Any] = {}
+        self._T_base_laser: Pose2D | None = None
         self._last_t: dict[str, float] = {}
         self._tick_index: list[tuple[int, int]] = []
         self._n_ticks = 0
@@ -250,6 +251,8 @@ class McapRecorder:
     def _encode_telemetry(self, t, ns, seq, tel: Telemetry, est, truth, out) -> None:
         ids = self._channel_ids
         scan = tel.scan
+        if scan is not None:
+            self._T_base_laser = scan.T_base_laser
         if scan is not None and self._changed("scan_stamp", scan.stamp_s):
             out.append((ids["/scan"], fx.time_ns(scan.stamp_s), fx.laser_scan(scan).SerializeToString(), seq))
         j = tel.joints
@@ -263,7 +266,8 @@ class McapRecorder:
             return
         if t - self._last_t.get("tf", -np.inf) < self._tf_period - 1e-9:
             return
-        key = (base, truth, scan.T_base_laser if scan is not None else None)
+        laser = self._T_base_laser
+        key = (base, truth, laser)
         arrays = list(tel.link_poses_true.items()) + list(tel.object_poses_true.items())
         prev = self._last.get("tf")
         if prev is not None and prev[0] == key and len(prev[1]) == len(arrays) and all(
@@ -276,8 +280,8 @@ class McapRecorder:
             tfs.append(fx.frame_transform(t, fx.WORLD, "base", base))
         if truth is not None:
             tfs.append(fx.frame_transform(t, fx.WORLD, "base_true", truth))
-        if scan is not None and (truth is not None or base is not None):
-            tfs.append(fx.frame_transform(t, "base_true" if truth is not None else "base", "laser", scan.T_base_laser))
+        if laser is not None and (truth is not None or base is not None):
+            tfs.append(fx.frame_transform(t, "base_true" if truth is not None else "base", "laser", laser))
         for name, T in arrays:
             tfs.append(fx.frame_transform(t, fx.WORLD, name, T))
         out.append((ids["/tf"], ns, fx.frame_transforms(tfs).SerializeToString(), seq))
