@@ -1,0 +1,45 @@
+"""The SAPIEN youBot backend (see :mod:`.backend`)."""
+
+from __future__ import annotations
+
+from ..world import Pose2D
+from .backend import DriveGains, SimBackend, SimTruth, SimWorld
+from .laser import LaserConfig
+from .odometry import OdometryNoise
+
+__all__ = ["make_backend", "SimBackend", "SimWorld", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
+
+
+def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) -> SimBackend:
+    """Build the simulated youBot in ``scene`` (a Scene or a path to one).
+
+    ``start``: a location name, a Pose2D, or ``"random"`` (collision-free,
+    drawn from ``seed``). Options: ``laser_beams``, ``laser_rate_hz``,
+    ``laser_noise_std_m``, ``laser_range_max_m``, ``odom_slip_std``,
+    ``odom_radius_bias_std``, ``physics_hz``, ``camera_size`` (w, h),
+    ``gains`` (DriveGains).
+    """
+    from ..scene import Scene, load_scene
+
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    known = {"laser_beams", "laser_rate_hz", "laser_noise_std_m", "laser_range_max_m", "odom_slip_std",
+             "odom_radius_bias_std", "physics_hz", "camera_size", "gains"}
+    unknown = set(options) - known
+    if unknown:
+        raise TypeError(f"unknown backend options: {', '.join(sorted(unknown))}")
+    d = LaserConfig()
+    laser = LaserConfig(beams=int(options.get("laser_beams", d.beams)), fov_rad=d.fov_rad,
+                        range_min_m=d.range_min_m, range_max_m=float(options.get("laser_range_max_m", d.range_max_m)),
+                        rate_hz=float(options.get("laser_rate_hz", d.rate_hz)),
+                        noise_std_m=float(options.get("laser_noise_std_m", d.noise_std_m)))
+    on = OdometryNoise()
+    odom = OdometryNoise(slip_std=float(options.get("odom_slip_std", on.slip_std)),
+                         radius_bias_std=float(options.get("odom_radius_bias_std", on.radius_bias_std)))
+    kw = {}
+    if "camera_size" in options:
+        kw["camera_size"] = tuple(options["camera_size"])
+    if "gains" in options:
+        kw["gains"] = options["gains"]
+    return SimBackend(scene, seed, start, laser=laser, odometry_noise=odom,
+                      physics_hz=float(options.get("physics_hz", 200.0)), **kw)

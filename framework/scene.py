@@ -1,0 +1,526 @@
+"""The scene format: a site (walls, furniture, tables, parcels, named
+places) and the events that change it during a run.
+
+A scene is YAML (docs/scenes.md is the reference) loaded with the
+position-keeping loader of :mod:`.yamlsrc`, so every mistake is reported as
+``path:line:col: error: ...``. Geometry is in the world frame, metres; poses
+in YAML are ``[x_m, y_m, yaw_deg]`` (degrees, for people), in the model
+:class:`~reparto.framework.world.Pose2D` with radians.
+
+A variant scene (``extends: office``) inherits every section of its base and
+replaces those it gives; fault scenes use it to add ``obstacles`` (things
+the map does not know) and ``events`` (kidnap the robot, add or remove an
+obstacle at a given sim time).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import Diagnostic, InputError
+from .world import Pose2D, SiteInfo, TableInfo
+from .yamlsrc import Loc, YList, YMap, load_yaml
+
+SIDES = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": (-1.0, 0.0)}
+"""Table sides: the outward normal of each edge."""
+
+TABLE_TOP_THICKNESS_M = 0.03
+TABLE_PEDESTAL_INSET_M = 0.04
+ROBOT_FRONT_M = 0.29
+"""Base centre to front bumper of the youBot, for approach poses."""
+DEFAULT_APPROACH_GAP_M = 0.03
+DEFAULT_PARCEL_DEPTH_M = 0.06
+
+EVENT_KINDS = ("kidnap", "add_obstacle", "remove_obstacle")
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box standing at ``base_z_m`` above the floor, yawed about z."""
+
+    name: str
+    center_xy_m: tuple[float, float]
+    size_xyz_m: tuple[float, float, float]
+    yaw_rad: float = 0.0
+    base_z_m: float = 0.0
+    color: tuple[float, float, float] = (0.75, 0.75, 0.72)
+
+    @property
+    def top_z_m(self) -> float:
+        return self.base_z_m + self.size_xyz_m[2]
+
+    def corners_xy(self) -> list[tuple[float, float]]:
+        """Footprint corners in the world frame, counter-clockwise."""
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        hx, hy = self.size_xyz_m[0] / 2, self.size_xyz_m[1] / 2
+        cx, cy = self.center_xy_m
+        return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+
+
+@dataclass(frozen=True)
+class Table:
+    """An axis-aligned table served from one side (``approach_from``)."""
+
+    name: str
+    center_xy_m: tuple[float, float]
+    size_xy_m: tuple[float, float]
+    height_m: float
+    approach_from: str
+    approach: Pose2D
+    place_center_xy_m: tuple[float, float]
+    place_size_xy_m: tuple[float, float]
+
+    def info(self) -> TableInfo:
+        return TableInfo(self.name, self.approach, self.height_m, self.place_center_xy_m, self.place_size_xy_m)
+
+    def boxes(self) -> list[Box]:
+        """The physical table: top slab and a solid pedestal under it (the
+        laser sees the pedestal, so the map and the scans agree)."""
+        (cx, cy), (sx, sy), h = self.center_xy_m, self.size_xy_m, self.height_m
+        t, inset = TABLE_TOP_THICKNESS_M, TABLE_PEDESTAL_INSET_M
+        top = Box(f"{self.name}_top", (cx, cy), (sx, sy, t), base_z_m=h - t, color=(0.62, 0.45, 0.28))
+        ped = Box(f"{self.name}_pedestal", (cx, cy), (sx - 2 * inset, sy - 2 * inset, h - t), color=(0.45, 0.33, 0.22))
+        return [top, ped]
+
+
+@dataclass(frozen=True)
+class Parcel:
+    """A cube with ArUco marker ``id`` on all six faces, resting on a table."""
+
+    id: int
+    table: str
+    center_xyz_m: tuple[float, float, float]
+    yaw_rad: float
+    size_m: float
+    mass_kg: float
+
+
+@dataclass(frozen=True)
+class SceneEvent:
+    """Something that happens to the world at ``at_s`` of sim time, unseen
+    by the robot. ``kind`` is one of :data:`EVENT_KINDS`; ``pose`` for a
+    kidnap, ``obstacle`` to add, ``name`` to remove. ``source`` is
+    ``path:line:col`` of the event in the scene file."""
+
+    at_s: float
+    kind: str
+    pose: Pose2D | None = None
+    obstacle: Box | None = None
+    name: str | None = None
+    source: str = ""
+
+
+@dataclass
+class Scene:
+    """A loaded scene. ``locations`` holds ``home`` (and any other named
+    pose) plus each table's approach pose under the table's name."""
+
+    name: str
+    path: Path
+    description: str
+    floor_size_xy_m: tuple[float, float]
+    wall_height_m: float
+    walls: list[Box]
+    furniture: list[Box]
+    obstacles: list[Box]
+    tables: dict[str, Table]
+    parcels: dict[int, Parcel]
+    locations: dict[str, Pose2D]
+    events: list[SceneEvent]
+    map_path: Path
+    marker_length_m: float
+    parcel_size_m: float
+
+    @property
+    def marker_ids(self) -> set[int]:
+        return set(self.parcels)
+
+    def static_boxes(self) -> list[Box]:
+        """Geometry the map knows: walls, furniture, tables."""
+        out = list(self.walls) + list(self.furniture)
+        for table in self.tables.values():
+            out.extend(table.boxes())
+        return out
+
+    def table_infos(self) -> dict[str, TableInfo]:
+        return {name: t.info() for name, t in self.tables.items()}
+
+    def site_info(self) -> SiteInfo:
+        """Prior knowledge for the robot: the committed map and the named places."""
+        from .maps import load_map
+
+        return SiteInfo(
+            map=load_map(self.map_path),
+            locations=dict(self.locations),
+            tables=self.table_infos(),
+            marker_length_m=self.marker_length_m,
+            parcel_size_m=self.parcel_size_m,
+            extras={"scene": self.name},
+        )
+
+
+# --------------------------------------------------------------------------- loading
+
+SCENE_KEYS = {"scene", "description", "extends", "map", "floor", "walls", "furniture", "obstacles", "tables",
+              "locations", "parcels", "markers", "events"}
+
+
+class _Checker:
+    """Typed access to YAML values with located errors, collected."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self.diags: list[Diagnostic] = []
+
+    def err(self, loc: Loc, message: str, hint: str | None = None) -> None:
+        self.diags.append(Diagnostic(self.path, loc.line, loc.col, message, hint))
+
+    def mapping(self, value, loc: Loc, what: str) -> YMap | None:
+        if not isinstance(value, dict):
+            self.err(loc, f"{what} must be a mapping")
+            return None
+        return value
+
+    def keys(self, m: YMap, allowed: set[str], required: set[str], what: str) -> None:
+        for key in m:
+            if key not in allowed:
+                self.err(m.key_loc(key), f"unknown key '{key}' in {what}", "allowed: " + ", ".join(sorted(allowed)))
+        for key in sorted(required - set(m)):
+            self.err(m.loc, f"{what} is missing '{key}'")
+
+    def number(self, value, loc: Loc, what: str, lo: float | None = None, hi: float | None = None) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.err(loc, f"{what} must be a number, got {value!r}")
+            return None
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            rng = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]"
+            self.err(loc, f"{what} = {value} is out of range {rng}")
+            return None
+        return float(value)
+
+    def vector(self, value, loc: Loc, n: int, what: str, lo: float | None = None) -> tuple[float, ...] | None:
+        if not isinstance(value, list) or len(value) != n:
+            self.err(loc, f"{what} must be a list of {n} numbers")
+            return None
+        out = []
+        for i, v in enumerate(value):
+            x = self.number(v, value.loc_of(i) if isinstance(value, YList) else loc, f"{what}[{i}]", lo=lo)
+            if x is None:
+                return None
+            out.append(x)
+        return tuple(out)
+
+    def pose(self, value, loc: Loc, what: str) -> Pose2D | None:
+        v = self.vector(value, loc, 3, f"{what} ([x_m, y_m, yaw_deg])")
+        return None if v is None else Pose2D(v[0], v[1], math.radians(v[2]))
+
+    def name(self, value, loc: Loc, what: str) -> str | None:
+        if not isinstance(value, str) or not value.replace("_", "").isalnum():
+            self.err(loc, f"{what} must be a name (letters, digits, '_'), got {value!r}")
+            return None
+        return value
+
+
+def _box(ck: _Checker, raw, loc: Loc, what: str, default_name: str, color) -> Box | None:
+    m = ck.mapping(raw, loc, what)
+    if m is None:
+        return None
+    ck.keys(m, {"name", "center", "size", "yaw_deg", "color"}, {"center", "size"}, what)
+    name = ck.name(m.get("name", default_name), m.loc_of("name"), f"{what} name")
+    center = ck.vector(m.get("center"), m.loc_of("center"), 2, f"{what} center") if "center" in m else None
+    size = ck.vector(m.get("size"), m.loc_of("size"), 3, f"{what} size", lo=0.01) if "size" in m else None
+    yaw = ck.number(m.get("yaw_deg", 0.0), m.loc_of("yaw_deg"), f"{what} yaw_deg")
+    col = ck.vector(m["color"], m.loc_of("color"), 3, f"{what} color", lo=0.0) if "color" in m else tuple(color)
+    if None in (name, center, size, yaw, col):
+        return None
+    return Box(name, center, size, math.radians(yaw), 0.0, col)
+
+
+def _walls(ck: _Checker, raw, loc: Loc) -> tuple[list[Box], float]:
+    m = ck.mapping(raw, loc, "walls")
+    if m is None:
+        return [], 0.0
+    ck.keys(m, {"height_m", "thickness_m", "segments"}, {"segments"}, "walls")
+    height = ck.number(m.get("height_m", 0.8), m.loc_of("height_m"), "walls height_m", lo=0.1, hi=5.0) or 0.8
+    thick = ck.number(m.get("thickness_m", 0.1), m.loc_of("thickness_m"), "walls thickness_m", lo=0.02, hi=1.0) or 0.1
+    segs = m.get("segments")
+    out: list[Box] = []
+    if not isinstance(segs, list):
+        ck.err(m.loc_of("segments"), "walls segments must be a list of [x0, y0, x1, y1]")
+        return out, height
+    for i, seg in enumerate(segs):
+        v = ck.vector(seg, segs.loc_of(i), 4, f"wall segment {i}")
+        if v is None:
+            continue
+        x0, y0, x1, y1 = v
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length < 1e-6:
+            ck.err(segs.loc_of(i), f"wall segment {i} has zero length")
+            continue
+        out.append(Box(f"wall_{i}", ((x0 + x1) / 2, (y0 + y1) / 2), (length + thick, thick, height),
+                       math.atan2(y1 - y0, x1 - x0), 0.0, (0.88, 0.87, 0.84)))
+    return out, height
+
+
+def _table(ck: _Checker, name: str, raw, loc: Loc) -> Table | None:
+    what = f"table '{name}'"
+    m = ck.mapping(raw, loc, what)
+    if m is None:
+        return None
+    ck.keys(m, {"center", "size", "height_m", "approach_from", "approach_gap_m", "place_size"},
+            {"center", "size", "height_m", "approach_from"}, what)
+    center = ck.vector(m.get("center"), m.loc_of("center"), 2, f"{what} center") if "center" in m else None
+    size = ck.vector(m.get("size"), m.loc_of("size"), 2, f"{what} size", lo=0.2) if "size" in m else None
+    height = ck.number(m.get("height_m"), m.loc_of("height_m"), f"{what} height_m", lo=0.08, hi=0.5) if "height_m" in m else None
+    gap = ck.number(m.get("approach_gap_m", DEFAULT_APPROACH_GAP_M), m.loc_of("approach_gap_m"), f"{what} approach_gap_m", lo=0.0, hi=2.0)
+    side = m.get("approach_from")
+    if side is not None and side not in SIDES:
+        ck.err(m.loc_of("approach_from"), f"{what} approach_from must be one of {', '.join(SIDES)}, got {side!r}")
+        side = None
+    psize = ck.vector(m.get("place_size", [0.16, 0.08]), m.loc_of("place_size"), 2, f"{what} place_size", lo=0.02)
+    if None in (center, size, height, gap, side, psize):
+        return None
+    nx, ny = SIDES[side]
+    half_depth = size[1] / 2 if ny else size[0] / 2
+    ex, ey = center[0] + nx * half_depth, center[1] + ny * half_depth  # approach edge midpoint
+    dist = ROBOT_FRONT_M + gap
+    approach = Pose2D(ex + nx * dist, ey + ny * dist, math.atan2(-ny, -nx))
+    place_c = (ex - nx * DEFAULT_PARCEL_DEPTH_M, ey - ny * DEFAULT_PARCEL_DEPTH_M)
+    place_sz = (psize[0], psize[1]) if ny else (psize[1], psize[0])
+    return Table(name, center, size, height, side, approach, place_c, place_sz)
+
+
+def _event(ck: _Checker, raw, loc: Loc, i: int) -> SceneEvent | None:
+    what = f"event {i}"
+    m = ck.mapping(raw, loc, what)
+    if m is None:
+        return None
+    kinds = [k for k in EVENT_KINDS if k in m]
+    ck.keys(m, {"at_s", *EVENT_KINDS}, {"at_s"}, what)
+    if len(kinds) != 1:
+        ck.err(m.loc, f"{what} must have exactly one of {', '.join(EVENT_KINDS)}")
+        return None
+    at = ck.number(m.get("at_s"), m.loc_of("at_s"), f"{what} at_s", lo=0.0) if "at_s" in m else None
+    kind = kinds[0]
+    source = f"{ck.path}:{m.loc.line}:{m.loc.col}"
+    if kind == "kidnap":
+        pose = ck.pose(m[kind], m.loc_of(kind), f"{what} kidnap")
+        return None if at is None or pose is None else SceneEvent(at, kind, pose=pose, source=source)
+    if kind == "add_obstacle":
+        box = _box(ck, m[kind], m.loc_of(kind), f"{what} add_obstacle", f"event_obstacle_{i}", (0.2, 0.55, 0.3))
+        return None if at is None or box is None else SceneEvent(at, kind, obstacle=box, source=source)
+    name = ck.name(m[kind], m.loc_of(kind), f"{what} remove_obstacle")
+    return None if at is None or name is None else SceneEvent(at, kind, name=name, source=source)
+
+
+def _resolve_base(path: Path, ref: str) -> Path:
+    cand = Path(ref)
+    if cand.suffix not in (".yaml", ".yml"):
+        cand = cand.with_suffix(".yaml")
+    return cand if cand.is_absolute() else path.parent / cand
+
+
+def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str, Path]]:
+    """The scene's sections merged over its ``extends`` chain, each with the
+    file it came from."""
+    doc = load_yaml(path)
+    if not isinstance(doc, YMap):
+        raise InputError(Diagnostic(str(path), 1, 1, "a scene must be a mapping"))
+    for key in doc:
+        if key not in SCENE_KEYS:
+            loc = doc.key_loc(key)
+            raise InputError(Diagnostic(str(path), loc.line, loc.col, f"unknown scene key '{key}'",
+                                        "allowed: " + ", ".join(sorted(SCENE_KEYS))))
+    sections: dict[str, Any] = {}
+    origin: dict[str, Path] = {}
+    if "extends" in doc:
+        loc = doc.loc_of("extends")
+        if not isinstance(doc["extends"], str):
+            raise InputError(Diagnostic(str(path), loc.line, loc.col, "extends must be a scene name or path"))
+        if depth > 8:
+            raise InputError(Diagnostic(str(path), loc.line, loc.col, "extends chain too deep (a cycle?)"))
+        base = _resolve_base(path, doc["extends"])
+        if not base.is_file():
+            raise InputError(Diagnostic(str(path), loc.line, loc.col, f"extends: no scene file {base}"))
+        sections, origin = _raw_sections(base, depth + 1)
+    for key, value in doc.items():
+        if key != "extends":
+            sections[key] = (value, doc.loc_of(key), doc.key_loc(key))
+            origin[key] = path
+    return sections, origin
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and check a scene file; every problem is a located :class:`InputError`."""
+    path = Path(path)
+    if path.suffix not in (".yaml", ".yml") and not path.exists():
+        cand = Path(__file__).resolve().parents[1] / "scenes" / f"{path}.yaml"
+        path = cand if cand.exists() else path
+    sections, origin = _raw_sections(path)
+    diags: list[Diagnostic] = []
+
+    def checker(key: str) -> _Checker:
+        ck = _Checker(str(origin.get(key, path)))
+        checkers.append(ck)
+        return ck
+
+    checkers: list[_Checker] = []
+
+    def get(key: str):
+        return sections[key][0] if key in sections else None
+
+    def loc(key: str) -> Loc:
+        return sections[key][1] if key in sections else Loc(1, 1)
+
+    ck = checker("scene")
+    name = ck.name(get("scene"), loc("scene"), "scene") if "scene" in sections else None
+    if "scene" not in sections:
+        ck.err(Loc(1, 1), "scene file is missing 'scene: <name>'")
+    description = str(get("description") or "")
+
+    ck = checker("floor")
+    floor = (10.0, 8.0)
+    if "floor" in sections:
+        fm = ck.mapping(get("floor"), loc("floor"), "floor")
+        if fm is not None:
+            ck.keys(fm, {"size"}, {"size"}, "floor")
+            floor = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0) or floor
+
+    ck = checker("walls")
+    walls, wall_h = _walls(ck, get("walls"), loc("walls")) if "walls" in sections else ([], 0.8)
+
+    def boxes(key: str, color) -> list[Box]:
+        ck = checker(key)
+        raw = get(key)
+        if raw is None:
+            return []
+        if not isinstance(raw, list):
+            ck.err(loc(key), f"{key} must be a list")
+            return []
+        out = []
+        for i, item in enumerate(raw):
+            b = _box(ck, item, raw.loc_of(i), f"{key} {i}", f"{key}_{i}", color)
+            if b is not None:
+                out.append(b)
+        return out
+
+    furniture = boxes("furniture", (0.55, 0.58, 0.62))
+    obstacles = boxes("obstacles", (0.2, 0.55, 0.3))
+
+    ck = checker("tables")
+    tables: dict[str, Table] = {}
+    if "tables" in sections:
+        tm = ck.mapping(get("tables"), loc("tables"), "tables")
+        for tname, traw in (tm or {}).items():
+            if ck.name(tname, tm.key_loc(tname), "table name") is None:
+                continue
+            t = _table(ck, tname, traw, tm.loc_of(tname))
+            if t is not None:
+                tables[tname] = t
+
+    ck = checker("locations")
+    locations: dict[str, Pose2D] = {}
+    if "locations" in sections:
+        lm = ck.mapping(get("locations"), loc("locations"), "locations")
+        for lname, lraw in (lm or {}).items():
+            if ck.name(lname, lm.key_loc(lname), "location name") is None:
+                continue
+            if lname in tables:
+                ck.err(lm.key_loc(lname), f"location '{lname}' clashes with the table of that name",
+                       "a table's approach pose is already a location")
+                continue
+            p = ck.pose(lraw, lm.loc_of(lname), f"location '{lname}'")
+            if p is not None:
+                locations[lname] = p
+    if "home" not in locations and not ck.diags:
+        ck.err(loc("locations"), "locations must define 'home'")
+    for tname, t in tables.items():
+        locations[tname] = t.approach
+
+    ck = checker("markers")
+    marker_len, parcel_size, parcel_mass = 0.03, 0.04, 0.05
+    if "markers" in sections:
+        mm = ck.mapping(get("markers"), loc("markers"), "markers")
+        if mm is not None:
+            ck.keys(mm, {"marker_length_m", "parcel_size_m", "parcel_mass_kg"}, set(), "markers")
+            parcel_size = ck.number(mm.get("parcel_size_m", parcel_size), mm.loc_of("parcel_size_m"), "parcel_size_m", 0.02, 0.07) or parcel_size
+            marker_len = ck.number(mm.get("marker_length_m", marker_len), mm.loc_of("marker_length_m"), "marker_length_m", 0.01, parcel_size) or marker_len
+            parcel_mass = ck.number(mm.get("parcel_mass_kg", parcel_mass), mm.loc_of("parcel_mass_kg"), "parcel_mass_kg", 0.005, 0.5) or parcel_mass
+
+    ck = checker("parcels")
+    parcels: dict[int, Parcel] = {}
+    raw = get("parcels")
+    if raw is not None and not isinstance(raw, list):
+        ck.err(loc("parcels"), "parcels must be a list")
+        raw = []
+    for i, item in enumerate(raw or []):
+        m = ck.mapping(item, raw.loc_of(i), f"parcel {i}")
+        if m is None:
+            continue
+        ck.keys(m, {"id", "table", "offset", "yaw_deg"}, {"id", "table"}, f"parcel {i}")
+        pid = m.get("id")
+        if isinstance(pid, bool) or not isinstance(pid, int) or not 0 <= pid < 50:
+            ck.err(m.loc_of("id"), f"parcel id must be an ArUco DICT_4X4_50 id 0..49, got {pid!r}")
+            continue
+        if pid in parcels:
+            ck.err(m.loc_of("id"), f"duplicate parcel id {pid}")
+            continue
+        tname = m.get("table")
+        if tname not in tables:
+            ck.err(m.loc_of("table"), f"parcel {pid}: unknown table {tname!r}",
+                   "known: " + ", ".join(sorted(tables)) if tables else None)
+            continue
+        off = ck.vector(m.get("offset", [0.0, 0.0]), m.loc_of("offset"), 2, f"parcel {pid} offset")
+        yaw = ck.number(m.get("yaw_deg", 0.0), m.loc_of("yaw_deg"), f"parcel {pid} yaw_deg")
+        if off is None or yaw is None:
+            continue
+        t = tables[tname]
+        nx, ny = SIDES[t.approach_from]
+        lx, ly = -ny, nx  # along the edge
+        x = t.place_center_xy_m[0] + lx * off[0] - nx * off[1]
+        y = t.place_center_xy_m[1] + ly * off[0] - ny * off[1]
+        hx, hy = t.size_xy_m[0] / 2 - parcel_size / 2, t.size_xy_m[1] / 2 - parcel_size / 2
+        if abs(x - t.center_xy_m[0]) > hx or abs(y - t.center_xy_m[1]) > hy:
+            ck.err(m.loc_of("offset"), f"parcel {pid} offset puts it off the top of {tname}")
+            continue
+        parcels[pid] = Parcel(pid, tname, (x, y, t.height_m + parcel_size / 2), math.radians(yaw), parcel_size, parcel_mass)
+
+    ck = checker("events")
+    events: list[SceneEvent] = []
+    raw = get("events")
+    if raw is not None and not isinstance(raw, list):
+        ck.err(loc("events"), "events must be a list")
+        raw = []
+    obstacle_names = {b.name for b in obstacles}
+    for i, item in enumerate(raw or []):
+        ev = _event(ck, item, raw.loc_of(i), i)
+        if ev is None:
+            continue
+        if ev.kind == "add_obstacle":
+            obstacle_names.add(ev.obstacle.name)
+        if ev.kind == "remove_obstacle" and ev.name not in obstacle_names:
+            ck.err(item.loc_of("remove_obstacle"), f"remove_obstacle: no obstacle named '{ev.name}'",
+                   "known: " + ", ".join(sorted(obstacle_names)) if obstacle_names else "the scene has no obstacles")
+            continue
+        events.append(ev)
+    events.sort(key=lambda e: e.at_s)
+
+    ck = checker("map")
+    map_path = Path(__file__).resolve().parents[1] / "maps" / f"{name or path.stem}.yaml"
+    if "map" in sections:
+        if isinstance(get("map"), str):
+            map_path = origin["map"].parent / get("map")
+        else:
+            ck.err(loc("map"), "map must be a path to a map YAML (relative to the scene file)")
+
+    for c in checkers:
+        diags.extend(c.diags)
+    if diags:
+        raise InputError(diags)
+    return Scene(name=name, path=path, description=description, floor_size_xy_m=floor, wall_height_m=wall_h,
+                 walls=walls, furniture=furniture, obstacles=obstacles, tables=tables, parcels=parcels,
+                 locations=locations, events=events, map_path=map_path.resolve(), marker_length_m=marker_len,
+                 parcel_size_m=parcel_size)

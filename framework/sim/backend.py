@@ -1,0 +1,400 @@
+"""The SAPIEN youBot backend: one simulated robot in one scene.
+
+:class:`SimBackend` owns the SAPIEN scene and advances it; it hands out
+:class:`SimWorld` (the skill-facing :class:`~reparto.framework.world.World`,
+which holds the simulator only in a private slot and exposes no ground
+truth) and :class:`SimTruth` (the evaluation-only
+:class:`~reparto.framework.world.GroundTruth`).
+
+Timing: :meth:`SimBackend.step` runs ``round(dt * physics_hz)`` PhysX
+substeps (default 200 Hz), fires due scene events between substeps, updates
+the wheel odometry once per call and the laser at its own rate (default
+10 Hz). The camera renders only in :meth:`SimWorld.capture_frame`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sapien
+
+from ..errors import Diagnostic, InputError
+from ..scene import Scene, SceneEvent
+from ..ticks import Telemetry
+from ..world import BodyTwist, CameraFrame, JointStates, LaserScan, Odometry, Pose2D, RobotInfo, SiteInfo, wrap_angle
+from . import youbot as yb
+from .build import add_box, add_parcel, build_static
+from .laser import Laser, LaserConfig
+from .mecanum import twist_from_wheel_speeds, wheel_speeds_from_twist
+from .odometry import OdometryNoise, WheelOdometry
+from .urdf import URDF_PATH
+
+ROBOT_GROUP_BIT = 1 << 5
+"""Collision-group bit (word 2) shared by all robot shapes: no self-collision."""
+
+MAX_WHEEL_RAD_S = 0.8 / yb.MECANUM.wheel_radius_m
+
+
+@dataclass(frozen=True)
+class DriveGains:
+    """PD gains of the PhysX joint drives (SI: N/m, N s/m, N m/rad ...)."""
+
+    base_damping: float = 2.0e4
+    base_force_limit: float = 2.0e3
+    yaw_damping: float = 2.0e3
+    yaw_force_limit: float = 5.0e2
+    arm_stiffness: float = 400.0
+    arm_damping: float = 40.0
+    arm_force_limit: float = 30.0
+    finger_stiffness: float = 400.0
+    finger_damping: float = 10.0
+    finger_force_limit: float = 8.0
+
+
+class _Robot:
+    """The loaded articulation with name -> index lookups."""
+
+    def __init__(self, scene: sapien.Scene, gains: DriveGains):
+        loader = scene.create_urdf_loader()
+        loader.fix_root_link = True
+        finger_mat = scene.create_physical_material(1.2, 1.2, 0.0)
+        self.art = loader.load(str(URDF_PATH))
+        self.art.set_name("youbot")
+        self.joints = {j.name: j for j in self.art.get_active_joints()}
+        names = [j.name for j in self.art.get_active_joints()]
+        self.index = {n: i for i, n in enumerate(names)}
+        self.links = {l.name: l for l in self.art.get_links()}
+        self.base_idx = [self.index[n] for n in yb.BASE_JOINTS]
+        self.wheel_idx = [self.index[n] for n in yb.WHEEL_JOINTS]
+        self.arm_idx = [self.index[n] for n in yb.ARM_JOINTS]
+        self.finger_idx = [self.index[n] for n in yb.FINGER_JOINTS]
+        g = gains
+        for j in self.art.get_active_joints():
+            j.set_friction(0.0)
+        for n in yb.BASE_JOINTS[:2]:
+            self.joints[n].set_drive_properties(0.0, g.base_damping, g.base_force_limit)
+        self.joints["base_yaw"].set_drive_properties(0.0, g.yaw_damping, g.yaw_force_limit)
+        for n in yb.WHEEL_JOINTS:
+            self.joints[n].set_drive_properties(0.0, 50.0, 100.0)
+        for n in yb.ARM_JOINTS:
+            self.joints[n].set_drive_properties(g.arm_stiffness, g.arm_damping, g.arm_force_limit)
+        for n in yb.FINGER_JOINTS:
+            self.joints[n].set_drive_properties(g.finger_stiffness, g.finger_damping, g.finger_force_limit)
+        for link in self.art.get_links():
+            link.linear_damping, link.angular_damping = 0.0, 0.0
+            if link.name.startswith(("arm_", "gripper_", "wrist_")):
+                link.disable_gravity = True  # the arm controller's gravity compensation
+            for shape in link.get_collision_shapes():
+                gr = list(shape.get_collision_groups())
+                gr[2] |= ROBOT_GROUP_BIT
+                shape.set_collision_groups(gr)
+                if link.name.startswith("gripper_finger"):
+                    shape.set_physical_material(finger_mat)
+        self.art.set_solver_position_iterations(12)
+        self.art.set_solver_velocity_iterations(2)
+        self.base_link = self.links["base_link"]
+
+    def qpos(self) -> np.ndarray:
+        return self.art.get_qpos()
+
+    def base_pose(self, q: np.ndarray | None = None) -> Pose2D:
+        q = self.qpos() if q is None else q
+        x, y, yaw = (float(q[i]) for i in self.base_idx)
+        return Pose2D(x, y, wrap_angle(yaw))
+
+    def set_base_pose(self, pose: Pose2D) -> None:
+        q, v = self.qpos(), self.art.get_qvel()
+        for i, val in zip(self.base_idx, (pose.x, pose.y, pose.yaw)):
+            q[i], v[i] = val, 0.0
+        self.art.set_qpos(q)
+        self.art.set_qvel(v)
+
+
+class SimWorld:
+    """The :class:`~reparto.framework.world.World` a skill gets. It keeps
+    the backend in a name-mangled slot and has no public path to truth."""
+
+    __slots__ = ("__b",)
+
+    def __init__(self, backend: "SimBackend"):
+        self.__b = backend
+
+    def time_s(self) -> float:
+        return self.__b._t
+
+    def site(self) -> SiteInfo:
+        return self.__b._site()
+
+    def robot(self) -> RobotInfo:
+        return self.__b._robot_info
+
+    def set_wheel_speeds(self, wheel_rad_s: np.ndarray) -> None:
+        self.__b._command_wheels(np.asarray(wheel_rad_s, dtype=float))
+
+    def set_base_twist(self, twist: BodyTwist) -> None:
+        self.__b._command_wheels(wheel_speeds_from_twist(twist, yb.MECANUM))
+
+    def odometry(self) -> Odometry:
+        return self.__b._odom.reading()
+
+    def laser_scan(self) -> LaserScan:
+        return self.__b._scan
+
+    def set_arm_targets(self, q_rad: np.ndarray) -> None:
+        self.__b._command_arm(np.asarray(q_rad, dtype=float))
+
+    def set_gripper_width(self, width_m: float) -> None:
+        self.__b._command_gripper(float(width_m))
+
+    def joint_states(self) -> JointStates:
+        return self.__b._joint_states()
+
+    def capture_frame(self) -> CameraFrame:
+        return self.__b._capture()
+
+    def __repr__(self) -> str:
+        return "<SimWorld youBot>"
+
+
+class SimTruth:
+    """Ground truth for the runner, logger, benchmarks and tests."""
+
+    def __init__(self, backend: "SimBackend"):
+        self._b = backend
+
+    def robot_pose(self) -> Pose2D:
+        return self._b._robot.base_pose()
+
+    def object_poses(self) -> dict[str, np.ndarray]:
+        return {name: e.get_pose().to_transformation_matrix() for name, e in self._b._parcels.items()}
+
+    def in_collision(self) -> bool:
+        base = self._b._robot.base_link
+        for c in self._b._scene.physx_system.get_contacts():
+            bodies = (c.bodies[0], c.bodies[1])
+            if base in bodies:
+                other = bodies[1] if bodies[0] is base else bodies[0]
+                if other.entity is not None and other.entity.name == "ground":
+                    continue
+                if any(p.separation < 1e-3 for p in c.points):
+                    return True
+        return False
+
+    def link_poses(self) -> dict[str, np.ndarray]:
+        """World poses (4x4) of the arm and gripper links."""
+        return {n: l.entity_pose.to_transformation_matrix() for n, l in self._b._robot.links.items()
+                if n.startswith(("arm_", "gripper_"))}
+
+
+class SimBackend:
+    """Drives the simulation; see the module docstring for timing."""
+
+    def __init__(self, scene: Scene, seed: int, start="home", *, laser: LaserConfig = LaserConfig(),
+                 odometry_noise: OdometryNoise = OdometryNoise(), physics_hz: float = 200.0,
+                 camera_size: tuple[int, int] = yb.CAMERA_SIZE_PX, gains: DriveGains = DriveGains()):
+        self.model = scene
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(seed)
+        self.physics_hz = float(physics_hz)
+        self._t = 0.0
+        sapien.physx.set_scene_config(enable_tgs=True, enable_pcm=True, bounce_threshold=2.0)
+        sapien.physx.set_default_material(0.6, 0.6, 0.0)
+        self._scene = sapien.Scene([sapien.physx.PhysxCpuSystem(), _render_system()])
+        self._scene.set_timestep(1.0 / self.physics_hz)
+        self._obstacles = build_static(self._scene, scene)
+        self._parcels = {f"parcel_{p.id}": add_parcel(self._scene, p, scene.marker_length_m) for p in scene.parcels.values()}
+        self._robot = _Robot(self._scene, gains)
+        self._robot_info = yb.robot_info()
+        self._site_cache: SiteInfo | None = None
+        start_pose = self._resolve_start(start)
+        q = np.zeros(self._robot.art.dof)
+        q[self._robot.base_idx] = [start_pose.x, start_pose.y, start_pose.yaw]
+        self._robot.art.set_qpos(q)
+        self._wheel_cmd = np.zeros(4)
+        self._wheel_angle = np.zeros(4)
+        self._arm_cmd = np.zeros(5)
+        self._finger_cmd = yb.GRIPPER_MAX_WIDTH_M / 2
+        self._command_arm(np.zeros(5))
+        self._command_gripper(yb.GRIPPER_MAX_WIDTH_M)
+        self._odom = WheelOdometry(yb.MECANUM, odometry_noise, self.rng)
+        self._odom.update(self._encoders(), 0.0)
+        lx, ly, lz = yb.LASER_XYZ_M
+        self._laser = Laser(self._scene.physx_system, laser, Pose2D(lx, ly, 0.0), lz, self.rng)
+        self._scan = self._laser.scan(start_pose, 0.0)
+        self._scan_period = 1.0 / laser.rate_hz
+        self._next_scan_t = self._scan_period
+        self._new_scan = True
+        self._events: list[SceneEvent] = list(scene.events)
+        self.fired_events: list[SceneEvent] = []
+        self._camera = None
+        self._camera_size = camera_size
+        self._new_frames: list[CameraFrame] = []
+        self.world = SimWorld(self)
+        self.truth = SimTruth(self)
+
+    # ------------------------------------------------------------ setup helpers
+    def _resolve_start(self, start) -> Pose2D:
+        if isinstance(start, Pose2D):
+            return start
+        if start == "random":
+            return random_free_pose(self.model, self._site().map, self.rng)
+        if isinstance(start, str) and start in self.model.locations:
+            return self.model.locations[start]
+        raise InputError(Diagnostic(str(self.model.path), 1, 1, f"unknown start {start!r}",
+                                    "a location (" + ", ".join(sorted(self.model.locations)) + "), 'random' or a pose"))
+
+    def _site(self) -> SiteInfo:
+        if self._site_cache is None:
+            self._site_cache = self.model.site_info()
+        return self._site_cache
+
+    # ------------------------------------------------------------ commands
+    def _command_wheels(self, w: np.ndarray) -> None:
+        if w.shape != (4,) or not np.all(np.isfinite(w)):
+            raise ValueError("wheel speeds must be 4 finite numbers (FL, FR, RL, RR) in rad/s")
+        peak = float(np.max(np.abs(w)))
+        self._wheel_cmd = w * (MAX_WHEEL_RAD_S / peak) if peak > MAX_WHEEL_RAD_S else w.copy()
+        for idx, name in enumerate(yb.WHEEL_JOINTS):
+            self._robot.joints[name].set_drive_velocity_target(float(self._wheel_cmd[idx]))
+
+    def _command_arm(self, q: np.ndarray) -> None:
+        if q.shape != (5,) or not np.all(np.isfinite(q)):
+            raise ValueError("arm targets must be 5 finite joint angles in rad")
+        self._arm_cmd = np.clip(q, yb.ARM_LOWER_RAD, yb.ARM_UPPER_RAD)
+        for name, v in zip(yb.ARM_JOINTS, self._arm_cmd):
+            self._robot.joints[name].set_drive_target(float(v))
+
+    def _command_gripper(self, width_m: float) -> None:
+        if not math.isfinite(width_m):
+            raise ValueError("gripper width must be finite")
+        self._finger_cmd = min(max(width_m, 0.0), yb.GRIPPER_MAX_WIDTH_M) / 2
+        for name in yb.FINGER_JOINTS:
+            self._robot.joints[name].set_drive_target(self._finger_cmd)
+
+    # ------------------------------------------------------------ sensing
+    def _encoders(self) -> np.ndarray:
+        """Unwrapped wheel angles (rad). The motors' velocity loops are taken
+        as ideal: a wheel turns exactly as commanded, so when the chassis is
+        blocked the wheels spin and odometry runs away, as on the real base."""
+        return self._wheel_angle.copy()
+
+    def _joint_states(self) -> JointStates:
+        q, v = self._robot.qpos(), self._robot.art.get_qvel()
+        idx = self._robot.arm_idx + self._robot.finger_idx
+        fingers = q[self._robot.finger_idx]
+        return JointStates(self._t, yb.ARM_JOINTS + yb.FINGER_JOINTS, q[idx].copy(), v[idx].copy(), float(fingers.sum()))
+
+    def _capture(self) -> CameraFrame:
+        if self._camera is None:
+            w, h = self._camera_size
+            mount = self._robot.links["wrist_camera_link"].entity
+            self._camera = self._scene.add_mounted_camera("wrist_camera", mount, sapien.Pose(), w, h,
+                                                          yb.CAMERA_FOVY_RAD, 0.01, 20.0)
+        self._scene.update_render()
+        self._camera.take_picture()
+        rgba = self._camera.get_picture("Color")
+        rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
+        q = self._robot.qpos()[self._robot.arm_idx]
+        frame = CameraFrame(self._t, rgb, self._camera.get_intrinsic_matrix().astype(float), yb.T_armbase_camera(q))
+        self._new_frames.append(frame)
+        return frame
+
+    # ------------------------------------------------------------ stepping
+    def _apply_base_velocity(self, yaw: float) -> None:
+        tw = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)
+        c, s = math.cos(yaw), math.sin(yaw)
+        j = self._robot.joints
+        j["base_x"].set_drive_velocity_target(c * tw.vx - s * tw.vy)
+        j["base_y"].set_drive_velocity_target(s * tw.vx + c * tw.vy)
+        j["base_yaw"].set_drive_velocity_target(tw.wz)
+
+    def _fire(self, ev: SceneEvent) -> None:
+        if ev.kind == "kidnap":
+            self._robot.set_base_pose(ev.pose)
+        elif ev.kind == "add_obstacle":
+            self._obstacles[ev.obstacle.name] = add_box(self._scene, ev.obstacle)
+        elif ev.kind == "remove_obstacle":
+            ent = self._obstacles.pop(ev.name, None)
+            if ent is not None:
+                self._scene.remove_entity(ent)
+        self.fired_events.append(ev)
+
+    def step(self, dt_s: float) -> None:
+        """Advance ``dt_s`` seconds of sim time (whole physics substeps)."""
+        n = max(1, int(round(dt_s * self.physics_hz)))
+        h = 1.0 / self.physics_hz
+        base_idx = self._robot.base_idx[2]
+        for _ in range(n):
+            while self._events and self._events[0].at_s <= self._t + 1e-9:
+                self._fire(self._events.pop(0))
+            self._apply_base_velocity(float(self._robot.qpos()[base_idx]))
+            self._scene.step()
+            self._wheel_angle += self._wheel_cmd * h
+            self._t += h
+        self._odom.update(self._encoders(), self._t)
+        if self._t + 1e-9 >= self._next_scan_t:
+            self._scan = self._laser.scan(self._robot.base_pose(), self._t)
+            self._new_scan = True
+            while self._next_scan_t <= self._t + 1e-9:
+                self._next_scan_t += self._scan_period
+
+    def telemetry(self) -> Telemetry:
+        """Sensor readings and truth for the logger; camera frames since the last call."""
+        frames, self._new_frames = self._new_frames, []
+        return Telemetry(
+            t_s=self._t,
+            odometry=self._odom.reading(),
+            scan=self._scan,
+            joints=self._joint_states(),
+            new_frames=frames,
+            robot_pose_true=self.truth.robot_pose(),
+            object_poses_true=self.truth.object_poses(),
+            link_poses_true=self.truth.link_poses(),
+        )
+
+    def render_camera(self, name: str, T_world_camera: np.ndarray, size=(1280, 960), fovy_rad=math.radians(50)) -> np.ndarray:
+        """Render an RGB image from a free camera (scene snapshots); SAPIEN camera convention (x forward, z up)."""
+        cam = self._scene.add_camera(name, size[0], size[1], fovy_rad, 0.05, 50.0)
+        cam.entity.set_pose(sapien.Pose(T_world_camera.astype(np.float32)))
+        self._scene.update_render()
+        cam.take_picture()
+        rgba = cam.get_picture("Color")
+        self._scene.remove_camera(cam)
+        return (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
+
+    def close(self) -> None:
+        self._scene = None  # type: ignore[assignment]
+
+
+def _render_system():
+    try:
+        return sapien.render.RenderSystem()
+    except Exception as exc:  # no Vulkan device at all
+        raise RuntimeError(
+            "SAPIEN found no Vulkan device to render with "
+            f"({exc}); install Mesa's lavapipe (mesa-vulkan-drivers, Mesa >= 23) for CPU rendering") from None
+
+
+def random_free_pose(scene: Scene, occupancy, rng: np.random.Generator, clearance_m: float = 0.45) -> Pose2D:
+    """A pose in the map's free space at least ``clearance_m`` from any known
+    obstacle and clear of the scene's unknown obstacles, yaw uniform."""
+    import cv2
+    from ..maps import rasterize_boxes
+
+    free = ~occupancy.occupied
+    if occupancy.unknown is not None:
+        free &= ~occupancy.unknown
+    dist = cv2.distanceTransform(np.where(occupancy.occupied | ~free, 0, 255).astype(np.uint8), cv2.DIST_L2, 5)
+    ok = dist * occupancy.resolution_m >= clearance_m
+    if scene.obstacles:
+        unk = rasterize_boxes(scene.obstacles, occupancy.shape, occupancy.origin, occupancy.resolution_m)
+        d2 = cv2.distanceTransform(np.where(unk, 0, 255).astype(np.uint8), cv2.DIST_L2, 5)
+        ok &= d2 * occupancy.resolution_m >= clearance_m
+    rows, cols = np.nonzero(ok)
+    if len(rows) == 0:
+        raise InputError(Diagnostic(str(scene.path), 1, 1, "no free space for a random start"))
+    k = int(rng.integers(len(rows)))
+    x, y = occupancy.cell_to_world(rows[k], cols[k])
+    return Pose2D(float(x), float(y), float(rng.uniform(-math.pi, math.pi)))

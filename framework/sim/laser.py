@@ -1,0 +1,69 @@
+"""The 2D laser: PhysX raycasts against the physical scene.
+
+Because it casts against what is physically there (not the map), obstacles
+the map does not know show up in the scans. Defaults follow a Hokuyo
+URG-04LX: 240 deg field of view, 0.02..5.6 m. A beam with no return within
+range reads ``inf`` (REP 117); returns get Gaussian noise of
+``noise_std_m`` and are clipped to ``[range_min, range_max]``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..world import LaserScan, Pose2D
+
+
+@dataclass(frozen=True)
+class LaserConfig:
+    beams: int = 240
+    fov_rad: float = math.radians(240.0)
+    range_min_m: float = 0.02
+    range_max_m: float = 5.6
+    rate_hz: float = 10.0
+    noise_std_m: float = 0.01
+
+
+def beam_angles(cfg: LaserConfig) -> tuple[float, float]:
+    """(angle_min, increment) in the laser frame, radians, beams spanning the FOV inclusive."""
+    inc = cfg.fov_rad / (cfg.beams - 1) if cfg.beams > 1 else 0.0
+    return -cfg.fov_rad / 2, inc
+
+
+class Laser:
+    """Casts ``cfg.beams`` rays in the horizontal plane of the laser frame."""
+
+    def __init__(self, physx_system, cfg: LaserConfig, T_base_laser: Pose2D, height_m: float, rng: np.random.Generator):
+        self.system = physx_system
+        self.cfg = cfg
+        self.T_base_laser = T_base_laser
+        self.height_m = height_m
+        self.rng = rng
+        self.angle_min, self.increment = beam_angles(cfg)
+        self.angles = self.angle_min + self.increment * np.arange(cfg.beams)
+
+    def true_ranges(self, T_world_laser: Pose2D) -> np.ndarray:
+        """Noise-free ranges (inf: no return) from the laser pose in the world."""
+        origin = np.array([T_world_laser.x, T_world_laser.y, self.height_m], dtype=np.float32)
+        out = np.full(self.cfg.beams, np.inf)
+        a = self.angles + T_world_laser.yaw
+        dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1).astype(np.float32)
+        rmax = self.cfg.range_max_m
+        cast = self.system.raycast
+        for i in range(self.cfg.beams):
+            hit = cast(origin, dirs[i], rmax)
+            if hit is not None:
+                out[i] = hit.distance
+        return out
+
+    def scan(self, T_world_base: Pose2D, stamp_s: float) -> LaserScan:
+        ranges = self.true_ranges(T_world_base.compose(self.T_base_laser))
+        finite = np.isfinite(ranges)
+        if self.cfg.noise_std_m > 0:
+            ranges[finite] += self.rng.normal(0.0, self.cfg.noise_std_m, int(finite.sum()))
+        ranges[finite] = np.clip(ranges[finite], self.cfg.range_min_m, self.cfg.range_max_m)
+        return LaserScan(stamp_s, self.angle_min, self.increment, self.cfg.range_min_m, self.cfg.range_max_m,
+                         ranges, self.T_base_laser)
