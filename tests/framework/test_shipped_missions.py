@@ -1,0 +1,65 @@
+"""The logic of the shipped missions, with every skill scripted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from reparto.framework.testing import run_tree
+from reparto.framework.validate import load_and_check
+
+MISSIONS = Path(__file__).parents[2] / "missions"
+
+
+@pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_mission_is_valid(path):
+    assert load_and_check(path).name == path.stem
+
+
+@pytest.mark.parametrize("name", ["deliver_parcel", "deliver_known_start"])
+def test_everything_succeeds_first_time(name):
+    trace = run_tree(MISSIONS / f"{name}.yaml")
+    assert trace.result == "SUCCESS"
+    assert trace.order("localize_global", "align_with_aruco", "pick", "place") == [
+        "localize_global", "align_with_aruco", "pick", "place"]
+    assert trace.outcomes("plan_route") == ["SUCCESS", "SUCCESS"]
+
+
+def test_a_failed_grasp_realigns_and_picks_again():
+    trace = run_tree(MISSIONS / "deliver_parcel.yaml", {"pick": ["FAILURE", "SUCCESS"]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("pick") == ["FAILURE", "SUCCESS"]
+    assert trace.outcomes("align_with_aruco") == ["SUCCESS", "SUCCESS"]
+
+
+def test_three_failed_grasps_fail_the_mission_before_driving_on():
+    trace = run_tree(MISSIONS / "deliver_parcel.yaml", {"pick": [{"status": "FAILURE", "reason": "grasp_failed"}]})
+    assert trace.result == "FAILURE"
+    assert trace.outcomes("pick") == ["FAILURE"] * 3
+    assert trace.outcomes("plan_route") == ["SUCCESS"]  # only the route to the pickup
+    assert trace.ticked("place") == 0
+    assert trace.outcome.failure_chain[-1]["name"] == "pick"
+    assert trace.outcome.reason == "grasp_failed"
+
+
+def test_a_blocked_route_is_replanned():
+    trace = run_tree(MISSIONS / "deliver_parcel.yaml",
+                     {"follow_path": [{"status": "FAILURE", "reason": "path_blocked"}, "SUCCESS"]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("follow_path") == ["FAILURE", "SUCCESS", "SUCCESS"]
+    assert trace.outcomes("plan_route") == ["SUCCESS", "SUCCESS", "SUCCESS"]
+
+
+def test_failed_localization_stops_the_mission_at_once():
+    trace = run_tree(MISSIONS / "deliver_parcel.yaml", {"localize_global": ["RUNNING"] * 5 + ["FAILURE"]})
+    assert trace.result == "FAILURE"
+    assert trace.ticked("localize_global") == 6 and trace.ticked("plan_route") == 0
+
+
+def test_parameters_reach_the_skills():
+    trace = run_tree(MISSIONS / "deliver_parcel.yaml", blackboard={"parcel": 12, "pickup": "table_B"})
+    pick = next(n for n in trace.nodes if n.kind == "pick")
+    assert pick.params == {"marker_id": "${parcel}"}
+    routes = [n.name for n in trace.nodes if n.kind == "subtree"]
+    assert routes == ["go_to goal=${pickup}", "go_to goal=${dropoff}"]
