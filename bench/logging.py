@@ -1,0 +1,130 @@
+"""Benchmark of the MCAP log: size, write cost per tick, seek time in a long log.
+
+Prints one JSON object: {"log": {...}}. Synthetic ticks shaped like a
+delivery mission (38 nodes, 20 Hz ticks, 240-beam scans at 10 Hz, 1000
+particles refreshed at 10 Hz for the whole run, joints, 7 arm links and 3
+parcels on /tf), no camera images. Same input for every variant, side by
+side in one run:
+
+* ``write_us_per_tick``: main-thread cost of write_tick with the default
+  background writer; ``write_us_per_tick_unthreaded``: framing and zstd on
+  the tick's thread; ``write_us_per_tick_threaded_incl_drain``: the
+  threaded variant's wall time including waiting for the writer at close.
+* ``overhead_fraction_synthetic``: (mission with logging - mission without)
+  / mission without, where "mission" is the synthetic py_trees mission
+  itself; a real mission (physics, MCL, rendering) costs far more per tick,
+  so this is a pessimistic bound. The real-mission figure is
+  ``log.overhead_fraction`` (added by the runner's benchmark).
+* ``mb_per_min_no_images``: file size per minute of sim time.
+* ``seek_ms_1h``: in a one-hour log (72 000 ticks), median time to fetch a
+  random tick and the blackboard at it (``seek_ms_1h_max`` the worst of
+  20); ``open_ms_1h`` the cost of opening it (summary, metadata).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+# This file is bench/logging.py, so bench/ must leave sys.path before anything
+# imports the standard library's ``logging``.
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
+sys.modules.pop("logging", None) if getattr(sys.modules.get("logging"), "__file__", "").startswith(_HERE) else None
+
+import json  # noqa: E402
+import tempfile
+import time
+
+import numpy as np  # noqa: E402
+
+from reparto.framework.log import LogReader, McapRecorder
+from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
+
+
+def steps(n_ticks: int, seed: int = 0):
+    """Synthetic steps with particles refreshed at 10 Hz throughout (as a tracking MCL would)."""
+    rng = np.random.default_rng(seed)
+    m = SyntheticMission(seed=seed, parcels=3, drive_ticks=max(50, n_ticks // 7))
+    for i, step in zip(range(n_ticks), m.steps()):
+        if i % 2 == 0:
+            m.bb["particles"] = rng.normal(5.0, 0.2, (1000, 3))
+        step.blackboard["particles"] = m.bb["particles"]
+        yield m, step
+
+
+def write_cost(path: str, pre: list, threaded: bool) -> tuple[float, float]:
+    rec = McapRecorder(path, {"bench": "1"}, synthetic_site(0), threaded=threaded)
+    rec.write_structure(pre[0][0].nodes(), 0.0)
+    t0 = time.perf_counter()
+    for _m, s in pre:
+        rec.write_tick(s.record, s.telemetry, s.blackboard)
+    t1 = time.perf_counter()
+    rec.close({"status": "SUCCESS", "reason": "bench"})
+    t2 = time.perf_counter()
+    return (t1 - t0) / len(pre) * 1e6, (t2 - t0) / len(pre) * 1e6
+
+
+def mission_wall(path: str | None, n: int) -> float:
+    rec = McapRecorder(path, {"bench": "1"}, synthetic_site(0)) if path else None
+    t0 = time.perf_counter()
+    first = True
+    for m, s in steps(n, seed=1):
+        if rec is not None:
+            if first:
+                rec.write_structure(m.nodes(), 0.0)
+                first = False
+            rec.write_tick(s.record, s.telemetry, s.blackboard)
+    if rec is not None:
+        rec.close({"status": "SUCCESS", "reason": "bench"})
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as d:
+        pre = list(steps(4000))
+        out["write_us_per_tick"], out["write_us_per_tick_threaded_incl_drain"] = write_cost(f"{d}/a.mcap", pre, True)
+        out["write_us_per_tick_unthreaded"], _ = write_cost(f"{d}/b.mcap", pre, False)
+        minutes = pre[-1][1].record.t_s / 60.0
+        out["mb_per_min_no_images"] = os.path.getsize(f"{d}/b.mcap") / 1e6 / minutes
+        del pre
+
+        n = 3000
+        bare = min(mission_wall(None, n) for _ in range(2))
+        logged = min(mission_wall(f"{d}/c.mcap", n) for _ in range(2))
+        out["overhead_fraction_synthetic"] = (logged - bare) / bare
+        out["synthetic_mission_us_per_tick"] = bare / n * 1e6
+
+        hour = 72000
+        path = f"{d}/hour.mcap"
+        rec = McapRecorder(path, {"bench": "1h"}, synthetic_site(0))
+        first = True
+        for m, s in steps(hour, seed=2):
+            if first:
+                rec.write_structure(m.nodes(), 0.0)
+                first = False
+            rec.write_tick(s.record, s.telemetry, s.blackboard)
+            last = s.record
+        rec.close({"status": "SUCCESS", "reason": "bench"})
+        out["hour_log_mb"] = os.path.getsize(path) / 1e6
+        out["mb_per_min_no_images_1h"] = out["hour_log_mb"] / (last.t_s / 60.0)
+        t0 = time.perf_counter()
+        log = LogReader(path)
+        out["open_ms_1h"] = (time.perf_counter() - t0) * 1e3
+        rng = np.random.default_rng(7)
+        times = []
+        for n_tick in rng.integers(0, last.tick, 20):
+            t0 = time.perf_counter()
+            tick = log.tick(int(n_tick))
+            log.blackboard_at(tick.t_s)
+            times.append((time.perf_counter() - t0) * 1e3)
+            assert tick.tick == n_tick
+        log.close()
+        out["seek_ms_1h"] = float(np.median(times))
+        out["seek_ms_1h_max"] = float(np.max(times))
+    print(json.dumps({"log": {k: round(v, 4) for k, v in out.items()}}))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
