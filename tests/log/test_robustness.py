@@ -192,3 +192,19 @@ def test_report_markdown_names_failure_chain_and_counts(failed_log, capsys):
     assert "place: marker not found" in chain
     assert "- **retries**: 1" in md and "- **outcome**: FAILURE" in md
     assert "| align_0 | align_with_aruco | 2 | 1 |" in md
+
+
+def test_recover_rewrites_a_truncated_log_as_indexed(tmp_path, mission_log):
+    from reparto.framework.log.recover import recover
+
+    path, _, records = mission_log
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.5)])
+    fixed = tmp_path / "fixed.mcap"
+    assert recover(cut, fixed) > 100
+    with LogReader(cut) as a, LogReader(fixed) as b:
+        assert b.indexed and not a.indexed
+        ticks = list(b.ticks())
+        assert ticks == list(a.ticks()) == records[: len(ticks)]
+        assert b.tick(ticks[-1].tick) == ticks[-1]
