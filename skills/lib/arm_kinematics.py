@@ -339,11 +339,18 @@ def top_down_grasp(
     model: ArmModel = YOUBOT_ARM,
     q_near_rad=None,
     symmetric: bool = True,
+    max_tilt_rad: float = 0.0,
 ) -> IKResult:
     """Tool at ``p_armbase_tool`` approaching straight down, its ``x`` axis
     at ``yaw_rad`` about the vertical (arm base frame). A parallel gripper
     is symmetric, so ``yaw + pi`` is tried too and the one inside the
-    limits (nearest ``q_near_rad``) is returned."""
+    limits (nearest ``q_near_rad``) is returned.
+
+    With ``max_tilt_rad > 0``, a target too far or too high for a vertical
+    approach is tried with the approach tilted outwards (away from the base
+    axis, by 0.1 rad steps) when the tool ``x`` axis lies within 10 deg of
+    the arm plane, so the fingers still close horizontally across the
+    same two faces."""
     yaws = [yaw_rad, yaw_rad + math.pi] if symmetric else [yaw_rad]
     results = []
     reason = "out_of_reach"
@@ -354,6 +361,23 @@ def top_down_grasp(
             results.append(res)
         else:
             reason = res.reason
+    p = np.asarray(p_armbase_tool, float)
+    if not results and max_tilt_rad > 0 and math.hypot(p[0], p[1]) > 1e-6:
+        az = math.atan2(p[1], p[0])
+        radial = np.array([math.cos(az), math.sin(az), 0.0])
+        for tilt in np.arange(0.1, max_tilt_rad + 1e-9, 0.1):
+            pitch = -math.pi / 2 + tilt
+            a = math.cos(pitch) * radial + np.array([0.0, 0.0, math.sin(pitch)])
+            for yaw in yaws:
+                x = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+                if abs(math.sin(yaw - az)) > math.sin(math.radians(10.0)):
+                    continue
+                x = x - (x @ a) * a
+                res = solve_ik(p, pitch, x / np.linalg.norm(x), model, q_near_rad)
+                if res.ok:
+                    results.append(res)
+            if results:
+                break
     if not results:
         return IKResult(False, None, reason)
     if q_near_rad is not None:

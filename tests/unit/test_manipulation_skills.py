@@ -1,0 +1,287 @@
+"""align_with_aruco, pick and place against a small kinematic fake World.
+
+The fake moves the base exactly as commanded, drives the arm joints
+towards their targets at a bounded speed, renders the parcel's marker with
+OpenCV (projectPoints + warpPerspective) into the wrist camera, and holds
+the parcel while the fingers are closed on it (a closing gripper stops at
+the parcel's width when the parcel is between the pads). It checks the
+skills' state machines and geometry without SAPIEN; the physics is tested
+in tests/world/.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from reparto.framework.world import (BodyTwist, CameraFrame, JointStates, Odometry, OccupancyMap, Pose2D, RobotInfo,
+                                     SiteInfo, TableInfo)
+from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to
+from reparto.skills.lib import arm_kinematics as ak
+from reparto.skills.lib.fiducials import render_marker_image
+from reparto.skills.pick import Pick, T_from_pose2d, platform_slot_base
+from reparto.skills.place import Place, drop_point_in_region
+
+MODEL = ak.YOUBOT_ARM_ZUP
+PARCEL = 0.04
+MARKER = 0.03
+TABLE_TOP = 0.20
+K = np.array([[433.0, 0, 320], [0, 433.0, 240], [0, 0, 1]])
+T_LINK5_CAM = np.eye(4)
+T_LINK5_CAM[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+T_LINK5_CAM[:3, 3] = [0.045, 0.0, 0.16]  # from the wrist (DH frame 4 turned by q5)
+
+
+def _translation(xyz):
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    return T
+
+
+class FakeWorld:
+    """A kinematic youBot: exact base motion and odometry, first-order arm."""
+
+    def __init__(self, base: Pose2D, parcel_xy_yaw, tables: dict[str, TableInfo], rng):
+        self.t = 0.0
+        self.base = base
+        self.odom0 = base
+        self.twist = BodyTwist()
+        self.q = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
+        self.q_target = self.q.copy()
+        self.width, self.width_target = 0.02, 0.02
+        self.tables = tables
+        self.held: np.ndarray | None = None  # T_tool_parcel while grasped
+        x, y, yaw = parcel_xy_yaw
+        self.T_world_parcel = T_from_pose2d(Pose2D(x, y, yaw), TABLE_TOP + PARCEL / 2)
+        self.rng = rng
+        self.info = RobotInfo(
+            T_base_armbase=_translation((0.12, 0.0, 0.145)),
+            T_base_platform=_translation((-0.08, 0.0, 0.155)),
+            arm_joint_names=tuple(f"arm_joint_{i}" for i in range(1, 6)),
+            arm_lower_rad=MODEL.lower_rad, arm_upper_rad=MODEL.upper_rad,
+            gripper_max_width_m=0.07, footprint_xy_m=(0.58, 0.38),
+            extras={"dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh]},
+        )
+        grid = OccupancyMap(np.zeros((10, 10), bool), 0.1, Pose2D(0, 0, 0))
+        self._site = SiteInfo(grid, {}, tables, MARKER, PARCEL)
+
+    # --- World
+    def time_s(self):
+        return self.t
+
+    def site(self):
+        return self._site
+
+    def robot(self):
+        return self.info
+
+    def set_base_twist(self, twist):
+        self.twist = twist
+
+    def set_wheel_speeds(self, wheel_rad_s):
+        raise NotImplementedError
+
+    def odometry(self):
+        return Odometry(self.t, self.odom0.inverse().compose(self.base), self.twist)
+
+    def laser_scan(self):
+        raise NotImplementedError
+
+    def set_arm_targets(self, q_rad):
+        self.q_target = np.clip(np.asarray(q_rad, float), MODEL.lower_rad, MODEL.upper_rad)
+
+    def set_gripper_width(self, width_m):
+        self.width_target = float(np.clip(width_m, 0.0, 0.07))
+
+    def joint_states(self):
+        return JointStates(self.t, self.info.arm_joint_names, self.q.copy(), np.zeros(5), self.width)
+
+    def _T_world_armbase(self):
+        return T_from_pose2d(self.base) @ self.info.T_base_armbase
+
+    def _T_world_tool(self):
+        return self._T_world_armbase() @ ak.forward_kinematics(self.q, MODEL)
+
+    def capture_frame(self):
+        T_A_link5 = ak.link_frames(self.q, MODEL)[4] @ _translation((0, 0, -MODEL.wrist_to_tool_m))
+        T_A_cam = T_A_link5 @ T_LINK5_CAM
+        T_cam_marker = np.linalg.inv(self._T_world_armbase() @ T_A_cam) @ self.T_world_parcel @ _translation((0, 0, PARCEL / 2))
+        if T_cam_marker[2, 3] > 0.03 and T_cam_marker[2, 2] < -0.2:
+            rgb = render_marker_image(7, MARKER, T_cam_marker, K)
+        else:
+            rgb = np.full((480, 640, 3), 200, np.uint8)
+        noise = self.rng.normal(0.0, 2.0, rgb.shape)
+        rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
+        return CameraFrame(self.t, rgb, K, T_A_cam)
+
+    # --- simulation
+    def step(self, dt):
+        self.t += dt
+        self.base = self.base.compose(Pose2D(self.twist.vx * dt, self.twist.vy * dt, self.twist.wz * dt))
+        self.q += np.clip(self.q_target - self.q, -3.0 * dt, 3.0 * dt)
+        T_tool = self._T_world_tool()
+        if self.held is None and self.width_target < self.width:
+            # Closing: does the parcel sit between the pads?
+            rel = np.linalg.inv(T_tool) @ self.T_world_parcel
+            if np.all(np.abs(rel[:3, 3]) < [0.012, 0.012, 0.02]) and self.width - 0.1 * dt <= PARCEL:
+                self.width = PARCEL
+                self.held = rel
+                return
+        if self.held is not None:
+            if self.width_target > PARCEL + 0.002:
+                self.held = None
+                self._drop()
+            else:
+                self.T_world_parcel = T_tool @ self.held
+                return
+        self.width += float(np.clip(self.width_target - self.width, -0.1 * dt, 0.1 * dt))
+
+    def drive_to(self, pose: Pose2D):
+        """Drive (kinematically) to ``pose``, carrying what lies on the platform."""
+        T_rel = np.linalg.inv(T_from_pose2d(self.base)) @ self.T_world_parcel
+        on_platform = np.linalg.norm(T_rel[:2, 3] - self.info.T_base_platform[:2, 3]) < 0.2
+        self.base = pose
+        if on_platform:
+            self.T_world_parcel = T_from_pose2d(pose) @ T_rel
+
+    def _drop(self):
+        """Let go: the parcel falls level onto whatever is under it."""
+        x, y = self.T_world_parcel[:2, 3]
+        yaw = math.atan2(self.T_world_parcel[1, 0], self.T_world_parcel[0, 0])
+        z = PARCEL / 2
+        for t in self.tables.values():
+            if np.all(np.abs(np.array([x, y]) - t.place_center_xy_m) <= np.array(t.place_size_xy_m) / 2 + 0.05):
+                z = t.top_height_m + PARCEL / 2
+        plat = T_from_pose2d(self.base) @ self.info.T_base_platform
+        if np.linalg.norm(np.array([x, y]) - plat[:2, 3]) < 0.2:
+            z = plat[2, 3] + PARCEL / 2
+        self.T_world_parcel = T_from_pose2d(Pose2D(x, y, yaw), z)
+
+
+# As scenes/office.yaml lays them out: the robot parks 0.32 m from the
+# table edge, the place region is 0.06 m in from the edge.
+TABLES = {
+    "table_A": TableInfo("table_A", Pose2D(1.2, 1.57, -math.pi / 2), TABLE_TOP, (1.2, 1.19), (0.16, 0.08)),
+    "table_C": TableInfo("table_C", Pose2D(1.12, 6.2, math.pi), TABLE_TOP, (0.74, 6.2), (0.08, 0.16)),
+}
+
+
+def _approach_parcel_xy():
+    """Parcel 7 in the middle of table_A's place region."""
+    return TABLES["table_A"].place_center_xy_m
+
+
+def _make(cls, world, **params):
+    """The skill as the builder makes it: declared defaults + given params."""
+    full = {k: p.default for k, p in cls.params.items() if not p.required}
+    full.update(params)
+    return cls(cls.name, world, full)
+
+
+def _run(skill, world, max_ticks=3000, bb=None):
+    for _ in range(max_ticks):
+        if bb is not None:
+            bb()
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            return skill.status
+        world.step(0.05)
+    return skill.status
+
+
+@pytest.fixture(autouse=True)
+def _clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _world(seed, dx=0.0, dy=0.0, dyaw=0.0, parcel_yaw=0.1):
+    px, py = _approach_parcel_xy()
+    start = TABLES["table_A"].approach.compose(Pose2D(dx, dy, dyaw))
+    return FakeWorld(start, (px, py, parcel_yaw), TABLES, np.random.default_rng(seed))
+
+
+def test_base_step_brings_the_parcel_to_the_goal():
+    parcel, goal = Pose2D(0.4, 0.1, 0.2), Pose2D(0.3, 0.0, 0.0)
+    step = base_step_to(parcel, goal)
+    # After moving by `step`, the parcel seen from the new base is the goal.
+    seen = step.inverse().compose(parcel)
+    assert np.allclose(seen.as_array(), goal.as_array(), atol=1e-12)
+
+
+def test_drop_point_is_clamped_into_the_region():
+    p = drop_point_in_region((0.0, 0.0), (0.4, 0.2), 0.05, (1.0, -1.0))
+    assert np.allclose(p, [0.15, -0.05])
+    assert np.allclose(drop_point_in_region((0, 0), (0.4, 0.2), 0.0, (0.1, 0.05)), [0.1, 0.05])
+
+
+def test_platform_slot_is_on_the_platform_and_reachable():
+    w = _world(0)
+    slot = platform_slot_base(w.info, MODEL)
+    assert abs(slot[1]) < 0.17 and abs(slot[0] - w.info.T_base_platform[0, 3]) < 1e-9
+
+
+@pytest.mark.parametrize("dx,dy,dyaw", [(0.0, 0.0, 0.0), (-0.1, 0.08, 0.12), (0.05, -0.12, -0.15)])
+def test_align_reaches_tolerance_from_offsets(dx, dy, dyaw):
+    world = _world(1, dx, dy, dyaw)
+    skill = _make(AlignWithAruco, world, marker_id=7)
+    assert _run(skill, world) == Status.SUCCESS, skill.feedback_message
+    T_base_parcel = np.linalg.inv(T_from_pose2d(world.base)) @ world.T_world_parcel
+    # Graded against the fake's truth: within the skill's tolerances (+ estimate error).
+    assert abs(T_base_parcel[1, 3]) < 0.015
+    assert abs(T_base_parcel[0, 3] - 0.34) < 0.02
+    yaw = math.atan2(T_base_parcel[1, 0], T_base_parcel[0, 0])
+    assert abs(math.remainder(yaw, math.pi / 2)) < math.radians(3)
+
+
+def test_align_reports_marker_not_found():
+    world = _world(2)
+    world.T_world_parcel[:3, 3] += [5.0, 0.0, 0.0]  # nowhere near the robot
+    skill = _make(AlignWithAruco, world, marker_id=7)
+    assert _run(skill, world) == Status.FAILURE
+    assert skill.failure_reason == "marker_not_found"
+
+
+def test_pick_without_alignment_fails_cleanly():
+    world = _world(3)
+    skill = _make(Pick, world, marker_id=7)
+    assert _run(skill, world) == Status.FAILURE
+    assert skill.failure_reason == "no_parcel_pose"
+
+
+def test_pick_reports_a_missed_grasp():
+    world = _world(4)
+    align = _make(AlignWithAruco, world, marker_id=7)
+    assert _run(align, world) == Status.SUCCESS
+    world.T_world_parcel[:3, 3] += [0.0, 0.0, -1.0]  # someone took it: nothing between the fingers
+    pick = _make(Pick, world, marker_id=7)
+    assert _run(pick, world) == Status.FAILURE
+    assert pick.failure_reason == "grasp_failed"
+
+
+def test_align_pick_place_moves_the_parcel():
+    world = _world(5, 0.06, -0.05, 0.08)
+    align = _make(AlignWithAruco, world, marker_id=7)
+    assert _run(align, world) == Status.SUCCESS, align.feedback_message
+    pick = _make(Pick, world, marker_id=7)
+    assert _run(pick, world) == Status.SUCCESS, pick.feedback_message
+    plat = T_from_pose2d(world.base) @ world.info.T_base_platform
+    assert np.linalg.norm(world.T_world_parcel[:2, 3] - plat[:2, 3]) < 0.13
+    assert abs(world.T_world_parcel[2, 3] - (plat[2, 3] + PARCEL / 2)) < 1e-9
+    assert world.held is None
+    # Drive to table_C (the fake base is kinematic; odometry follows it).
+    world.drive_to(TABLES["table_C"].approach)
+    bb = py_trees.blackboard.Client(name="localizer")
+    bb.register_key("robot_pose_est", access=py_trees.common.Access.WRITE)
+    place = _make(Place, world, target="table_C")
+    status = _run(place, world, bb=lambda: bb.set("robot_pose_est", world.base))
+    assert status == Status.SUCCESS, place.feedback_message
+    t = TABLES["table_C"]
+    assert np.all(np.abs(world.T_world_parcel[:2, 3] - t.place_center_xy_m) <= np.array(t.place_size_xy_m) / 2)
+    assert abs(world.T_world_parcel[2, 3] - (TABLE_TOP + PARCEL / 2)) < 1e-9
+    assert place.bb_get("carrying") is None
