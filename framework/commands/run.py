@@ -135,12 +135,11 @@ def _metadata(mission: Mission, args, scene) -> dict[str, str]:
 
 
 def _write_report(log_path: Path) -> Path | None:
-    try:
-        from ..log.report import write_report
-    except ImportError:
-        return None
+    from ..log import LogReader
+    from ..log.report import build_report
+
     out = log_path.with_name("report.html")
-    write_report(str(log_path), str(out))
+    out.write_text(build_report(LogReader(str(log_path)), "html"), encoding="utf-8")
     return out
 
 
