@@ -141,6 +141,8 @@ class LikelihoodField:
     z_hit: float = 0.9
     z_rand: float = 0.1
     oversample: int = 4
+    impl: str = "numba"
+    """``numba`` (default, measured faster) or ``numpy`` (reference)."""
     dist_m: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
@@ -149,11 +151,14 @@ class LikelihoodField:
         if k > 1:
             occ = np.kron(occ, np.ones((k, k), dtype=bool))
         free = (~occ).astype(np.uint8)
-        dt = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
-        # distance from a free cell's centre to the nearest obstacle cell's
-        # edge (where a real beam ends), not to that cell's centre
+        outside = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
+        inside = cv2.distanceTransform(occ.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
+        # unsigned distance to the obstacle *boundary* (where a real beam
+        # ends): from a free cell to the nearest obstacle cell's edge, and
+        # from inside an obstacle to the nearest free cell's edge, so an
+        # endpoint pushed deep into a thick obstacle scores badly too
         self.table_res_m = self.map.resolution_m / k
-        self.dist_m = np.maximum(dt - 0.5, 0.0) * self.table_res_m
+        self.dist_m = (np.maximum(outside - 0.5, 0.0) + np.maximum(inside - 0.5, 0.0)) * self.table_res_m
         self._tables: dict[float, tuple[np.ndarray, float]] = {}
 
     def table(self, sigma_m: float) -> tuple[np.ndarray, float]:
@@ -169,6 +174,8 @@ class LikelihoodField:
 
     def loglik(self, particles: np.ndarray, bx: np.ndarray, by: np.ndarray, sigma_m: float) -> np.ndarray:
         """Sum over beams of log p(endpoint) for each particle (numba)."""
+        if self.impl == "numpy":
+            return self.loglik_numpy(particles, bx, by, sigma_m)
         t, outside = self.table(sigma_m)
         o = self.map.origin
         return _loglik_numba(np.ascontiguousarray(particles, dtype=np.float64), np.ascontiguousarray(bx, dtype=np.float64),

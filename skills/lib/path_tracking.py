@@ -31,7 +31,10 @@ class TrackerConfig:
     max_accel_m_s2: float = 0.6
     max_yaw_rate_rad_s: float = 1.0
     max_yaw_accel_rad_s2: float = 2.0
-    lookahead_m: float = 0.35
+    lookahead_m: float = 0.15
+    corner_speed_m_s: float = 0.12
+    """Speed at a 90 deg route corner (scaled by the turn angle), so the
+    carrot does not cut corners into the inflation margin."""
     k_pos: float = 2.0
     """Proportional gain on the distance to the goal near the end, 1/s."""
     k_yaw: float = 2.5
@@ -115,6 +118,20 @@ class PathTracker:
             return self.goal.yaw
         return math.atan2(b[1] - a[1], b[0] - a[0])
 
+    def _corner_limit(self) -> float:
+        """Speed allowed now so the base can slow to the corner speed at the
+        next route vertex (by the turn angle there)."""
+        i = self.seg + 1
+        if i >= len(self.pts) - 1:
+            return math.inf
+        a, b, c = self.pts[i - 1], self.pts[i], self.pts[i + 1]
+        h1 = math.atan2(b[1] - a[1], b[0] - a[0])
+        h2 = math.atan2(c[1] - b[1], c[0] - b[0])
+        turn = abs(wrap_angle(h2 - h1))
+        v_corner = self.cfg.max_speed_m_s if turn < 0.1 else max(0.05, self.cfg.corner_speed_m_s * (math.pi / 2) / max(turn, 0.3))
+        d = max(0.0, float(self.cum[i] - self.s))
+        return math.sqrt(v_corner ** 2 + 2.0 * self.cfg.max_accel_m_s2 * 0.7 * d)
+
     def command(self, pose: Pose2D, dt_s: float) -> BodyTwist:
         """The base-frame twist for this step, given the estimated pose."""
         cfg = self.cfg
@@ -141,6 +158,7 @@ class PathTracker:
         dist_t = float(np.hypot(*to_t))
         v_stop = math.sqrt(2.0 * cfg.max_accel_m_s2 * 0.7 * max(d_goal, remaining))
         speed = min(cfg.max_speed_m_s, v_stop, cfg.k_pos * max(d_goal, min(remaining, dist_t)))
+        speed = min(speed, self._corner_limit())
         v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         # heading
         e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)

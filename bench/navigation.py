@@ -1,0 +1,335 @@
+"""Navigation benchmark: MCL update rate, planner speed, and success rates.
+
+Prints one JSON object. The success-rate trials (global localization,
+tracking error, arrival) run the real skills through the real Runner, but on
+:class:`MapWorld`, a kinematic backend written here: the base follows the
+commanded twist exactly (the wheel odometry drifts with seeded slip noise)
+and the laser is simulated by ray casting on the office *map* grid (plus any
+extra boxes), not by SAPIEN's PhysX. That is what keeps 100+ trials inside
+the benchmark budget; the SAPIEN world test (tests/world) covers the real
+simulator. Usage::
+
+    python bench/navigation.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from reparto.framework.world import BodyTwist, LaserScan, Odometry, Pose2D, SiteInfo, RobotInfo, wrap_angle
+from reparto.skills.lib import grid_planner as gp
+from reparto.skills.lib import mcl
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# --------------------------------------------------------------------------
+# a kinematic backend on the map
+
+
+class MapWorld:
+    """World + GroundTruth + backend on an occupancy grid (see module doc).
+
+    ``extra_occupied`` adds physical obstacles the site map does not show.
+    Laser: 240 beams over 240 deg, 5.6 m, 10 Hz, 1 cm noise, mounted at
+    ``robot.extras['T_base_laser_xyz_m']``.
+    """
+
+    def __init__(self, site: SiteInfo, robot: RobotInfo, start: Pose2D, seed: int = 0,
+                 extra_occupied: np.ndarray | None = None, slip: float = 0.02):
+        self._site, self._robot = site, robot
+        self.world, self.truth = self, self
+        self.rng = np.random.default_rng(seed)
+        self.pose = start
+        self.odom_pose = Pose2D(0.0, 0.0, 0.0)
+        self.cmd = BodyTwist()
+        self.t = 0.0
+        self.slip = slip
+        self.physical = site.map.occupied | (extra_occupied if extra_occupied is not None else False)
+        from reparto.framework.world import OccupancyMap
+        self.physical_map = OccupancyMap(self.physical, site.map.resolution_m, site.map.origin)
+        lx, ly, _ = robot.extras.get("T_base_laser_xyz_m", (0.3, 0.0, 0.0))
+        self.T_base_laser = Pose2D(float(lx), float(ly), 0.0)
+        self.angles = np.linspace(-math.radians(120), math.radians(120), 240)
+        self.collided = False
+        self._scan = None
+        self._scan_t = -1.0
+        self._make_scan()
+
+    # World
+    def time_s(self) -> float: return self.t
+    def site(self) -> SiteInfo: return self._site
+    def robot(self) -> RobotInfo: return self._robot
+
+    def set_base_twist(self, twist: BodyTwist) -> None:
+        r = self._robot
+        v = math.hypot(twist.vx, twist.vy)
+        k = min(1.0, r.max_speed_m_s / v) if v > 0 else 1.0
+        self.cmd = BodyTwist(twist.vx * k, twist.vy * k, float(np.clip(twist.wz, -r.max_yaw_rate_rad_s, r.max_yaw_rate_rad_s)))
+
+    def set_wheel_speeds(self, wheel_rad_s) -> None:
+        raise NotImplementedError("MapWorld takes body twists only")
+
+    def odometry(self) -> Odometry: return Odometry(self.t, self.odom_pose, self.cmd)
+    def laser_scan(self) -> LaserScan: return self._scan
+
+    # GroundTruth
+    def robot_pose(self) -> Pose2D: return self.pose
+    def object_poses(self): return {}
+    def in_collision(self) -> bool: return self.collided
+
+    # backend
+    def step(self, dt_s: float) -> None:
+        c = self.cmd
+        d = Pose2D(c.vx * dt_s, c.vy * dt_s, c.wz * dt_s)
+        self.pose = self.pose.compose(d)
+        noisy = Pose2D(d.x * (1 + self.slip * self.rng.standard_normal()), d.y * (1 + self.slip * self.rng.standard_normal()),
+                       d.yaw * (1 + self.slip * self.rng.standard_normal()))
+        self.odom_pose = self.odom_pose.compose(noisy)
+        self.t += dt_s
+        self.collided |= self.footprint_hits()
+        if self.t - self._scan_t >= 0.1 - 1e-9:
+            self._make_scan()
+
+    def close(self) -> None:
+        pass
+
+    def footprint_hits(self) -> bool:
+        L, W = self._robot.footprint_xy_m
+        u, v = np.meshgrid(np.linspace(-L / 2, L / 2, 24), np.linspace(-W / 2, W / 2, 16))
+        c, s = math.cos(self.pose.yaw), math.sin(self.pose.yaw)
+        x = self.pose.x + c * u - s * v
+        y = self.pose.y + s * u + c * v
+        r, col = self._site.map.world_to_cell(x, y)
+        ok = (r >= 0) & (r < self.physical.shape[0]) & (col >= 0) & (col < self.physical.shape[1])
+        return bool((~ok).any() or self.physical[r[ok], col[ok]].any())
+
+    def _make_scan(self) -> None:
+        lp = self.pose.compose(self.T_base_laser)
+        r = mcl.simulate_scan(self.physical_map, lp, self.angles, 5.6)
+        r = r + self.rng.normal(0.0, 0.01, len(r))
+        self._scan = LaserScan(self.t, float(self.angles[0]), float(self.angles[1] - self.angles[0]), 0.02, 5.6, r, self.T_base_laser)
+        self._scan_t = self.t
+
+
+def office():
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim.youbot import robot_info
+    return load_scene(ROOT / "scenes" / "office.yaml").site_info(), robot_info()
+
+
+def random_free_pose(site: SiteInfo, rng, clearance_m: float = 0.45) -> Pose2D:
+    free = mcl.free_cells_world(site.map, clearance_m)
+    xy = free[rng.integers(len(free))]
+    return Pose2D(float(xy[0]), float(xy[1]), float(rng.uniform(-math.pi, math.pi)))
+
+
+def run_mission(text: str, backend, seed: int = 0, time_limit_s: float = 200.0):
+    from reparto.framework.mission import parse_mission
+    from reparto.framework.runner import Runner
+    mission = parse_mission(text)
+    runner = Runner(mission, backend=backend, seed=seed, time_limit_s=time_limit_s)
+    outcome = runner.run()
+    return outcome, runner
+
+
+# --------------------------------------------------------------------------
+# benchmarks
+
+
+def bench_mcl(site: SiteInfo, quick: bool) -> dict:
+    rng = np.random.default_rng(0)
+    truth = Pose2D(5.0, 4.0, 0.3)
+    angles = np.linspace(-2.09, 2.09, 240)
+    sel = mcl.select_beams(240, 60)
+    r = mcl.simulate_scan(site.map, truth, angles, 5.6)
+    bx, by = mcl.scan_endpoints_base(r[sel], angles[sel], Pose2D(0, 0, 0), 0.02, 5.6)
+    bx, by = bx[:60], by[:60]
+    out = {}
+    for n in (1000, 10000):
+        for impl in ("numba", "numpy"):
+            pf = mcl.ParticleFilter(site.map, mcl.MCLConfig(particles=n), seed=1)
+            pf.field.impl = impl
+            pf.init_local(truth, 0.3, 0.3)
+            pf.correct(bx, by, force_resample=True)  # warm-up (JIT)
+            reps = 30 if quick else (300 if n == 1000 else 100)
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                pf.predict(np.array([0.01, 0.0, 0.005]))
+                pf.correct(bx, by, force_resample=True)
+            hz = reps / (time.perf_counter() - t0)
+            key = f"update_hz_{n}x60" if impl == "numba" else f"numpy_update_hz_{n}x60"
+            out[key] = round(hz, 1)
+    # the thesis' method: per-particle Python loop, per-beam ray casting
+    parts = mcl.ParticleFilter(site.map, seed=2)
+    parts.init_local(truth, 0.3, 0.3, n=1000)
+    p0 = parts.particles.copy()
+    t0 = time.perf_counter()
+    mcl.naive_update(site.map, p0, r[sel][:60], angles[sel][:60], 5.6, 0.1, np.array([0.01, 0.0, 0.005]), rng)
+    naive_hz = 1.0 / (time.perf_counter() - t0)
+    out["naive_update_hz_1000x60"] = round(naive_hz, 3)
+    out["speedup_vs_naive"] = round(out["update_hz_1000x60"] / naive_hz, 1)
+    out["numba_vs_numpy_10000x60"] = round(out["update_hz_10000x60"] / out["numpy_update_hz_10000x60"], 2)
+    return out
+
+
+def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
+    planner = gp.GridPlanner(site.map, 0.5 * math.hypot(*robot.footprint_xy_m) + 0.05)
+    start, goal = site.tables["table_C"].approach, site.tables["table_D"].approach
+    pairs = [(site.tables[a].approach, site.tables[b].approach) for a, b in
+             (("table_C", "table_D"), ("table_A", "table_B"), ("table_B", "table_C"))]
+    res = planner.plan(start, goal)
+    s_rc, g_rc = planner._snap(planner.cell_of(start.x, start.y)), planner._snap(planner.cell_of(goal.x, goal.y))
+    times = []
+    for _ in range(10 if quick else 50):
+        for a, b in pairs:
+            t0 = time.perf_counter()
+            planner.plan(a, b)
+            times.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    graph = gp.networkx_pixel_graph(planner.blocked)
+    build_s = time.perf_counter() - t0
+    nx_times, nx_cost = [], None
+    for _ in range(3 if quick else 10):
+        t0 = time.perf_counter()
+        _, nx_cost = gp.networkx_pixel_graph_plan(graph, s_rc, g_rc)
+        nx_times.append(time.perf_counter() - t0)
+    a_times = []
+    for _ in range(50):
+        t0 = time.perf_counter()
+        _, cost = gp.astar(planner.blocked, s_rc, g_rc)
+        a_times.append(time.perf_counter() - t0)
+    return {
+        "ms_office": round(1e3 * float(np.median(times)), 3),
+        "astar_ms_office_C_to_D": round(1e3 * float(np.median(a_times)), 3),
+        "networkx_ms_office_C_to_D": round(1e3 * float(np.median(nx_times)), 2),
+        "networkx_graph_build_ms": round(1e3 * build_s, 1),
+        "speedup_vs_networkx_pixel_graph": round(float(np.median(nx_times)) / float(np.median(a_times)), 1),
+        "cost_diff_vs_networkx_cells": abs(cost - nx_cost),
+        "route_length_m_C_to_D": round(res.cost_m, 3),
+        "grid_shape": list(site.map.shape),
+    }
+
+
+LOCALIZE = """
+mission: bench_localize
+tree:
+  localize_global: {particles: %d, particles_global: %d, timeout_s: 60, seed: %d, track: false}
+"""
+
+NAVIGATE = """
+mission: bench_navigate
+tree:
+  sequence:
+    children:
+      - localize_global: {mode: local, initial_pose: {x: %f, y: %f, yaw: %f}, initial_std_m: 0.1, initial_std_yaw_rad: 0.1, particles: 1000}
+      - plan_route: {goal: {x: %f, y: %f, yaw: %f}}
+      - follow_path: {}
+"""
+
+
+def bench_global(site, robot, trials: int, particles: int, particles_global: int) -> dict:
+    rng = np.random.default_rng(42)
+    ok, times, travel, collisions = 0, [], [], 0
+    for i in range(trials):
+        start = random_free_pose(site, rng)
+        w = MapWorld(site, robot, start, seed=i)
+        outcome, runner = run_mission(LOCALIZE % (particles, particles_global, i), w, seed=i, time_limit_s=61.0)
+        est = py_trees_get("robot_pose_est")
+        good = False
+        if outcome.status == "SUCCESS" and est is not None:
+            t = w.pose
+            good = math.hypot(est.x - t.x, est.y - t.y) < 0.10 and abs(wrap_angle(est.yaw - t.yaw)) < math.radians(5)
+        collisions += w.collided
+        if good:
+            ok += 1
+            times.append(w.t)
+            travel.append(math.hypot(w.pose.x - start.x, w.pose.y - start.y))
+    return {"global_success_rate": ok / trials, "global_trials": trials, "global_particles": particles_global,
+            "global_particles_tracking": particles, "global_median_time_s": round(float(np.median(times)), 2) if times else None,
+            "global_median_displacement_m": round(float(np.median(travel)), 3) if travel else None,
+            "global_collisions": collisions, "laser": "simulated on the map grid (MapWorld), not PhysX"}
+
+
+def py_trees_get(key):
+    import py_trees
+    return py_trees.blackboard.Blackboard.storage.get("/" + key)
+
+
+class TrackingProbe:
+    """Wraps a MapWorld so every step records the estimate's error."""
+
+    def __init__(self, w: MapWorld):
+        self.w, self.world, self.truth = w, w, w
+        self.errors: list[float] = []
+
+    def step(self, dt):
+        self.w.step(dt)
+        est = py_trees_get("robot_pose_est")
+        if est is not None and py_trees_get("route") is not None:
+            self.errors.append(math.hypot(est.x - self.w.pose.x, est.y - self.w.pose.y))
+
+    def close(self):
+        pass
+
+
+def bench_routes(site, robot, n: int, seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    names = list(site.tables) + list(site.locations)
+    arrived, errs, maxes, collisions, failures = 0, [], [], 0, []
+    for i in range(n):
+        start = random_free_pose(site, rng)
+        if rng.random() < 0.5:
+            g = site.tables[names[rng.integers(len(site.tables))]].approach
+        else:
+            g = random_free_pose(site, rng)
+        w = MapWorld(site, robot, start, seed=1000 + i)
+        probe = TrackingProbe(w)
+        outcome, _ = run_mission(NAVIGATE % (start.x, start.y, start.yaw, g.x, g.y, g.yaw), probe, seed=i)
+        t = w.pose
+        ok = (outcome.status == "SUCCESS" and math.hypot(t.x - g.x, t.y - g.y) < 0.05
+              and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3) and not w.collided)
+        arrived += ok
+        collisions += w.collided
+        if not ok:
+            failures.append(f"{outcome.status}: {outcome.reason}"[:120])
+        if probe.errors:
+            errs.extend(probe.errors)
+            maxes.append(max(probe.errors))
+    return {"arrived": arrived, "trials": n, "collisions": collisions, "errors": errs, "max": maxes, "failures": failures[:5]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="few repetitions and trials (smoke run)")
+    args = ap.parse_args(argv)
+    site, robot = office()
+    result = {"mcl": bench_mcl(site, args.quick), "plan": bench_plan(site, robot, args.quick)}
+    g_trials = 10 if args.quick else 100
+    t0 = time.perf_counter()
+    result["localization"] = bench_global(site, robot, g_trials, 2000, 20000)
+    result["localization"]["global_bench_wall_s"] = round(time.perf_counter() - t0, 1)
+    t0 = time.perf_counter()
+    track = bench_routes(site, robot, 5 if args.quick else 20, seed=7)
+    result["localization"]["track_err_mean_m"] = round(float(np.mean(track["errors"])), 4) if track["errors"] else None
+    result["localization"]["track_err_max_m"] = round(float(np.max(track["errors"])), 4) if track["errors"] else None
+    result["localization"]["track_routes"] = track["trials"]
+    nav = bench_routes(site, robot, 10 if args.quick else 50, seed=11)
+    result["navigation"] = {"arrival_success_rate": nav["arrived"] / nav["trials"], "arrival_trials": nav["trials"],
+                            "collisions": nav["collisions"], "failures_sample": nav["failures"],
+                            "world": "MapWorld (kinematic base, laser ray-cast on the map)",
+                            "wall_s": round(time.perf_counter() - t0, 1)}
+    json.dump(result, sys.stdout)
+    print()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

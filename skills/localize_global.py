@@ -1,0 +1,211 @@
+"""localize_global: find the robot on the map with Monte Carlo localization,
+then keep tracking it for the rest of the mission.
+
+``global`` mode spreads particles over all free space and moves the robot
+while the cloud is ambiguous: a full turn in place, then a slow wander
+toward open space seen by the laser (a static robot in a symmetric room
+cannot tell where it is). ``local`` mode starts from a known pose (a site
+location such as ``home`` or ``{x, y, yaw}``) and does not move.
+
+On convergence the skill starts the ``pose_estimator`` service: every tick
+it applies the odometry increment, and on every new scan the sensor update,
+and writes ``robot_pose_est``, ``robot_pose_cov``, ``particles`` and
+``localized`` (False once the cloud spreads out again: lost).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from reparto.framework.skill import Param, Port, Skill, Status
+from reparto.framework.world import BodyTwist, Pose2D
+
+from .lib import mcl
+
+
+def fill_defaults(skill: Skill) -> None:
+    """Give ``skill.p`` every declared parameter the mission left out, at its
+    default (the base class resolves only the given ones)."""
+    for key, prm in skill.params.items():
+        if not hasattr(skill.p, key) and not prm.required:
+            setattr(skill.p, key, prm.coerce(prm.default))
+
+
+def resolve_pose(site, value) -> Pose2D | None:
+    """A site location name, a table name (its approach pose) or a mapping
+    ``{x, y, yaw}`` (metres, radians; or ``yaw_deg``) -> Pose2D."""
+    if isinstance(value, str):
+        if value in site.locations:
+            return site.locations[value]
+        if value in site.tables:
+            return site.tables[value].approach
+        return None
+    if isinstance(value, dict) and {"x", "y"} <= set(value):
+        try:
+            yaw = math.radians(float(value["yaw_deg"])) if "yaw_deg" in value else float(value.get("yaw", 0.0))
+            return Pose2D(float(value["x"]), float(value["y"]), yaw)
+        except (TypeError, ValueError):
+            return None
+    return None
+
+
+def wander_twist(ranges: np.ndarray, angles: np.ndarray, T_base_laser: Pose2D, speed_m_s: float,
+                 yaw_rate_rad_s: float, front_m: float = 0.29, half_width_m: float = 0.19) -> BodyTwist:
+    """Drive forward toward the most open direction the laser sees, slowing
+    with the free distance straight ahead of the body; turn in place when
+    the way ahead is closed. Pure function of one scan."""
+    r = np.where(np.isfinite(ranges), ranges, 6.0)
+    # free distance in front of the body rectangle
+    lx = T_base_laser.x + r * np.cos(angles + T_base_laser.yaw)
+    ly = T_base_laser.y + r * np.sin(angles + T_base_laser.yaw)
+    ahead = (lx > front_m) & (np.abs(ly) < half_width_m + 0.12)
+    front_clear = float(lx[ahead].min() - front_m) if ahead.any() else 6.0
+    # most open direction: widest smoothed range, restricted to +-90 deg
+    k = max(1, len(r) // 16)
+    smooth = np.convolve(r, np.ones(k) / k, mode="same")
+    fwd = np.abs(angles + T_base_laser.yaw) < math.pi / 2
+    target = float((angles + T_base_laser.yaw)[fwd][np.argmax(smooth[fwd])]) if fwd.any() else 0.0
+    if front_clear < 0.35:
+        return BodyTwist(0.0, 0.0, math.copysign(yaw_rate_rad_s, target if abs(target) > 1e-3 else 1.0))
+    v = speed_m_s * float(np.clip((front_clear - 0.35) / 0.8, 0.0, 1.0))
+    w = float(np.clip(1.5 * target, -yaw_rate_rad_s, yaw_rate_rad_s))
+    return BodyTwist(v, 0.0, w)
+
+
+class PoseEstimator:
+    """The filter plus its bookkeeping against the World: odometry
+    increments and scan stamps. ``step()`` is what runs every tick."""
+
+    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_xy_m: float = 0.5):
+        self.world = world
+        self.pf = pf
+        self.beams = beams
+        self.lost_xy_m = lost_xy_m
+        self.prev_odom = world.odometry().pose
+        self.last_scan_stamp: float | None = None
+        self.last_scan = None
+
+    def step(self) -> bool:
+        """Motion update always, sensor update on a new scan; returns whether
+        a sensor update happened."""
+        odom = self.world.odometry().pose
+        self.pf.predict(mcl.relative_motion(self.prev_odom, odom))
+        self.prev_odom = odom
+        scan = self.world.laser_scan()
+        if scan is None or scan.stamp_s == self.last_scan_stamp:
+            return False
+        self.last_scan_stamp = scan.stamp_s
+        self.last_scan = scan
+        sel = mcl.select_beams(len(scan.ranges_m), self.beams)
+        bx, by = mcl.scan_endpoints_base(scan.ranges_m[sel], scan.angles_rad[sel], scan.T_base_laser,
+                                         scan.range_min_m, scan.range_max_m)
+        self.pf.correct(bx, by)
+        return True
+
+    def lost(self) -> bool:
+        return self.pf.spread()[0] > self.lost_xy_m
+
+
+class LocalizeGlobal(Skill):
+    """Monte Carlo localization (global or local); keeps tracking after."""
+
+    name = "localize_global"
+    params = {
+        "mode": Param(str, "global", "global: particles over all free space, the robot moves; local: around initial_pose", choices=("global", "local")),
+        "particles": Param(int, 2000, "particles while tracking (and in local mode)", min=50, max=200000),
+        "particles_global": Param(int, 20000, "particles while the cloud is spread (global mode)", min=100, max=500000),
+        "beams": Param(int, 60, "laser beams used per update (evenly spaced)", min=4, max=2000),
+        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}"),
+        "initial_std_m": Param(float, 0.3, "local mode: std of the initial cloud", min=0.0, unit="m"),
+        "initial_std_yaw_rad": Param(float, 0.3, "local mode: yaw std of the initial cloud", min=0.0, unit="rad"),
+        "alpha_trans": Param(float, 0.05, "motion noise: translation std per metre", min=0.0),
+        "alpha_rot": Param(float, 0.05, "motion noise: rotation std per radian", min=0.0),
+        "conv_xy_m": Param(float, 0.05, "converged when the position std is below this", min=0.001, unit="m"),
+        "conv_yaw_rad": Param(float, 0.05, "... and the yaw std below this", min=0.001, unit="rad"),
+        "timeout_s": Param(float, 60.0, "give up after this much time", min=0.1, unit="s"),
+        "explore": Param(bool, True, "global mode: turn and wander while localizing"),
+        "speed_m_s": Param(float, 0.25, "wander speed", min=0.0, max=1.0, unit="m/s"),
+        "yaw_rate_rad_s": Param(float, 0.6, "turn rate while exploring", min=0.05, max=3.0, unit="rad/s"),
+        "track": Param(bool, True, "after convergence, keep estimating every tick (pose_estimator service)"),
+        "seed": Param(int, 0, "random seed of the filter"),
+    }
+    writes = {
+        "robot_pose_est": Port(Pose2D, "estimated base pose in the world frame"),
+        "robot_pose_cov": Port(np.ndarray, "3x3 covariance of (x, y, yaw)"),
+        "particles": Port(np.ndarray, "N x 3 particles (x, y, yaw)"),
+        "localized": Port(bool, "the estimate has converged (and is not lost)"),
+    }
+
+    def on_start(self) -> None:
+        fill_defaults(self)
+        site = self.world.site()
+        cfg = mcl.MCLConfig(particles=self.p.particles, alpha_trans=self.p.alpha_trans, alpha_rot=self.p.alpha_rot,
+                            conv_xy_m=self.p.conv_xy_m, conv_yaw_rad=self.p.conv_yaw_rad,
+                            particles_spread=self.p.particles_global if self.p.mode == "global" else 0)
+        pf = mcl.ParticleFilter(site.map, cfg, seed=self.p.seed)
+        self.start_error = None
+        if self.p.mode == "global":
+            pf.init_global(self.p.particles_global)
+        else:
+            pose = resolve_pose(site, self.p.initial_pose)
+            if pose is None:
+                self.start_error = f"initial_pose {self.p.initial_pose!r} is not a site location or {{x, y, yaw}}"
+                pose = Pose2D(0.0, 0.0, 0.0)
+            pf.init_local(pose, self.p.initial_std_m, self.p.initial_std_yaw_rad)
+        self.est = PoseEstimator(self.world, pf, self.p.beams)
+        self.t0 = self.world.time_s()
+        self.turned = 0.0
+        self.last_yaw = self.world.odometry().pose.yaw
+        self.bb_set("localized", False)
+        self.stop_service("pose_estimator")
+
+    def _publish(self, localized: bool) -> None:
+        pose, cov = self.est.pf.estimate()
+        self.bb_set("robot_pose_est", pose)
+        self.bb_set("robot_pose_cov", cov)
+        self.bb_set("particles", self.est.pf.particles)
+        self.bb_set("localized", localized)
+
+    def _explore(self) -> None:
+        yaw = self.world.odometry().pose.yaw
+        self.turned += abs(math.remainder(yaw - self.last_yaw, 2 * math.pi))
+        self.last_yaw = yaw
+        if self.turned < 2 * math.pi:
+            self.world.set_base_twist(BodyTwist(0.0, 0.0, self.p.yaw_rate_rad_s))
+            return
+        scan = self.est.last_scan or self.world.laser_scan()
+        self.world.set_base_twist(wander_twist(scan.ranges_m, scan.angles_rad, scan.T_base_laser,
+                                               self.p.speed_m_s, self.p.yaw_rate_rad_s))
+
+    def on_tick(self) -> Status:
+        if self.start_error:
+            return self.fail("unknown_pose", self.start_error)
+        self.est.step()
+        converged = self.est.pf.converged()
+        self._publish(converged)
+        sxy, syaw = self.est.pf.spread()
+        self.feedback_message = f"spread {sxy:.3f} m / {math.degrees(syaw):.1f} deg, {len(self.est.pf.particles)} particles"
+        if converged:
+            self.world.set_base_twist(BodyTwist())
+            pose, _ = self.est.pf.estimate()
+            self.log(f"localized at ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.1f} deg) after {self.world.time_s() - self.t0:.1f} s")
+            if self.p.track:
+                self.start_service("pose_estimator", self._track)
+            return Status.SUCCESS
+        if self.world.time_s() - self.t0 > self.p.timeout_s:
+            self.world.set_base_twist(BodyTwist())
+            return self.fail("timeout", f"not converged after {self.p.timeout_s:.0f} s ({self.feedback_message})")
+        if self.p.mode == "global" and self.p.explore:
+            self._explore()
+        return Status.RUNNING
+
+    def _track(self) -> None:
+        """The pose_estimator service: one filter step per tick."""
+        self.est.step()
+        self._publish(not self.est.lost())
+
+    def on_stop(self, new_status: Status) -> None:
+        if new_status != Status.SUCCESS:
+            self.world.set_base_twist(BodyTwist())

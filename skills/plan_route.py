@@ -1,0 +1,82 @@
+"""plan_route: an A* route from the pose estimate to a goal.
+
+The goal is a named place of the site (a table -> its approach pose, or a
+location such as ``home``) or an explicit ``{x, y, yaw}`` (metres,
+radians; ``yaw_deg`` for degrees). The map is inflated by the footprint's
+circumscribed radius plus ``margin_m``; obstacles that follow_path saw
+(``map_obstacles``) are merged in, so a replan goes around them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from reparto.framework.skill import Param, Port, Skill, Status
+from reparto.framework.world import Pose2D
+
+from .lib.grid_planner import GridPlanner
+from .localize_global import fill_defaults, resolve_pose
+
+
+def footprint_radius_m(footprint_xy_m: tuple[float, float]) -> float:
+    """Circumscribed radius of a rectangular footprint centred on the base."""
+    return 0.5 * math.hypot(*footprint_xy_m)
+
+
+class PlanRoute(Skill):
+    """Plan a collision-free route to a goal on the inflated map."""
+
+    name = "plan_route"
+    params = {
+        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}"),
+        "margin_m": Param(float, 0.05, "clearance kept beyond the footprint radius", min=0.0, max=1.0, unit="m"),
+        "radius_m": Param(float, 0.0, "robot radius for inflation; 0: circumscribed radius of the footprint", min=0.0, max=2.0, unit="m"),
+        "contact_radius_m": Param(float, 0.0, "start/goal may be this close to obstacles (joined straight to the free space); 0: half the footprint width + 2 cm", min=0.0, max=2.0, unit="m"),
+    }
+    reads = {
+        "robot_pose_est": Port(Pose2D, "start of the route"),
+        "map_obstacles": Port(None, "K x 2 world points seen by the laser that the map lacks", optional=True),
+    }
+    writes = {
+        "route": Port(list, "list of Pose2D from the start to the goal (goal yaw last)"),
+        "route_goal": Port(None, "the goal as given (name or pose)"),
+    }
+
+    def setup_skill(self) -> None:
+        self.planner: GridPlanner | None = None
+
+    def _planner(self) -> GridPlanner:
+        if getattr(self, "planner", None) is None:
+            site, robot = self.world.site(), self.world.robot()
+            r = (self.p.radius_m or footprint_radius_m(robot.footprint_xy_m)) + self.p.margin_m
+            contact = self.p.contact_radius_m or 0.5 * min(robot.footprint_xy_m) + 0.02
+            self.planner = GridPlanner(site.map, r, contact)
+        return self.planner
+
+    def on_start(self) -> None:
+        fill_defaults(self)
+
+    def on_tick(self) -> Status:
+        site = self.world.site()
+        goal = resolve_pose(site, self.p.goal)
+        if goal is None:
+            known = ", ".join(sorted(set(site.locations) | set(site.tables)))
+            return self.fail("unknown_goal", f"{self.p.goal!r} is not a site location ({known}) or {{x, y, yaw}}")
+        start = self.bb_get("robot_pose_est")
+        if start is None:
+            return self.fail("no_estimate", "robot_pose_est is not set (localize first)")
+        planner = self._planner()
+        obstacles = self.bb_get("map_obstacles")
+        if obstacles is not None and len(obstacles):
+            added = planner.add_obstacles(np.asarray(obstacles, dtype=float))
+            if added:
+                self.log(f"merged {added} new obstacle cells into the planning grid")
+        result = planner.plan(start, goal)
+        if result.reason is not None:
+            return self.fail(result.reason, result.detail)
+        self.bb_set("route", result.route)
+        self.bb_set("route_goal", self.p.goal)
+        self.feedback_message = f"{len(result.route)} waypoints, {result.cost_m:.2f} m"
+        return Status.SUCCESS
