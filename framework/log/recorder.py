@@ -13,7 +13,7 @@ Why it is shaped like this:
   (scan stamp, route, particles at most ``particles_hz``, transforms at most
   ``tf_hz``) and, with ``threaded=True``, hands the encoded bytes to a
   writer thread that does the MCAP framing and zstd compression (zstd
-  releases the GIL). bench/logging.py measures both modes.
+  releases the GIL). bench/log_recording.py measures both modes.
 * the file is written unbuffered by the process (chunks go straight to the
   OS), so after SIGKILL every finished chunk is on disk and readable.
 * a close() that arrives while write_tick runs (a signal) is deferred to the

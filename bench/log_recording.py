@@ -26,12 +26,6 @@ from __future__ import annotations
 import os
 import sys
 
-# This file is bench/logging.py, so bench/ must leave sys.path before anything
-# imports the standard library's ``logging``.
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _HERE]
-sys.modules.pop("logging", None) if getattr(sys.modules.get("logging"), "__file__", "").startswith(_HERE) else None
-
 import json  # noqa: E402
 import tempfile
 import time
