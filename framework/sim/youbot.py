@@ -36,8 +36,8 @@ LASER_XYZ_M = (0.30, 0.0, 0.04)
 """Hokuyo URG-04LX under the front bumper, facing forward."""
 
 ARMBASE_XYZ_M = (0.16, 0.0, CHASSIS_Z_M[1])
-PLATFORM_CENTER_XY_M = (-0.08, 0.0)
-PLATFORM_SIZE_XY_M = (0.24, 0.34)
+PLATFORM_CENTER_XY_M = (-0.04, 0.0)
+PLATFORM_SIZE_XY_M = (0.22, 0.34)
 PLATFORM_TOP_Z_M = CHASSIS_Z_M[1] + 0.01
 
 ARM_JOINTS = ("arm_joint_1", "arm_joint_2", "arm_joint_3", "arm_joint_4", "arm_joint_5")

@@ -36,8 +36,8 @@
     <inertial><origin xyz="0 0 0"/><mass value="20"/><inertia ixx="0.254167" ixy="0" ixz="0" iyy="0.574167" iyz="0" izz="0.801333"/></inertial>
     <visual><origin xyz="0 0 0.1" rpy="0 0 0"/><geometry><box size="0.58 0.38 0.09"/></geometry><material name="orange"/></visual>
     <collision><origin xyz="0 0 0.1" rpy="0 0 0"/><geometry><box size="0.58 0.38 0.09"/></geometry></collision>
-    <visual><origin xyz="-0.08 0 0.15" rpy="0 0 0"/><geometry><box size="0.24 0.34 0.01"/></geometry><material name="dark"/></visual>
-    <collision><origin xyz="-0.08 0 0.15" rpy="0 0 0"/><geometry><box size="0.24 0.34 0.01"/></geometry></collision>
+    <visual><origin xyz="-0.04 0 0.15" rpy="0 0 0"/><geometry><box size="0.22 0.34 0.01"/></geometry><material name="dark"/></visual>
+    <collision><origin xyz="-0.04 0 0.15" rpy="0 0 0"/><geometry><box size="0.22 0.34 0.01"/></geometry></collision>
     <visual><origin xyz="0.27 0 0.1" rpy="0 0 0"/><geometry><box size="0.04 0.3 0.06"/></geometry><material name="dark"/></visual>
   </link>
   <link name="laser_link">
