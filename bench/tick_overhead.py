@@ -5,7 +5,8 @@ Reparto with every skill replaced by a scripted mock (RUNNING for a few ticks
 then SUCCESS, with realistic blackboard writes), ticked by the Runner with
 logging off; once as the same shape of plain py_trees behaviours that do the
 same work, ticked in a bare ``root.tick_once()`` loop. Both run the whole
-mission to SUCCESS, alternating several rounds; the medians are compared.
+mission to SUCCESS, alternating 15 rounds; the minima are compared (noise on
+a shared machine only adds), medians reported beside them.
 
 Prints ``{"tick": {"overhead_ratio_vs_bare_py_trees": R, "us_per_tick": U}}``.
 """
@@ -31,7 +32,7 @@ from reparto.framework.skill import Skill  # noqa: E402
 from reparto.framework.validate import load_and_check  # noqa: E402
 
 TICKS_PER_SKILL = 50
-ROUNDS = 7
+ROUNDS = 15
 
 
 def counting_skill(real: type[Skill]) -> type[Skill]:
@@ -125,9 +126,12 @@ def main() -> None:
         t, bare_ticks = run_bare(mission, registry)
         assert bare_ticks == ticks, (bare_ticks, ticks)
         bare.append(t / bare_ticks)
-    us_ours, us_bare = statistics.median(ours) * 1e6, statistics.median(bare) * 1e6
+    # The minimum over interleaved rounds: on a shared machine noise only ever adds time.
+    us_ours, us_bare = min(ours) * 1e6, min(bare) * 1e6
     print(json.dumps({"tick": {"overhead_ratio_vs_bare_py_trees": round(us_ours / us_bare, 3),
                                "us_per_tick": round(us_ours, 1), "us_per_tick_bare_py_trees": round(us_bare, 1),
+                               "us_per_tick_median": round(statistics.median(ours) * 1e6, 1),
+                               "us_per_tick_bare_median": round(statistics.median(bare) * 1e6, 1),
                                "ticks_per_run": ticks, "rounds": ROUNDS}}))
 
 

@@ -42,9 +42,10 @@ class BuiltTree:
     """py_trees behaviour uuid -> node id."""
     services: dict[str, Callable[[], None]] = field(default_factory=dict)
 
-    @property
-    def skills(self) -> list[Skill]:
-        return [b for b in self.behaviours if isinstance(b, Skill)]
+    skills: list[Skill] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.skills = [b for b in self.behaviours if isinstance(b, Skill)]
 
 
 def _composite(node: MissionNode, name: str, children: list) -> py_trees.behaviour.Behaviour:
@@ -139,4 +140,6 @@ def build(mission: Mission, registry: Registry, world: World | None, clock: Call
 
     root = made[make(root_node, None)]
     ids = {b.id: i for i, b in enumerate(made)}
+    for i, b in enumerate(made):
+        b.reparto_id = i  # read on every tick: an int attribute beats hashing the uuid
     return BuiltTree(root, nodes, made, ids, services)

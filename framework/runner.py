@@ -129,27 +129,34 @@ class Runner:
         storage = py_trees.blackboard.Blackboard.storage
         last_values: dict[str, Any] = {}
         running: set[int] = set()
+        recording = self.recorder is not None or self.keep_trace
+        telemetry = getattr(self.backend, "telemetry", None)
+        services, root = tree.services, tree.root
+        last_tick = int(self.time_limit_s * self.tick_hz + 1e-6)
         wall_start = time.perf_counter()
         while True:
-            for service in list(tree.services.values()):
+            for service in list(services.values()) if services else ():
                 service()
-            visited = {tree.ids[b.id]: b for b in tree.root.tick()}
-            record = self._record(tree, visited, running, storage, last_values)
-            running = {i for i, b in visited.items() if b.status == Status.RUNNING}
-            if self.keep_trace:
-                self.trace.append(record)
-            if self.recorder is not None:
-                telemetry = self.backend.telemetry() if self.backend is not None and hasattr(self.backend, "telemetry") else None
-                self.recorder.write_tick(record, telemetry, _BlackboardView(storage))
+            visited = list(root.tick())
+            if recording:
+                record = self._record(tree, visited, running, storage, last_values)
+                running = {b.reparto_id for b in visited if b.status is Status.RUNNING}
+                if self.keep_trace:
+                    self.trace.append(record)
+                if self.recorder is not None:
+                    self.recorder.write_tick(record, telemetry() if telemetry else None, _BlackboardView(storage))
+            else:
+                for skill in tree.skills:
+                    skill.messages.clear()
             if self.progress is not None:
                 leaf = self._running_leaf(tree)
                 self.progress(self.now_s(), self.tick, leaf.name if leaf else "", leaf.feedback_message if leaf else "")
-            status = tree.root.status
-            if status in (Status.SUCCESS, Status.FAILURE):
+            status = root.status
+            if status is Status.SUCCESS or status is Status.FAILURE:
                 return self._finish(tree, status.value)
             if self._stop_reason is not None:
                 return self._finish(tree, "INTERRUPTED", self._stop_reason)
-            if self.now_s() + self.dt_s > self.time_limit_s + 1e-9:
+            if self.tick >= last_tick:
                 return self._finish(tree, "TIMEOUT", f"mission time limit of {self.time_limit_s:g} s reached")
             if self.backend is not None:
                 self.backend.step(self.dt_s)
@@ -159,24 +166,27 @@ class Runner:
                 if ahead > 0:
                     time.sleep(ahead)
 
-    def _record(self, tree: BuiltTree, visited: dict, running_before: set[int], storage: dict,
+    def _record(self, tree: BuiltTree, visited: list, running_before: set[int], storage: dict,
                 last_values: dict) -> TickRecord:
-        nodes = [NodeTick(i, b.status.value, b.feedback_message) for i, b in sorted(visited.items())]
-        for i in sorted(running_before - visited.keys()):
-            b = tree.behaviours[i]
-            nodes.append(NodeTick(i, b.status.value, b.feedback_message))  # preempted this tick
+        """The tick's visited nodes in the order they finished their tick,
+        then the nodes preempted this tick (running before, not visited)."""
+        nodes = [NodeTick(b.reparto_id, b.status._value_, b.feedback_message) for b in visited]
+        if running_before:
+            seen = {n.id for n in nodes}
+            for i in sorted(running_before - seen):
+                b = tree.behaviours[i]
+                nodes.append(NodeTick(i, b.status._value_, b.feedback_message))
         writes = {}
         for key, value in storage.items():
-            old = last_values.get(key, _MISSING)
-            if old is not value and not _same(old, value):
-                writes[key.lstrip("/")] = value
+            if last_values.get(key, _MISSING) is not value:  # a write binds a new object
+                writes[key[1:]] = value
                 last_values[key] = value
         messages = []
-        for b in visited.values():
-            if isinstance(b, Skill) and b.messages:
-                messages += [LogMessage(level, b.name, text) for level, text in b.messages]
-                b.messages.clear()
-        return TickRecord(self.tick, self.now_s(), tree.root.status.value, tuple(nodes), writes, tuple(messages))
+        for skill in tree.skills:
+            if skill.messages:
+                messages += [LogMessage(level, skill.name, text) for level, text in skill.messages]
+                skill.messages.clear()
+        return TickRecord(self.tick, self.now_s(), tree.root.status._value_, tuple(nodes), writes, tuple(messages))
 
     @staticmethod
     def _running_leaf(tree: BuiltTree):
@@ -228,16 +238,6 @@ class _Missing:
 
 
 _MISSING = _Missing()
-
-
-def _same(a: Any, b: Any) -> bool:
-    """Cheap equality for change detection (arrays compare by identity)."""
-    if type(a) is not type(b) or hasattr(a, "__array__"):
-        return False
-    try:
-        return bool(a == b)
-    except Exception:  # noqa: BLE001
-        return False
 
 
 class _BlackboardView:

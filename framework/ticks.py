@@ -8,7 +8,7 @@ definition that both sides share.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -37,9 +37,9 @@ class NodeInfo:
     source: str = ""
 
 
-@dataclass(frozen=True)
-class NodeTick:
-    """A visited node's state after a tick."""
+class NodeTick(NamedTuple):
+    """A visited node's state after a tick (a tuple: thousands are made per
+    second, so it must be cheap to build)."""
 
     id: int
     status: str
