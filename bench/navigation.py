@@ -158,7 +158,9 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
             pf = mcl.ParticleFilter(site.map, mcl.MCLConfig(particles=n), seed=1)
             pf.field.impl = impl
             pf.init_local(truth, 0.3, 0.3)
-            pf.correct(bx, by, force_resample=True)  # warm-up (JIT)
+            for _ in range(20):  # warm-up: JIT and the per-sigma tables (steady state is measured)
+                pf.predict(np.array([0.01, 0.0, 0.005]))
+                pf.correct(bx, by, force_resample=True)
             reps = 30 if quick else (300 if n == 1000 else 100)
             t0 = time.perf_counter()
             for _ in range(reps):

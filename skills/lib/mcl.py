@@ -353,6 +353,8 @@ class ParticleFilter:
         cfg = self.cfg
         sxy, _ = self.spread()
         sigma = float(np.clip(0.5 * sxy, cfg.sigma_track_m, cfg.sigma_spread_m))
+        # quantize to 10 % steps so the per-sigma tables are cached
+        sigma = min(cfg.sigma_spread_m, cfg.sigma_track_m * 1.1 ** round(math.log(sigma / cfg.sigma_track_m, 1.1)))
         f = (sigma - cfg.sigma_track_m) / max(1e-9, cfg.sigma_spread_m - cfg.sigma_track_m)
         return sigma, cfg.temper_track + f * (cfg.temper_spread - cfg.temper_track)
 
