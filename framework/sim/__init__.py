@@ -2,12 +2,26 @@
 
 from __future__ import annotations
 
+from ..errors import Diagnostic, InputError
 from ..world import Pose2D
 from .backend import DriveGains, SimBackend, SimTruth, SimWorld
 from .laser import LaserConfig
 from .odometry import OdometryNoise
 
-__all__ = ["make_backend", "SimBackend", "SimWorld", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
+BACKEND_OPTIONS = {
+    "laser_beams": "number of laser beams over 240 deg (default 240)",
+    "laser_rate_hz": "laser scan rate, Hz (default 10)",
+    "laser_noise_std_m": "Gaussian range noise std, m (default 0.01)",
+    "laser_range_max_m": "maximum range, m (default 5.6)",
+    "odom_slip_std": "relative std of each wheel's rotation per odometry update (default 0.02)",
+    "odom_radius_bias_std": "relative std of each wheel's radius error, drawn once (default 0.003)",
+    "physics_hz": "PhysX substep rate, Hz (default 200)",
+    "camera_size": "wrist camera [width, height] in pixels (default [640, 480])",
+    "gains": "DriveGains of the joint drives (Python API only)",
+}
+"""Options of :func:`make_backend`, for validators and docs."""
+
+__all__ = ["BACKEND_OPTIONS", "make_backend", "SimBackend", "SimWorld", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
 
 
 def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) -> SimBackend:
@@ -23,11 +37,10 @@ def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) ->
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    known = {"laser_beams", "laser_rate_hz", "laser_noise_std_m", "laser_range_max_m", "odom_slip_std",
-             "odom_radius_bias_std", "physics_hz", "camera_size", "gains"}
-    unknown = set(options) - known
+    unknown = set(options) - set(BACKEND_OPTIONS)
     if unknown:
-        raise TypeError(f"unknown backend options: {', '.join(sorted(unknown))}")
+        raise InputError(Diagnostic(str(scene.path), 1, 1, f"unknown world option(s): {', '.join(sorted(unknown))}",
+                                    "known: " + ", ".join(BACKEND_OPTIONS)))
     d = LaserConfig()
     laser = LaserConfig(beams=int(options.get("laser_beams", d.beams)), fov_rad=d.fov_rad,
                         range_min_m=d.range_min_m, range_max_m=float(options.get("laser_range_max_m", d.range_max_m)),

@@ -354,16 +354,6 @@ class SimBackend:
             link_poses_true=self.truth.link_poses(),
         )
 
-    def render_camera(self, name: str, T_world_camera: np.ndarray, size=(1280, 960), fovy_rad=math.radians(50)) -> np.ndarray:
-        """Render an RGB image from a free camera (scene snapshots); SAPIEN camera convention (x forward, z up)."""
-        cam = self._scene.add_camera(name, size[0], size[1], fovy_rad, 0.05, 50.0)
-        cam.entity.set_pose(sapien.Pose(T_world_camera.astype(np.float32)))
-        self._scene.update_render()
-        cam.take_picture()
-        rgba = cam.get_picture("Color")
-        self._scene.remove_camera(cam)
-        return (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
-
     def close(self) -> None:
         self._scene = None  # type: ignore[assignment]
 

@@ -57,3 +57,14 @@ def test_map_knows_walls_and_tables_and_home_is_free():
         assert m.occupied[r, c], (x, y)
     r, c = m.world_to_cell(-0.2, -0.2)  # outside the building
     assert m.unknown[r, c]
+
+
+def test_map_build_command_writes_the_pair(tmp_path, capsys):
+    import argparse
+
+    from reparto.framework.commands import map as map_cmd
+
+    args = argparse.Namespace(scene=str(OFFICE), output=str(tmp_path / "o.yaml"), resolution=0.05)
+    assert map_cmd.run(args) == 0
+    assert (tmp_path / "o.png").exists() and "210x170 cells" in capsys.readouterr().out
+    np.testing.assert_array_equal(load_map(tmp_path / "o.yaml").occupied, build_map(load_scene(OFFICE)).occupied)

@@ -124,3 +124,21 @@ def test_remove_of_unknown_obstacle_is_an_error(tmp_path):
           - {{at_s: 1, remove_obstacle: ghost}}
         """)
     assert f"{p}:4:" in errors_of(p) and "no obstacle named 'ghost'" in errors_of(p)
+
+
+def test_committed_robot_and_marker_assets_are_the_generators_output():
+    import cv2
+    import numpy as np
+
+    from reparto.framework.sim import markers
+    from reparto.framework.sim.urdf import URDF_PATH, youbot_urdf
+
+    assert URDF_PATH.read_text() == youbot_urdf()
+    assert markers.CUBE_OBJ.read_text() == markers.cube_obj_text()
+    for mid in (7, 12):
+        img = cv2.imread(str(markers.texture_path(mid)), cv2.IMREAD_UNCHANGED)
+        assert img.ndim == 3 and img.shape[2] == 3  # RGB: SAPIEN renders grayscale textures as nothing
+        np.testing.assert_array_equal(img[:, :, ::-1], markers.marker_texture(mid, markers.DEFAULT_FILL))
+        d = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50))
+        _, ids, _ = d.detectMarkers(img)
+        assert ids is not None and ids.ravel().tolist() == [mid]

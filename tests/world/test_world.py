@@ -221,3 +221,36 @@ def test_events_kidnap_and_obstacles(office, tmp_path):
         b.step(0.05)
     assert ahead() > 5.0
     assert [e.kind for e in b.fired_events] == ["add_obstacle", "kidnap", "remove_obstacle"]
+
+
+def test_unknown_world_option_is_an_input_error(office):
+    from reparto.framework.errors import InputError
+
+    with pytest.raises(InputError, match="unknown world option"):
+        make_backend(office, seed=0, lazer_beams=10)
+
+
+def test_unknown_start_is_an_input_error(office):
+    from reparto.framework.errors import InputError
+
+    with pytest.raises(InputError, match="unknown start 'kitchen'"):
+        make_backend(office, seed=0, start="kitchen")
+
+
+def test_scene_snapshot_command_renders_the_office(tmp_path):
+    import argparse
+
+    import cv2
+
+    from reparto.framework.commands import scene as scene_cmd
+
+    out = tmp_path / "office.png"
+    args = argparse.Namespace(scene="scenes/office.yaml", output=str(out), camera="top", start="home",
+                              size="320x240", seed=0)
+    assert scene_cmd.run(args) == 0
+    img = cv2.imread(str(out))
+    assert img.shape == (240, 320, 3)
+    # the orange youBot is in the picture near home (x 1.0, y 4.0 -> left, middle)
+    orange = (img[:, :, 2] > 180) & (img[:, :, 1] > 80) & (img[:, :, 1] < 170) & (img[:, :, 0] < 80)
+    rows, cols = np.nonzero(orange)
+    assert len(rows) > 10 and cols.mean() < 320 * 0.25 and abs(rows.mean() - 120) < 30
