@@ -1,0 +1,115 @@
+"""Whole missions: real-time factor and delivery success rate.
+
+* ``mission.rtf``: simulated seconds per wall second of
+  ``missions/deliver_parcel.yaml`` (seed 0) with full MCAP logging, headless,
+  on this machine; ``mission.rtf_no_log`` is the same run without the log, so
+  ``log.overhead_fraction`` = wall(log) / wall(no log) - 1 comes from the
+  same seed side by side.
+* ``delivery.success_rate``: over ``SEEDS`` seeds, each a random start pose
+  and the default sensor noise. A run counts only if the mission succeeds
+  *and* ground truth (read here, never by a skill) has parcel 7 resting on
+  table_C's top. Failures are listed with their failure chain.
+
+The success trials run two at a time (one per core) in worker processes.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import statistics
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+MISSION = REPO / "missions" / "deliver_parcel.yaml"
+SEEDS = int(os.environ.get("REPARTO_BENCH_SEEDS", "20"))
+
+
+class GradingBackend:
+    """Passes everything through; on close, keeps the final ground truth."""
+
+    def __init__(self, inner):
+        self.inner, self.world, self.truth = inner, inner.world, inner.truth
+        self.final_objects: dict = {}
+
+    def step(self, dt_s):
+        self.inner.step(dt_s)
+
+    def telemetry(self):
+        return self.inner.telemetry()
+
+    def close(self):
+        self.final_objects = self.truth.object_poses()
+        self.inner.close()
+
+
+def delivered(objects: dict, scene, parcel: int, table: str) -> bool:
+    """Parcel ``parcel`` lies on ``table``'s top (from ground truth)."""
+    T = objects.get(f"parcel_{parcel}")
+    if T is None:
+        return False
+    t = scene.tables[table]
+    (cx, cy), (sx, sy) = t.center_xy_m, t.size_xy_m
+    x, y, z = T[0, 3], T[1, 3], T[2, 3]
+    on_top = abs(z - (t.height_m + scene.parcel_size_m / 2)) < 0.02
+    return on_top and abs(x - cx) <= sx / 2 and abs(y - cy) <= sy / 2
+
+
+def run_one(seed: int, log: bool) -> dict:
+    from reparto.framework.log import McapRecorder
+    from reparto.framework.registry import installed
+    from reparto.framework.runner import Runner
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim import make_backend
+    from reparto.framework.validate import find_scene, load_and_check
+
+    mission = load_and_check(MISSION)
+    scene = load_scene(find_scene(mission.scene, mission.path))
+    backend = GradingBackend(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
+    recorder = None
+    with tempfile.TemporaryDirectory() as tmp:
+        if log:
+            recorder = McapRecorder(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
+        outcome = Runner(mission, installed(), backend, seed=seed, recorder=recorder).run()
+    bb = mission.blackboard
+    ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
+    return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,
+            "sim_s": outcome.sim_time_s, "wall_s": outcome.wall_time_s,
+            "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain]}
+
+
+def _fresh(ctx, fn, *args):
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        return pool.submit(fn, *args).result()
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    spawn = multiprocessing.get_context("spawn")
+    # The speed pair: the same seed with and without the log, one after the
+    # other, each in a fresh process, with nothing else running.
+    with_log, no_log = (_fresh(spawn, run_one, 0, log) for log in (True, False))
+    with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
+        trials = list(pool.map(run_one, range(1, SEEDS + 1), [False] * SEEDS))
+    ok = [t for t in trials if t["delivered"]]
+    failures = [{"seed": t["seed"], "status": t["status"], "chain": t["failure_chain"]} for t in trials if not t["delivered"]]
+    print(json.dumps({
+        "mission": {"rtf": round(with_log["sim_s"] / with_log["wall_s"], 2),
+                    "rtf_no_log": round(no_log["sim_s"] / no_log["wall_s"], 2),
+                    "sim_s_seed0": round(with_log["sim_s"], 2), "wall_s_seed0": round(with_log["wall_s"], 2),
+                    "seed0_status": with_log["status"]},
+        "log": {"overhead_fraction": round(with_log["wall_s"] / no_log["wall_s"] - 1.0, 3)},
+        "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
+                     "median_mission_s": round(statistics.median(t["sim_s"] for t in ok), 1) if ok else None,
+                     "failures": failures},
+        "_wall_s": round(time.perf_counter() - t0, 1),
+    }))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
