@@ -78,11 +78,10 @@ class PoseEstimator:
     """The filter plus its bookkeeping against the World: odometry
     increments and scan stamps. ``step()`` is what runs every tick."""
 
-    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_xy_m: float = 0.5):
+    def __init__(self, world, pf: mcl.ParticleFilter, beams: int):
         self.world = world
         self.pf = pf
         self.beams = beams
-        self.lost_xy_m = lost_xy_m
         self.prev_odom = world.odometry().pose
         self.last_scan_stamp: float | None = None
         self.last_scan = None
@@ -105,7 +104,8 @@ class PoseEstimator:
         return True
 
     def lost(self) -> bool:
-        return self.pf.spread()[0] > self.lost_xy_m
+        """Less than half the weight near the reported pose."""
+        return self.pf.cluster_weight() < 0.5
 
 
 class LocalizeGlobal(Skill):

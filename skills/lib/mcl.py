@@ -73,6 +73,13 @@ def pose_mean_cov(particles: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.
     return np.array([mx, my, myaw]), cov
 
 
+def weighted_median(v: np.ndarray, w: np.ndarray) -> float:
+    """Weighted median of ``v``."""
+    order = np.argsort(v)
+    c = np.cumsum(w[order])
+    return float(v[order][min(len(v) - 1, int(np.searchsorted(c, 0.5 * c[-1])))])
+
+
 def low_variance_resample(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """Indices of ``n`` draws by systematic (low-variance) resampling of the
     normalized weights ``w`` (Thrun et al., Table 4.4)."""
@@ -424,9 +431,28 @@ class ParticleFilter:
         return cand.reshape(n, k, 3)[np.arange(n), best]
 
     # --- output
+    def main_cluster(self, radius_m: float = 0.3, radius_rad: float = 0.3) -> np.ndarray:
+        """Mask of the particles near the weighted median pose: the mode the
+        estimate reports, robust to injected or stray particles."""
+        p, w = self.particles, self.weights
+        cx, cy = weighted_median(p[:, 0], w), weighted_median(p[:, 1], w)
+        near = np.hypot(p[:, 0] - cx, p[:, 1] - cy) < radius_m
+        if not near.any():
+            return np.ones(len(p), dtype=bool)
+        yaw = math.atan2(float(w[near] @ np.sin(p[near, 2])), float(w[near] @ np.cos(p[near, 2])))
+        return near & (np.abs(wrap(p[:, 2] - yaw)) < radius_rad)
+
     def estimate(self) -> tuple[Pose2D, np.ndarray]:
-        mean, cov = pose_mean_cov(self.particles, self.weights)
+        """Weighted mean and covariance of the main cluster."""
+        sel = self.main_cluster()
+        if not sel.any():
+            sel = np.ones(len(self.particles), dtype=bool)
+        mean, cov = pose_mean_cov(self.particles[sel], self.weights[sel])
         return Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov
+
+    def cluster_weight(self) -> float:
+        """Share of the weight in the main cluster (near 1 when tracking)."""
+        return float(self.weights[self.main_cluster()].sum())
 
     def converged(self) -> bool:
         """The spread stayed under the thresholds for ``conv_updates``

@@ -123,3 +123,54 @@ def test_unmapped_obstacle_ahead_is_detected_and_mapped_wall_is_not():
 
 def test_stopping_distance():
     assert math.isclose(pt.stopping_distance_m(0.4, 0.8), 0.1)
+
+
+# --------------------------------------------------------------------------
+# the three skills through the Runner, on the kinematic map world of the
+# benchmark (no SAPIEN): a box the map lacks blocks the route, the mission
+# replans around it
+
+
+def _bench_module():
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "bench" / "navigation.py"
+    spec = importlib.util.spec_from_file_location("bench_navigation", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+REPLAN = """
+mission: replan_around_box
+tree:
+  sequence:
+    children:
+      - localize_global: {mode: local, initial_pose: {x: 5.0, y: 1.4, yaw: 0.0}, initial_std_m: 0.05, initial_std_yaw_rad: 0.05}
+      - retry:
+          attempts: 3
+          child:
+            sequence:
+              children:
+                - plan_route: {goal: {x: 9.0, y: 1.6, yaw: 0.0}}
+                - follow_path: {}
+"""
+
+
+def test_blocked_route_fails_path_blocked_then_replan_arrives():
+    nav = _bench_module()
+    site, robot = nav.office()
+    m = site.map
+    extra = np.zeros_like(m.occupied)
+    # a 0.3 m box in room D, on the straight line from start to goal
+    r0, c0 = m.world_to_cell(6.85, 1.35)
+    r1, c1 = m.world_to_cell(7.15, 1.65)
+    extra[r0:r1 + 1, c0:c1 + 1] = True
+    w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, extra_occupied=extra)
+    outcome, runner = nav.run_mission(REPLAN, w, seed=0)
+    obstacles = nav.py_trees_get("map_obstacles")
+    assert obstacles is not None and len(obstacles) >= 3  # follow_path failed path_blocked once
+    pts = np.asarray(obstacles)
+    assert np.all((np.abs(pts[:, 0] - 7.0) < 0.3) & (np.abs(pts[:, 1] - 1.5) < 0.3))
+    assert outcome.status == "SUCCESS", outcome.reason
+    assert math.hypot(w.pose.x - 9.0, w.pose.y - 1.6) < 0.05 and not w.collided
