@@ -199,6 +199,7 @@ class SimBackend:
         self.rng = np.random.default_rng(seed)
         self.physics_hz = float(physics_hz)
         self._t = 0.0
+        self._substeps = 0
         sapien.physx.set_scene_config(enable_tgs=True, enable_pcm=True, bounce_threshold=2.0)
         sapien.physx.set_default_material(0.6, 0.6, 0.0)
         self._scene = sapien.Scene([sapien.physx.PhysxCpuSystem(), _render_system()])
@@ -332,7 +333,8 @@ class SimBackend:
             self._apply_base_velocity(float(self._robot.qpos()[base_idx]))
             self._scene.step()
             self._wheel_angle += self._wheel_cmd * h
-            self._t += h
+            self._substeps += 1
+            self._t = self._substeps / self.physics_hz  # no drift from summing h
         self._odom.update(self._encoders(), self._t)
         if self._t + 1e-9 >= self._next_scan_t:
             self._scan = self._laser.scan(self._robot.base_pose(), self._t)
