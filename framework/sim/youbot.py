@@ -57,6 +57,11 @@ DH = (
 ARM_LOWER_RAD = np.radians([-169.0, -65.0, -151.0, -102.5, -167.5])
 ARM_UPPER_RAD = np.radians([169.0, 90.0, 146.0, 102.5, 167.5])
 
+LOOK_POSE_RAD = (0.0, -0.5, 1.5, 1.78, 0.0)
+"""An arm pose whose wrist camera, from a table's approach pose, looks down
+(about 20 deg off vertical) at the place region from ~0.12 m: the parcel's
+top marker is ~95 px wide at 640x480."""
+
 GRIPPER_MAX_WIDTH_M = 0.07
 """Widest opening between the finger pads (each finger travels 0..35 mm)."""
 FINGER_PAD_Z_M = (0.198, 0.238)
@@ -135,5 +140,6 @@ def robot_info() -> RobotInfo:
             "T_base_laser_xyz_m": LASER_XYZ_M,
             "platform_size_xy_m": PLATFORM_SIZE_XY_M,
             "finger_pad_length_m": FINGER_PAD_Z_M[1] - FINGER_PAD_Z_M[0],
+            "camera_look_pose_rad": LOOK_POSE_RAD,
         },
     )

@@ -109,3 +109,15 @@ def test_platform_and_table_tops_are_reachable_tool_down(office):
         c = np.array([*table.place_center_xy_m, table.height_m + office.parcel_size_m / 2, 1.0])
         p = (np.linalg.inv(T_world_armbase) @ c)[:3]
         assert ik_tool_down(p)[1] < 1e-6, table.name
+
+
+def test_look_pose_sees_the_top_marker_from_the_approach_pose(office):
+    b = make_backend(office, seed=9, start="table_A")
+    settle(b, np.array(b.world.robot().extras["camera_look_pose_rad"]), 40)
+    frame = b.world.capture_frame()
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
+                                       cv2.aruco.DetectorParameters())
+    corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2GRAY))
+    assert ids is not None and 7 in ids.ravel()
+    assert frame.T_armbase_camera[2, 2] < -0.9  # looking down
+    assert max(np.ptp(c[0][:, 0]) for c in corners) > 60  # pixels: big enough to estimate a pose
