@@ -59,7 +59,7 @@ ARM_UPPER_RAD = np.radians([169.0, 90.0, 146.0, 102.5, 167.5])
 
 LOOK_POSE_RAD = (0.0, -0.5, 1.5, 1.78, 0.0)
 """An arm pose whose wrist camera, from a table's approach pose, looks down
-(about 20 deg off vertical) at the place region from ~0.12 m: the parcel's
+(about 20 deg off vertical) at the place region from ~0.1 m: the parcel's
 top marker is ~95 px wide at 640x480."""
 
 GRIPPER_MAX_WIDTH_M = 0.07
