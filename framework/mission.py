@@ -233,7 +233,7 @@ def parse_mission(text: str, path: str = "<string>") -> Mission:
     if world is not None and not isinstance(world, dict):
         p.error(doc.loc_of("world"), "'world' must be a mapping of world options")
     elif world:
-        mission.world, mission.world_loc = dict(world), doc.loc_of("world")
+        mission.world, mission.world_loc = world, doc.loc_of("world")
     if "tree" not in doc:
         p.error(doc.loc, "missing 'tree' (the root node of the mission)")
     else:

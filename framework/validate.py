@@ -199,7 +199,18 @@ def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, ct
 
 
 def _check_world(ctx: _Context) -> None:
-    start = ctx.mission.world.get("start")
+    try:
+        from .sim import BACKEND_OPTIONS
+    except ImportError:  # no simulator installed: options are the backend's business
+        BACKEND_OPTIONS = None
+    world = ctx.mission.world
+    if BACKEND_OPTIONS is not None:
+        known = set(BACKEND_OPTIONS) | {"start"}
+        for key in world:
+            if key not in known:
+                loc = world.key_loc(key) if hasattr(world, "key_loc") else ctx.mission.world_loc
+                ctx.err(loc, f"unknown world option '{key}'", suggest(str(key), known) or f"options: {', '.join(sorted(known))}")
+    start = world.get("start")
     if isinstance(start, str) and start != "random" and ctx.scene is not None and start not in ctx.scene.locations:
         ctx.err(ctx.mission.world_loc, f"world start '{start}' is not a location of scene '{ctx.scene.name}'",
                 suggest(start, ctx.scene.locations) or "use a location name, 'random' or {x, y, yaw}")
