@@ -24,7 +24,7 @@ from reparto.framework.world import BodyTwist, Pose2D
 
 from .lib import arm_kinematics as ak
 from .lib.fiducials import MarkerDetector
-from .pick import ArmMotion, ScriptedSkill, T_from_pose2d, square_yaw, yaw_of
+from .lib.arm_motion import ArmMotion, ScriptedSkill, T_from_pose2d, square_yaw, yaw_of
 
 __all__ = ["AlignWithAruco", "LOOK_Q_RAD", "search_views", "parcel_from_marker", "base_step_to"]
 
@@ -51,10 +51,19 @@ def search_views(look_q_rad) -> list[np.ndarray]:
 
 
 def parcel_from_marker(T_base_marker: np.ndarray, parcel_size_m: float) -> np.ndarray:
-    """``T_base_parcel`` (level, yaw of the marker's x axis) from the pose
-    of the marker printed on the parcel's top face."""
-    T = T_from_pose2d(Pose2D(0.0, 0.0, yaw_of(T_base_marker)))
-    T[:3, 3] = T_base_marker[:3, 3] - np.array([0.0, 0.0, parcel_size_m / 2.0])
+    """``T_base_parcel`` (level) from the pose of a marker printed on one of
+    the parcel's faces: the centre lies half a parcel behind the marker,
+    against its outward normal (marker ``z``). The yaw is the marker's ``x``
+    axis for a top-face marker, the face normal's heading for a side face
+    (the parcel is square: either is its yaw modulo a quarter turn)."""
+    normal = T_base_marker[:3, 2]
+    centre = T_base_marker[:3, 3] - normal * (parcel_size_m / 2.0)
+    if abs(normal[2]) >= math.cos(math.radians(45.0)):
+        yaw = yaw_of(T_base_marker)
+    else:
+        yaw = math.atan2(normal[1], normal[0])
+    T = T_from_pose2d(Pose2D(0.0, 0.0, yaw))
+    T[:3, 3] = centre
     return T
 
 

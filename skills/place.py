@@ -24,7 +24,7 @@ from reparto.framework.world import BodyTwist, Pose2D
 from .align_with_aruco import LOOK_Q_RAD, parcel_from_marker
 from .lib import arm_kinematics as ak
 from .lib.fiducials import MarkerDetector
-from .pick import STOW_Q_RAD, ArmMotion, ScriptedSkill, T_from_pose2d, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, T_from_pose2d, carry_pose, grasp_ik, square_yaw, yaw_of
 
 __all__ = ["Place", "drop_point_in_region"]
 

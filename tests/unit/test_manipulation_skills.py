@@ -20,10 +20,11 @@ from py_trees.common import Status
 
 from reparto.framework.world import (BodyTwist, CameraFrame, JointStates, Odometry, OccupancyMap, Pose2D, RobotInfo,
                                      SiteInfo, TableInfo)
-from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to
+from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to, parcel_from_marker
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import render_marker_image
-from reparto.skills.pick import Pick, T_from_pose2d, platform_slot_base
+from reparto.skills.lib.arm_motion import T_from_pose2d, platform_slot_base
+from reparto.skills.pick import Pick
 from reparto.skills.place import Place, drop_point_in_region
 
 MODEL = ak.YOUBOT_ARM_ZUP
@@ -212,6 +213,22 @@ def test_base_step_brings_the_parcel_to_the_goal():
     # After moving by `step`, the parcel seen from the new base is the goal.
     seen = step.inverse().compose(parcel)
     assert np.allclose(seen.as_array(), goal.as_array(), atol=1e-12)
+
+
+@pytest.mark.parametrize("face", ["top", "+x", "-y"])
+def test_parcel_centre_from_a_marker_on_any_face(face):
+    T_base_parcel = T_from_pose2d(Pose2D(0.4, -0.05, 0.3), 0.1)
+    R = {"top": np.eye(3),  # marker frame: z = outward normal, x along the printed marker's right
+         "+x": np.array([[0.0, 0, 1], [1, 0, 0], [0, 1, 0]]),
+         "-y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])}[face]
+    T_parcel_marker = np.eye(4)
+    T_parcel_marker[:3, :3] = R
+    T_parcel_marker[:3, 3] = R[:, 2] * PARCEL / 2
+    est = parcel_from_marker(T_base_parcel @ T_parcel_marker, PARCEL)
+    np.testing.assert_allclose(est[:3, 3], T_base_parcel[:3, 3], atol=1e-12)
+    yaw = math.atan2(est[1, 0], est[0, 0])
+    assert abs(math.remainder(yaw - 0.3, math.pi / 2)) < 1e-9
+    np.testing.assert_allclose(est[:3, 2], [0, 0, 1], atol=1e-12)
 
 
 def test_drop_point_is_clamped_into_the_region():

@@ -1,0 +1,179 @@
+"""What the three manipulation skills (align_with_aruco, pick, place) share:
+the generator-scripted skill base, joint-space arm motion with a speed
+limit, and the grasp geometry on top of :mod:`.arm_kinematics`.
+
+Frames follow :mod:`reparto.framework.world`: ``base`` (the base footprint,
+x forward, z up), ``armbase`` (DH frame 0 of the arm), ``tool`` (DH frame 5,
+the grasp point between the finger pads). Joint values are the DH variables
+of the z-up Table 1 (``q = 0``: the arm straight up). Metres, radians,
+seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from reparto.framework.skill import Skill, Status
+from reparto.framework.world import Pose2D
+
+from . import arm_kinematics as ak
+
+__all__ = [
+    "STOW_Q_RAD", "CARRY_RADIUS_M", "CARRY_HEIGHT_M", "MAX_TILT_RAD",
+    "grasp_ik", "carry_pose", "T_from_pose2d", "yaw_of", "square_yaw", "platform_slot_base",
+    "ScriptedSkill", "ArmMotion",
+]
+
+STOW_Q_RAD = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
+"""Travel posture: the arm folded back over the base, the camera looking
+forward-down, nothing beyond the footprint."""
+
+CARRY_RADIUS_M, CARRY_HEIGHT_M = 0.15, 0.10
+"""Tool position (distance from the arm axis, height above the arm base)
+while turning the arm with a load: compact and clear of the platform."""
+
+MAX_TILT_RAD = 0.6
+"""How far a grasp may tilt from vertical to reach farther or higher."""
+
+
+def grasp_ik(p_armbase_tool, yaw_rad: float, model: ak.ArmModel, q_near_rad=None) -> ak.IKResult:
+    """The skills' grasp IK: top-down, tilted outwards up to MAX_TILT_RAD
+    when needed (tool x at ``yaw_rad``; the fingers close along tool y)."""
+    return ak.top_down_grasp(p_armbase_tool, yaw_rad, model, q_near_rad=q_near_rad, max_tilt_rad=MAX_TILT_RAD)
+
+
+def carry_pose(model: ak.ArmModel, azimuth_rad: float, yaw_rad: float, q_near=None) -> ak.IKResult:
+    """Top-down tool at the carry point in the arm plane at ``azimuth_rad``."""
+    p = [CARRY_RADIUS_M * math.cos(azimuth_rad), CARRY_RADIUS_M * math.sin(azimuth_rad), CARRY_HEIGHT_M]
+    return grasp_ik(p, yaw_rad, model, q_near_rad=q_near)
+
+
+def T_from_pose2d(pose: Pose2D, z_m: float = 0.0) -> np.ndarray:
+    """A planar pose as a 4x4 transform (z up)."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = [pose.x, pose.y, z_m]
+    return T
+
+
+def yaw_of(T: np.ndarray) -> float:
+    """Heading of a transform's x axis about z, radians."""
+    return math.atan2(T[1, 0], T[0, 0])
+
+
+def square_yaw(yaw_rad: float) -> float:
+    """A square parcel looks the same every quarter turn: wrap to [-pi/4, pi/4)."""
+    return (yaw_rad + math.pi / 4) % (math.pi / 2) - math.pi / 4
+
+
+def platform_slot_base(robot, model: ak.ArmModel, margin_rad: float = 0.12) -> np.ndarray:
+    """Where on the rear platform the parcel goes (x, y of its centre in the
+    base frame, z of the platform top): the point of the platform's centre
+    line the arm reaches with ``q1`` just inside its limit (the arm cannot
+    turn a full half-turn)."""
+    T_bp, T_ba = robot.T_base_platform, robot.T_base_armbase
+    q1 = min(abs(model.lower_rad[0]), abs(model.upper_rad[0])) - margin_rad
+    dx = T_bp[0, 3] - T_ba[0, 3]  # negative: behind the arm
+    y = T_ba[1, 3] + abs(dx) * math.tan(math.pi - q1)
+    return np.array([T_bp[0, 3], y, T_bp[2, 3]])
+
+
+class ScriptedSkill(Skill):
+    """A skill whose behaviour is one generator, :meth:`script`: it yields
+    (``None``) to wait for the next tick and returns the final Status. Reads
+    like the procedure it is, and ticks like the state machine it must be."""
+
+    def on_start(self) -> None:
+        # The builder resolves only the parameters a mission gives: the rest take their defaults here.
+        for key, prm in self.params.items():
+            if not hasattr(self.p, key) and not prm.required:
+                setattr(self.p, key, prm.coerce(prm.default))
+        self._script = self.script()
+        self._deadline_s = self.world.time_s() + getattr(self.p, "time_limit_s", math.inf)
+
+    def on_tick(self) -> Status:
+        if self.world.time_s() > self._deadline_s:
+            return self.fail("timeout", f"over the time limit of {self.p.time_limit_s:g} s")
+        try:
+            next(self._script)
+        except StopIteration as done:
+            return done.value if isinstance(done.value, Status) else Status.SUCCESS
+        return Status.RUNNING
+
+    def on_stop(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.world is not None:
+            # Preempted: hold the arm where it is.
+            self.world.set_arm_targets(self.world.joint_states().positions[:5])
+
+    def script(self):
+        raise NotImplementedError
+        yield  # pragma: no cover
+
+    def wait_s(self, seconds: float):
+        """Yield for ``seconds`` of world time."""
+        end = self.world.time_s() + seconds
+        while self.world.time_s() < end - 1e-9:
+            yield
+
+
+class ArmMotion:
+    """Joint-space moves through waypoints at a bounded joint speed
+    (smoothstep profile per segment), with a settle check (every joint
+    within ``tol_rad`` of the goal)."""
+
+    def __init__(self, world, model: ak.ArmModel, speed_rad_s: float = 1.2, tol_rad: float = 0.03, settle_timeout_s: float = 2.0):
+        self.world, self.model = world, model
+        self.speed, self.tol, self.settle_timeout = speed_rad_s, tol_rad, settle_timeout_s
+        self.last_error_rad = 0.0
+
+    def q(self) -> np.ndarray:
+        return np.asarray(self.world.joint_states().positions, float)[:5]
+
+    def move(self, *waypoints):
+        """Generator: go through ``waypoints`` (each 5 joint values, rad);
+        returns True when settled at the last one, False when it did not get
+        there within the settle timeout (blocked)."""
+        t0 = self.world.time_s()
+        plan = []  # (t_start, t_end, q_from, q_to)
+        t, prev = t0, self.q()
+        for w in waypoints:
+            w = np.clip(np.asarray(w, float), self.model.lower_rad, self.model.upper_rad)
+            dur = max(float(np.max(np.abs(w - prev))) / self.speed, 0.05)
+            plan.append((t, t + dur, prev, w))
+            t += dur
+            prev = w
+        goal = prev
+        while True:
+            now = self.world.time_s()
+            for ta, tb, qa, qb in plan:
+                if now <= tb:
+                    s = min(max((now - ta) / (tb - ta), 0.0), 1.0)
+                    target = qa + (qb - qa) * (3 * s * s - 2 * s * s * s)
+                    break
+            else:
+                target = goal
+            self.world.set_arm_targets(target)
+            if now >= t:
+                self.last_error_rad = float(np.max(np.abs(self.q() - goal)))
+                if self.last_error_rad < self.tol:
+                    return True
+                if now > t + self.settle_timeout:
+                    return False
+            yield
+
+    def line(self, q_from, p_to_armbase, yaw_rad: float, steps: int = 6):
+        """Waypoints along a straight tool line from FK(q_from) to
+        ``p_to_armbase`` (top-down, tool x at ``yaw_rad``); None if any
+        point is unreachable."""
+        p_from = ak.forward_kinematics(q_from, self.model)[:3, 3]
+        qs, q_prev = [], np.asarray(q_from, float)
+        for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+            res = grasp_ik(p_from + (np.asarray(p_to_armbase) - p_from) * s, yaw_rad, self.model, q_near_rad=q_prev)
+            if not res.ok:
+                return None
+            qs.append(res.q_rad)
+            q_prev = res.q_rad
+        return qs
