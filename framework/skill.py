@@ -246,11 +246,34 @@ class Skill(py_trees.behaviour.Behaviour):
         self.feedback_message = ""
         self._error: str | None = None
         try:
-            resolved = resolve_references(self._raw_params, self._lookup)
-            self.p = SimpleNamespace(**{k: self.params[k].coerce(v) if k in self.params else v for k, v in resolved.items()})
+            self.p = self.resolve_params()
+        except ValueError as exc:
+            self.fail("bad_parameter", str(exc))
+            self._error = str(exc)
+            return
+        except Exception as exc:  # noqa: BLE001
+            self._record_error("resolving parameters", exc)
+            return
+        try:
             self.on_start()
         except Exception as exc:  # noqa: BLE001 - a skill bug must not kill the mission
             self._record_error("on_start", exc)
+
+    def resolve_params(self) -> SimpleNamespace:
+        """Declared defaults, overridden by the node's parameters with
+        ``${...}`` read from the blackboard now; values that came from the
+        blackboard are checked against their declaration again (the
+        validator could only check the static ones)."""
+        values = {k: prm.default for k, prm in self.params.items() if not prm.required}
+        for key, raw in self._raw_params.items():
+            value = resolve_references(raw, self._lookup)
+            prm = self.params.get(key)
+            if prm is not None and value is not raw:
+                problem = prm.check(value)
+                if problem:
+                    raise ValueError(f"parameter '{key}' = {raw!r}: {problem}")
+            values[key] = value
+        return SimpleNamespace(**{k: self.params[k].coerce(v) if k in self.params else v for k, v in values.items()})
 
     def update(self) -> Status:
         if self._error is not None:

@@ -20,7 +20,6 @@ from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
 from .lib import path_tracking as pt
-from .localize_global import fill_defaults
 
 
 class FollowPath(Skill):
@@ -60,7 +59,6 @@ class FollowPath(Skill):
         return self._dist
 
     def on_start(self) -> None:
-        fill_defaults(self)
         route = self.bb_get("route")
         self.tracker = None
         if route:

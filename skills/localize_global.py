@@ -25,14 +25,6 @@ from reparto.framework.world import BodyTwist, Pose2D
 from .lib import mcl
 
 
-def fill_defaults(skill: Skill) -> None:
-    """Give ``skill.p`` every declared parameter the mission left out, at its
-    default (the base class resolves only the given ones)."""
-    for key, prm in skill.params.items():
-        if not hasattr(skill.p, key) and not prm.required:
-            setattr(skill.p, key, prm.coerce(prm.default))
-
-
 def resolve_pose(site, value) -> Pose2D | None:
     """A site location name, a table name (its approach pose) or a mapping
     ``{x, y, yaw}`` (metres, radians; or ``yaw_deg``) -> Pose2D."""
@@ -139,7 +131,6 @@ class LocalizeGlobal(Skill):
     }
 
     def on_start(self) -> None:
-        fill_defaults(self)
         site = self.world.site()
         cfg = mcl.MCLConfig(particles=self.p.particles, alpha_trans=self.p.alpha_trans, alpha_rot=self.p.alpha_rot,
                             conv_xy_m=self.p.conv_xy_m, conv_yaw_rad=self.p.conv_yaw_rad,

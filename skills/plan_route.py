@@ -17,7 +17,7 @@ from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import Pose2D
 
 from .lib.grid_planner import GridPlanner
-from .localize_global import fill_defaults, resolve_pose
+from .localize_global import resolve_pose
 
 
 def footprint_radius_m(footprint_xy_m: tuple[float, float]) -> float:
@@ -54,9 +54,6 @@ class PlanRoute(Skill):
             contact = self.p.contact_radius_m or 0.5 * min(robot.footprint_xy_m) + 0.02
             self.planner = GridPlanner(site.map, r, contact)
         return self.planner
-
-    def on_start(self) -> None:
-        fill_defaults(self)
 
     def on_tick(self) -> Status:
         site = self.world.site()

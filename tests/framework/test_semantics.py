@@ -164,3 +164,18 @@ def test_same_seed_same_trace(registry):
     a = run_tree(mission(tree), registry=registry, default=None, seed=5)
     b = run_tree(mission(tree), registry=registry, default=None, seed=5)
     assert a.ticks == b.ticks
+
+
+def test_defaults_fill_parameters_the_mission_leaves_out(registry):
+    trace = run_tree(mission("{sequence: {children: [{wave: {}}, {check: {key: waves, value: 2}}]}}"),
+                     registry=registry, default=None)
+    assert trace.result == "SUCCESS" and trace.ticked("wave") == 2  # times defaults to 2
+
+
+def test_run_time_values_are_checked_when_the_node_starts(registry):
+    # `set` writes 50 at run time; the validator cannot know it, the skill's start can.
+    tree = "{sequence: {children: [{set: {key: n, value: 50}}, {wave: {times: '${n}'}}]}}"
+    trace = run_tree(mission(tree), registry=registry, default=None)
+    assert trace.result == "FAILURE"
+    chain = trace.outcome.failure_chain
+    assert chain[-1]["reason"] == "bad_parameter" and "must be <= 10, got 50" in chain[-1]["feedback"]
