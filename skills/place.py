@@ -5,10 +5,9 @@ there.
 Where the parcel lies on the platform comes from :mod:`pick`
 (``parcel_pose_base``). Where the table's place region is relative to the
 robot comes from the scene (``site().tables[target]``) and the base pose
-estimate (``robot_pose_est``): the drop point is the point of the region
-(shrunk by half a parcel) nearest the arm's comfortable reach, so a robot
-parked at the approach pose puts it down at the near edge of the region if
-the centre is too far. After releasing, the arm retracts to the look pose
+estimate (``robot_pose_est``): the drop point is the region's centre when it lies
+within ``max_reach_error_m`` of the arm's comfortable reach, else the point
+of the region (shrunk by half a parcel) nearest that reach. After releasing, the arm retracts to the look pose
 and the marker must be seen within ``verify_tol_m`` of the drop point.
 """
 
@@ -26,7 +25,7 @@ from .lib import arm_kinematics as ak
 from .lib.fiducials import MarkerDetector
 from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, T_from_pose2d, carry_pose, grasp_ik, square_yaw, yaw_of
 
-__all__ = ["Place", "drop_point_in_region"]
+__all__ = ["Place", "drop_point_in_region", "choose_drop_point"]
 
 
 def drop_point_in_region(center_xy, size_xy, margin_m: float, preferred_xy) -> np.ndarray:
@@ -34,6 +33,16 @@ def drop_point_in_region(center_xy, size_xy, margin_m: float, preferred_xy) -> n
     ``margin_m`` on every side) nearest ``preferred_xy``."""
     c, h = np.asarray(center_xy, float), np.maximum(np.asarray(size_xy, float) / 2.0 - margin_m, 0.0)
     return np.clip(np.asarray(preferred_xy, float), c - h, c + h)
+
+
+def choose_drop_point(center_xy, size_xy, margin_m: float, preferred_xy, max_shift_m: float) -> np.ndarray:
+    """Where to put the parcel down (world frame): the region's centre when
+    it lies within ``max_shift_m`` of the arm's ``preferred_xy``, else the
+    point of the region (shrunk by ``margin_m``) nearest ``preferred_xy``."""
+    c = np.asarray(center_xy, float)
+    if float(np.linalg.norm(c - np.asarray(preferred_xy, float))) <= max_shift_m:
+        return c
+    return drop_point_in_region(center_xy, size_xy, margin_m, preferred_xy)
 
 
 class Place(ScriptedSkill):
@@ -82,9 +91,10 @@ class Place(ScriptedSkill):
 
         T_Ab = np.linalg.inv(robot.T_base_armbase)
         T_world_base = T_from_pose2d(est)
-        # Drop point: the region point nearest the preferred reach, in the world.
+        # Drop point: the region's centre if the arm reaches it comfortably, else the region point nearest its reach.
         pref_world = T_world_base @ robot.T_base_armbase @ np.array([self.p.reach_m, 0.0, 0.0, 1.0])
-        drop_xy = drop_point_in_region(table.place_center_xy_m, table.place_size_xy_m, size / 2 + 0.01, pref_world[:2])
+        drop_xy = choose_drop_point(table.place_center_xy_m, table.place_size_xy_m, size / 2 + 0.01, pref_world[:2],
+                                    self.p.max_reach_error_m)
         miss = float(np.linalg.norm(drop_xy - pref_world[:2]))
         if miss > self.p.max_reach_error_m:
             return self.fail("unreachable", f"{self.p.target}'s place region is {miss:.2f} m from the arm's reach; park nearer")

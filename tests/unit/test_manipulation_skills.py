@@ -25,7 +25,7 @@ from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import render_marker_image
 from reparto.skills.lib.arm_motion import T_from_pose2d, platform_slot_base
 from reparto.skills.pick import Pick
-from reparto.skills.place import Place, drop_point_in_region
+from reparto.skills.place import Place, choose_drop_point, drop_point_in_region
 
 MODEL = ak.YOUBOT_ARM_ZUP
 PARCEL = 0.04
@@ -235,6 +235,12 @@ def test_drop_point_is_clamped_into_the_region():
     p = drop_point_in_region((0.0, 0.0), (0.4, 0.2), 0.05, (1.0, -1.0))
     assert np.allclose(p, [0.15, -0.05])
     assert np.allclose(drop_point_in_region((0, 0), (0.4, 0.2), 0.0, (0.1, 0.05)), [0.1, 0.05])
+
+
+def test_drop_point_is_the_centre_when_the_arm_reaches_it():
+    assert np.allclose(choose_drop_point((0.0, 0.0), (0.4, 0.2), 0.05, (0.03, 0.02), 0.06), [0.0, 0.0])
+    # centre too far from the reach: the nearest region point instead
+    assert np.allclose(choose_drop_point((0.0, 0.0), (0.4, 0.2), 0.05, (0.3, 0.0), 0.06), [0.15, 0.0])
 
 
 def test_platform_slot_is_on_the_platform_and_reachable():
