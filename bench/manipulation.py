@@ -1,105 +1,206 @@
-"""Manipulation benchmark: align / pick / place success and accuracy, and
-ArUco detection speed. Prints one JSON object.
+"""Manipulation benchmark on the SAPIEN youBot: align / pick / place success
+and accuracy, ArUco detection and wrist-camera render times. Prints one
+JSON object.
 
-Backend: the kinematic fake World of tests/unit/test_manipulation_skills.py
-(exact base motion, first-order arm, OpenCV-rendered marker, friction-free
-"held while closed on it" gripper) until the SAPIEN world has an arm and a
-camera; the JSON says which backend produced the numbers.
-Trials: the robot at a random offset (+-0.15 m, +-10 deg) from table_A's
-approach pose, parcel 7 at a random yaw; align, pick, drive to table_C,
-place. Ground truth grades; the skills never see it.
+Trials: a fresh SAPIEN office per seed, the robot stopped at a random
+offset from table_A's approach pose (sideways +-0.15 m, backwards 0..0.15 m,
+heading +-10 deg: forward offsets would put the bumper into the table,
+whose edge is 0.03 m ahead of the approach pose). The skills run as a
+mission would tick them, at 20 Hz: localize_global (local, around table_A),
+align_with_aruco, pick (first attempt only: no retry), plan_route +
+follow_path to table_C, place. Ground truth grades; the skills never see it:
+
+- align succeeds when the skill says so *and* the true parcel is within
+  1.5 cm sideways / 2 cm along the heading of the grasp spot (skill
+  tolerances 1 / 1.5 cm plus the marker estimate's error);
+- pick succeeds when the skill says so and the parcel truly rests on the
+  rear platform;
+- place.error_m: true parcel centre vs. table_C's place-region centre.
+
+Usage: python bench/manipulation.py [--trials N] [--physics-hz HZ]
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
+import json
+import math
+import time
 from pathlib import Path
-
-import json  # noqa: E402
-import math  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np
 import py_trees
+from py_trees.common import Status
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "unit"))
-import test_manipulation_skills as fake  # noqa: E402
+from reparto.framework.scene import load_scene
+from reparto.framework.sim import SimBackend
+from reparto.framework.world import Pose2D
+from reparto.skills.align_with_aruco import LOOK_Q_RAD, AlignWithAruco
+from reparto.skills.follow_path import FollowPath
+from reparto.skills.lib.arm_motion import T_from_pose2d
+from reparto.skills.lib.fiducials import MarkerDetector
+from reparto.skills.localize_global import LocalizeGlobal
+from reparto.skills.pick import Pick
+from reparto.skills.place import Place
+from reparto.skills.plan_route import PlanRoute
 
-from reparto.framework.world import Pose2D  # noqa: E402
-from reparto.skills.align_with_aruco import AlignWithAruco  # noqa: E402
-from reparto.skills.lib.fiducials import MarkerDetector, render_marker_image  # noqa: E402
-from reparto.skills.pick import Pick  # noqa: E402
-from reparto.skills.place import Place  # noqa: E402
-from py_trees.common import Status  # noqa: E402
+SCENE = Path(__file__).resolve().parents[1] / "scenes" / "office.yaml"
+DT_S = 0.05
 
 
-def trial(seed: int) -> dict:
+class Harness:
+    """Ticks single skills against one backend the way the runner does:
+    shared services called before every tick, the world stepped after."""
+
+    def __init__(self, backend):
+        self.b = backend
+        self.services: dict = {}
+        self.ticks = 0
+
+    def run(self, cls, max_s: float = 240.0, **params):
+        skill = cls(cls.name, self.b.world, params)
+        skill.services = self.services
+        skill.setup()
+        for _ in range(int(max_s / DT_S)):
+            for callback in list(self.services.values()):
+                callback()
+            skill.tick_once()
+            self.ticks += 1
+            if skill.status != Status.RUNNING:
+                break
+            self.b.step(DT_S)
+        return skill.status == Status.SUCCESS, skill.failure_reason or ("" if skill.status == Status.SUCCESS else "ticks")
+
+
+def parcel_in_base(b) -> np.ndarray:
+    return np.linalg.inv(T_from_pose2d(b.truth.robot_pose())) @ b.truth.object_poses()["parcel_7"]
+
+
+def trial(scene, seed: int, physics_hz: float) -> dict:
     rng = np.random.default_rng(seed)
     py_trees.blackboard.Blackboard.clear()
-    dx, dy = rng.uniform(-0.15, 0.15, 2)
-    dyaw = math.radians(rng.uniform(-10, 10))
-    world = fake._world(seed, dx, dy, dyaw, parcel_yaw=float(rng.uniform(-0.3, 0.3)))
-    out = {"align": False, "pick": False, "place": False, "place_error_m": None}
-    align = fake._make(AlignWithAruco, world, marker_id=7)
-    out["align"] = fake._run(align, world) == Status.SUCCESS
-    out["align_reason"] = align.failure_reason
+    site = scene.site_info()
+    off = Pose2D(float(rng.uniform(-0.15, 0.0)), float(rng.uniform(-0.15, 0.15)), math.radians(float(rng.uniform(-10, 10))))
+    b = SimBackend(scene, seed, site.tables["table_A"].approach.compose(off), physics_hz=physics_hz)
+    h = Harness(b)
+    info = b.world.robot()
+    out = {"seed": seed, "offset": [round(off.x, 3), round(off.y, 3), round(math.degrees(off.yaw), 1)],
+           "align": False, "pick": False, "place": False, "place_error_m": None}
+    t0 = time.perf_counter()
+    ok, why = h.run(LocalizeGlobal, mode="local", initial_pose="table_A", initial_std_m=0.1, initial_std_yaw_rad=0.2)
+    if not ok:
+        out["reason"] = f"localize:{why}"
+        return _close(b, h, out, t0)
+    ok, why = h.run(AlignWithAruco, marker_id=7)
+    rel = parcel_in_base(b)
+    goal_x = info.T_base_armbase[0, 3] + AlignWithAruco.params["reach_m"].default
+    out["align_error_m"] = [round(float(rel[0, 3] - goal_x), 4), round(float(rel[1, 3] - info.T_base_armbase[1, 3]), 4)]
+    out["align"] = ok and abs(out["align_error_m"][0]) <= 0.02 and abs(out["align_error_m"][1]) <= 0.015
     if not out["align"]:
-        return out
-    pick = fake._make(Pick, world, marker_id=7)
-    out["pick"] = fake._run(pick, world) == Status.SUCCESS
-    out["pick_reason"] = pick.failure_reason
+        out["reason"] = f"align:{why or 'off_target'}"
+        return _close(b, h, out, t0)
+    ok, why = h.run(Pick, marker_id=7)
+    rel = parcel_in_base(b)
+    plat = info.T_base_platform
+    on_platform = (np.all(np.abs(rel[:2, 3] - plat[:2, 3]) < np.asarray(info.extras["platform_size_xy_m"]) / 2)
+                   and abs(rel[2, 3] - plat[2, 3] - scene.parcel_size_m / 2) < 0.004)
+    out["pick"] = bool(ok and on_platform)
     if not out["pick"]:
-        return out
-    world.drive_to(fake.TABLES["table_C"].approach)
-    bb = py_trees.blackboard.Client(name="localizer")
-    bb.register_key("robot_pose_est", access=py_trees.common.Access.WRITE)
-    place = fake._make(Place, world, target="table_C")
-    out["place"] = fake._run(place, world, bb=lambda: bb.set("robot_pose_est", world.base)) == Status.SUCCESS
-    out["place_reason"] = place.failure_reason
-    t = fake.TABLES["table_C"]
-    out["place_error_m"] = float(np.linalg.norm(world.T_world_parcel[:2, 3] - np.asarray(t.place_center_xy_m)))
+        out["reason"] = f"pick:{why or 'not_on_platform'}"
+        return _close(b, h, out, t0)
+    for cls, params in ((PlanRoute, {"goal": "table_C"}), (FollowPath, {}), (Place, {"target": "table_C"})):
+        ok, why = h.run(cls, **params)
+        if not ok:
+            out["reason"] = f"{cls.name}:{why}"
+            break
+    out["place"] = ok
+    P = b.truth.object_poses()["parcel_7"]
+    table = site.tables["table_C"]
+    on_top = abs(P[2, 3] - table.top_height_m - scene.parcel_size_m / 2) < 0.004
+    if ok and on_top:
+        out["place_error_m"] = float(np.linalg.norm(P[:2, 3] - np.asarray(table.place_center_xy_m)))
+    elif ok:
+        out["place"], out["reason"] = False, "place:not_on_table"
+    return _close(b, h, out, t0)
+
+
+def _close(b, h, out, t0) -> dict:
+    out["sim_s"] = round(b.world.time_s(), 2)
+    out["wall_s"] = round(time.perf_counter() - t0, 2)
+    out["frames"] = [f.rgb for f in b.telemetry().new_frames]
+    b.close()
     return out
 
 
-def detect_ms(n: int = 60) -> dict:
-    rng = np.random.default_rng(0)
+def vision(scene, frames, K_by_shape) -> dict:
+    """ArUco detection + pose per frame on the trials' real wrist frames,
+    and the render time of one frame at two camera sizes."""
     det = MarkerDetector()
-    times, errs = [], []
-    for _ in range(n):
-        T = np.eye(4)
-        from scipy.spatial.transform import Rotation
-        T[:3, :3] = (Rotation.from_euler("x", 180, degrees=True) * Rotation.from_euler("xyz", rng.uniform(-25, 25, 3), degrees=True)).as_matrix()
-        T[:3, 3] = [rng.uniform(-0.04, 0.04), rng.uniform(-0.03, 0.03), 0.30]
-        img = render_marker_image(7, 0.03, T, fake.K)
+    times, found = [], 0
+    for rgb in frames:
+        K = K_by_shape[rgb.shape[:2]]
         t0 = time.perf_counter()
-        d = det.find(img, 7, fake.K, 0.03)
-        times.append((time.perf_counter() - t0) * 1000)
-        if d is not None:
-            errs.append(float(np.linalg.norm(d.T_camera_marker[:3, 3] - T[:3, 3])))
-    return {"detect_ms": float(np.median(times)), "detect_ms_p95": float(np.percentile(times, 95)),
-            "pose_error_m_at_0.30m": float(np.median(errs)), "detected_rate": len(errs) / n}
+        d = det.find(rgb, 7, K, scene.marker_length_m)
+        times.append((time.perf_counter() - t0) * 1000.0)
+        found += d is not None
+    out = {"detect_ms": round(float(np.median(times)), 2), "detect_ms_p95": round(float(np.percentile(times, 95)), 2),
+           "frames": len(frames), "marker_found_rate": round(found / max(len(frames), 1), 3)}
+    for w, hgt in ((640, 480), (320, 240)):
+        b = SimBackend(scene, 0, "table_A", camera_size=(w, hgt))
+        b.world.set_arm_targets(np.asarray(LOOK_Q_RAD))
+        for _ in range(30):
+            b.step(DT_S)
+        b.world.capture_frame()  # the first frame of a process compiles shaders (seconds)
+        ts = []
+        for _ in range(10):
+            t0 = time.perf_counter()
+            b.world.capture_frame()
+            ts.append((time.perf_counter() - t0) * 1000.0)
+        out[f"render_ms_{w}x{hgt}"] = round(float(np.median(ts)), 1)
+        b.close()
+    return out
 
 
-def main(trials: int = 40) -> None:
-    t0 = time.perf_counter()
-    results = [trial(1000 + i) for i in range(trials)]
-    errs = [r["place_error_m"] for r in results if r["place"]]
-    fails = {}
-    for r in results:
-        for k in ("align", "pick", "place"):
-            if not r[k] and r.get(f"{k}_reason"):
-                fails[f"{k}:{r[f'{k}_reason']}"] = fails.get(f"{k}:{r[f'{k}_reason']}", 0) + 1
-                break
+def camera_K(scene) -> dict:
+    b = SimBackend(scene, 0, "table_A")
+    K = b.world.capture_frame().K
+    b.close()
+    return {(480, 640): K}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=40)
+    ap.add_argument("--physics-hz", type=float, default=200.0)
+    args = ap.parse_args()
+    scene = load_scene(SCENE)
+    t_all = time.perf_counter()
+    K_by_shape = camera_K(scene)  # also pays the one-off shader compilation outside the trials
+    results = [trial(scene, 1000 + i, args.physics_hz) for i in range(args.trials)]
+    frames = [f for r in results for f in r.pop("frames")]
+    n = args.trials
     n_align = sum(r["align"] for r in results)
     n_pick = sum(r["pick"] for r in results)
+    n_place = sum(r["place"] for r in results)
+    errs = [r["place_error_m"] for r in results if r["place_error_m"] is not None]
+    fails: dict[str, int] = {}
+    for r in results:
+        if "reason" in r:
+            fails[r["reason"]] = fails.get(r["reason"], 0) + 1
+    align_err = np.array([r["align_error_m"] for r in results if "align_error_m" in r])
+    sim_s, wall_s = sum(r["sim_s"] for r in results), sum(r["wall_s"] for r in results)
     out = {
-        "manipulation": {"backend": "kinematic_fake", "trials": trials, "wall_s": round(time.perf_counter() - t0, 1), "failures": fails},
-        "align": {"success_rate": n_align / trials},
-        "pick": {"success_rate": n_pick / max(n_align, 1), "success_rate_end_to_end": n_pick / trials},
-        "place": {"success_rate": sum(r["place"] for r in results) / max(n_pick, 1),
-                  "error_m": float(np.mean(errs)) if errs else None, "error_m_max": float(np.max(errs)) if errs else None},
-        "vision": detect_ms(),
+        "manipulation": {"backend": "sapien", "trials": n, "physics_hz": args.physics_hz, "failures": fails,
+                         "trial_sim_s_mean": round(sim_s / n, 1), "trial_wall_s_mean": round(wall_s / n, 2),
+                         "real_time_factor": round(sim_s / wall_s, 1)},
+        "align": {"success_rate": n_align / n,
+                  "true_error_m_max": [round(float(v), 4) for v in np.abs(align_err).max(axis=0)] if len(align_err) else None},
+        "pick": {"success_rate": n_pick / max(n_align, 1), "success_rate_end_to_end": n_pick / n},
+        "place": {"success_rate": n_place / max(n_pick, 1), "error_m": float(np.mean(errs)) if errs else None,
+                  "error_m_max": float(np.max(errs)) if errs else None},
+        "vision": vision(scene, frames, K_by_shape),
     }
+    out["manipulation"]["bench_wall_s"] = round(time.perf_counter() - t_all, 1)
     print(json.dumps(out))
 
 
