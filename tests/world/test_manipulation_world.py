@@ -157,3 +157,34 @@ def test_align_pick_drive_and_place_parcel_7_on_table_C(office):
     assert P[2, 3] == pytest.approx(table.top_height_m + office.parcel_size_m / 2, abs=0.003)
     assert P[2, 2] > math.cos(math.radians(5))
     assert np.linalg.norm(P[:2, 3] - P0[:2, 3]) > 4.0  # it really travelled
+
+
+def _tick(backend, skill, max_s=120.0):
+    """Tick one skill at 20 Hz against the backend until it finishes."""
+    for _ in range(int(max_s / 0.05)):
+        skill.tick_once()
+        if skill.status != py_trees.common.Status.RUNNING:
+            break
+        backend.step(0.05)
+    return skill.status
+
+
+def test_pick_reports_grasp_failed_when_the_parcel_is_gone(office):
+    """Fault injection (the test moves the parcel off the table inside the
+    simulator after alignment): the fingers close on nothing and pick says
+    grasp_failed from the finger gap alone."""
+    import sapien
+
+    from reparto.skills.align_with_aruco import AlignWithAruco
+    from reparto.skills.pick import Pick
+
+    py_trees.blackboard.Blackboard.clear()
+    b = SimBackend(office, seed=31, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.05, -0.04, 0.05)))
+    align = AlignWithAruco("align", b.world, {"marker_id": 7})
+    assert _tick(b, align) == py_trees.common.Status.SUCCESS, align.feedback_message
+    b._parcels["parcel_7"].set_pose(sapien.Pose([1.2, 0.3, 0.02]))  # on the floor, out of reach
+    pick = Pick("pick", b.world, {"marker_id": 7})
+    assert _tick(b, pick) == py_trees.common.Status.FAILURE
+    assert pick.failure_reason == "grasp_failed", pick.feedback_message
+    assert pick.bb_get("carrying") is None
+    b.close()
