@@ -1,10 +1,12 @@
 """Whole missions: real-time factor and delivery success rate.
 
-* ``mission.rtf``: simulated seconds per wall second of
+* ``mission.rtf``: simulated seconds per wall second of the tick loop of
   ``missions/deliver_parcel.yaml`` (seed 0) with full MCAP logging, headless,
   on this machine; ``mission.rtf_no_log`` is the same run without the log, so
   ``log.overhead_fraction`` = wall(log) / wall(no log) - 1 comes from the
-  same seed side by side.
+  same seed side by side. Start-up (imports, building the world, and the
+  one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
+  is outside the loop and reported apart.
 * ``delivery.success_rate``: over ``SEEDS`` seeds, each a random start pose
   and the default sensor noise. A run counts only if the mission succeeds
   *and* ground truth (read here, never by a skill) has parcel 7 resting on
@@ -70,7 +72,9 @@ def run_one(seed: int, log: bool) -> dict:
 
     mission = load_and_check(MISSION)
     scene = load_scene(find_scene(mission.scene, mission.path))
-    backend = GradingBackend(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
+    inner = make_backend(scene, seed=seed, start=mission.world.get("start", "random"))
+    startup_renderer_s = inner.warm_up_renderer()
+    backend = GradingBackend(inner)
     recorder = None
     with tempfile.TemporaryDirectory() as tmp:
         if log:
@@ -79,7 +83,7 @@ def run_one(seed: int, log: bool) -> dict:
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
     return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,
-            "sim_s": outcome.sim_time_s, "wall_s": outcome.wall_time_s,
+            "sim_s": outcome.sim_time_s, "wall_s": outcome.wall_time_s, "renderer_warm_up_s": startup_renderer_s,
             "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain]}
 
 
@@ -102,7 +106,8 @@ def main() -> None:
         "mission": {"rtf": round(with_log["sim_s"] / with_log["wall_s"], 2),
                     "rtf_no_log": round(no_log["sim_s"] / no_log["wall_s"], 2),
                     "sim_s_seed0": round(with_log["sim_s"], 2), "wall_s_seed0": round(with_log["wall_s"], 2),
-                    "seed0_status": with_log["status"]},
+                    "seed0_status": with_log["status"],
+                    "renderer_warm_up_s": round(with_log["renderer_warm_up_s"], 2)},
         "log": {"overhead_fraction": round(with_log["wall_s"] / no_log["wall_s"] - 1.0, 3)},
         "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
                      "median_mission_s": round(statistics.median(t["sim_s"] for t in ok), 1) if ok else None,

@@ -17,6 +17,8 @@ from ..validate import find_scene, load_and_check
 from ..world import Pose2D
 from ..yamlsrc import parse_yaml
 
+_T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run a mission against the simulated robot",
@@ -101,6 +103,9 @@ def run(args) -> int:
     scene = load_scene(find_scene(mission.scene, mission.path))
     world_options = {k: v for k, v in mission.world.items() if k != "start"}
     backend = make_backend(scene, seed=args.seed, start=start, **world_options)
+    if hasattr(backend, "warm_up_renderer"):
+        backend.warm_up_renderer()  # compile render pipelines now, not at the first camera frame
+    startup_s = time.monotonic() - _T0
     recorder, log_path = None, None
     if not args.no_log:
         from ..log import McapRecorder
@@ -115,7 +120,7 @@ def run(args) -> int:
     if progress:
         progress.done()
     report_path = _write_report(log_path) if log_path and not args.no_report else None
-    _print_outcome(outcome, mission, log_path, report_path, args.json)
+    _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s)
     return outcome.exit_code
 
 
@@ -143,16 +148,17 @@ def _write_report(log_path: Path) -> Path | None:
     return out
 
 
-def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as_json: bool) -> None:
+def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as_json: bool,
+                   startup_s: float) -> None:
     if as_json:
-        d = outcome.as_dict() | {"log": str(log_path) if log_path else None,
+        d = outcome.as_dict() | {"log": str(log_path) if log_path else None, "startup_s": round(startup_s, 2),
                                  "report": str(report_path) if report_path else None}
         print(json.dumps(d, indent=2))
         return
     rtf = outcome.sim_time_s / outcome.wall_time_s if outcome.wall_time_s > 0 else float("inf")
     print(f"mission '{mission.name}': {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else ""))
     print(f"  mission time {outcome.sim_time_s:.1f} s, wall time {outcome.wall_time_s:.1f} s "
-          f"({rtf:.1f}x real time), {outcome.ticks} ticks")
+          f"({rtf:.1f}x real time), {outcome.ticks} ticks; start-up {startup_s:.1f} s")
     for depth, entry in enumerate(outcome.failure_chain):
         print("  " + "  " * depth + f"x {entry['name']} [{entry['kind']}]: {entry['feedback']}")
     if log_path:

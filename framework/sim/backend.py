@@ -15,6 +15,7 @@ the wheel odometry once per call and the laser at its own rate (default
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -287,14 +288,33 @@ class SimBackend:
         fingers = q[self._robot.finger_idx]
         return JointStates(self._t, yb.ARM_JOINTS + yb.FINGER_JOINTS, q[idx].copy(), v[idx].copy(), float(fingers.sum()))
 
-    def _capture(self) -> CameraFrame:
+    def _wrist_camera(self):
+        """The wrist camera, created on first use. (SAPIEN's "minimal"
+        shader would be ~5x cheaper per frame but renders black here.)"""
         if self._camera is None:
             w, h = self._camera_size
             mount = self._robot.links["wrist_camera_link"].entity
             self._camera = self._scene.add_mounted_camera("wrist_camera", mount, sapien.Pose(), w, h,
                                                           yb.CAMERA_FOVY_RAD, 0.01, 20.0)
+        return self._camera
+
+    def warm_up_renderer(self) -> float:
+        """Render one throw-away wrist frame now; returns its cost in s.
+
+        The first frame of a process compiles the render pipelines (lavapipe
+        JIT-compiles them: seconds). Doing it while the world is built keeps
+        that start-up cost out of the mission's first ``capture_frame``."""
+        t0 = time.perf_counter()
+        camera = self._wrist_camera()
         self._scene.update_render()
-        self._camera.take_picture()
+        camera.take_picture()
+        camera.get_picture("Color")
+        return time.perf_counter() - t0
+
+    def _capture(self) -> CameraFrame:
+        camera = self._wrist_camera()  # before update_render: a new camera needs one
+        self._scene.update_render()
+        camera.take_picture()
         rgba = self._camera.get_picture("Color")
         rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
         q = self._robot.qpos()[self._robot.arm_idx]
