@@ -67,37 +67,69 @@ def wander_twist(ranges: np.ndarray, angles: np.ndarray, T_base_laser: Pose2D, s
 
 
 class PoseEstimator:
-    """The filter plus its bookkeeping against the World: odometry
-    increments and scan stamps. ``step()`` is what runs every tick."""
+    """The filter plus its bookkeeping against the World. ``step()`` is what
+    runs every tick.
 
-    def __init__(self, world, pf: mcl.ParticleFilter, beams: int):
+    The filter only runs when a new scan arrives (the laser is slower than
+    the tick): the odometry increment since the last update is applied in
+    one prediction, then the scan corrects it. Between scans the reported
+    pose is the last estimate moved on by the odometry since
+    (``T_world_odom (+) odom``, as ROS' amcl publishes it), which costs one
+    pose composition instead of a pass over every particle.
+
+    Lost: the main cluster holds under half the weight, or the scan has
+    fitted the map badly at the estimate (under ``lost_fit`` of the beams
+    within ``fit_tol_m`` of a mapped obstacle) for ``lost_scans`` scans in
+    a row, the sign of a kidnapping that leaves a tight but wrong cloud.
+    """
+
+    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_fit: float = 0.4,
+                 lost_scans: int = 5, fit_tol_m: float = 0.1):
         self.world = world
         self.pf = pf
         self.beams = beams
-        self.prev_odom = world.odometry().pose
+        self.lost_fit = lost_fit
+        self.lost_scans = lost_scans
+        self.fit_tol_m = fit_tol_m
+        self.odom_at_update = world.odometry().pose
+        self.T_world_odom: Pose2D | None = None
         self.last_scan_stamp: float | None = None
         self.last_scan = None
+        self.fit = 1.0
+        self.bad_fits = 0
 
     def step(self) -> bool:
-        """Motion update always, sensor update on a new scan; returns whether
-        a sensor update happened."""
-        odom = self.world.odometry().pose
-        self.pf.predict(mcl.relative_motion(self.prev_odom, odom))
-        self.prev_odom = odom
+        """The filter update when a new scan is there; returns whether one
+        happened."""
         scan = self.world.laser_scan()
         if scan is None or scan.stamp_s == self.last_scan_stamp:
             return False
+        odom = self.world.odometry().pose
+        self.pf.predict(mcl.relative_motion(self.odom_at_update, odom))
+        self.odom_at_update = odom
         self.last_scan_stamp = scan.stamp_s
         self.last_scan = scan
         sel = mcl.select_beams(len(scan.ranges_m), self.beams)
         bx, by = mcl.scan_endpoints_base(scan.ranges_m[sel], scan.angles_rad[sel], scan.T_base_laser,
                                          scan.range_min_m, scan.range_max_m)
         self.pf.correct(bx, by)
+        est, _ = self.pf.estimate()
+        self.T_world_odom = est.compose(odom.inverse())
+        self.fit = mcl.scan_fit(self.pf.field, est, bx, by, self.fit_tol_m)
+        self.bad_fits = self.bad_fits + 1 if self.fit < self.lost_fit else 0
         return True
 
+    def pose(self) -> Pose2D:
+        """The current estimate, world frame: the last filter estimate moved
+        on by the odometry since."""
+        if self.T_world_odom is None:
+            est, _ = self.pf.estimate()
+            self.T_world_odom = est.compose(self.odom_at_update.inverse())
+        return self.T_world_odom.compose(self.world.odometry().pose)
+
     def lost(self) -> bool:
-        """Less than half the weight near the reported pose."""
-        return self.pf.cluster_weight() < 0.5
+        """See the class docstring."""
+        return self.pf.cluster_weight() < 0.5 or self.bad_fits >= self.lost_scans
 
 
 class LocalizeGlobal(Skill):
@@ -149,12 +181,13 @@ class LocalizeGlobal(Skill):
         self.t0 = self.world.time_s()
         self.turned = 0.0
         self.last_yaw = self.world.odometry().pose.yaw
+        self._lost = False
         self.bb_set("localized", False)
         self.stop_service("pose_estimator")
 
     def _publish(self, localized: bool) -> None:
-        pose, cov = self.est.pf.estimate()
-        self.bb_set("robot_pose_est", pose)
+        _, cov = self.est.pf.estimate()  # cached: the same object until the next scan
+        self.bb_set("robot_pose_est", self.est.pose())
         self.bb_set("robot_pose_cov", cov)
         self.bb_set("particles", self.est.pf.particles)
         self.bb_set("localized", localized)
@@ -180,7 +213,7 @@ class LocalizeGlobal(Skill):
         self.feedback_message = f"spread {sxy:.3f} m / {math.degrees(syaw):.1f} deg, {len(self.est.pf.particles)} particles"
         if converged:
             self.world.set_base_twist(BodyTwist())
-            pose, _ = self.est.pf.estimate()
+            pose = self.est.pose()
             self.log(f"localized at ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.1f} deg) after {self.world.time_s() - self.t0:.1f} s")
             if self.p.track:
                 self.start_service("pose_estimator", self._track)
@@ -193,9 +226,15 @@ class LocalizeGlobal(Skill):
         return Status.RUNNING
 
     def _track(self) -> None:
-        """The pose_estimator service: one filter step per tick."""
-        self.est.step()
-        self._publish(not self.est.lost())
+        """The pose_estimator service, every tick: the filter on a new scan,
+        the odometry-propagated pose always; ``localized`` False when lost."""
+        was_lost = self._lost
+        if self.est.step():
+            self._lost = self.est.lost()
+            if self._lost and not was_lost:
+                self.log(f"pose estimate lost (scan fit {self.est.fit:.2f}, cluster weight "
+                         f"{self.est.pf.cluster_weight():.2f})", "WARN")
+        self._publish(not self._lost)
 
     def on_stop(self, new_status: Status) -> None:
         if new_status != Status.SUCCESS:

@@ -20,7 +20,6 @@ benchmark baseline.
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
 
@@ -44,53 +43,123 @@ def inflate(occupied: np.ndarray, radius_cells: float) -> np.ndarray:
 
 # --------------------------------------------------------------------------
 # A*
+#
+# The search runs on the grid padded by one blocked cell on every side, so
+# a neighbour is one flat-index offset away and never out of bounds; the
+# open list is a binary heap of (f, cell) in two preallocated arrays (no
+# Python tuples, hole sifting instead of swaps); a cell's g is read from the
+# g array when it is popped, so stale duplicates cost only their pop. The
+# heap is allocated once at its bound and never reassigned: a reassigned
+# array in the loop costs reference counting on every iteration (measured:
+# 1.4 ms -> 0.9 ms across the office).
 
 
 _D_ROW = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
 _D_COL = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
 
 
+@numba.njit(cache=True, inline="always")
+def _heap_push(hf, hn, size, f, node):
+    # sift the hole up from the end, then drop the entry in
+    i = size
+    while i > 0:
+        p = (i - 1) >> 1
+        if f < hf[p]:
+            hf[i] = hf[p]
+            hn[i] = hn[p]
+            i = p
+        else:
+            break
+    hf[i] = f
+    hn[i] = node
+    return size + 1
+
+
+@numba.njit(cache=True, inline="always")
+def _heap_pop(hf, hn, size):
+    # removes the root: the last entry sifts down from the root's hole
+    size -= 1
+    f = hf[size]
+    node = hn[size]
+    i = 0
+    while True:
+        m = 2 * i + 1
+        if m >= size:
+            break
+        if m + 1 < size and hf[m + 1] < hf[m]:
+            m += 1
+        if hf[m] < f:
+            hf[i] = hf[m]
+            hn[i] = hn[m]
+            i = m
+        else:
+            break
+    hf[i] = f
+    hn[i] = node
+    return size
+
+
 @numba.njit(cache=True)
 def _astar(blocked, sr, sc, gr, gc):
     rows, cols = blocked.shape
-    n = rows * cols
+    pc = cols + 2
+    n = (rows + 2) * pc
+    # cell state, flat over the padded grid: 0 open/unseen, 1 wall, 2 closed
+    state = np.ones(n, dtype=np.uint8)
+    for r in range(rows):
+        base = (r + 1) * pc + 1
+        for c in range(cols):
+            state[base + c] = 1 if blocked[r, c] else 0
+    # neighbour offsets: 4 straight, then 4 diagonal with their two side cells
+    off = np.empty(8, dtype=np.int64)
+    side_a = np.zeros(8, dtype=np.int64)
+    side_b = np.zeros(8, dtype=np.int64)
+    for k in range(8):
+        off[k] = _D_ROW[k] * pc + _D_COL[k]
+        side_a[k] = _D_COL[k]         # (r, c + dc)
+        side_b[k] = _D_ROW[k] * pc    # (r + dr, c)
+    sq2 = math.sqrt(2.0)
     g = np.full(n, np.inf)
     parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
-    start = sr * cols + sc
-    goal = gr * cols + gc
+    start = (sr + 1) * pc + sc + 1
+    goal = (gr + 1) * pc + gc + 1
+    gr1 = gr + 1
+    gc1 = gc + 1
+    cap = 8 * rows * cols + 1  # a push follows a strict g decrease: at most 8 per expanded cell
+    hf = np.empty(cap)
+    hn = np.empty(cap, dtype=np.int32)
     g[start] = 0.0
-    heap = [(math.hypot(gr - sr, gc - sc), 0.0, start)]
-    sq2 = math.sqrt(2.0)
-    while len(heap) > 0:
-        f, gcur, cur = heapq.heappop(heap)
-        if closed[cur]:
+    size = _heap_push(hf, hn, 0, math.sqrt((gr - sr) ** 2 + (gc - sc) ** 2), start)
+    found = False
+    while size > 0:
+        cur = hn[0]
+        size = _heap_pop(hf, hn, size)
+        if state[cur] == 2:
             continue
-        closed[cur] = True
+        state[cur] = 2
         if cur == goal:
+            found = True
             break
-        r = cur // cols
-        c = cur - r * cols
+        gcur = g[cur]  # the best g pushed for cur: its first pop is its smallest f
+        r = cur // pc
+        c = cur - r * pc
         for k in range(8):
-            nr = r + _D_ROW[k]
-            nc = c + _D_COL[k]
-            if nr < 0 or nr >= rows or nc < 0 or nc >= cols or blocked[nr, nc]:
+            nxt = cur + off[k]
+            if state[nxt] != 0:
                 continue
             if k >= 4:
-                if blocked[r, nc] or blocked[nr, c]:
+                if state[cur + side_a[k]] == 1 or state[cur + side_b[k]] == 1:
                     continue
-                step = sq2
+                ng = gcur + sq2
             else:
-                step = 1.0
-            nxt = nr * cols + nc
-            if closed[nxt]:
-                continue
-            ng = gcur + step
+                ng = gcur + 1.0
             if ng < g[nxt]:
                 g[nxt] = ng
                 parent[nxt] = cur
-                heapq.heappush(heap, (ng + math.hypot(gr - nr, gc - nc), ng, nxt))
-    if not closed[goal]:
+                dr = gr1 - (r + _D_ROW[k])
+                dc = gc1 - (c + _D_COL[k])
+                size = _heap_push(hf, hn, size, ng + math.sqrt(dr * dr + dc * dc), nxt)
+    if not found:
         return np.empty((0, 2), dtype=np.int64), np.inf
     length = 1
     cur = goal
@@ -100,8 +169,9 @@ def _astar(blocked, sr, sc, gr, gc):
     path = np.empty((length, 2), dtype=np.int64)
     cur = goal
     for i in range(length - 1, -1, -1):
-        path[i, 0] = cur // cols
-        path[i, 1] = cur - (cur // cols) * cols
+        r = cur // pc
+        path[i, 0] = r - 1
+        path[i, 1] = cur - r * pc - 1
         cur = parent[cur]
     return path, g[goal]
 

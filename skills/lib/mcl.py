@@ -84,9 +84,8 @@ def low_variance_resample(w: np.ndarray, n: int, rng: np.random.Generator) -> np
     """Indices of ``n`` draws by systematic (low-variance) resampling of the
     normalized weights ``w`` (Thrun et al., Table 4.4)."""
     c = np.cumsum(w)
-    c[-1] = 1.0
-    u = (rng.random() + np.arange(n)) / n
-    return np.searchsorted(c, u, side="left")
+    c /= c[-1]
+    return _systematic_indices(c, float(rng.random()), int(n))
 
 
 def scan_endpoints_base(ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D,
@@ -103,6 +102,156 @@ def select_beams(n_total: int, n_used: int) -> np.ndarray:
     if n_used >= n_total:
         return np.arange(n_total)
     return np.linspace(0, n_total - 1, n_used).round().astype(int)
+
+
+# --------------------------------------------------------------------------
+# compiled statistics of a weighted cloud (one pass each, O(N))
+
+
+@numba.njit(cache=True)
+def _systematic_indices(c, u0, n):
+    # c: cumulative weights ending at 1; returns searchsorted(c, (u0 + i) / n, "left")
+    out = np.empty(n, dtype=np.int64)
+    j = 0
+    last = c.shape[0] - 1
+    for i in range(n):
+        u = (u0 + i) / n
+        while j < last and c[j] < u:
+            j += 1
+        out[i] = j
+    return out
+
+
+@numba.njit(cache=True, fastmath=True)
+def _apply_motion(p, ddx, ddy, ddt):
+    two_pi = 2.0 * math.pi
+    for i in range(p.shape[0]):
+        c = math.cos(p[i, 2])
+        s = math.sin(p[i, 2])
+        p[i, 0] += c * ddx[i] - s * ddy[i]
+        p[i, 1] += s * ddx[i] + c * ddy[i]
+        a = (p[i, 2] + ddt[i] + math.pi) % two_pi
+        p[i, 2] = a - math.pi
+
+
+@numba.njit(cache=True, fastmath=True)
+def _jitter(p, jx, jy, jt):
+    # add world-frame noise to every particle, yaw wrapped
+    two_pi = 2.0 * math.pi
+    for i in range(p.shape[0]):
+        p[i, 0] += jx[i]
+        p[i, 1] += jy[i]
+        p[i, 2] = (p[i, 2] + jt[i] + math.pi) % two_pi - math.pi
+
+
+@numba.njit(cache=True, fastmath=True)
+def _spread(p, w):
+    # (position std in metres, circular std of yaw in radians) of a cloud
+    # whose weights sum to 1; two passes, no temporaries
+    mx = 0.0
+    my = 0.0
+    sc = 0.0
+    ss = 0.0
+    for i in range(p.shape[0]):
+        mx += w[i] * p[i, 0]
+        my += w[i] * p[i, 1]
+        sc += w[i] * math.cos(p[i, 2])
+        ss += w[i] * math.sin(p[i, 2])
+    vx = 0.0
+    vy = 0.0
+    for i in range(p.shape[0]):
+        vx += w[i] * (p[i, 0] - mx) ** 2
+        vy += w[i] * (p[i, 1] - my) ** 2
+    r = min(1.0, math.hypot(sc, ss))
+    return math.sqrt(max(0.0, vx) + max(0.0, vy)), math.sqrt(-2.0 * math.log(max(r, 1e-12)))
+
+
+@numba.njit(cache=True)
+def _hist_median(v, w, lo, bin_m, nbins):
+    # weighted median of v to within one bin (values outside [lo, lo + nbins
+    # bin_m) fall into the end bins): the cluster centre needs no more
+    h = np.zeros(nbins)
+    total = 0.0
+    for i in range(v.shape[0]):
+        k = int(math.floor((v[i] - lo) / bin_m))
+        k = min(max(k, 0), nbins - 1)
+        h[k] += w[i]
+        total += w[i]
+    acc = 0.0
+    for k in range(nbins):
+        acc += h[k]
+        if acc >= 0.5 * total:
+            return lo + (k + 0.5) * bin_m
+    return lo + (nbins - 0.5) * bin_m
+
+
+@numba.njit(cache=True, fastmath=True)
+def _main_cluster(p, w, cx, cy, radius_m, radius_rad):
+    # mask of particles within radius_m of (cx, cy) and radius_rad of the
+    # circular mean yaw of those; all particles if none is near
+    n = p.shape[0]
+    near = np.empty(n, dtype=np.bool_)
+    sc = 0.0
+    ss = 0.0
+    any_near = False
+    r2 = radius_m * radius_m
+    for i in range(n):
+        d2 = (p[i, 0] - cx) ** 2 + (p[i, 1] - cy) ** 2
+        near[i] = d2 < r2
+        if near[i]:
+            any_near = True
+            sc += w[i] * math.cos(p[i, 2])
+            ss += w[i] * math.sin(p[i, 2])
+    if not any_near:
+        near[:] = True
+        return near
+    yaw = math.atan2(ss, sc)
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        if near[i]:
+            d = (p[i, 2] - yaw + math.pi) % two_pi - math.pi
+            near[i] = abs(d) < radius_rad
+    return near
+
+
+@numba.njit(cache=True, fastmath=True)
+def _masked_mean_cov(p, w, mask):
+    # weighted mean pose (circular mean yaw), 3x3 covariance and the weight
+    # of the masked particles
+    tw = 0.0
+    mx = 0.0
+    my = 0.0
+    sc = 0.0
+    ss = 0.0
+    for i in range(p.shape[0]):
+        if mask[i]:
+            tw += w[i]
+            mx += w[i] * p[i, 0]
+            my += w[i] * p[i, 1]
+            sc += w[i] * math.cos(p[i, 2])
+            ss += w[i] * math.sin(p[i, 2])
+    mean = np.zeros(3)
+    cov = np.zeros((3, 3))
+    if tw <= 0.0:
+        return mean, cov, 0.0
+    mx /= tw
+    my /= tw
+    yaw = math.atan2(ss, sc)
+    two_pi = 2.0 * math.pi
+    d = np.empty(3)
+    for i in range(p.shape[0]):
+        if mask[i]:
+            d[0] = p[i, 0] - mx
+            d[1] = p[i, 1] - my
+            d[2] = (p[i, 2] - yaw + math.pi) % two_pi - math.pi
+            wi = w[i] / tw
+            for a in range(3):
+                for b in range(3):
+                    cov[a, b] += wi * d[a] * d[b]
+    mean[0] = mx
+    mean[1] = my
+    mean[2] = yaw
+    return mean, cov, tw
 
 
 # --------------------------------------------------------------------------
@@ -278,6 +427,10 @@ class ParticleFilter:
     ``predict(delta)`` applies an odometry increment, ``correct(bx, by)``
     weighs the particles by beam endpoints given in the base frame and
     resamples, ``estimate()`` returns the weighted mean and covariance.
+
+    The statistics of the cloud (spread, main cluster, estimate) are
+    computed by compiled single passes and cached until the particles or the
+    weights change, so asking for them again between updates is free.
     """
 
     def __init__(self, occ: OccupancyMap, config: MCLConfig | None = None, seed: int = 0,
@@ -295,6 +448,12 @@ class ParticleFilter:
         self.w_fast = 0.0
         self.updates = 0
         self.tight_updates = 0
+        self._cache: dict = {}
+        self._spread_after_correct: tuple[float, float] | None = None
+
+    def _changed(self) -> None:
+        """The particles or weights changed: drop the cached statistics."""
+        self._cache.clear()
 
     # --- initialization
     def uniform_poses(self, n: int) -> np.ndarray:
@@ -311,6 +470,8 @@ class ParticleFilter:
         self.weights = np.full(n, 1.0 / n)
         self.w_slow = self.w_fast = 0.0
         self.tight_updates = 0
+        self._spread_after_correct = None
+        self._changed()
 
     def init_local(self, pose: Pose2D, std_xy_m: float = 0.3, std_yaw_rad: float = 0.3, n: int | None = None) -> None:
         """Particles Gaussian around ``pose``."""
@@ -323,6 +484,8 @@ class ParticleFilter:
         self.weights = np.full(n, 1.0 / n)
         self.w_slow = self.w_fast = 0.0
         self.tight_updates = 0
+        self._spread_after_correct = None
+        self._changed()
 
     # --- prediction
     def predict(self, delta: np.ndarray) -> None:
@@ -336,29 +499,25 @@ class ParticleFilter:
         sr = cfg.alpha_rot * abs(dth) + cfg.alpha_rot_trans * trans + cfg.min_rot_std_rad
         if trans < 1e-6 and abs(dth) < 1e-6:
             st, sr = cfg.min_trans_std_m * 0.2, cfg.min_rot_std_rad * 0.2
-        noise = self.rng.standard_normal((n, 3))
-        ddx = dx + st * noise[:, 0]
-        ddy = dy + st * noise[:, 1]
-        ddt = dth + sr * noise[:, 2]
-        p = self.particles
-        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
-        p[:, 0] += c * ddx - s * ddy
-        p[:, 1] += s * ddx + c * ddy
-        p[:, 2] = wrap(p[:, 2] + ddt)
+        noise = self.rng.standard_normal((3, n))
+        self.particles = np.array(self.particles, dtype=np.float64, order="C")  # a new array: readers keep theirs
+        _apply_motion(self.particles, dx + st * noise[0], dy + st * noise[1], dth + sr * noise[2])
+        self._changed()
 
     # --- correction
     def spread(self) -> tuple[float, float]:
         """(std of position in metres, circular std of yaw in radians)."""
-        w = self.weights
-        sx = math.sqrt(max(0.0, float(w @ (self.particles[:, 0] - w @ self.particles[:, 0]) ** 2)))
-        sy = math.sqrt(max(0.0, float(w @ (self.particles[:, 1] - w @ self.particles[:, 1]) ** 2)))
-        return math.hypot(sx, sy), circular_std(self.particles[:, 2], w)
+        if "spread" not in self._cache:
+            self._cache["spread"] = _spread(np.ascontiguousarray(self.particles), self.weights)
+        return self._cache["spread"]
 
     def sigma_now(self) -> tuple[float, float]:
         """Adaptive likelihood: ``(sigma_m, temper)``, smooth while the cloud
         is spread, peaked once it has converged (interpolated by spread)."""
         cfg = self.cfg
-        sxy, _ = self.spread()
+        # the spread left by the last correction: prediction between two
+        # scans widens the cloud by millimetres, not worth another pass
+        sxy, _ = self._cache.get("spread") or self._spread_after_correct or self.spread()
         sigma = float(np.clip(0.5 * sxy, cfg.sigma_track_m, cfg.sigma_spread_m))
         # quantize to 10 % steps so the per-sigma tables are cached
         sigma = min(cfg.sigma_spread_m, cfg.sigma_track_m * 1.1 ** round(math.log(sigma / cfg.sigma_track_m, 1.1)))
@@ -387,14 +546,14 @@ class ParticleFilter:
         logw -= logw.max()
         w = np.exp(logw)
         self.weights = w / w.sum()
+        self._changed()
         neff = 1.0 / float(self.weights @ self.weights)
         if force_resample or neff < cfg.resample_neff * len(self.weights):
-            sxy, _ = self.spread()
             n = cfg.particles
-            if cfg.particles_spread and sxy > cfg.spread_m:
+            if cfg.particles_spread and self.spread()[0] > cfg.spread_m:
                 n = max(n, cfg.particles_spread)
             self.resample(bx, by, sigma, n)
-        sxy, syaw = self.spread()
+        sxy, syaw = self._spread_after_correct = self.spread()
         tight = sxy < cfg.conv_xy_m and syaw < cfg.conv_yaw_rad
         self.tight_updates = self.tight_updates + 1 if tight else 0
 
@@ -414,12 +573,14 @@ class ParticleFilter:
         kept = self.particles[idx]
         if n_inj > 0:
             kept = np.vstack([kept, self.seeded_poses(n_inj, bx, by, sigma or self.cfg.sigma_spread_m)])
+        kept = np.ascontiguousarray(kept, dtype=np.float64)
         if self.cfg.roughen > 0.0:
             r = self.cfg.roughen * (sigma or self.cfg.sigma_track_m)
-            kept[:, :2] += self.rng.normal(0.0, r, (n, 2))
-            kept[:, 2] = wrap(kept[:, 2] + self.rng.normal(0.0, r, n))
+            jitter = r * self.rng.standard_normal((3, n))
+            _jitter(kept, jitter[0], jitter[1], jitter[2])
         self.particles = kept
         self.weights = np.full(n, 1.0 / n)
+        self._changed()
 
     def seeded_poses(self, n: int, bx: np.ndarray, by: np.ndarray, sigma: float) -> np.ndarray:
         """``n`` uniform poses, each the best-fitting of ``seed_oversample``
@@ -431,33 +592,66 @@ class ParticleFilter:
         return cand.reshape(n, k, 3)[np.arange(n), best]
 
     # --- output
+    MEDIAN_BIN_M = 0.02
+    """Resolution of the weighted median that centres the main cluster."""
+
     def main_cluster(self, radius_m: float = 0.3, radius_rad: float = 0.3) -> np.ndarray:
-        """Mask of the particles near the weighted median pose: the mode the
-        estimate reports, robust to injected or stray particles."""
-        p, w = self.particles, self.weights
-        cx, cy = weighted_median(p[:, 0], w), weighted_median(p[:, 1], w)
-        near = np.hypot(p[:, 0] - cx, p[:, 1] - cy) < radius_m
-        if not near.any():
-            return np.ones(len(p), dtype=bool)
-        yaw = math.atan2(float(w[near] @ np.sin(p[near, 2])), float(w[near] @ np.cos(p[near, 2])))
-        return near & (np.abs(wrap(p[:, 2] - yaw)) < radius_rad)
+        """Mask of the particles near the weighted median position (to
+        ``MEDIAN_BIN_M``) and the mean heading there: the mode the estimate
+        reports, robust to injected or stray particles."""
+        key = ("cluster", radius_m, radius_rad)
+        if key not in self._cache:
+            p, w = np.ascontiguousarray(self.particles), self.weights
+            o, b = self.map.origin, self.MEDIAN_BIN_M
+            rows, cols = self.map.shape
+            cx = _hist_median(p[:, 0], w, o.x, b, int(math.ceil(cols * self.map.resolution_m / b)) + 1)
+            cy = _hist_median(p[:, 1], w, o.y, b, int(math.ceil(rows * self.map.resolution_m / b)) + 1)
+            self._cache[key] = _main_cluster(p, w, cx, cy, radius_m, radius_rad)
+        return self._cache[key]
+
+    def _cluster_summary(self) -> tuple[Pose2D, np.ndarray, float]:
+        if "summary" not in self._cache:
+            sel = self.main_cluster()
+            mean, cov, weight = _masked_mean_cov(np.ascontiguousarray(self.particles), self.weights, sel)
+            if weight <= 0.0:
+                mean, cov, _ = _masked_mean_cov(np.ascontiguousarray(self.particles), self.weights,
+                                                np.ones(len(self.particles), dtype=np.bool_))
+            self._cache["summary"] = (Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov, float(weight))
+        return self._cache["summary"]
 
     def estimate(self) -> tuple[Pose2D, np.ndarray]:
         """Weighted mean and covariance of the main cluster."""
-        sel = self.main_cluster()
-        if not sel.any():
-            sel = np.ones(len(self.particles), dtype=bool)
-        mean, cov = pose_mean_cov(self.particles[sel], self.weights[sel])
-        return Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov
+        pose, cov, _ = self._cluster_summary()
+        return pose, cov
 
     def cluster_weight(self) -> float:
         """Share of the weight in the main cluster (near 1 when tracking)."""
-        return float(self.weights[self.main_cluster()].sum())
+        return self._cluster_summary()[2]
 
     def converged(self) -> bool:
         """The spread stayed under the thresholds for ``conv_updates``
         corrections in a row."""
         return self.tight_updates >= self.cfg.conv_updates
+
+
+def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarray, tol_m: float = 0.1) -> float:
+    """Fraction of scan endpoints (base frame, metres) that land within
+    ``tol_m`` of a mapped obstacle boundary when the base is at ``pose``: near
+    1 when the pose explains the scan, low after a kidnapping (the cue that
+    the estimate is wrong however tight the cloud is)."""
+    if len(bx) == 0:
+        return 1.0
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    wx = pose.x + c * bx - s * by
+    wy = pose.y + s * bx + c * by
+    o, res = field.map.origin, field.table_res_m
+    col = np.floor((wx - o.x) / res).astype(np.int64)
+    row = np.floor((wy - o.y) / res).astype(np.int64)
+    rows, cols = field.dist_m.shape
+    inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+    ok = np.zeros(len(bx), dtype=bool)
+    ok[inside] = field.dist_m[row[inside], col[inside]] < tol_m
+    return float(ok.mean())
 
 
 # --------------------------------------------------------------------------
