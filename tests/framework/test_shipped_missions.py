@@ -63,3 +63,16 @@ def test_parameters_reach_the_skills():
     assert pick.params == {"marker_id": "${parcel}"}
     routes = [n.name for n in trace.nodes if n.kind == "subtree"]
     assert routes == ["go_to goal=${pickup}", "go_to goal=${dropoff}"]
+
+
+def test_two_parcels_are_delivered_one_after_the_other():
+    trace = run_tree(MISSIONS / "deliver_two_parcels.yaml")
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("pick") == ["SUCCESS", "SUCCESS"] and trace.outcomes("place") == ["SUCCESS", "SUCCESS"]
+    assert trace.order("first_delivery", "second_delivery") == ["first_delivery", "second_delivery"]
+
+
+def test_a_failed_first_delivery_never_starts_the_second():
+    trace = run_tree(MISSIONS / "deliver_two_parcels.yaml", {"place": ["FAILURE"]})
+    assert trace.result == "FAILURE"
+    assert trace.outcomes("pick") == ["SUCCESS"] and trace.ticked("second_delivery") == 0

@@ -1,0 +1,80 @@
+"""End to end: the shipped delivery missions through the runner and the CLI,
+graded by ground truth (read here, never by the skills)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from reparto.framework.log import LogReader
+from reparto.framework.registry import installed
+from reparto.framework.runner import Runner
+from reparto.framework.scene import load_scene
+from reparto.framework.sim import make_backend
+from reparto.framework.validate import find_scene, load_and_check
+
+pytestmark = [pytest.mark.world, pytest.mark.slow]
+
+REPO = Path(__file__).parents[2]
+sys.path.insert(0, str(REPO / "bench"))
+from mission import GradingBackend, delivered  # noqa: E402  (the benchmark's own grader)
+
+
+def run_graded(mission_file: str, seed: int, **overrides):
+    mission = load_and_check(REPO / "missions" / mission_file, overrides=overrides or None)
+    scene = load_scene(find_scene(mission.scene, mission.path))
+    backend = GradingBackend(make_backend(scene, seed=seed, start=mission.world.get("start", "home")))
+    outcome = Runner(mission, installed(), backend, seed=seed).run()
+    return mission, scene, backend, outcome
+
+
+def test_deliver_parcel_moves_parcel_7_to_table_c():
+    mission, scene, backend, outcome = run_graded("deliver_parcel.yaml", seed=0)
+    assert outcome.status == "SUCCESS", outcome.failure_chain
+    assert delivered(backend.final_objects, scene, 7, "table_C")
+    assert not delivered(backend.final_objects, scene, 7, "table_A")
+
+
+def test_parameters_choose_another_parcel_and_tables():
+    mission, scene, backend, outcome = run_graded("deliver_parcel.yaml", seed=1,
+                                                  parcel=12, pickup="table_B", dropoff="table_D")
+    assert outcome.status == "SUCCESS", outcome.failure_chain
+    assert delivered(backend.final_objects, scene, 12, "table_D")
+
+
+def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
+    log = tmp_path / "run" / "log.mcap"
+    res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_known_start.yaml",
+                          "--log", str(log)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "SUCCESS" in res.stdout and (tmp_path / "run" / "report.html").is_file()
+    reader = LogReader(log)
+    assert reader.outcome["status"] == "SUCCESS"
+    assert any(n.kind == "pick" for n in reader.structure_at())
+    at = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "replay", str(log), "--at", "30"],
+                        cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert at.returncode == 0 and "deliver" in at.stdout
+
+
+def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
+    log = tmp_path / "log.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_parcel.yaml",
+                             "--log", str(log), "--no-report", "--realtime"], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(3.0)  # a few seconds of mission, in real time
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, out + err
+    assert "INTERRUPTED" in out and "Traceback" not in err
+    reader = LogReader(log)
+    assert reader.indexed and reader.outcome["status"] == "INTERRUPTED"
+    assert reader.last_tick() > 0
