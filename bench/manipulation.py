@@ -37,7 +37,6 @@ from reparto.framework.sim import SimBackend
 from reparto.framework.world import Pose2D
 from reparto.skills.align_with_aruco import LOOK_Q_RAD, AlignWithAruco
 from reparto.skills.follow_path import FollowPath
-from reparto.skills.lib.arm_motion import T_from_pose2d
 from reparto.skills.lib.fiducials import MarkerDetector
 from reparto.skills.localize_global import LocalizeGlobal
 from reparto.skills.pick import Pick
@@ -73,7 +72,7 @@ class Harness:
 
 
 def parcel_in_base(b) -> np.ndarray:
-    return np.linalg.inv(T_from_pose2d(b.truth.robot_pose())) @ b.truth.object_poses()["parcel_7"]
+    return np.linalg.inv(b.truth.robot_pose().matrix()) @ b.truth.object_poses()["parcel_7"]
 
 
 def trial(scene, seed: int, physics_hz: float) -> dict:

@@ -37,6 +37,14 @@ class Pose2D:
     def as_array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.yaw], dtype=float)
 
+    def matrix(self, z_m: float = 0.0) -> np.ndarray:
+        """The pose as a 4x4 homogeneous transform (z up, at height ``z_m``)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        T = np.eye(4)
+        T[:2, :2] = [[c, -s], [s, c]]
+        T[:3, 3] = [self.x, self.y, z_m]
+        return T
+
     def compose(self, other: "Pose2D") -> "Pose2D":
         """``self (+) other``: ``other`` expressed in ``self``'s frame, mapped out."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)

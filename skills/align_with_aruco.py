@@ -24,7 +24,7 @@ from reparto.framework.world import BodyTwist, Pose2D
 
 from .lib import arm_kinematics as ak
 from .lib.fiducials import MarkerDetector
-from .lib.arm_motion import ArmMotion, ScriptedSkill, T_from_pose2d, square_yaw, yaw_of
+from .lib.arm_motion import ArmMotion, ScriptedSkill, square_yaw, yaw_of
 
 __all__ = ["AlignWithAruco", "LOOK_Q_RAD", "search_views", "parcel_from_marker", "base_step_to"]
 
@@ -62,7 +62,7 @@ def parcel_from_marker(T_base_marker: np.ndarray, parcel_size_m: float) -> np.nd
         yaw = yaw_of(T_base_marker)
     else:
         yaw = math.atan2(normal[1], normal[0])
-    T = T_from_pose2d(Pose2D(0.0, 0.0, yaw))
+    T = Pose2D(0.0, 0.0, yaw).matrix()
     T[:3, 3] = centre
     return T
 
@@ -163,6 +163,6 @@ class AlignWithAruco(ScriptedSkill):
     def _publish(self, T_base_parcel: np.ndarray) -> None:
         self.bb_set("parcel_pose_base", T_base_parcel)
         est = self.bb_get("robot_pose_est")
-        self.bb_set("parcel_pose_est", None if est is None else T_from_pose2d(est) @ T_base_parcel)
+        self.bb_set("parcel_pose_est", None if est is None else est.matrix() @ T_base_parcel)
 
 

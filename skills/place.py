@@ -23,7 +23,7 @@ from reparto.framework.world import BodyTwist, Pose2D
 from .align_with_aruco import LOOK_Q_RAD, parcel_from_marker
 from .lib import arm_kinematics as ak
 from .lib.fiducials import MarkerDetector
-from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, T_from_pose2d, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
 
 __all__ = ["Place", "drop_point_in_region", "choose_drop_point"]
 
@@ -90,7 +90,7 @@ class Place(ScriptedSkill):
             return self.fail("no_parcel_pose", "parcel_pose_base is unset")
 
         T_Ab = np.linalg.inv(robot.T_base_armbase)
-        T_world_base = T_from_pose2d(est)
+        T_world_base = est.matrix()
         # Drop point: the region's centre if the arm reaches it comfortably, else the region point nearest its reach.
         pref_world = T_world_base @ robot.T_base_armbase @ np.array([self.p.reach_m, 0.0, 0.0, 1.0])
         drop_xy = choose_drop_point(table.place_center_xy_m, table.place_size_xy_m, size / 2 + 0.01, pref_world[:2],

@@ -16,13 +16,12 @@ import math
 import numpy as np
 
 from reparto.framework.skill import Skill, Status
-from reparto.framework.world import Pose2D
 
 from . import arm_kinematics as ak
 
 __all__ = [
     "STOW_Q_RAD", "CARRY_RADIUS_M", "CARRY_HEIGHT_M", "MAX_TILT_RAD",
-    "grasp_ik", "carry_pose", "T_from_pose2d", "yaw_of", "square_yaw", "platform_slot_base",
+    "grasp_ik", "carry_pose", "yaw_of", "square_yaw", "platform_slot_base",
     "ScriptedSkill", "ArmMotion",
 ]
 
@@ -48,15 +47,6 @@ def carry_pose(model: ak.ArmModel, azimuth_rad: float, yaw_rad: float, q_near=No
     """Top-down tool at the carry point in the arm plane at ``azimuth_rad``."""
     p = [CARRY_RADIUS_M * math.cos(azimuth_rad), CARRY_RADIUS_M * math.sin(azimuth_rad), CARRY_HEIGHT_M]
     return grasp_ik(p, yaw_rad, model, q_near_rad=q_near)
-
-
-def T_from_pose2d(pose: Pose2D, z_m: float = 0.0) -> np.ndarray:
-    """A planar pose as a 4x4 transform (z up)."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:3, 3] = [pose.x, pose.y, z_m]
-    return T
 
 
 def yaw_of(T: np.ndarray) -> float:

@@ -23,7 +23,7 @@ from reparto.framework.world import (BodyTwist, CameraFrame, JointStates, Odomet
 from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to, parcel_from_marker
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import render_marker_image
-from reparto.skills.lib.arm_motion import T_from_pose2d, platform_slot_base
+from reparto.skills.lib.arm_motion import platform_slot_base
 from reparto.skills.pick import Pick
 from reparto.skills.place import Place, choose_drop_point, drop_point_in_region
 
@@ -57,7 +57,7 @@ class FakeWorld:
         self.tables = tables
         self.held: np.ndarray | None = None  # T_tool_parcel while grasped
         x, y, yaw = parcel_xy_yaw
-        self.T_world_parcel = T_from_pose2d(Pose2D(x, y, yaw), TABLE_TOP + PARCEL / 2)
+        self.T_world_parcel = Pose2D(x, y, yaw).matrix(TABLE_TOP + PARCEL / 2)
         self.rng = rng
         self.info = RobotInfo(
             T_base_armbase=_translation((0.12, 0.0, 0.145)),
@@ -102,7 +102,7 @@ class FakeWorld:
         return JointStates(self.t, self.info.arm_joint_names, self.q.copy(), np.zeros(5), self.width)
 
     def _T_world_armbase(self):
-        return T_from_pose2d(self.base) @ self.info.T_base_armbase
+        return self.base.matrix() @ self.info.T_base_armbase
 
     def _T_world_tool(self):
         return self._T_world_armbase() @ ak.forward_kinematics(self.q, MODEL)
@@ -143,11 +143,11 @@ class FakeWorld:
 
     def drive_to(self, pose: Pose2D):
         """Drive (kinematically) to ``pose``, carrying what lies on the platform."""
-        T_rel = np.linalg.inv(T_from_pose2d(self.base)) @ self.T_world_parcel
+        T_rel = np.linalg.inv(self.base.matrix()) @ self.T_world_parcel
         on_platform = np.linalg.norm(T_rel[:2, 3] - self.info.T_base_platform[:2, 3]) < 0.2
         self.base = pose
         if on_platform:
-            self.T_world_parcel = T_from_pose2d(pose) @ T_rel
+            self.T_world_parcel = pose.matrix() @ T_rel
 
     def _drop(self):
         """Let go: the parcel falls level onto whatever is under it."""
@@ -157,10 +157,10 @@ class FakeWorld:
         for t in self.tables.values():
             if np.all(np.abs(np.array([x, y]) - t.place_center_xy_m) <= np.array(t.place_size_xy_m) / 2 + 0.05):
                 z = t.top_height_m + PARCEL / 2
-        plat = T_from_pose2d(self.base) @ self.info.T_base_platform
+        plat = self.base.matrix() @ self.info.T_base_platform
         if np.linalg.norm(np.array([x, y]) - plat[:2, 3]) < 0.2:
             z = plat[2, 3] + PARCEL / 2
-        self.T_world_parcel = T_from_pose2d(Pose2D(x, y, yaw), z)
+        self.T_world_parcel = Pose2D(x, y, yaw).matrix(z)
 
 
 # As scenes/office.yaml lays them out: the robot parks 0.32 m from the
@@ -217,7 +217,7 @@ def test_base_step_brings_the_parcel_to_the_goal():
 
 @pytest.mark.parametrize("face", ["top", "+x", "-y"])
 def test_parcel_centre_from_a_marker_on_any_face(face):
-    T_base_parcel = T_from_pose2d(Pose2D(0.4, -0.05, 0.3), 0.1)
+    T_base_parcel = Pose2D(0.4, -0.05, 0.3).matrix(0.1)
     R = {"top": np.eye(3),  # marker frame: z = outward normal, x along the printed marker's right
          "+x": np.array([[0.0, 0, 1], [1, 0, 0], [0, 1, 0]]),
          "-y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])}[face]
@@ -254,7 +254,7 @@ def test_align_reaches_tolerance_from_offsets(dx, dy, dyaw):
     world = _world(1, dx, dy, dyaw)
     skill = _make(AlignWithAruco, world, marker_id=7)
     assert _run(skill, world) == Status.SUCCESS, skill.feedback_message
-    T_base_parcel = np.linalg.inv(T_from_pose2d(world.base)) @ world.T_world_parcel
+    T_base_parcel = np.linalg.inv(world.base.matrix()) @ world.T_world_parcel
     # Graded against the fake's truth: within the skill's tolerances (+ estimate error).
     assert abs(T_base_parcel[1, 3]) < 0.015
     assert abs(T_base_parcel[0, 3] - 0.34) < 0.02
@@ -293,7 +293,7 @@ def test_align_pick_place_moves_the_parcel():
     assert _run(align, world) == Status.SUCCESS, align.feedback_message
     pick = _make(Pick, world, marker_id=7)
     assert _run(pick, world) == Status.SUCCESS, pick.feedback_message
-    plat = T_from_pose2d(world.base) @ world.info.T_base_platform
+    plat = world.base.matrix() @ world.info.T_base_platform
     assert np.linalg.norm(world.T_world_parcel[:2, 3] - plat[:2, 3]) < 0.13
     assert abs(world.T_world_parcel[2, 3] - (plat[2, 3] + PARCEL / 2)) < 1e-9
     assert world.held is None

@@ -10,7 +10,7 @@ import pytest
 from reparto.framework.sim import make_backend, youbot as yb
 from reparto.framework.world import BodyTwist
 
-from world_grading import ik_tool_down, pose_matrix
+from world_grading import ik_tool_down
 
 pytestmark = pytest.mark.world
 
@@ -23,7 +23,7 @@ def at_table_a(office):
 
 
 def parcel_in_armbase(b, pid=7):
-    T_world_armbase = pose_matrix(b.truth.robot_pose()) @ b.world.robot().T_base_armbase
+    T_world_armbase = b.truth.robot_pose().matrix() @ b.world.robot().T_base_armbase
     P = b.truth.object_poses()[f"parcel_{pid}"]
     return np.linalg.inv(T_world_armbase) @ P, T_world_armbase
 
@@ -105,7 +105,7 @@ def test_platform_and_table_tops_are_reachable_tool_down(office):
     seeds = [(0.0, -0.8, -0.8, -1.5, 0.0), (0.0, 0.5, 1.0, 1.5, 0.0)]
     assert min(ik_tool_down(on_platform, s)[1] for s in seeds) < 1e-6
     for table in office.tables.values():
-        T_world_armbase = pose_matrix(table.approach) @ info.T_base_armbase
+        T_world_armbase = table.approach.matrix() @ info.T_base_armbase
         c = np.array([*table.place_center_xy_m, table.height_m + office.parcel_size_m / 2, 1.0])
         p = (np.linalg.inv(T_world_armbase) @ c)[:3]
         assert ik_tool_down(p)[1] < 1e-6, table.name

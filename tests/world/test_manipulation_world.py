@@ -19,7 +19,6 @@ from reparto.framework.world import Pose2D
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import MarkerDetector
 
-from world_grading import pose_matrix
 
 pytestmark = pytest.mark.world
 
@@ -36,7 +35,7 @@ def test_skills_arm_model_matches_the_urdf(office):
         for _ in range(8):
             b.step(0.05)
         q = b.world.joint_states().positions[:5]
-        T_world_armbase = pose_matrix(b.truth.robot_pose()) @ b.world.robot().T_base_armbase
+        T_world_armbase = b.truth.robot_pose().matrix() @ b.world.robot().T_base_armbase
         T_true = b.truth.link_poses()["gripper_tcp"]
         T_model = T_world_armbase @ ak.forward_kinematics(q, model)
         worst = max(worst, float(np.linalg.norm(T_true[:3, 3] - T_model[:3, 3])))
@@ -66,7 +65,7 @@ def _camera_q_looking_at(p_armbase, distance_m, pitch_rad):
 def test_marker_pose_from_a_rendered_frame_within_5mm_at_30cm(office, camera_size):
     b = make_backend(office, seed=12, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.12, 0.0, 0.0)),
                      camera_size=camera_size)
-    T_world_armbase = pose_matrix(b.truth.robot_pose()) @ b.world.robot().T_base_armbase
+    T_world_armbase = b.truth.robot_pose().matrix() @ b.world.robot().T_base_armbase
     P = b.truth.object_poses()["parcel_7"]
     h = office.parcel_size_m / 2
     # Every face but the bottom wears marker 7: (centre, outward normal) in the world.
@@ -143,7 +142,7 @@ def test_align_pick_drive_and_place_parcel_7_on_table_C(office):
     for robot, P in watch.track:
         far = all(math.hypot(robot.x - t.approach.x, robot.y - t.approach.y) > 1.0 for t in site.tables.values())
         if far:
-            rel = np.linalg.inv(pose_matrix(robot)) @ P
+            rel = np.linalg.inv(robot.matrix()) @ P
             assert abs(rel[2, 3] - (T_base_platform[2, 3] + office.parcel_size_m / 2)) < 0.004
             assert np.all(np.abs(rel[:2, 3] - T_base_platform[:2, 3]) < np.array(yb.PLATFORM_SIZE_XY_M) / 2)
             on_platform += 1

@@ -11,7 +11,7 @@ from reparto.framework.scene import Box
 from reparto.framework.sim import SimBackend, make_backend, youbot as yb
 from reparto.framework.world import BodyTwist, GroundTruth, Pose2D, World
 
-from world_grading import expected_ranges, pose_matrix
+from world_grading import expected_ranges
 
 pytestmark = pytest.mark.world
 
@@ -183,7 +183,7 @@ def test_arm_fk_of_the_model_equals_the_dh_product(office):
         qa = b.world.joint_states().positions[:5]
         np.testing.assert_allclose(qa, q, atol=2e-3)  # the PD drives track
         links = b.truth.link_poses()
-        T_world_armbase = pose_matrix(b.truth.robot_pose()) @ b.world.robot().T_base_armbase
+        T_world_armbase = b.truth.robot_pose().matrix() @ b.world.robot().T_base_armbase
         for i in range(1, 5):
             # link i+1's frame is DH frame i rotated about its own z: same origin and z axis
             T_link = links[f"arm_link_{i + 1}"]

@@ -19,14 +19,6 @@ OFFICE_PATH = ROOT / "scenes" / "office.yaml"
 
 
 
-def pose_matrix(p: Pose2D, z: float = 0.0) -> np.ndarray:
-    c, s = math.cos(p.yaw), math.sin(p.yaw)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:3, 3] = [p.x, p.y, z]
-    return T
-
-
 def ik_tool_down(p_armbase, q0=(0.0, 0.5, 1.0, 1.5, 0.0)):
     """Numerical IK (grading aid): tool at ``p_armbase`` pointing down, q5 = 0.
     Returns (q, worst residual)."""
