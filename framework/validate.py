@@ -174,15 +174,15 @@ def _check_value(key: str, value: Any, param: Param, loc: Loc, what: str, ctx: _
     if value is None and param.default is None:
         return
     problem = param.check(value)
+    via = f" (from ${{{sorted(refs)[0]}}})" if refs else ""
     if problem:
-        via = f" (from ${{{next(iter(refs))}}})" if refs else ""
         ctx.err(loc, f"{what} parameter '{key}': {problem}{via}")
         return
     if param.refers and ctx.scene is not None:
-        _check_scene_name(key, value, param.refers, loc, what, ctx)
+        _check_scene_name(key, value, param.refers, loc, what, via, ctx)
 
 
-def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, ctx: _Context) -> None:
+def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, via: str, ctx: _Context) -> None:
     scene = ctx.scene
     if refers == "location" and isinstance(value, str):
         known = scene.locations
@@ -194,7 +194,7 @@ def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, ct
         return
     if value not in known:
         options = sorted(map(str, known))
-        ctx.err(loc, f"{what} parameter '{key}': scene '{scene.name}' has no {refers} {value!r}",
+        ctx.err(loc, f"{what} parameter '{key}': scene '{scene.name}' has no {refers} {value!r}{via}",
                 suggest(str(value), options) or f"it has: {', '.join(options)}")
 
 
@@ -221,13 +221,13 @@ def load_and_check(path: str | Path, registry: Registry | None = None, overrides
     """Load a mission, apply ``--set`` overrides, validate; raise
     :class:`InputError` with every problem, or return the mission."""
     mission = load_mission(path)
+    errors: list[Diagnostic] = []
     if overrides:
         unknown = [k for k in overrides if k not in mission.blackboard]
-        if unknown:
-            raise InputError([Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",
-                                         suggest(k, mission.blackboard)) for k in unknown])
-        mission = mission.with_overrides(overrides)
-    errors = check_mission(mission, registry, check_scene=check_scene)
+        errors += [Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",
+                              suggest(k, mission.blackboard)) for k in unknown]
+        mission = mission.with_overrides({k: v for k, v in overrides.items() if k not in unknown})
+    errors += check_mission(mission, registry, check_scene=check_scene)
     if errors:
         raise InputError(errors)
     return mission

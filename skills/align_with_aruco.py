@@ -78,7 +78,7 @@ class AlignWithAruco(ScriptedSkill):
 
     name = "align_with_aruco"
     params = {
-        "marker_id": Param(int, doc="ArUco id (DICT_4X4_50) of the parcel", min=0, max=49),
+        "marker_id": Param(int, doc="ArUco id (DICT_4X4_50) of the parcel", min=0, max=49, refers="marker"),
         "reach_m": Param(float, 0.22, "wanted distance of the parcel centre ahead of the arm base", min=0.1, max=0.3, unit="m"),
         "lateral_tol_m": Param(float, 0.01, "allowed sideways error", min=0.001, max=0.1, unit="m"),
         "range_tol_m": Param(float, 0.015, "allowed error along the robot's heading", min=0.001, max=0.1, unit="m"),

@@ -141,7 +141,7 @@ class LocalizeGlobal(Skill):
         "particles": Param(int, 2000, "particles while tracking (and in local mode)", min=50, max=200000),
         "particles_global": Param(int, 20000, "particles while the cloud is spread (global mode)", min=100, max=500000),
         "beams": Param(int, 60, "laser beams used per update (evenly spaced)", min=4, max=2000),
-        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}"),
+        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}", refers="location"),
         "initial_std_m": Param(float, 0.3, "local mode: std of the initial cloud", min=0.0, unit="m"),
         "initial_std_yaw_rad": Param(float, 0.3, "local mode: yaw std of the initial cloud", min=0.0, unit="rad"),
         "alpha_trans": Param(float, 0.05, "motion noise: translation std per metre", min=0.0),

@@ -36,7 +36,7 @@ class Pick(ScriptedSkill):
 
     name = "pick"
     params = {
-        "marker_id": Param(int, doc="ArUco id of the parcel (for the carrying record)", min=0, max=49),
+        "marker_id": Param(int, doc="ArUco id of the parcel (for the carrying record)", min=0, max=49, refers="marker"),
         "pregrasp_height_m": Param(float, 0.05, "height of the pre-grasp pose above the grasp", min=0.02, max=0.3, unit="m"),
         "grasp_offset_m": Param(float, 0.005, "grasp point above the parcel centre", min=-0.03, max=0.03, unit="m"),
         "open_margin_m": Param(float, 0.02, "opening beyond the parcel width before descending", min=0.005, max=0.05, unit="m"),

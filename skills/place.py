@@ -50,7 +50,7 @@ class Place(ScriptedSkill):
 
     name = "place"
     params = {
-        "target": Param(str, doc="table to put the parcel on (a table of the scene)"),
+        "target": Param(str, doc="table to put the parcel on (a table of the scene)", refers="table"),
         "reach_m": Param(float, 0.22, "preferred drop distance ahead of the arm base", min=0.1, max=0.3, unit="m"),
         "max_reach_error_m": Param(float, 0.06, "how far the region may lie from the preferred reach", min=0.0, max=0.3, unit="m"),
         "verify_tol_m": Param(float, 0.03, "how close to the drop point the marker must be seen", min=0.005, max=0.2, unit="m"),

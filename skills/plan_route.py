@@ -3,7 +3,9 @@
 The goal is a named place of the site (a table -> its approach pose, or a
 location such as ``home``) or an explicit ``{x, y, yaw}`` (metres,
 radians; ``yaw_deg`` for degrees). The map is inflated by the footprint's
-circumscribed radius plus ``margin_m``; obstacles that follow_path saw
+circumscribed radius plus ``margin_m``; passages narrower than that but
+wider than the footprint's width plus ``narrow_margin_m`` are allowed at a
+cost (``narrow_cost``), so a crate that narrows a corridor does not close it; obstacles that follow_path saw
 (``map_obstacles``) are merged in, so a replan goes around them.
 """
 
@@ -30,9 +32,12 @@ class PlanRoute(Skill):
 
     name = "plan_route"
     params = {
-        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}"),
+        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}", refers="location"),
         "margin_m": Param(float, 0.05, "clearance kept beyond the footprint radius", min=0.0, max=1.0, unit="m"),
         "radius_m": Param(float, 0.0, "robot radius for inflation; 0: circumscribed radius of the footprint", min=0.0, max=2.0, unit="m"),
+        "narrow_passages": Param(bool, True, "allow passages narrower than the footprint's circle but wider than its width (the base faces along the route there)"),
+        "narrow_margin_m": Param(float, 0.06, "narrow passages: clearance kept beyond half the footprint width", min=0.0, max=1.0, unit="m"),
+        "narrow_cost": Param(float, 10.0, "narrow passages: extra cost factor per metre driven in them", min=0.0, max=1000.0),
         "contact_radius_m": Param(float, 0.0, "start/goal may be this close to obstacles (joined straight to the free space); 0: half the footprint width + 2 cm", min=0.0, max=2.0, unit="m"),
     }
     reads = {
@@ -52,7 +57,8 @@ class PlanRoute(Skill):
             site, robot = self.world.site(), self.world.robot()
             r = (self.p.radius_m or footprint_radius_m(robot.footprint_xy_m)) + self.p.margin_m
             contact = self.p.contact_radius_m or 0.5 * min(robot.footprint_xy_m) + 0.02
-            self.planner = GridPlanner(site.map, r, contact)
+            narrow = 0.5 * min(robot.footprint_xy_m) + self.p.narrow_margin_m if self.p.narrow_passages else None
+            self.planner = GridPlanner(site.map, r, contact, narrow_radius_m=narrow, narrow_cost=self.p.narrow_cost)
         return self.planner
 
     def on_tick(self) -> Status:

@@ -101,6 +101,11 @@ def run(args) -> int:
         print(f"reparto: the simulated world is not available yet ({exc})", file=sys.stderr)
         return 3
     scene = load_scene(find_scene(mission.scene, mission.path))
+    if isinstance(start, str) and start != "random" and start not in scene.locations:
+        where = ("--start", 1, 1) if args.start is not None else (mission.path, mission.world_loc.line, mission.world_loc.col)
+        raise InputError(Diagnostic(*where, f"unknown start '{start}'",
+                                    f"a location of scene '{scene.name}' ({', '.join(sorted(scene.locations))}), "
+                                    "'random', or x,y,yaw"))
     world_options = {k: v for k, v in mission.world.items() if k != "start"}
     backend = make_backend(scene, seed=args.seed, start=start, **world_options)
     if hasattr(backend, "warm_up_renderer"):

@@ -80,3 +80,14 @@ def test_set_override_is_type_checked(registry):
         load_and_check(good, registry, {"times": 99})
     assert "must be <= 10, got 99 (from ${times})" in str(info.value)
     assert load_and_check(good, registry, {"times": 3}).blackboard["times"] == 3
+
+
+def test_set_values_are_checked_against_the_scene(monkeypatch):
+    repo = Path(__file__).parents[2]
+    monkeypatch.chdir(repo)
+    with pytest.raises(InputError) as info:
+        load_and_check(repo / "missions" / "deliver_parcel.yaml", overrides={"dropoff": "table_Q", "parcle": 3})
+    text = str(info.value)
+    assert "--set:1:1: error: 'parcle' is not a blackboard key" in text
+    assert "scene 'office' has no table 'table_Q' (from ${dropoff}) (did you mean 'table_D'?)" in text
+    assert "has no location 'table_Q' (from ${dropoff})" in text
