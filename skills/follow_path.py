@@ -6,7 +6,8 @@ acceleration limits ends at the goal pose within ``goal_tol_m`` /
 points the map does not have lying on the route ahead, within the stopping
 distance plus ``watch_m``: the base stops, the points are appended to
 ``map_obstacles`` (plan_route merges them) and the skill fails with
-``path_blocked`` so the mission can replan.
+``path_blocked`` so the mission can replan. Points near obstacles already
+in ``map_obstacles`` do not count again: the replanned route knows them.
 """
 
 from __future__ import annotations
@@ -82,6 +83,10 @@ class FollowPath(Skill):
         if len(pts) == 0:
             return None
         new = pts[pt.unmapped(pts, self.world.site().map, self._map_distance(), self.p.unmapped_dist_m)]
+        known = self.bb_get("map_obstacles")
+        if len(new) and known is not None and len(known):
+            # already recorded (and planned around): not a reason to stop again
+            new = new[pt.far_from_points(new, np.asarray(known, dtype=float).reshape(-1, 2), self.p.unmapped_dist_m)]
         if len(new) == 0:
             return None
         speed = float(np.hypot(*self.tracker.v_world))

@@ -83,7 +83,7 @@ class PoseEstimator:
     a row, the sign of a kidnapping that leaves a tight but wrong cloud.
     """
 
-    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_fit: float = 0.4,
+    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_fit: float = 0.5,
                  lost_scans: int = 5, fit_tol_m: float = 0.1):
         self.world = world
         self.pf = pf
@@ -149,6 +149,8 @@ class LocalizeGlobal(Skill):
         "conv_xy_m": Param(float, 0.05, "converged when the position std is below this", min=0.001, unit="m"),
         "conv_yaw_rad": Param(float, 0.05, "... and the yaw std below this", min=0.001, unit="rad"),
         "timeout_s": Param(float, 60.0, "give up after this much time", min=0.1, unit="s"),
+        "min_scan_fit": Param(float, 0.8, "converged only if this fraction of the beams ends within 10 cm of the map at the estimate", min=0.0, max=1.0),
+        "lost_scan_fit": Param(float, 0.5, "tracking: lost after 5 scans in a row with fewer beams fitting than this", min=0.0, max=1.0),
         "explore": Param(bool, True, "global mode: turn and wander while localizing"),
         "speed_m_s": Param(float, 0.25, "wander speed", min=0.0, max=1.0, unit="m/s"),
         "yaw_rate_rad_s": Param(float, 0.6, "turn rate while exploring", min=0.05, max=3.0, unit="rad/s"),
@@ -177,7 +179,7 @@ class LocalizeGlobal(Skill):
                 self.start_error = f"initial_pose {self.p.initial_pose!r} is not a site location or {{x, y, yaw}}"
                 pose = Pose2D(0.0, 0.0, 0.0)
             pf.init_local(pose, self.p.initial_std_m, self.p.initial_std_yaw_rad)
-        self.est = PoseEstimator(self.world, pf, self.p.beams)
+        self.est = PoseEstimator(self.world, pf, self.p.beams, lost_fit=self.p.lost_scan_fit)
         self.t0 = self.world.time_s()
         self.turned = 0.0
         self.last_yaw = self.world.odometry().pose.yaw
@@ -208,6 +210,14 @@ class LocalizeGlobal(Skill):
             return self.fail("unknown_pose", self.start_error)
         self.est.step()
         converged = self.est.pf.converged()
+        if converged and self.est.fit < self.p.min_scan_fit:
+            # a tight cloud the scan does not fit: a wrong mode (a room that
+            # looks like another); start over rather than report it
+            converged = False
+            if self.p.mode == "global" and self.est.bad_fits >= self.est.lost_scans:
+                self.log(f"converged to a pose the scan does not fit ({self.est.fit:.2f}): re-initializing", "WARN")
+                self.est.pf.init_global(self.p.particles_global)
+                self.est.bad_fits = 0
         self._publish(converged)
         sxy, syaw = self.est.pf.spread()
         self.feedback_message = f"spread {sxy:.3f} m / {math.degrees(syaw):.1f} deg, {len(self.est.pf.particles)} particles"

@@ -100,7 +100,7 @@ def _heap_pop(hf, hn, size):
 
 
 @numba.njit(cache=True)
-def _astar(blocked, sr, sc, gr, gc):
+def _astar(blocked, extra, use_extra, sr, sc, gr, gc):
     rows, cols = blocked.shape
     pc = cols + 2
     n = (rows + 2) * pc
@@ -150,9 +150,13 @@ def _astar(blocked, sr, sc, gr, gc):
             if k >= 4:
                 if state[cur + side_a[k]] == 1 or state[cur + side_b[k]] == 1:
                     continue
-                ng = gcur + sq2
+                step = sq2
             else:
-                ng = gcur + 1.0
+                step = 1.0
+            if use_extra:
+                r0 = r + _D_ROW[k] - 1
+                step *= 1.0 + extra[r0, c + _D_COL[k] - 1]
+            ng = gcur + step
             if ng < g[nxt]:
                 g[nxt] = ng
                 parent[nxt] = cur
@@ -176,15 +180,26 @@ def _astar(blocked, sr, sc, gr, gc):
     return path, g[goal]
 
 
-def astar(blocked: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int]) -> tuple[np.ndarray, float]:
+_NO_EXTRA = np.zeros((1, 1))
+
+
+def astar(blocked: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int],
+          extra_cost: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Optimal 8-connected cell path ``K x 2`` (row, col) from start to goal
     and its cost in cells; ``(empty, inf)`` when there is none. Diagonal
-    steps may not cut a blocked corner."""
+    steps may not cut a blocked corner. ``extra_cost`` (>= 0 per cell, same
+    shape) makes a step into a cell cost ``step * (1 + extra_cost[cell])``;
+    the Euclidean heuristic stays admissible, so the path stays optimal."""
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
     (sr, sc), (gr, gc) = start_rc, goal_rc
     if blocked[sr, sc] or blocked[gr, gc]:
         return np.empty((0, 2), dtype=np.int64), math.inf
-    return _astar(blocked, int(sr), int(sc), int(gr), int(gc))
+    if extra_cost is None:
+        return _astar(blocked, _NO_EXTRA, False, int(sr), int(sc), int(gr), int(gc))
+    extra = np.ascontiguousarray(extra_cost, dtype=np.float64)
+    if extra.shape != blocked.shape or (extra < 0).any():
+        raise ValueError("extra_cost must be a non-negative array of the grid's shape")
+    return _astar(blocked, extra, True, int(sr), int(sc), int(gr), int(gc))
 
 
 def path_cost_cells(path: np.ndarray) -> float:
@@ -299,7 +314,9 @@ class PlanResult:
 
     route: list[Pose2D]
     cost_m: float
+    """Length of the route polyline, metres."""
     grid_cost_m: float
+    """A* cost of the cell path, metres (narrow-band steps weighted)."""
     reason: str | None = None
     detail: str = ""
 
@@ -312,14 +329,24 @@ class GridPlanner:
     may lie inside the inflation band (a robot parked close to a table) as
     long as they keep ``contact_radius_m`` from obstacles: they are joined
     in a straight line to the nearest cell with full clearance.
+
+    Narrow passages (``narrow_radius_m``, e.g. half the footprint width plus
+    a margin): a base that faces along its route needs only that much
+    clearance to the side, so cells between ``narrow_radius_m`` and
+    ``radius_m`` from obstacles are allowed at ``1 + narrow_cost`` times the
+    step cost. The route takes them only where there is no wide way (a
+    crate narrowing a corridor) or the wide way is much longer, and the
+    shortcutting may not widen its use of them.
     """
 
     def __init__(self, occ: OccupancyMap, radius_m: float, contact_radius_m: float | None = None,
-                 snap_max_m: float = 0.6):
+                 snap_max_m: float = 0.6, narrow_radius_m: float | None = None, narrow_cost: float = 4.0):
         self.map = occ
         self.radius_m = float(radius_m)
         self.contact_radius_m = float(contact_radius_m if contact_radius_m is not None else 0.5 * radius_m)
         self.snap_max_m = snap_max_m
+        self.narrow_radius_m = None if narrow_radius_m is None else min(float(narrow_radius_m), self.radius_m)
+        self.narrow_cost = float(narrow_cost)
         self.occupied = occ.occupied.copy()
         if occ.unknown is not None:
             self.occupied |= occ.unknown
@@ -329,6 +356,12 @@ class GridPlanner:
         res = self.map.resolution_m
         self.blocked = inflate(self.occupied, self.radius_m / res)
         self.contact_blocked = inflate(self.occupied, self.contact_radius_m / res)
+        if self.narrow_radius_m is not None:
+            self.narrow_blocked = inflate(self.occupied, self.narrow_radius_m / res)
+            self.band = self.blocked & ~self.narrow_blocked
+        else:
+            self.narrow_blocked = self.blocked
+            self.band = np.zeros_like(self.blocked)
 
     def add_obstacles(self, points_xy: np.ndarray) -> int:
         """Mark world points (metres, ``K x 2``) as occupied, re-inflate;
@@ -352,15 +385,17 @@ class GridPlanner:
             return r, c
         return None
 
-    def _snap(self, rc: tuple[int, int]) -> tuple[int, int] | None:
-        """Nearest fully-cleared cell visible from ``rc`` on the contact grid."""
-        if not self.blocked[rc]:
+    def _snap(self, rc: tuple[int, int], blocked: np.ndarray | None = None) -> tuple[int, int] | None:
+        """Nearest cell free on ``blocked`` (default: full clearance) visible
+        from ``rc`` on the contact grid."""
+        blocked = self.blocked if blocked is None else blocked
+        if not blocked[rc]:
             return rc
         k = int(math.ceil(self.snap_max_m / self.map.resolution_m))
         r0, c0 = rc
-        rows, cols = self.blocked.shape
+        rows, cols = blocked.shape
         rr, cc = np.mgrid[max(0, r0 - k):min(rows, r0 + k + 1), max(0, c0 - k):min(cols, c0 + k + 1)]
-        ok = ~self.blocked[rr, cc]
+        ok = ~blocked[rr, cc]
         if not ok.any():
             return None
         d = np.hypot(rr - r0, cc - c0)
@@ -373,6 +408,16 @@ class GridPlanner:
                 return cand
         return None
 
+    def _shortcut_grid(self, cells: np.ndarray) -> np.ndarray:
+        """Where shortcut segments may not go: the full inflation, except
+        the narrow-band cells within one cell of the A* path itself."""
+        if self.narrow_radius_m is None:
+            return self.blocked
+        on_path = np.zeros_like(self.blocked)
+        on_path[cells[:, 0], cells[:, 1]] = True
+        near_path = cv2.dilate(on_path.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        return self.narrow_blocked | (self.band & ~near_path)
+
     def plan(self, start: Pose2D, goal: Pose2D) -> PlanResult:
         """Route from ``start`` to ``goal``: world poses, the first the start,
         the last the goal with its yaw, intermediate ones heading along the
@@ -384,14 +429,21 @@ class GridPlanner:
         if g_rc is None or self.contact_blocked[g_rc]:
             return PlanResult([], math.inf, math.inf, "no_path", f"goal ({goal.x:.2f}, {goal.y:.2f}) is off the map or in an obstacle")
         s_snap, g_snap = self._snap(s_rc), self._snap(g_rc)
+        narrow = self.narrow_radius_m is not None
+        if narrow:
+            s_snap = s_snap or self._snap(s_rc, self.narrow_blocked)
+            g_snap = g_snap or self._snap(g_rc, self.narrow_blocked)
         if s_snap is None:
             return PlanResult([], math.inf, math.inf, "start_in_obstacle", "no cell with full clearance near the start")
         if g_snap is None:
             return PlanResult([], math.inf, math.inf, "no_path", "no cell with full clearance near the goal")
-        cells, cost = astar(self.blocked, s_snap, g_snap)
+        if narrow:
+            cells, cost = astar(self.narrow_blocked, s_snap, g_snap, self.band * self.narrow_cost)
+        else:
+            cells, cost = astar(self.blocked, s_snap, g_snap)
         if len(cells) == 0:
             return PlanResult([], math.inf, math.inf, "no_path", "start and goal are not connected on the inflated map")
-        short = shortcut(self.blocked, cells)
+        short = shortcut(self._shortcut_grid(cells), cells)
         xs, ys = self.map.cell_to_world(short[:, 0], short[:, 1])
         pts = [(start.x, start.y)] + list(zip(map(float, xs), map(float, ys))) + [(goal.x, goal.y)]
         # drop points closer than half a cell to their predecessor

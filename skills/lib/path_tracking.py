@@ -45,6 +45,13 @@ class TrackerConfig:
     face_travel: bool = True
     """Turn the base to face the travel direction on the way (so a forward
     laser sees what lies ahead)."""
+    turn_first_rad: float = 0.6
+    """With ``face_travel``: the translation speed falls linearly from full
+    at half this heading error to zero at this error, so the base turns
+    (mostly) in place before it drives off and at sharp corners, and never
+    sweeps its corners sideways into a wall it is passing close to (the
+    straight start and narrow-passage segments keep only half the
+    footprint width of clearance)."""
 
 
 def polyline_lengths(pts: np.ndarray) -> np.ndarray:
@@ -159,9 +166,11 @@ class PathTracker:
         v_stop = math.sqrt(2.0 * cfg.max_accel_m_s2 * 0.7 * max(d_goal, remaining))
         speed = min(cfg.max_speed_m_s, v_stop, cfg.k_pos * max(d_goal, min(remaining, dist_t)))
         speed = min(speed, self._corner_limit())
-        v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         # heading
         e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)
+        if cfg.face_travel and remaining > cfg.yaw_blend_m and cfg.turn_first_rad > 0.0:
+            speed *= min(1.0, max(0.0, 2.0 - 2.0 * abs(e_yaw) / cfg.turn_first_rad))
+        v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         w_stop = math.sqrt(2.0 * cfg.max_yaw_accel_rad_s2 * 0.7 * abs(e_yaw))
         w_des = 0.0 if arrived else math.copysign(min(cfg.max_yaw_rate_rad_s, w_stop, cfg.k_yaw * abs(e_yaw)), e_yaw)
         # acceleration limits
@@ -206,6 +215,17 @@ def unmapped(points_xy: np.ndarray, occ: OccupancyMap, dist_m: np.ndarray, min_d
     out = np.zeros(len(points_xy), dtype=bool)
     out[inside] = dist_m[r[inside], c[inside]] > min_dist_m
     return out
+
+
+def far_from_points(points_xy: np.ndarray, known_xy: np.ndarray, min_dist_m: float) -> np.ndarray:
+    """Mask of ``points_xy`` (``N x 2``, metres) farther than ``min_dist_m``
+    from every point of ``known_xy`` (``K x 2``)."""
+    points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    known_xy = np.asarray(known_xy, dtype=float).reshape(-1, 2)
+    if len(known_xy) == 0 or len(points_xy) == 0:
+        return np.ones(len(points_xy), dtype=bool)
+    d2 = ((points_xy[:, None, :] - known_xy[None, :, :]) ** 2).sum(axis=2)
+    return d2.min(axis=1) > min_dist_m ** 2
 
 
 def points_on_route_ahead(points_xy: np.ndarray, route_xy: np.ndarray, s_from_m: float, ahead_m: float,

@@ -144,3 +144,59 @@ def test_start_inside_inflation_band_is_snapped():
     start = Pose2D(2.25, 1.0, 0.0)  # 0.25 m from the wall: inside the 0.4 m band
     res = planner.plan(start, Pose2D(1.0, 3.0, 0.0))
     assert res.reason is None and res.route[0] == start
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_astar_with_cell_costs_equals_dijkstra(seed):
+    blocked = random_grid(seed, density=0.2)
+    rng = np.random.default_rng(200 + seed)
+    extra = np.where(rng.random(blocked.shape) < 0.3, rng.uniform(0.5, 5.0, blocked.shape), 0.0)
+    g = nx.DiGraph()
+    rows, cols = blocked.shape
+    for r, c in np.argwhere(~blocked):
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                nr, nc = r + dr, c + dc
+                if (dr or dc) and 0 <= nr < rows and 0 <= nc < cols and not blocked[nr, nc]:
+                    if dr and dc and (blocked[r, nc] or blocked[nr, c]):
+                        continue
+                    g.add_edge((r, c), (nr, nc), weight=math.hypot(dr, dc) * (1.0 + extra[nr, nc]))
+    free = np.argwhere(~blocked)
+    checked = 0
+    for _ in range(8):
+        s, t = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2, replace=False))
+        path, cost = gp.astar(blocked, s, t, extra)
+        try:
+            ref = nx.dijkstra_path_length(g, s, t, weight="weight")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            assert len(path) == 0
+            continue
+        checked += 1
+        assert abs(cost - ref) < 1e-6
+    assert checked > 0
+
+
+def test_narrow_passage_is_used_only_when_needed():
+    # a 2 m wide corridor (rows 20..59) with a box leaving a 0.7 m gap
+    occ = np.zeros((80, 200), bool)
+    occ[:20, :] = occ[60:, :] = True
+    occ[20:46, 95:105] = True  # the box: the gap is rows 46..59 = 0.70 m
+    m = OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+    start, goal = Pose2D(1.0, 2.0, 0.0), Pose2D(9.0, 2.0, 0.0)
+    wide = gp.GridPlanner(m, 0.40)
+    assert wide.plan(start, goal).reason == "no_path"
+    narrow = gp.GridPlanner(m, 0.40, narrow_radius_m=0.25)
+    res = narrow.plan(start, goal)
+    assert res.reason is None
+    # every point of the route keeps the narrow clearance from the box and walls
+    obst = np.argwhere(occ)
+    ox, oy = m.cell_to_world(obst[:, 0], obst[:, 1])
+    for a, b in zip(res.route, res.route[1:]):
+        for t in np.linspace(0, 1, 30):
+            x, y = a.x + t * (b.x - a.x), a.y + t * (b.y - a.y)
+            assert np.hypot(ox - x, oy - y).min() > 0.25 - 1e-9
+    # without the box the narrow planner keeps the full clearance everywhere
+    occ2 = occ.copy()
+    occ2[20:46, 95:105] = False
+    free_route = gp.GridPlanner(OccupancyMap(occ2, 0.05, m.origin), 0.40, narrow_radius_m=0.25).plan(start, goal)
+    assert all(abs(p.y - 2.0) < 0.6 - 0.40 + 1e-9 for p in free_route.route)

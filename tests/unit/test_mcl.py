@@ -143,3 +143,47 @@ def test_naive_baseline_runs_and_keeps_count():
     out = mcl.naive_update(m, parts, r, ANGLES[::40], 5.0, 0.1, np.zeros(3), rng)
     assert out.shape == parts.shape
     assert (np.hypot(out[:, 0] - 0.0, out[:, 1] - 2.0) < 0.2).mean() > 0.9
+
+
+def test_compiled_cloud_statistics_match_numpy():
+    m = asymmetric_map()
+    pf = mcl.ParticleFilter(m, seed=4)
+    rng = np.random.default_rng(4)
+    # two modes: most weight around (1, 1, 0.5), a lighter one elsewhere
+    a = np.column_stack([1.0 + rng.normal(0, 0.05, 3000), 1.0 + rng.normal(0, 0.05, 3000), 0.5 + rng.normal(0, 0.05, 3000)])
+    b = np.column_stack([-3.0 + rng.normal(0, 0.05, 1000), 2.0 + rng.normal(0, 0.05, 1000), rng.normal(0, 0.05, 1000)])
+    pf.particles = np.vstack([a, b])
+    pf.weights = np.concatenate([np.full(3000, 0.8 / 3000), np.full(1000, 0.2 / 1000)])
+    pf._changed()
+    w = pf.weights
+    sx = math.sqrt(w @ (pf.particles[:, 0] - w @ pf.particles[:, 0]) ** 2)
+    sy = math.sqrt(w @ (pf.particles[:, 1] - w @ pf.particles[:, 1]) ** 2)
+    sxy, syaw = pf.spread()
+    assert math.isclose(sxy, math.hypot(sx, sy), rel_tol=1e-9)
+    assert math.isclose(syaw, mcl.circular_std(pf.particles[:, 2], w), rel_tol=1e-9)
+    sel = pf.main_cluster()
+    assert sel[:3000].mean() > 0.99 and not sel[3000:].any()
+    est, cov = pf.estimate()
+    ref_mean, ref_cov = mcl.pose_mean_cov(pf.particles[sel], w[sel])
+    assert np.allclose([est.x, est.y, est.yaw], ref_mean, atol=1e-12) and np.allclose(cov, ref_cov, atol=1e-12)
+    assert math.isclose(pf.cluster_weight(), float(w[sel].sum()), rel_tol=1e-9)
+
+
+def test_systematic_resampling_matches_searchsorted():
+    rng = np.random.default_rng(9)
+    w = rng.random(500)
+    w /= w.sum()
+    idx = mcl.low_variance_resample(w, 700, np.random.default_rng(3))
+    u0 = np.random.default_rng(3).random()
+    c = np.cumsum(w)
+    c /= c[-1]
+    assert np.array_equal(idx, np.searchsorted(c, (u0 + np.arange(700)) / 700, side="left"))
+
+
+def test_scan_fit_is_high_at_truth_and_low_elsewhere():
+    m = asymmetric_map()
+    field = mcl.LikelihoodField(m)
+    truth = Pose2D(1.0, 1.0, 0.3)
+    bx, by = endpoints(m, truth, np.random.default_rng(0))
+    assert mcl.scan_fit(field, truth, bx, by) > 0.95
+    assert mcl.scan_fit(field, Pose2D(-3.0, 2.5, 2.0), bx, by) < 0.5

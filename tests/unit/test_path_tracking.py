@@ -174,3 +174,10 @@ def test_blocked_route_fails_path_blocked_then_replan_arrives():
     assert np.all((np.abs(pts[:, 0] - 7.0) < 0.3) & (np.abs(pts[:, 1] - 1.5) < 0.3))
     assert outcome.status == "SUCCESS", outcome.reason
     assert math.hypot(w.pose.x - 9.0, w.pose.y - 1.6) < 0.05 and not w.collided
+
+
+def test_far_from_points():
+    known = np.array([[0.0, 0.0], [1.0, 0.0]])
+    pts = np.array([[0.05, 0.0], [0.5, 0.0], [1.0, 0.3], [3.0, 3.0]])
+    assert pt.far_from_points(pts, known, 0.1).tolist() == [False, True, True, True]
+    assert pt.far_from_points(pts, np.zeros((0, 2)), 0.1).all()

@@ -4,6 +4,7 @@ table_D, drive there; graded against ground truth inside the test."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import py_trees
@@ -31,14 +32,22 @@ class CollisionWatch:
         self.backend, self.world, self.truth = backend, backend.world, backend.truth
         self.collided = False
         self.track_err: list[float] = []
+        self.track_err_t: list[float] = []
+        self.lost_at_s: list[float] = []
+        self._was_localized = False
 
     def step(self, dt_s: float) -> None:
         self.backend.step(dt_s)
         self.collided |= bool(self.truth.in_collision())
         est = py_trees.blackboard.Blackboard.storage.get("/robot_pose_est")
-        if est is not None and py_trees.blackboard.Blackboard.storage.get("/localized"):
+        localized = bool(py_trees.blackboard.Blackboard.storage.get("/localized"))
+        if self._was_localized and not localized:
+            self.lost_at_s.append(self.world.time_s())
+        self._was_localized = localized
+        if est is not None and localized:
             t = self.truth.robot_pose()
             self.track_err.append(math.hypot(est.x - t.x, est.y - t.y))
+            self.track_err_t.append(self.world.time_s())
 
     def telemetry(self):
         return self.backend.telemetry()
@@ -64,3 +73,58 @@ def test_localize_and_drive_to_table_D(office, seed):
     assert abs(wrap_angle(truth.yaw - goal.yaw)) < math.radians(3)
     assert not watch.collided
     assert watch.track_err and float(np.max(watch.track_err)) < 0.10
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run_shipped(mission_file: str, seed: int):
+    """Run a shipped mission through the real Runner on its SAPIEN scene,
+    watched by ground truth; returns (outcome, watch, scene)."""
+    from reparto.framework.registry import installed
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim import make_backend
+    from reparto.framework.validate import find_scene, load_and_check
+
+    mission = load_and_check(REPO / "missions" / mission_file)
+    scene = load_scene(find_scene(mission.scene, mission.path))
+    watch = CollisionWatch(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
+    outcome = Runner(mission, installed(), watch, seed=seed, time_limit_s=150.0).run()
+    return outcome, watch, scene, mission
+
+
+def assert_arrived(watch, scene, goal_name: str):
+    goal = scene.site_info().tables[goal_name].approach
+    truth = watch.final_pose
+    assert math.hypot(truth.x - goal.x, truth.y - goal.y) < 0.05, truth
+    assert abs(wrap_angle(truth.yaw - goal.yaw)) < math.radians(3), truth
+    assert not watch.collided, "the base touched the scene"
+
+
+@pytest.mark.world
+def test_blocked_corridor_replans_around_the_crate():
+    outcome, watch, scene, mission = run_shipped("navigate_blocked.yaml", seed=0)
+    assert outcome.status == "SUCCESS", (outcome.reason, outcome.failure_chain)
+    assert_arrived(watch, scene, mission.blackboard["goal"])
+    # follow_path stopped at the crate and recorded it: the points lie on the crate's faces
+    pts = np.asarray(py_trees.blackboard.Blackboard.storage["/map_obstacles"])
+    crate = next(o for o in scene.obstacles if o.name == "crate")
+    (cx, cy), (sx, sy) = crate.center_xy_m, crate.size_xyz_m[:2]
+    assert len(pts) >= 3
+    assert np.all((np.abs(pts[:, 0] - cx) < sx / 2 + 0.05) & (np.abs(pts[:, 1] - cy) < sy / 2 + 0.05))
+    assert watch.track_err and float(np.max(watch.track_err)) < 0.10
+
+
+@pytest.mark.world
+def test_kidnapped_robot_notices_relocalizes_and_arrives():
+    outcome, watch, scene, mission = run_shipped("navigate_kidnapped.yaml", seed=0)
+    assert outcome.status == "SUCCESS", (outcome.reason, outcome.failure_chain)
+    kidnap = next(e for e in scene.events if e.kind == "kidnap")
+    # the estimator noticed within a second of being carried away (and not before)
+    assert watch.lost_at_s and kidnap.at_s <= watch.lost_at_s[0] < kidnap.at_s + 1.0, watch.lost_at_s
+    assert_arrived(watch, scene, mission.blackboard["goal"])
+    # tracking was good before the kidnap and after the re-localization (in
+    # between, until the estimator notices, the estimate is wrong by metres)
+    t, err = np.array(watch.track_err_t), np.array(watch.track_err)
+    outside = (t < kidnap.at_s) | (t > watch.lost_at_s[0])
+    assert (t > watch.lost_at_s[0]).any() and float(err[outside].max()) < 0.10
