@@ -6,7 +6,8 @@ radians; ``yaw_deg`` for degrees). The map is inflated by the footprint's
 circumscribed radius plus ``margin_m``; passages narrower than that but
 wider than the footprint's width plus ``narrow_margin_m`` are allowed at a
 cost (``narrow_cost``), so a crate that narrows a corridor does not close it; obstacles that follow_path saw
-(``map_obstacles``) are merged in, so a replan goes around them.
+(``map_obstacles``) are merged in, so a replan goes around them; the
+blackboard list is the truth (a mission that clears it clears the grid).
 """
 
 from __future__ import annotations
@@ -71,11 +72,10 @@ class PlanRoute(Skill):
         if start is None:
             return self.fail("no_estimate", "robot_pose_est is not set (localize first)")
         planner = self._planner()
-        obstacles = self.bb_get("map_obstacles")
-        if obstacles is not None and len(obstacles):
-            added = planner.add_obstacles(np.asarray(obstacles, dtype=float))
-            if added:
-                self.log(f"merged {added} new obstacle cells into the planning grid")
+        before = planner.unmapped_cells
+        extra = planner.set_obstacles(self.bb_get("map_obstacles"))
+        if extra != before:
+            self.log(f"planning grid: {extra} cells of unmapped obstacles (was {before})")
         result = planner.plan(start, goal)
         if result.reason is not None:
             return self.fail(result.reason, result.detail)

@@ -340,16 +340,20 @@ class GridPlanner:
     """
 
     def __init__(self, occ: OccupancyMap, radius_m: float, contact_radius_m: float | None = None,
-                 snap_max_m: float = 0.6, narrow_radius_m: float | None = None, narrow_cost: float = 4.0):
+                 snap_max_m: float = 0.6, narrow_radius_m: float | None = None, narrow_cost: float = 4.0,
+                 straight_m: float = 0.35):
         self.map = occ
         self.radius_m = float(radius_m)
         self.contact_radius_m = float(contact_radius_m if contact_radius_m is not None else 0.5 * radius_m)
         self.snap_max_m = snap_max_m
         self.narrow_radius_m = None if narrow_radius_m is None else min(float(narrow_radius_m), self.radius_m)
         self.narrow_cost = float(narrow_cost)
+        self.straight_m = float(straight_m)
         self.occupied = occ.occupied.copy()
         if occ.unknown is not None:
             self.occupied |= occ.unknown
+        self._mapped = self.occupied.copy()
+        self._extra_cells = np.zeros(0, dtype=np.int64)
         self._inflate()
 
     def _inflate(self) -> None:
@@ -377,6 +381,27 @@ class GridPlanner:
         if new:
             self._inflate()
         return new
+
+    @property
+    def unmapped_cells(self) -> int:
+        """Cells occupied by obstacles the map does not have."""
+        return len(self._extra_cells)
+
+    def set_obstacles(self, points_xy) -> int:
+        """Make the unmapped obstacles exactly ``points_xy`` (metres, ``K x
+        2``; empty forgets them all), re-inflating only when the set of
+        cells changed; returns how many cells they occupy beyond the map."""
+        pts = np.asarray(points_xy if points_xy is not None else [], dtype=float).reshape(-1, 2)
+        r, c = self.map.world_to_cell(pts[:, 0], pts[:, 1])
+        ok = (r >= 0) & (r < self.occupied.shape[0]) & (c >= 0) & (c < self.occupied.shape[1])
+        cells = np.unique(np.ravel_multi_index((r[ok], c[ok]), self.occupied.shape))
+        cells = cells[~self._mapped.flat[cells]]
+        if not np.array_equal(cells, self._extra_cells):
+            self._extra_cells = cells
+            self.occupied = self._mapped.copy()
+            self.occupied.flat[cells] = True
+            self._inflate()
+        return len(cells)
 
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         r, c = self.map.world_to_cell(x, y)
@@ -418,10 +443,29 @@ class GridPlanner:
         near_path = cv2.dilate(on_path.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         return self.narrow_blocked | (self.band & ~near_path)
 
+    def _straight_out(self, pose: Pose2D, rc: tuple[int, int], sign: float) -> tuple[tuple[float, float], tuple[int, int]] | None:
+        """The point ``straight_m`` along ``sign`` x the pose's heading, if it
+        has full clearance and the straight line to it keeps the contact
+        clearance (the base can drive it without turning)."""
+        x = pose.x + sign * self.straight_m * math.cos(pose.yaw)
+        y = pose.y + sign * self.straight_m * math.sin(pose.yaw)
+        p_rc = self.cell_of(x, y)
+        if p_rc is None or self.blocked[p_rc] or not line_of_sight(self.contact_blocked, rc, p_rc):
+            return None
+        return (x, y), p_rc
+
     def plan(self, start: Pose2D, goal: Pose2D) -> PlanResult:
         """Route from ``start`` to ``goal``: world poses, the first the start,
         the last the goal with its yaw, intermediate ones heading along the
-        segment that arrives at them."""
+        segment that arrives at them.
+
+        A goal inside the inflation band (an approach pose close to a
+        table) is reached straight along its heading from ``straight_m``
+        before it, where the base has room to turn; a start inside the band
+        is left straight along its heading, backwards if that is where the
+        room is: that waypoint keeps the start's yaw, pointing against its
+        segment, which asks the tracker to reverse (see
+        :mod:`.path_tracking`)."""
         res = self.map.resolution_m
         s_rc, g_rc = self.cell_of(start.x, start.y), self.cell_of(goal.x, goal.y)
         if s_rc is None or self.contact_blocked[s_rc]:
@@ -433,6 +477,15 @@ class GridPlanner:
         if narrow:
             s_snap = s_snap or self._snap(s_rc, self.narrow_blocked)
             g_snap = g_snap or self._snap(g_rc, self.narrow_blocked)
+        out_start = into_goal = None
+        if self.straight_m > 0.0 and self.blocked[s_rc]:
+            out_start = self._straight_out(start, s_rc, -1.0) or self._straight_out(start, s_rc, 1.0)
+            if out_start is not None:
+                s_snap = out_start[1]
+        if self.straight_m > 0.0 and self.blocked[g_rc]:
+            into_goal = self._straight_out(goal, g_rc, -1.0)
+            if into_goal is not None:
+                g_snap = into_goal[1]
         if s_snap is None:
             return PlanResult([], math.inf, math.inf, "start_in_obstacle", "no cell with full clearance near the start")
         if g_snap is None:
@@ -445,7 +498,13 @@ class GridPlanner:
             return PlanResult([], math.inf, math.inf, "no_path", "start and goal are not connected on the inflated map")
         short = shortcut(self._shortcut_grid(cells), cells)
         xs, ys = self.map.cell_to_world(short[:, 0], short[:, 1])
-        pts = [(start.x, start.y)] + list(zip(map(float, xs), map(float, ys))) + [(goal.x, goal.y)]
+        mid = list(zip(map(float, xs), map(float, ys)))
+        # the straight legs end exactly on the heading line (not the cell centre)
+        if out_start is not None:
+            mid[0] = out_start[0]
+        if into_goal is not None:
+            mid[-1] = into_goal[0]
+        pts = [(start.x, start.y)] + mid + [(goal.x, goal.y)]
         # drop points closer than half a cell to their predecessor
         dedup = [pts[0]]
         for p in pts[1:]:
@@ -454,8 +513,11 @@ class GridPlanner:
         if len(dedup) == 1:
             dedup.append((goal.x, goal.y))
         route = [Pose2D(start.x, start.y, start.yaw)]
-        for a, b in zip(dedup, dedup[1:-1]):
-            route.append(Pose2D(b[0], b[1], math.atan2(b[1] - a[1], b[0] - a[0])))
+        for i, (a, b) in enumerate(zip(dedup, dedup[1:-1])):
+            yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+            if i == 0 and out_start is not None and b == out_start[0]:
+                yaw = start.yaw  # leave straight, forwards or backwards
+            route.append(Pose2D(b[0], b[1], yaw))
         route.append(Pose2D(goal.x, goal.y, goal.yaw))
         length = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(route, route[1:]))
         return PlanResult(route, length, cost * res)

@@ -200,3 +200,19 @@ def test_narrow_passage_is_used_only_when_needed():
     occ2[20:46, 95:105] = False
     free_route = gp.GridPlanner(OccupancyMap(occ2, 0.05, m.origin), 0.40, narrow_radius_m=0.25).plan(start, goal)
     assert all(abs(p.y - 2.0) < 0.6 - 0.40 + 1e-9 for p in free_route.route)
+
+
+def test_set_obstacles_follows_the_blackboard_list_and_clearing_restores_the_route():
+    occ = np.zeros((40, 60), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    m = OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+    planner = gp.GridPlanner(m, 0.15)
+    start, goal = Pose2D(0.5, 1.0, 0.0), Pose2D(2.5, 1.0, 0.0)
+    free = planner.plan(start, goal)
+    assert free.reason is None
+    wall = [(1.5, y) for y in np.arange(0.0, 2.0, 0.025)]  # a full-height wall across the room
+    assert planner.set_obstacles(wall) > 0
+    assert planner.plan(start, goal).reason == "no_path"
+    assert planner.set_obstacles([]) == 0 and planner.unmapped_cells == 0
+    again = planner.plan(start, goal)
+    assert again.reason is None and abs(again.cost_m - free.cost_m) < 1e-9

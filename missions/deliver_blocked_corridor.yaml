@@ -1,0 +1,46 @@
+mission: deliver_blocked_corridor
+description: >
+  A crate the map does not know stands in the corridor (scene
+  office_blocked). The robot fetches parcel 7 from table_A and takes it to
+  table_D; on the way follow_path stops in front of the crate
+  (path_blocked) and records what the laser saw; the retry replans around
+  it and the delivery goes on.
+scene: office_blocked
+world:
+  start: random
+blackboard:
+  parcel: 7
+  pickup: table_A
+  dropoff: table_D
+tree:
+  sequence:
+    name: deliver
+    children:
+      - localize_global: {mode: global}
+      - subtree: go_to
+        with: {goal: "${pickup}"}
+      - retry:
+          name: fetch
+          attempts: 3
+          child:
+            sequence:
+              name: align_and_pick
+              children:
+                - align_with_aruco: {marker_id: "${parcel}"}
+                - pick: {marker_id: "${parcel}"}
+      - subtree: go_to
+        with: {goal: "${dropoff}"}
+      - place: {target: "${dropoff}"}
+subtrees:
+  go_to:
+    description: Plan and drive; a blocked route fails follow_path, the retry replans with the new obstacle.
+    params: [goal]
+    tree:
+      retry:
+        name: replan
+        attempts: 4
+        child:
+          sequence:
+            children:
+              - plan_route: {goal: "${goal}"}
+              - follow_path: {}

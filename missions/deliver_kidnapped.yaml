@@ -1,0 +1,64 @@
+mission: deliver_kidnapped
+description: >
+  The robot starts at home and knows it. On its way to table_B it is carried
+  to the corridor's east end without being told (scene office_kidnap, at
+  t = 20 s). The pose estimator sees the scan stop fitting the map and
+  reports itself lost; follow_path fails `lost`; the go_to retry localizes
+  globally again, replans from the new estimate and the delivery of parcel
+  12 to table_D goes on.
+scene: office_kidnap
+world:
+  start: home
+blackboard:
+  parcel: 12
+  pickup: table_B
+  dropoff: table_D
+tree:
+  sequence:
+    name: deliver
+    children:
+      - localize_global: {mode: local, initial_pose: home, initial_std_m: 0.05, initial_std_yaw_rad: 0.05}
+      - subtree: go_to
+        with: {goal: "${pickup}"}
+      - retry:
+          name: fetch
+          attempts: 3
+          child:
+            sequence:
+              name: align_and_pick
+              children:
+                - align_with_aruco: {marker_id: "${parcel}"}
+                - pick: {marker_id: "${parcel}"}
+      - subtree: go_to
+        with: {goal: "${dropoff}"}
+      - place: {target: "${dropoff}"}
+subtrees:
+  go_to:
+    description: >
+      Plan and drive; when the estimator reports itself lost, localize
+      globally first. When no route exists, forget the obstacles the laser
+      reported (some may have been seen from a wrong pose, as just after the
+      kidnapping) and try again: Nav2's "clear costmap" recovery.
+    params: [goal]
+    tree:
+      retry:
+        name: recover_and_replan
+        attempts: 4
+        child:
+          sequence:
+            children:
+              - selector:
+                  name: relocalize_if_lost
+                  children:
+                    - check: {key: localized, value: true}
+                    - localize_global: {mode: global, timeout_s: 60}
+              - selector:
+                  name: plan_or_clear_obstacles
+                  children:
+                    - plan_route: {goal: "${goal}"}
+                    - sequence:
+                        name: clear_obstacles
+                        children:
+                          - set: {key: map_obstacles, value: []}
+                          - fail: {name: replan_after_clearing}
+              - follow_path: {}
