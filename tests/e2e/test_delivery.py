@@ -78,3 +78,18 @@ def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
     reader = LogReader(log)
     assert reader.indexed and reader.outcome["status"] == "INTERRUPTED"
     assert reader.last_tick() > 0
+
+
+@pytest.mark.parametrize("mission_file, deliveries", [
+    ("deliver_two_parcels.yaml", [(7, "table_C"), (12, "table_D")]),
+    ("deliver_blocked_corridor.yaml", [(7, "table_D")]),
+    ("deliver_kidnapped.yaml", [(12, "table_D")]),
+])
+def test_fault_and_multi_parcel_missions_deliver(mission_file, deliveries):
+    mission, scene, backend, outcome = run_graded(mission_file, seed=0)
+    assert outcome.status == "SUCCESS", outcome.failure_chain
+    for parcel, table in deliveries:
+        assert delivered(backend.final_objects, scene, parcel, table), (parcel, table)
+    fired = [e.kind for e in backend.inner.fired_events]
+    if mission_file == "deliver_kidnapped.yaml":
+        assert "kidnap" in fired

@@ -76,3 +76,23 @@ def test_a_failed_first_delivery_never_starts_the_second():
     trace = run_tree(MISSIONS / "deliver_two_parcels.yaml", {"place": ["FAILURE"]})
     assert trace.result == "FAILURE"
     assert trace.outcomes("pick") == ["SUCCESS"] and trace.ticked("second_delivery") == 0
+
+
+def test_kidnapped_robot_relocalizes_before_replanning():
+    lost = {"status": "FAILURE", "reason": "lost", "write": {"localized": False}}
+    trace = run_tree(MISSIONS / "deliver_kidnapped.yaml",
+                     {"follow_path": ["RUNNING", lost, "SUCCESS"],
+                      "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("localize_global") == ["SUCCESS", "SUCCESS"]  # local at the start, global after lost
+    assert trace.outcomes("follow_path") == ["FAILURE", "SUCCESS", "SUCCESS"]
+
+
+def test_no_route_clears_unmapped_obstacles_and_replans():
+    trace = run_tree(MISSIONS / "deliver_kidnapped.yaml",
+                     {"plan_route": [{"status": "FAILURE", "reason": "no_path"}, "SUCCESS"],
+                      "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("clear_obstacles") == ["FAILURE"]  # cleared, then failed on purpose to replan
+    writes = [t.blackboard["map_obstacles"] for t in trace.ticks if "map_obstacles" in t.blackboard]
+    assert writes == [[]]
