@@ -6,10 +6,11 @@ tracking error, arrival) run the real skills through the real Runner, but on
 commanded twist exactly (the wheel odometry drifts with seeded slip noise)
 and the laser is simulated by ray casting on the office *map* grid (plus any
 extra boxes), not by SAPIEN's PhysX. That is what keeps 100+ trials inside
-the benchmark budget; the SAPIEN world test (tests/world) covers the real
-simulator. Usage::
+the benchmark budget. The ``*_sapien`` keys come from the same skills in
+the SAPIEN world (PhysX base and laser, graded by its ground truth), fewer
+trials, two worker processes. Usage::
 
-    python bench/navigation.py [--quick]
+    python bench/navigation.py [--quick] [--no-sapien]
 """
 
 from __future__ import annotations
@@ -308,9 +309,142 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
     return {"arrived": arrived, "trials": n, "collisions": collisions, "errors": errs, "max": maxes, "failures": failures[:5]}
 
 
+
+# --------------------------------------------------------------------------
+# the same skills in SAPIEN (PhysX base and laser), graded by ground truth
+
+
+class SapienProbe:
+    """Wraps a SimBackend: records ground-truth contact, the estimate's
+    error while localized, and the final true pose."""
+
+    def __init__(self, backend):
+        self.b, self.world, self.truth = backend, backend.world, backend.truth
+        self.collided = False
+        self.errors: list[float] = []
+        self.final = None
+
+    def step(self, dt):
+        self.b.step(dt)
+        self.collided |= bool(self.truth.in_collision())
+        est = py_trees_get("robot_pose_est")
+        if est is not None and py_trees_get("localized") and py_trees_get("route") is not None:
+            t = self.truth.robot_pose()
+            self.errors.append(math.hypot(est.x - t.x, est.y - t.y))
+
+    def close(self):
+        self.final = self.truth.robot_pose()
+        self.b.close()
+
+
+def _sapien_global_trial(i: int) -> dict:
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim import make_backend
+    scene = load_scene(ROOT / "scenes" / "office.yaml")
+    probe = SapienProbe(make_backend(scene, seed=10_000 + i, start="random"))
+    start = probe.truth.robot_pose()
+    t0 = time.perf_counter()
+    outcome, _ = run_mission(LOCALIZE % (2000, 20000, i), probe, seed=i, time_limit_s=61.0)
+    wall = time.perf_counter() - t0
+    est, t = py_trees_get("robot_pose_est"), probe.final
+    good = (outcome.status == "SUCCESS" and est is not None and math.hypot(est.x - t.x, est.y - t.y) < 0.10
+            and abs(wrap_angle(est.yaw - t.yaw)) < math.radians(5))
+    return {"ok": bool(good), "sim_s": outcome.sim_time_s, "wall_s": wall, "collided": probe.collided,
+            "travel_m": math.hypot(t.x - start.x, t.y - start.y), "status": f"{outcome.status}: {outcome.reason}"[:100]}
+
+
+def _sapien_route_trial(i: int) -> dict:
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim import make_backend
+    scene = load_scene(ROOT / "scenes" / "office.yaml")
+    site = scene.site_info()
+    rng = np.random.default_rng(20_000 + i)
+    names = sorted(site.tables)
+    g = site.tables[names[i % len(names)]].approach if i % 2 == 0 else random_free_pose(site, rng)
+    probe = SapienProbe(make_backend(scene, seed=20_000 + i, start="random"))
+    s = probe.truth.robot_pose()  # known start: the mission is told it (local mode)
+    t0 = time.perf_counter()
+    outcome, _ = run_mission(NAVIGATE % (s.x, s.y, s.yaw, g.x, g.y, g.yaw), probe, seed=i, time_limit_s=150.0)
+    wall = time.perf_counter() - t0
+    t = probe.final
+    ok = (outcome.status == "SUCCESS" and math.hypot(t.x - g.x, t.y - g.y) < 0.05
+          and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3) and not probe.collided)
+    return {"ok": bool(ok), "sim_s": outcome.sim_time_s, "wall_s": wall, "collided": probe.collided,
+            "err_mean": float(np.mean(probe.errors)) if probe.errors else None,
+            "err_max": float(np.max(probe.errors)) if probe.errors else None,
+            "status": f"{outcome.status}: {outcome.reason}"[:100]}
+
+
+def _sapien_mission(args) -> dict:
+    from reparto.framework.log import McapRecorder
+    from reparto.framework.registry import installed
+    from reparto.framework.runner import Runner
+    from reparto.framework.scene import load_scene
+    from reparto.framework.sim import make_backend
+    from reparto.framework.validate import find_scene, load_and_check
+    import tempfile
+    name, seed = args
+    mission = load_and_check(ROOT / "missions" / name)
+    scene = load_scene(find_scene(mission.scene, mission.path))
+    probe = SapienProbe(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = McapRecorder(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=probe.world.site())
+        o = Runner(mission, installed(), probe, seed=seed, recorder=rec).run()
+    goal = scene.site_info().tables[mission.blackboard["goal"]].approach
+    t = probe.final
+    arrived = (o.status == "SUCCESS" and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05
+               and abs(wrap_angle(t.yaw - goal.yaw)) < math.radians(3) and not probe.collided)
+    return {"mission": name, "seed": seed, "ok": bool(arrived), "sim_s": o.sim_time_s, "wall_s": o.wall_time_s}
+
+
+def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
+    """SAPIEN figures, trials two at a time (one per core) in fresh worker
+    processes; ``*_sapien`` keys so they are never confused with MapWorld's."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    t0 = time.perf_counter()
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        glob = list(pool.map(_sapien_global_trial, range(n_global)))
+        routes = list(pool.map(_sapien_route_trial, range(n_routes)))
+    # mission speed: one at a time (nothing else running), logging on
+    missions = []
+    for name in ("navigate.yaml", "navigate_blocked.yaml", "navigate_kidnapped.yaml"):
+        for seed in range(1, mission_seeds + 1) if name == "navigate.yaml" else (0,):
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+                missions.append(pool.submit(_sapien_mission, (name, seed)).result())
+    ok_g = [g for g in glob if g["ok"]]
+    errs_mean = [r["err_mean"] for r in routes if r["err_mean"] is not None]
+    errs_max = [r["err_max"] for r in routes if r["err_max"] is not None]
+    nav = [m for m in missions if m["mission"] == "navigate.yaml"]
+    return {
+        "localization": {
+            "global_success_rate_sapien": round(len(ok_g) / len(glob), 3), "global_trials_sapien": len(glob),
+            "global_median_time_s_sapien": round(float(np.median([g["sim_s"] for g in ok_g])), 2) if ok_g else None,
+            "global_median_displacement_m_sapien": round(float(np.median([g["travel_m"] for g in ok_g])), 3) if ok_g else None,
+            "global_collisions_sapien": sum(g["collided"] for g in glob),
+            "global_failures_sapien": [g["status"] for g in glob if not g["ok"]][:5],
+            "track_err_mean_m_sapien": round(float(np.mean(errs_mean)), 4) if errs_mean else None,
+            "track_err_max_m_sapien": round(float(np.max(errs_max)), 4) if errs_max else None,
+        },
+        "navigation": {
+            "arrival_success_rate_sapien": round(sum(r["ok"] for r in routes) / len(routes), 3),
+            "arrival_trials_sapien": len(routes), "collisions_sapien": sum(r["collided"] for r in routes),
+            "failures_sample_sapien": [r["status"] for r in routes if not r["ok"]][:5],
+            "navigate_rtf_sapien": round(sum(m["sim_s"] for m in nav) / sum(m["wall_s"] for m in nav), 1),
+            "navigate_rtf_min_sapien": round(min(m["sim_s"] / m["wall_s"] for m in nav), 1),
+            "navigate_seeds_sapien": len(nav), "navigate_success_sapien": sum(m["ok"] for m in nav),
+            "blocked_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_blocked.yaml"),
+            "kidnapped_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_kidnapped.yaml"),
+            "missions_rtf_sapien": {f"{m['mission']}:{m['seed']}": round(m["sim_s"] / m["wall_s"], 1) for m in missions},
+        },
+        "_sapien_wall_s": round(time.perf_counter() - t0, 1),
+    }
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few repetitions and trials (smoke run)")
+    ap.add_argument("--no-sapien", action="store_true", help="skip the SAPIEN trials")
     args = ap.parse_args(argv)
     site, robot = office()
     result = {"mcl": bench_mcl(site, args.quick), "plan": bench_plan(site, robot, args.quick)}
@@ -328,6 +462,11 @@ def main(argv=None) -> int:
                             "collisions": nav["collisions"], "failures_sample": nav["failures"],
                             "world": "MapWorld (kinematic base, laser ray-cast on the map)",
                             "wall_s": round(time.perf_counter() - t0, 1)}
+    if not args.no_sapien:
+        sap = bench_sapien(6 if args.quick else 100, 6 if args.quick else 50, 2 if args.quick else 5)
+        result["localization"].update(sap["localization"])
+        result["navigation"].update(sap["navigation"])
+        result["navigation"]["sapien_wall_s"] = sap["_sapien_wall_s"]
     json.dump(result, sys.stdout)
     print()
     return 0

@@ -359,6 +359,10 @@ class GridPlanner:
     def _inflate(self) -> None:
         res = self.map.resolution_m
         self.blocked = inflate(self.occupied, self.radius_m / res)
+        # where a base could not turn in place even with the margin eaten by
+        # the grid (half a cell to the obstacle edge, half a diagonal off the
+        # cell centre): start and goal there get their straight legs
+        self.tight = inflate(self.occupied, self.radius_m / res + 1.5)
         self.contact_blocked = inflate(self.occupied, self.contact_radius_m / res)
         if self.narrow_radius_m is not None:
             self.narrow_blocked = inflate(self.occupied, self.narrow_radius_m / res)
@@ -459,10 +463,11 @@ class GridPlanner:
         the last the goal with its yaw, intermediate ones heading along the
         segment that arrives at them.
 
-        A goal inside the inflation band (an approach pose close to a
-        table) is reached straight along its heading from ``straight_m``
-        before it, where the base has room to turn; a start inside the band
-        is left straight along its heading, backwards if that is where the
+        The goal is reached straight along its heading from ``straight_m``
+        before it wherever that point has full clearance, so the base turns
+        to the goal yaw where it has room, not in a doorway or against the
+        table it approaches; a start close to obstacles (within the
+        inflation radius plus 1.5 cells) is left straight along its heading, backwards if that is where the
         room is: that waypoint keeps the start's yaw, pointing against its
         segment, which asks the tracker to reverse (see
         :mod:`.path_tracking`)."""
@@ -478,11 +483,11 @@ class GridPlanner:
             s_snap = s_snap or self._snap(s_rc, self.narrow_blocked)
             g_snap = g_snap or self._snap(g_rc, self.narrow_blocked)
         out_start = into_goal = None
-        if self.straight_m > 0.0 and self.blocked[s_rc]:
+        if self.straight_m > 0.0 and self.tight[s_rc]:
             out_start = self._straight_out(start, s_rc, -1.0) or self._straight_out(start, s_rc, 1.0)
             if out_start is not None:
                 s_snap = out_start[1]
-        if self.straight_m > 0.0 and self.blocked[g_rc]:
+        if self.straight_m > 0.0:
             into_goal = self._straight_out(goal, g_rc, -1.0)
             if into_goal is not None:
                 g_snap = into_goal[1]

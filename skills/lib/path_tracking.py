@@ -46,12 +46,20 @@ class TrackerConfig:
     """Turn the base to face the travel direction on the way (so a forward
     laser sees what lies ahead)."""
     turn_first_rad: float = 0.6
-    """With ``face_travel``: the translation speed falls linearly from full
-    at half this heading error to zero at this error, so the base turns
-    (mostly) in place before it drives off and at sharp corners, and never
-    sweeps its corners sideways into a wall it is passing close to (the
-    straight start and narrow-passage segments keep only half the
-    footprint width of clearance)."""
+    """With ``face_travel``, on the first segment: the translation speed
+    falls linearly from full at half this heading error to zero at this
+    error, so the base turns (mostly) in place before it drives off instead
+    of sweeping its corners sideways into what it starts next to. Further
+    on it turns while it drives: the route's vertices are where it passes
+    closest to obstacles (shortcuts touch the inflation there), the worst
+    place to turn in place."""
+
+
+REVERSE_RAD = math.pi - 0.1
+"""An intermediate waypoint whose yaw points against its arriving segment
+(within 0.1 rad of opposite) asks the base to drive that segment
+backwards, facing the other way (grid_planner writes one to back a base
+out of a tight spot without turning there)."""
 
 
 def polyline_lengths(pts: np.ndarray) -> np.ndarray:
@@ -123,7 +131,10 @@ class PathTracker:
         a, b = self.pts[self.seg], self.pts[self.seg + 1]
         if np.hypot(*(b - a)) < 1e-6:
             return self.goal.yaw
-        return math.atan2(b[1] - a[1], b[0] - a[0])
+        heading = math.atan2(b[1] - a[1], b[0] - a[0])
+        if self.seg + 1 < len(self.route) - 1 and abs(wrap_angle(self.route[self.seg + 1].yaw - heading)) > REVERSE_RAD:
+            return wrap_angle(heading + math.pi)  # a reversing leg: keep facing away from it
+        return heading
 
     def _corner_limit(self) -> float:
         """Speed allowed now so the base can slow to the corner speed at the
@@ -168,7 +179,7 @@ class PathTracker:
         speed = min(speed, self._corner_limit())
         # heading
         e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)
-        if cfg.face_travel and remaining > cfg.yaw_blend_m and cfg.turn_first_rad > 0.0:
+        if cfg.face_travel and cfg.turn_first_rad > 0.0 and self.seg == 0 and remaining > cfg.yaw_blend_m:
             speed *= min(1.0, max(0.0, 2.0 - 2.0 * abs(e_yaw) / cfg.turn_first_rad))
         v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         w_stop = math.sqrt(2.0 * cfg.max_yaw_accel_rad_s2 * 0.7 * abs(e_yaw))
