@@ -36,6 +36,7 @@ class FollowPath(Skill):
         "lookahead_m": Param(float, 0.15, "carrot distance along the route", min=0.05, max=3.0, unit="m"),
         "watch_m": Param(float, 0.5, "obstacle watch beyond the stopping distance and the body front", min=0.0, max=5.0, unit="m"),
         "unmapped_dist_m": Param(float, 0.15, "a laser point this far from any mapped obstacle is new", min=0.02, max=2.0, unit="m"),
+        "side_margin_m": Param(float, 0.05, "a new point counts when within half the footprint width plus this of the route (keep it under plan_route's narrow_margin_m, or a route squeezed past an obstacle is blocked by it again)", min=0.0, max=1.0, unit="m"),
         "min_points": Param(int, 3, "new points on the route needed to call it blocked", min=1, max=100),
         "timeout_s": Param(float, 120.0, "give up after this long", min=0.1, unit="s"),
     }
@@ -91,7 +92,7 @@ class FollowPath(Skill):
             return None
         speed = float(np.hypot(*self.tracker.v_world))
         ahead = pt.stopping_distance_m(speed, self.p.max_accel_m_s2) + self.front_m + self.p.watch_m
-        on_route = pt.points_on_route_ahead(new, self.tracker.pts, self.tracker.s, ahead, self.half_width_m + 0.1)
+        on_route = pt.points_on_route_ahead(new, self.tracker.pts, self.tracker.s, ahead, self.half_width_m + self.p.side_margin_m)
         if int(on_route.sum()) >= self.p.min_points:
             return new[on_route]
         return None

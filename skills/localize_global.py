@@ -97,6 +97,9 @@ class PoseEstimator:
         self.last_scan = None
         self.fit = 1.0
         self.bad_fits = 0
+        self.known = None
+        """Optional callable returning ``K x 2`` world points of known
+        unmapped obstacles (the skill reads them from the blackboard)."""
 
     def step(self) -> bool:
         """The filter update when a new scan is there; returns whether one
@@ -115,9 +118,14 @@ class PoseEstimator:
         self.pf.correct(bx, by)
         est, _ = self.pf.estimate()
         self.T_world_odom = est.compose(odom.inverse())
-        self.fit = mcl.scan_fit(self.pf.field, est, bx, by, self.fit_tol_m)
+        self.fit = mcl.scan_fit(self.pf.field, est, bx, by, self.fit_tol_m, self.known_obstacles())
         self.bad_fits = self.bad_fits + 1 if self.fit < self.lost_fit else 0
         return True
+
+    def known_obstacles(self):
+        """Obstacles the map lacks that follow_path recorded (they explain
+        beams too); None when there are none."""
+        return self.known() if self.known is not None else None
 
     def pose(self) -> Pose2D:
         """The current estimate, world frame: the last filter estimate moved
@@ -157,6 +165,9 @@ class LocalizeGlobal(Skill):
         "track": Param(bool, True, "after convergence, keep estimating every tick (pose_estimator service)"),
         "seed": Param(int, 0, "random seed of the filter"),
     }
+    reads = {
+        "map_obstacles": Port(None, "K x 2 world points of obstacles the map lacks (follow_path): beams ending on them fit", optional=True),
+    }
     writes = {
         "robot_pose_est": Port(Pose2D, "estimated base pose in the world frame"),
         "robot_pose_cov": Port(np.ndarray, "3x3 covariance of (x, y, yaw)"),
@@ -180,6 +191,7 @@ class LocalizeGlobal(Skill):
                 pose = Pose2D(0.0, 0.0, 0.0)
             pf.init_local(pose, self.p.initial_std_m, self.p.initial_std_yaw_rad)
         self.est = PoseEstimator(self.world, pf, self.p.beams, lost_fit=self.p.lost_scan_fit)
+        self.est.known = lambda: self.bb_get("map_obstacles")
         self.t0 = self.world.time_s()
         self.turned = 0.0
         self.last_yaw = self.world.odometry().pose.yaw

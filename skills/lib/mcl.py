@@ -634,11 +634,14 @@ class ParticleFilter:
         return self.tight_updates >= self.cfg.conv_updates
 
 
-def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarray, tol_m: float = 0.1) -> float:
+def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarray, tol_m: float = 0.1,
+             known_xy: np.ndarray | None = None) -> float:
     """Fraction of scan endpoints (base frame, metres) that land within
-    ``tol_m`` of a mapped obstacle boundary when the base is at ``pose``: near
-    1 when the pose explains the scan, low after a kidnapping (the cue that
-    the estimate is wrong however tight the cloud is)."""
+    ``tol_m`` of a mapped obstacle boundary, or of a ``known_xy`` point
+    (world ``K x 2``: obstacles seen earlier that the map lacks), when the
+    base is at ``pose``: near 1 when the pose explains the scan, low after a
+    kidnapping (the cue that the estimate is wrong however tight the cloud
+    is)."""
     if len(bx) == 0:
         return 1.0
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
@@ -651,6 +654,11 @@ def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarra
     inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
     ok = np.zeros(len(bx), dtype=bool)
     ok[inside] = field.dist_m[row[inside], col[inside]] < tol_m
+    if known_xy is not None and len(known_xy) and not ok.all():
+        k = np.asarray(known_xy, dtype=float).reshape(-1, 2)
+        miss = ~ok
+        d2 = (wx[miss, None] - k[None, :, 0]) ** 2 + (wy[miss, None] - k[None, :, 1]) ** 2
+        ok[miss] = d2.min(axis=1) < tol_m ** 2
     return float(ok.mean())
 
 
