@@ -70,6 +70,10 @@ def main(argv: list[str]) -> int:
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     print(json.dumps(results, indent=2, sort_keys=True))
+    sys.path.insert(0, str(HERE))
+    from _goals import table
+
+    print("\n" + table(results), file=sys.stderr)
     return 1 if errors else 0
 
 

@@ -1,0 +1,69 @@
+"""The goals of every benchmark figure, and a Markdown table of a results
+file against them (``python bench/_goals.py [bench/results/latest.json]``).
+
+docs/benchmarks.md carries this table as measured; ``make bench`` prints it
+after the run.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+import sys
+from pathlib import Path
+
+# key, goal comparison, goal value, what the thesis measured (if anything)
+GOALS = [
+    ("tick.overhead_ratio_vs_bare_py_trees", "<=", 1.5, ""),
+    ("world.physics_steps_per_s", None, None, ""),
+    ("world.scan_ms", None, None, ""),
+    ("world.frame_ms", None, None, ""),
+    ("mcl.update_hz_1000x60", ">=", 1000, "1000 particles: 1776 s for one route"),
+    ("mcl.update_hz_10000x60", ">=", 150, ""),
+    ("mcl.speedup_vs_naive", ">=", 100, "per-particle ray casting"),
+    ("plan.ms_office", "<=", 5, ""),
+    ("plan.speedup_vs_networkx_pixel_graph", ">=", 20, "networkx A*, one node per pixel"),
+    ("localization.global_success_rate", ">=", 0.99, "low at 3000 particles; wrong at 1000-2000"),
+    ("localization.track_err_mean_m", "<=", 0.03, ""),
+    ("localization.track_err_max_m", "<=", 0.10, ""),
+    ("navigation.arrival_success_rate", ">=", 1.0, ""),
+    ("align.success_rate", ">=", 0.95, ""),
+    ("pick.success_rate", ">=", 0.95, ""),
+    ("place.error_m", "<=", 0.03, ""),
+    ("vision.detect_ms", None, None, ""),
+    ("log.overhead_fraction", "<=", 0.10, ""),
+    ("log.mb_per_min_no_images", "<=", 5, ""),
+    ("log.seek_ms_1h", "<=", 100, ""),
+    ("mission.rtf", ">=", 10, "350 s for one route at 100 particles"),
+    ("delivery.success_rate", ">=", 0.95, ""),
+    ("delivery.median_mission_s", None, None, ""),
+]
+
+_OPS = {"<=": operator.le, ">=": operator.ge}
+
+
+def lookup(results: dict, key: str):
+    node = results
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def table(results: dict) -> str:
+    rows = ["| figure | measured | goal | met |", "|---|---|---|---|"]
+    for key, op, goal, _thesis in GOALS:
+        value = lookup(results, key)
+        shown = "not measured" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
+        if op is None:
+            rows.append(f"| `{key}` | {shown} | - | - |")
+            continue
+        met = "-" if not isinstance(value, (int, float)) else ("yes" if _OPS[op](value, goal) else "**no**")
+        rows.append(f"| `{key}` | {shown} | {op} {goal:g} | {met} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    path = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "results" / "latest.json")
+    print(table(json.loads(path.read_text())))
