@@ -161,6 +161,9 @@ def test_compiled_cloud_statistics_match_numpy():
     sxy, syaw = pf.spread()
     assert math.isclose(sxy, math.hypot(sx, sy), rel_tol=1e-9)
     assert math.isclose(syaw, mcl.circular_std(pf.particles[:, 2], w), rel_tol=1e-9)
+    # the histogram median (2 cm bins) agrees with the sorted weighted median to a bin
+    x = np.ascontiguousarray(pf.particles[:, 0])
+    assert abs(mcl._hist_median(x, w, m.origin.x, 0.02, 600) - mcl.weighted_median(x, w)) <= 0.02
     sel = pf.main_cluster()
     assert sel[:3000].mean() > 0.99 and not sel[3000:].any()
     est, cov = pf.estimate()
