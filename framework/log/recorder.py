@@ -86,6 +86,10 @@ class _UnbufferedFile:
             self._fd = -1
 
 
+JOINT_EPS = 1e-4
+"""rad (or m): joint motion below this is not written again."""
+
+
 class McapRecorder:
     """Writes one run's log. See the module docstring for the call protocol.
 
@@ -256,7 +260,7 @@ class McapRecorder:
         if scan is not None and self._changed("scan_stamp", scan.stamp_s):
             out.append((ids["/scan"], fx.time_ns(scan.stamp_s), fx.laser_scan(scan).SerializeToString(), seq))
         j = tel.joints
-        if j is not None and self._changed("joints_stamp", j.stamp_s):
+        if j is not None and self._joints_moved(j):
             out.append((ids["/joint_states"], ns, fx.joint_states(j).SerializeToString(), seq))
         for f in tel.new_frames:
             out.append((ids["/camera/wrist"], fx.time_ns(f.stamp_s),
@@ -285,6 +289,16 @@ class McapRecorder:
         for name, T in arrays:
             tfs.append(fx.frame_transform(t, fx.WORLD, name, T))
         out.append((ids["/tf"], ns, fx.frame_transforms(tfs).SerializeToString(), seq))
+
+    def _joints_moved(self, j) -> bool:
+        """Joint states are written when a joint moved (by more than
+        ``JOINT_EPS``), not while the arm rests (most of a mission)."""
+        q = np.append(np.asarray(j.positions, float), j.gripper_width_m)
+        last = self._last.get("joints")
+        if last is not None and last.shape == q.shape and np.max(np.abs(last - q)) <= JOINT_EPS:
+            return False
+        self._last["joints"] = q
+        return True
 
     def _changed(self, key: str, value: Any) -> bool:
         if key in self._last and self._last[key] == value:
