@@ -88,6 +88,9 @@ class _UnbufferedFile:
 
 JOINT_EPS = 1e-4
 """rad (or m): joint motion below this is not written again."""
+TF_EPS = 5e-4
+"""m (and rotation-matrix entries, ~0.03 deg): a frame that moved less is
+not written again (the PD-held arm trembles by less while the base drives)."""
 
 
 class McapRecorder:
@@ -136,6 +139,8 @@ class McapRecorder:
 
         self._particles_period = 1.0 / particles_hz if particles_hz > 0 else float("inf")
         self._tf_period = 1.0 / tf_hz if tf_hz > 0 else 0.0
+        self._tf_keyframe_period = 1.0
+        self._last_tf: tuple[list[str], np.ndarray | None] = ([], None)
         self._snapshot_period = snapshot_period_s
         self._max_particles = max_particles
         self._jpeg_quality = jpeg_quality
@@ -270,24 +275,43 @@ class McapRecorder:
             return
         if t - self._last_t.get("tf", -np.inf) < self._tf_period - 1e-9:
             return
+        keyframe = t - self._last_t.get("tf_key", -np.inf) >= self._tf_keyframe_period - 1e-9
         laser = self._T_base_laser
-        key = (base, truth, laser)
-        arrays = list(tel.link_poses_true.items()) + list(tel.object_poses_true.items())
-        prev = self._last.get("tf")
-        if prev is not None and prev[0] == key and len(prev[1]) == len(arrays) and all(
-                a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(prev[1], arrays)):
+        # Arm links relative to the true base (they change only when the arm
+        # moves), parcels relative to the world (only when they are moved):
+        # each is written when it changed, and all of them once a second.
+        link_parent = "base_true" if truth is not None else fx.WORLD
+        names = list(tel.link_poses_true) + list(tel.object_poses_true)
+        parents = [link_parent] * len(tel.link_poses_true) + [fx.WORLD] * len(tel.object_poses_true)
+        changed = []
+        if names:
+            T_all = np.array(list(tel.link_poses_true.values()) + list(tel.object_poses_true.values()), dtype=float)
+            n_links = len(tel.link_poses_true)
+            if truth is not None and n_links:
+                T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]
+            last_names, last_T = self._last_tf
+            if keyframe or last_names != names:
+                moved = np.ones(len(names), dtype=bool)
+            else:
+                moved = np.abs(T_all - last_T).reshape(len(names), -1).max(axis=1) > TF_EPS
+                T_all = np.where(moved[:, None, None], T_all, last_T)  # keep the written pose as reference
+            self._last_tf = (names, T_all)
+            changed = [(parents[i], names[i], T_all[i]) for i in np.flatnonzero(moved)]
+        bases_moved = self._changed("tf_bases", (base, truth))
+        if not changed and not bases_moved:
             return
-        self._last["tf"] = (key, [(k, np.array(v, copy=True)) for k, v in arrays])
         self._last_t["tf"] = t
+        if keyframe:
+            self._last_t["tf_key"] = t
         tfs = []
         if base is not None:
             tfs.append(fx.frame_transform(t, fx.WORLD, "base", base))
         if truth is not None:
             tfs.append(fx.frame_transform(t, fx.WORLD, "base_true", truth))
-        if laser is not None and (truth is not None or base is not None):
+        if laser is not None and (truth is not None or base is not None) and (keyframe or self._changed("tf_laser", laser)):
             tfs.append(fx.frame_transform(t, "base_true" if truth is not None else "base", "laser", laser))
-        for name, T in arrays:
-            tfs.append(fx.frame_transform(t, fx.WORLD, name, T))
+        for parent, name, T in changed:
+            tfs.append(fx.frame_transform(t, parent, name, T))
         out.append((ids["/tf"], ns, fx.frame_transforms(tfs).SerializeToString(), seq))
 
     def _joints_moved(self, j) -> bool:

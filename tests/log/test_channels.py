@@ -72,11 +72,17 @@ def test_foxglove_messages_carry_the_world(decoded, mission_log):
     assert (cells[0] == fx.MAP_OCCUPIED).all() and (cells == fx.MAP_FREE).any()
 
     tf_ns, tf = out["/tf"][-1]
-    frames = {t.child_frame_id: t for t in tf.transforms}
-    assert {"base", "base_true", "laser", "parcel_0", "parcel_2", "arm_link_0"} <= set(frames)
-    for t in tf.transforms:
-        q = t.rotation
-        assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-9)
+    assert {"base", "base_true"} <= {t.child_frame_id for t in tf.transforms}
+    # arm links and parcels are written when they move, and every frame at least once a second
+    for second in range(int(tf_ns * 1e-9)):
+        window = [m for ns, m in out["/tf"] if second <= ns * 1e-9 < second + 1.0 + 1e-6]
+        frames = {t.child_frame_id: t.parent_frame_id for m in window for t in m.transforms}
+        assert {"base", "base_true", "laser", "parcel_0", "parcel_2", "arm_link_0"} <= set(frames), second
+        assert frames["arm_link_0"] == "base_true" and frames["parcel_0"] == "world"
+    for _, m in out["/tf"]:
+        for t in m.transforms:
+            q = t.rotation
+            assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-9)
     # at most 10 Hz
     times = np.array([ns for ns, _ in out["/tf"]]) * 1e-9
     assert np.diff(times).min() >= 0.1 - 1e-6
