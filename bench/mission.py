@@ -4,7 +4,9 @@
   ``missions/deliver_parcel.yaml`` (seed 0) with full MCAP logging, headless,
   on this machine; ``mission.rtf_no_log`` is the same run without the log, so
   ``log.overhead_fraction`` = wall(log) / wall(no log) - 1 comes from the
-  same seed side by side. Start-up (imports, building the world, and the
+  same seed side by side (three rounds, fastest of each; the log written by
+  a ProcessRecorder as ``reparto run`` does, and for comparison by the
+  in-process threaded recorder). Start-up (imports, building the world, and the
   one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
   is outside the loop and reported apart.
 * ``delivery.success_rate``: over ``SEEDS`` seeds, each a random start pose
@@ -30,6 +32,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 MISSION = REPO / "missions" / "deliver_parcel.yaml"
 SEEDS = int(os.environ.get("REPARTO_BENCH_SEEDS", "20"))
+PAIRS = 3
 
 
 class GradingBackend:
@@ -62,8 +65,10 @@ def delivered(objects: dict, scene, parcel: int, table: str) -> bool:
     return on_top and abs(x - cx) <= sx / 2 and abs(y - cy) <= sy / 2
 
 
-def run_one(seed: int, log: bool) -> dict:
-    from reparto.framework.log import McapRecorder
+def run_one(seed: int, log: bool | str) -> dict:
+    """One mission; ``log``: False, True / "process" (ProcessRecorder, as
+    ``reparto run``) or "thread" (the in-process McapRecorder)."""
+    from reparto.framework.log import McapRecorder, ProcessRecorder
     from reparto.framework.registry import installed
     from reparto.framework.runner import Runner
     from reparto.framework.scene import load_scene
@@ -78,7 +83,8 @@ def run_one(seed: int, log: bool) -> dict:
     recorder = None
     with tempfile.TemporaryDirectory() as tmp:
         if log:
-            recorder = McapRecorder(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
+            cls = McapRecorder if log == "thread" else ProcessRecorder
+            recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
         outcome = Runner(mission, installed(), backend, seed=seed, recorder=recorder).run()
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
@@ -95,9 +101,17 @@ def _fresh(ctx, fn, *args):
 def main() -> None:
     t0 = time.perf_counter()
     spawn = multiprocessing.get_context("spawn")
-    # The speed pair: the same seed with and without the log, one after the
-    # other, each in a fresh process, with nothing else running.
-    with_log, no_log = (_fresh(spawn, run_one, 0, log) for log in (True, False))
+    # The speed runs: the same seed without the log, with the log in a child
+    # process (as `reparto run` does) and with the in-process threaded
+    # recorder, one after the other, each in a fresh process, nothing else
+    # running; PAIRS rounds, the fastest of each kind compared (noise on a
+    # shared machine only adds time).
+    runs = {kind: [] for kind in ("none", "process", "thread")}
+    for _ in range(PAIRS):
+        for kind, log in (("none", False), ("process", True), ("thread", "thread")):
+            runs[kind].append(_fresh(spawn, run_one, 0, log))
+    best = {kind: min(rs, key=lambda r: r["wall_s"]) for kind, rs in runs.items()}
+    with_log, no_log = best["process"], best["none"]
     with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
         trials = list(pool.map(run_one, range(1, SEEDS + 1), [False] * SEEDS))
     ok = [t for t in trials if t["delivered"]]
@@ -108,11 +122,13 @@ def main() -> None:
                     "sim_s_seed0": round(with_log["sim_s"], 2), "wall_s_seed0": round(with_log["wall_s"], 2),
                     "seed0_status": with_log["status"],
                     "renderer_warm_up_s": round(with_log["renderer_warm_up_s"], 2)},
-        "log": {"overhead_fraction": round(with_log["wall_s"] / no_log["wall_s"] - 1.0, 3)},
+        "log": {"overhead_fraction": round(with_log["wall_s"] / no_log["wall_s"] - 1.0, 3),
+                "overhead_fraction_in_process_thread": round(best["thread"]["wall_s"] / no_log["wall_s"] - 1.0, 3),
+                "overhead_walls_s": {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}},
         "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
                      "median_mission_s": round(statistics.median(t["sim_s"] for t in ok), 1) if ok else None,
                      "failures": failures},
-        "_wall_s": round(time.perf_counter() - t0, 1),
+        "mission_bench": {"wall_s": round(time.perf_counter() - t0, 1)},
     }))
 
 

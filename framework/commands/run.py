@@ -113,11 +113,11 @@ def run(args) -> int:
     startup_s = time.monotonic() - _T0
     recorder, log_path = None, None
     if not args.no_log:
-        from ..log import McapRecorder
+        from ..log import ProcessRecorder
 
         log_path = Path(args.log) if args.log else default_log_path(mission)
         log_path.parent.mkdir(parents=True, exist_ok=True)
-        recorder = McapRecorder(str(log_path), _metadata(mission, args, scene), site=backend.world.site())
+        recorder = ProcessRecorder(str(log_path), _metadata(mission, args, scene), site=backend.world.site())
     progress = TerminalProgress() if sys.stderr.isatty() and not args.quiet else None
     runner = Runner(mission, installed(), backend, seed=args.seed, time_limit_s=args.time_limit,
                     recorder=recorder, progress=progress, realtime=args.realtime)

@@ -1,7 +1,9 @@
 """The MCAP log of a run: :class:`McapRecorder` writes it, :class:`LogReader`
-reads it back without the simulator (replay, report)."""
+reads it back without the simulator (replay, report); :class:`ProcessRecorder`
+does the writing in a child process, off the tick's critical path."""
 
 from .reader import LogReader, open_log
+from .process import ProcessRecorder
 from .recorder import McapRecorder
 
-__all__ = ["McapRecorder", "LogReader", "open_log"]
+__all__ = ["McapRecorder", "ProcessRecorder", "LogReader", "open_log"]

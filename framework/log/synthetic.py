@@ -217,16 +217,20 @@ def synthetic_site(seed: int = 0) -> SiteInfo:
                     locations={"home": Pose2D(1.0, 1.0, 0.0)}, tables=tables, marker_length_m=0.04)
 
 
-def record_synthetic(path, seed: int = 1, threaded: bool = True, max_ticks: int | None = None, **mission_kw):
-    """Record a synthetic mission into ``path``; returns (nodes, records as the log keeps them)."""
+def record_synthetic(path, seed: int = 1, threaded: bool = True, max_ticks: int | None = None,
+                     process: bool = False, **mission_kw):
+    """Record a synthetic mission into ``path`` (with a ProcessRecorder if
+    ``process``); returns (nodes, records as the log keeps them)."""
     import dataclasses
 
+    from .process import ProcessRecorder
     from .recorder import McapRecorder
     from .values import as_logged
 
     m = SyntheticMission(seed=seed, **mission_kw)
-    rec = McapRecorder(path, {"mission": "mission: synthetic\n", "seed": seed, "scene": "synthetic"},
-                       synthetic_site(seed), threaded=threaded)
+    meta = {"mission": "mission: synthetic\n", "seed": seed, "scene": "synthetic"}
+    rec = (ProcessRecorder(path, meta, synthetic_site(seed)) if process
+           else McapRecorder(path, meta, synthetic_site(seed), threaded=threaded))
     nodes = m.nodes()
     rec.write_structure(nodes, 0.0)
     records = []
