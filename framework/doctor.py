@@ -12,12 +12,14 @@ import subprocess
 import sys
 
 _PROBE = """
+import os, sys
 import sapien
 scene = sapien.Scene()
 camera = scene.add_camera("probe", 32, 24, 1.0, 0.01, 10.0)
 scene.update_render()
 camera.take_picture()
-print("ok")
+print("ok", flush=True)
+os._exit(0)  # lavapipe sometimes crashes while the interpreter tears down; the answer is in
 """
 
 
