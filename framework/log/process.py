@@ -19,9 +19,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import pickle
-import queue
 import signal
-import threading
 from typing import Any, Mapping, Sequence
 
 from ..ticks import NodeInfo, Telemetry, TickRecord
@@ -83,12 +81,6 @@ class ProcessRecorder:
         self._last_snapshot_t: float | None = None
         self._sent: dict[str, Any] = {}
         self._closed = False
-        # A full pipe blocks the writer while the child catches up (it shares
-        # the two cores with PhysX): a sender thread takes that wait off the
-        # tick (the pipe write releases the GIL).
-        self._outbox: queue.SimpleQueue = queue.SimpleQueue()
-        self._sender = threading.Thread(target=self._pump, name="reparto-log-pipe", daemon=True)
-        self._sender.start()
 
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         self._send(("structure", list(nodes), t_s))
@@ -102,11 +94,15 @@ class ProcessRecorder:
         if self._closed:
             return
         self._closed = True
-        self._outbox.put(pickle.dumps(("close", dict(outcome or {"status": "SUCCESS"}))))
-        self._outbox.put(None)
-        self._sender.join(timeout=120)
+        try:
+            self._send_close(dict(outcome or {"status": "SUCCESS"}))
+        except (BrokenPipeError, OSError):
+            pass
         self._conn.close()
         self._proc.join(timeout=120)
+
+    def _send_close(self, outcome: dict) -> None:
+        self._conn.send_bytes(pickle.dumps(("close", outcome)))
 
     @property
     def closed(self) -> bool:
@@ -115,15 +111,7 @@ class ProcessRecorder:
     def _send(self, msg: tuple) -> None:
         if self._closed:
             raise RuntimeError("log already closed")
-        self._outbox.put(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
-
-    def _pump(self) -> None:
-        """Sender thread: the pickled messages, in order, down the pipe."""
-        while (data := self._outbox.get()) is not None:
-            try:
-                self._conn.send_bytes(data)
-            except (BrokenPipeError, OSError):  # the child died: nothing more to write
-                return
+        self._conn.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
 
     def _blackboard_part(self, t_s: float, bb: Mapping[str, Any]) -> tuple[dict[str, Any], bool]:
         """What the child needs to mirror the blackboard as the recorder
