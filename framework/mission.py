@@ -20,7 +20,7 @@ from typing import Any
 from .errors import Diagnostic, InputError
 from .nodes import ALIASES, CONTROL_NODES, SUBTREE_FIELDS
 from .skill import REF_PATTERN
-from .yamlsrc import Loc, YList, YMap, loc_of, parse_yaml, read_text
+from .yamlsrc import Loc, YList, YMap, parse_yaml, read_text
 
 TOP_LEVEL = {
     "mission": "the mission's name (required)",

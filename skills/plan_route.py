@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import Pose2D

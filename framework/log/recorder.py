@@ -38,7 +38,7 @@ from mcap_protobuf.schema import register_schema
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
-from .schemas import BY_TOPIC, CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
+from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
 from .values import dumps, to_json
 
 _PROTO_CLASSES = {

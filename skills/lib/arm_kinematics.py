@@ -236,7 +236,6 @@ def solve_ik_all(
     Returns the list of in-limit solutions and, if it is empty, the reason.
     """
     p = np.asarray(p_armbase_tool, float)
-    d1, a1 = model.dh[0].d_m, model.dh[0].a_m
     l1, l2, d5 = model.upper_arm_m, model.forearm_m, model.wrist_to_tool_m
     r_xy = math.hypot(p[0], p[1])
     target_radial = None if r_xy < 1e-9 else np.array([p[0] / r_xy, p[1] / r_xy, 0.0])

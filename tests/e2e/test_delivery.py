@@ -3,7 +3,6 @@ graded by ground truth (read here, never by the skills)."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
