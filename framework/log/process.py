@@ -34,6 +34,7 @@ _CHANGING_KEYS = ("particles", "route")
 def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    os.nice(10)  # the mission first: the log uses what the tick leaves of the cores
     from .recorder import McapRecorder
 
     rec = McapRecorder(path, metadata, site, threaded=False, **options)
