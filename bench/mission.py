@@ -68,16 +68,12 @@ def delivered(objects: dict, scene, parcel: int, table: str) -> bool:
 def run_one(seed: int, log: bool | str) -> dict:
     """One mission; ``log``: False, True / "process" (ProcessRecorder, as
     ``reparto run``) or "thread" (the in-process McapRecorder)."""
+    from reparto.framework.launch import prepare
     from reparto.framework.log import McapRecorder, ProcessRecorder
-    from reparto.framework.registry import installed
-    from reparto.framework.runner import Runner
-    from reparto.framework.scene import load_scene
-    from reparto.framework.sim import make_backend
-    from reparto.framework.validate import find_scene, load_and_check
 
-    mission = load_and_check(MISSION)
-    scene = load_scene(find_scene(mission.scene, mission.path))
-    inner = make_backend(scene, seed=seed, start=mission.world.get("start", "random"))
+    run = prepare(MISSION, seed=seed)
+    mission, scene = run.mission, run.scene
+    inner = run.make_backend(warm_renderer=False)
     startup_renderer_s = inner.warm_up_renderer()
     backend = GradingBackend(inner)
     recorder = None
@@ -85,7 +81,7 @@ def run_one(seed: int, log: bool | str) -> dict:
         if log:
             cls = McapRecorder if log == "thread" else ProcessRecorder
             recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
-        outcome = Runner(mission, installed(), backend, seed=seed, recorder=recorder).run()
+        outcome = run.run(backend=backend, recorder=recorder)
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
     return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,

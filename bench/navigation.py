@@ -376,20 +376,16 @@ def _sapien_route_trial(i: int) -> dict:
 
 
 def _sapien_mission(args) -> dict:
+    from reparto.framework.launch import prepare
     from reparto.framework.log import McapRecorder
-    from reparto.framework.registry import installed
-    from reparto.framework.runner import Runner
-    from reparto.framework.scene import load_scene
-    from reparto.framework.sim import make_backend
-    from reparto.framework.validate import find_scene, load_and_check
     import tempfile
     name, seed = args
-    mission = load_and_check(ROOT / "missions" / name)
-    scene = load_scene(find_scene(mission.scene, mission.path))
-    probe = SapienProbe(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
+    run = prepare(ROOT / "missions" / name, seed=seed)
+    mission, scene = run.mission, run.scene
+    probe = SapienProbe(run.make_backend(warm_renderer=False))
     with tempfile.TemporaryDirectory() as tmp:
         rec = McapRecorder(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=probe.world.site())
-        o = Runner(mission, installed(), probe, seed=seed, recorder=rec).run()
+        o = run.run(backend=probe, recorder=rec)
     goal = scene.site_info().tables[mission.blackboard["goal"]].approach
     t = probe.final
     arrived = (o.status == "SUCCESS" and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05

@@ -94,6 +94,12 @@ class Mission:
         copy.blackboard = {**self.blackboard, **overrides}
         return copy
 
+    def with_scene(self, scene: str) -> "Mission":
+        """A copy that runs in ``scene`` (a name or a path) instead of its own."""
+        copy = Mission(**{k: getattr(self, k) for k in self.__dataclass_fields__})
+        copy.scene = scene
+        return copy
+
 
 def suggest(word: str, options) -> str | None:
     """``did you mean 'pick'?`` for a misspelt name, or None."""

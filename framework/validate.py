@@ -92,6 +92,10 @@ def _scene_hint(mission: Mission) -> str | None:
 
 def check_mission(mission: Mission, registry: Registry | None = None, *, check_scene: bool = True) -> list[Diagnostic]:
     """All semantic errors of ``mission`` (empty list when it is valid)."""
+    return _check(mission, registry, check_scene).errors
+
+
+def _check(mission: Mission, registry: Registry | None, check_scene: bool) -> _Context:
     ctx = _Context(mission, registry or installed())
     if check_scene and mission.scene:
         try:
@@ -103,13 +107,13 @@ def check_mission(mission: Mission, registry: Registry | None = None, *, check_s
     root, errors = expand(mission)
     ctx.errors.extend(errors)
     if root is None:
-        return ctx.errors
+        return ctx
     for node in root.walk():
         ctx.runtime_keys |= _keys_written(node, ctx.registry)
     for node in root.walk():
         _check_node(node, ctx)
     _check_world(ctx)
-    return ctx.errors
+    return ctx
 
 
 def _keys_written(node: MissionNode, registry: Registry) -> set[str]:
@@ -220,14 +224,26 @@ def load_and_check(path: str | Path, registry: Registry | None = None, overrides
                    *, check_scene: bool = True) -> Mission:
     """Load a mission, apply ``--set`` overrides, validate; raise
     :class:`InputError` with every problem, or return the mission."""
+    return load_checked(path, registry, overrides, check_scene=check_scene)[0]
+
+
+def load_checked(path: str | Path, registry: Registry | None = None, overrides: dict | None = None,
+                 *, check_scene: bool = True, scene: str | None = None):
+    """:func:`load_and_check`, also returning the scene it validated
+    against (None without one), so a run loads its scene once. ``scene``
+    replaces the mission's ``scene:`` (a name or a path, found as the
+    mission's own is)."""
     mission = load_mission(path)
+    if scene is not None:
+        mission = mission.with_scene(scene)
     errors: list[Diagnostic] = []
     if overrides:
         unknown = [k for k in overrides if k not in mission.blackboard]
         errors += [Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",
                               suggest(k, mission.blackboard)) for k in unknown]
         mission = mission.with_overrides({k: v for k, v in overrides.items() if k not in unknown})
-    errors += check_mission(mission, registry, check_scene=check_scene)
+    ctx = _check(mission, registry, check_scene)
+    errors += ctx.errors
     if errors:
         raise InputError(errors)
-    return mission
+    return mission, ctx.scene

@@ -11,10 +11,7 @@ from pathlib import Path
 
 from ..errors import Diagnostic, InputError
 from ..mission import Mission
-from ..registry import installed
-from ..runner import Outcome, Runner
-from ..validate import find_scene, load_and_check
-from ..world import Pose2D
+from ..runner import Outcome
 from ..yamlsrc import parse_yaml
 
 _T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
@@ -48,22 +45,6 @@ def parse_sets(items: list[str]) -> dict:
     return out
 
 
-def parse_start(text: str | None, mission: Mission):
-    value = text if text is not None else mission.world.get("start", "home")
-    if isinstance(value, dict):
-        try:
-            return Pose2D(float(value["x"]), float(value["y"]), float(value.get("yaw", 0.0)))
-        except (KeyError, TypeError, ValueError):
-            loc = mission.world_loc
-            raise InputError(Diagnostic(mission.path, loc.line, loc.col, "world start must be {x, y, yaw} in metres/radians")) from None
-    if isinstance(value, str) and value.count(",") == 2:
-        try:
-            return Pose2D(*map(float, value.split(",")))
-        except ValueError:
-            raise InputError(Diagnostic("--start", 1, 1, f"expected x,y,yaw numbers, got {value!r}")) from None
-    return value
-
-
 def default_log_path(mission: Mission) -> Path:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{stamp}-{mission.name}" / "log.mcap"
@@ -89,59 +70,28 @@ class TerminalProgress:
 
 
 def run(args) -> int:
-    overrides = parse_sets(args.set)
-    mission = load_and_check(args.mission, overrides=overrides)
-    start = parse_start(args.start, mission)
-    if not mission.scene:
-        raise InputError(Diagnostic(mission.path, 1, 1, "'reparto run' needs a mission with a 'scene'"))
+    from ..launch import prepare
+
     try:
-        from ..scene import load_scene
-        from ..sim import make_backend
+        mission_run = prepare(args.mission, seed=args.seed, overrides=parse_sets(args.set), start=args.start)
     except ImportError as exc:
         print(f"reparto: the simulated world is not available yet ({exc})", file=sys.stderr)
         return 3
-    scene = load_scene(find_scene(mission.scene, mission.path))
-    if isinstance(start, str) and start != "random" and start not in scene.locations:
-        where = ("--start", 1, 1) if args.start is not None else (mission.path, mission.world_loc.line, mission.world_loc.col)
-        raise InputError(Diagnostic(*where, f"unknown start '{start}'",
-                                    f"a location of scene '{scene.name}' ({', '.join(sorted(scene.locations))}), "
-                                    "'random', or x,y,yaw"))
-    world_options = {k: v for k, v in mission.world.items() if k != "start"}
-    backend = make_backend(scene, seed=args.seed, start=start, **world_options)
-    if hasattr(backend, "warm_up_renderer"):
-        backend.warm_up_renderer()  # compile render pipelines now, not at the first camera frame
+    mission = mission_run.mission
+    backend = mission_run.make_backend()
     startup_s = time.monotonic() - _T0
-    recorder, log_path = None, None
+    log_path = None
     if not args.no_log:
-        from ..log import ProcessRecorder
-
         log_path = Path(args.log) if args.log else default_log_path(mission)
-        log_path.parent.mkdir(parents=True, exist_ok=True)
-        recorder = ProcessRecorder(str(log_path), _metadata(mission, args, scene), site=backend.world.site())
     progress = TerminalProgress() if sys.stderr.isatty() and not args.quiet else None
-    runner = Runner(mission, installed(), backend, seed=args.seed, time_limit_s=args.time_limit,
-                    recorder=recorder, progress=progress, realtime=args.realtime)
-    outcome = runner.run(handle_signals=True)
+    outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
+                              time_limit_s=args.time_limit, progress=progress, realtime=args.realtime,
+                              handle_signals=True)
     if progress:
         progress.done()
     report_path = _write_report(log_path) if log_path and not args.no_report else None
     _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s)
     return outcome.exit_code
-
-
-def _metadata(mission: Mission, args, scene) -> dict[str, str]:
-    from importlib.metadata import version
-
-    versions = {}
-    for dist in ("reparto", "py_trees", "sapien", "numpy", "mcap"):
-        try:
-            versions[dist] = version(dist)
-        except Exception:  # noqa: BLE001
-            versions[dist] = "unknown"
-    return {"mission_name": mission.name, "mission_path": mission.path, "mission_text": mission.text,
-            "scene": str(scene.path), "seed": str(args.seed),
-            "overrides": json.dumps({k: v for k, v in mission.blackboard.items()}, default=str),
-            "command_line": shlex.join(["reparto"] + sys.argv[1:]), "versions": json.dumps(versions)}
 
 
 def _write_report(log_path: Path) -> Path | None:

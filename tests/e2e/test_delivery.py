@@ -11,12 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from reparto.framework.launch import prepare
 from reparto.framework.log import LogReader
-from reparto.framework.registry import installed
-from reparto.framework.runner import Runner
-from reparto.framework.scene import load_scene
-from reparto.framework.sim import make_backend
-from reparto.framework.validate import find_scene, load_and_check
 
 pytestmark = [pytest.mark.world, pytest.mark.slow]
 
@@ -26,11 +22,10 @@ from mission import GradingBackend, delivered  # noqa: E402  (the benchmark's ow
 
 
 def run_graded(mission_file: str, seed: int, **overrides):
-    mission = load_and_check(REPO / "missions" / mission_file, overrides=overrides or None)
-    scene = load_scene(find_scene(mission.scene, mission.path))
-    backend = GradingBackend(make_backend(scene, seed=seed, start=mission.world.get("start", "home")))
-    outcome = Runner(mission, installed(), backend, seed=seed).run()
-    return mission, scene, backend, outcome
+    run = prepare(REPO / "missions" / mission_file, seed=seed, overrides=overrides or None)
+    backend = GradingBackend(run.make_backend(warm_renderer=False))
+    outcome = run.run(backend=backend)
+    return run.mission, run.scene, backend, outcome
 
 
 def test_deliver_parcel_moves_parcel_7_to_table_c():

@@ -81,16 +81,12 @@ REPO = Path(__file__).resolve().parents[2]
 def run_shipped(mission_file: str, seed: int):
     """Run a shipped mission through the real Runner on its SAPIEN scene,
     watched by ground truth; returns (outcome, watch, scene)."""
-    from reparto.framework.registry import installed
-    from reparto.framework.scene import load_scene
-    from reparto.framework.sim import make_backend
-    from reparto.framework.validate import find_scene, load_and_check
+    from reparto.framework.launch import prepare
 
-    mission = load_and_check(REPO / "missions" / mission_file)
-    scene = load_scene(find_scene(mission.scene, mission.path))
-    watch = CollisionWatch(make_backend(scene, seed=seed, start=mission.world.get("start", "random")))
-    outcome = Runner(mission, installed(), watch, seed=seed, time_limit_s=150.0).run()
-    return outcome, watch, scene, mission
+    run = prepare(REPO / "missions" / mission_file, seed=seed)
+    watch = CollisionWatch(run.make_backend(warm_renderer=False))
+    outcome = run.run(backend=watch, time_limit_s=150.0)
+    return outcome, watch, run.scene, run.mission
 
 
 def assert_arrived(watch, scene, goal_name: str):
