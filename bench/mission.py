@@ -81,7 +81,7 @@ def run_one(seed: int, log: bool | str) -> dict:
         if log:
             cls = McapRecorder if log == "thread" else ProcessRecorder
             recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
-        outcome = run.run(backend=backend, recorder=recorder)
+        outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
     return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,

@@ -385,7 +385,7 @@ def _sapien_mission(args) -> dict:
     probe = SapienProbe(run.make_backend(warm_renderer=False))
     with tempfile.TemporaryDirectory() as tmp:
         rec = McapRecorder(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=probe.world.site())
-        o = run.run(backend=probe, recorder=rec)
+        o = run.run(backend=probe, observers=[rec])
     goal = scene.site_info().tables[mission.blackboard["goal"]].approach
     t = probe.final
     arrived = (o.status == "SUCCESS" and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05

@@ -19,12 +19,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from .errors import Diagnostic, InputError
 from .mission import Mission
 from .registry import Registry, installed
-from .runner import Outcome, Progress, Runner
+from .observer import TickObserver
+from .runner import Outcome, Runner
 from .validate import load_checked
 from .world import Pose2D
 
@@ -107,23 +108,24 @@ class MissionRun:
                 "overrides": json.dumps(dict(m.blackboard.items()), default=str),
                 "command_line": command_line, "versions": json.dumps(versions)}
 
-    def run(self, *, backend=None, log: str | Path | None = None, recorder=None, command_line: str = "",
-            time_limit_s: float | None = None, progress: Progress | None = None, realtime: bool = False,
-            handle_signals: bool = False, keep_trace: bool = False) -> Outcome:
+    def run(self, *, backend=None, log: str | Path | None = None, observers: Sequence[TickObserver] = (),
+            command_line: str = "", time_limit_s: float | None = None, realtime: bool = False,
+            handle_signals: bool = False) -> Outcome:
         """Tick the mission to its end and return its outcome; the runner
-        stays in ``self.runner`` (its ``trace`` with ``keep_trace``). ``backend`` defaults to
+        stays in ``self.runner``. ``backend`` defaults to
         :meth:`make_backend`; ``log`` writes an MCAP log there (a
-        :class:`~reparto.framework.log.ProcessRecorder`), ``recorder`` is
-        any other recorder."""
+        :class:`~reparto.framework.log.ProcessRecorder`, the first
+        observer); ``observers`` watch the run after it (a recorder of
+        your own, progress, a live view: see :mod:`~reparto.framework.observer`)."""
         backend = backend if backend is not None else self.make_backend()
-        if log is not None and recorder is None:
+        watchers = list(observers)
+        if log is not None:
             from .log import ProcessRecorder
 
             Path(log).parent.mkdir(parents=True, exist_ok=True)
-            recorder = ProcessRecorder(str(log), self.metadata(command_line), site=backend.world.site())
+            watchers.insert(0, ProcessRecorder(str(log), self.metadata(command_line), site=backend.world.site()))
         self.runner = runner = Runner(self.mission, self.registry or installed(), backend, seed=self.seed,
-                        time_limit_s=time_limit_s, recorder=recorder, progress=progress, realtime=realtime,
-                        keep_trace=keep_trace)
+                                      time_limit_s=time_limit_s, observers=watchers, realtime=realtime)
         return runner.run(handle_signals=handle_signals)
 
 
@@ -151,7 +153,7 @@ def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None
 def run_mission(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None = None,
                 start: "str | Pose2D | None" = None, scene: str | None = None,
                 world: dict[str, Any] | None = None, log: str | Path | None = None,
-                time_limit_s: float | None = None, progress: Progress | None = None,
+                time_limit_s: float | None = None, observers: Sequence[TickObserver] = (),
                 realtime: bool = False, handle_signals: bool = False) -> Outcome:
     """Run one mission against the simulated robot and return its
     :class:`~reparto.framework.runner.Outcome` (the same tick stream as
@@ -160,5 +162,5 @@ def run_mission(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | 
     Bad input raises :class:`InputError` before anything runs; ``log`` writes
     the MCAP log there (no report)."""
     run = prepare(path, seed=seed, overrides=overrides, start=start, scene=scene, world=world)
-    return run.run(log=log, time_limit_s=time_limit_s, progress=progress, realtime=realtime,
+    return run.run(log=log, time_limit_s=time_limit_s, observers=observers, realtime=realtime,
                    handle_signals=handle_signals)

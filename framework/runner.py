@@ -6,9 +6,11 @@ One loop iteration is one tick::
 
 The world advances by exactly ``1 / tick_hz`` seconds between ticks, so a run
 depends only on the mission, its parameters and the seed. The loop stops when
-the root succeeds or fails, at the mission time limit, or on SIGINT/SIGTERM;
-in every case running skills are stopped, the world is closed and the log is
-finalized.
+the root succeeds or fails, at the mission time limit, on SIGINT/SIGTERM, or
+when an observer fails; in every case running skills are stopped, the world
+is closed and every observer is closed (the log recorder finalizes the log).
+Whoever watches the run (recorder, progress, live viewer) is a
+:class:`~reparto.framework.observer.TickObserver`.
 """
 
 from __future__ import annotations
@@ -17,13 +19,14 @@ import signal
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Sequence
 
 import py_trees
 from py_trees.common import Status
 
 from .builder import BuiltTree, SkillFactory, build
 from .mission import Mission
+from .observer import ObserverError, TickObserver
 from .registry import Registry, installed
 from .skill import Skill
 from .ticks import LogMessage, NodeTick, TickRecord
@@ -58,30 +61,25 @@ class Outcome:
                 "failure_chain": self.failure_chain}
 
 
-Progress = Callable[[float, int, str, str], None]
-"""``(mission time s, tick, running leaf, its feedback)``."""
-
-
 class Runner:
     """Runs one mission once. ``backend`` may be None for tree-only runs
-    (mocked skills, no robot)."""
+    (mocked skills, no robot). ``observers`` watch the run, in this order
+    (see :mod:`~reparto.framework.observer` for the calls and what a failing
+    observer does to the outcome)."""
 
     def __init__(self, mission: Mission, registry: Registry | None = None, backend: WorldBackend | None = None,
                  *, seed: int = 0, tick_hz: float | None = None, time_limit_s: float | None = None,
-                 recorder=None, progress: Progress | None = None, skill_factory: SkillFactory | None = None,
-                 keep_trace: bool = False, realtime: bool = False):
+                 observers: Sequence[TickObserver] = (), skill_factory: SkillFactory | None = None,
+                 realtime: bool = False):
         self.mission = mission
         self.registry = registry or installed()
         self.backend = backend
         self.seed = seed
         self.tick_hz = tick_hz or mission.run.get("tick_hz", DEFAULT_TICK_HZ)
         self.time_limit_s = time_limit_s or mission.run.get("time_limit_s", DEFAULT_TIME_LIMIT_S)
-        self.recorder = recorder
-        self.progress = progress
+        self.observers = list(observers)
         self.skill_factory = skill_factory
-        self.keep_trace = keep_trace
         self.realtime = realtime
-        self.trace: list[TickRecord] = []
         self.tree: BuiltTree | None = None
         self.tick = 0
         self._stop_reason: str | None = None
@@ -107,6 +105,9 @@ class Runner:
         try:
             with _signals(self) if handle_signals else _nothing():
                 outcome = self._run()
+        except ObserverError as exc:  # the run is an error, reported as its outcome
+            outcome = Outcome("ERROR", str(exc), self.tick + (exc.stage == "on_tick"), self.now_s())
+            self._shutdown_tree()
         except Exception as exc:  # noqa: BLE001 - reported as exit 3, the log is still closed
             outcome = Outcome("ERROR", f"{type(exc).__name__}: {exc}", self.tick, self.now_s())
             self._shutdown_tree()
@@ -124,13 +125,19 @@ class Runner:
         world = self.backend.world if self.backend is not None else None
         self.tree = tree = build(self.mission, self.registry, world, self.now_s, self.seed, self.skill_factory)
         tree.root.setup_with_descendants()
-        if self.recorder is not None:
-            self.recorder.write_structure(tree.nodes, 0.0)
+        observers = self.observers
+        for observer in observers:
+            try:
+                observer.on_structure(tree.nodes, 0.0)
+            except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
+                raise ObserverError(observer, "on_structure", exc) from exc
         storage = py_trees.blackboard.Blackboard.storage
+        blackboard = _BlackboardView(storage)
         last_values: dict[str, Any] = {}
         running: set[int] = set()
-        recording = self.recorder is not None or self.keep_trace
         telemetry = getattr(self.backend, "telemetry", None)
+        if not any(getattr(o, "needs_telemetry", True) for o in observers):
+            telemetry = None
         services, root = tree.services, tree.root
         last_tick = int(self.time_limit_s * self.tick_hz + 1e-6)
         wall_start = time.perf_counter()
@@ -138,19 +145,18 @@ class Runner:
             for service in list(services.values()) if services else ():
                 service()
             visited = list(root.tick())
-            if recording:
+            if observers:
                 record = self._record(tree, visited, running, storage, last_values)
                 running = {b.reparto_id for b in visited if b.status is Status.RUNNING}
-                if self.keep_trace:
-                    self.trace.append(record)
-                if self.recorder is not None:
-                    self.recorder.write_tick(record, telemetry() if telemetry else None, _BlackboardView(storage))
+                sensed = telemetry() if telemetry else None
+                for observer in observers:
+                    try:
+                        observer.on_tick(record, sensed, blackboard)
+                    except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
+                        raise ObserverError(observer, "on_tick", exc) from exc
             else:
                 for skill in tree.skills:
                     skill.messages.clear()
-            if self.progress is not None:
-                leaf = self._running_leaf(tree)
-                self.progress(self.now_s(), self.tick, leaf.name if leaf else "", leaf.feedback_message if leaf else "")
             status = root.status
             if status is Status.SUCCESS or status is Status.FAILURE:
                 return self._finish(tree, status.value)
@@ -188,16 +194,6 @@ class Runner:
                 skill.messages.clear()
         return TickRecord(self.tick, self.now_s(), tree.root.status._value_, tuple(nodes), writes, tuple(messages))
 
-    @staticmethod
-    def _running_leaf(tree: BuiltTree):
-        node = tree.root
-        while node.children:
-            running = [c for c in node.children if c.status == Status.RUNNING]
-            if not running:
-                break
-            node = running[0]
-        return node if node is not tree.root or not tree.root.children else None
-
     def _finish(self, tree: BuiltTree, status: str, reason: str = "") -> Outcome:
         chain = failure_chain(tree) if status == "FAILURE" else []
         if status == "FAILURE" and chain:
@@ -211,12 +207,20 @@ class Runner:
             self.tree.root.stop(Status.INVALID)
 
     def _close(self, outcome: Outcome) -> None:
+        """Close the world, then every observer (each even if another fails);
+        an observer that fails to close makes the outcome ERROR."""
         try:
             if self.backend is not None:
                 self.backend.close()
         finally:
-            if self.recorder is not None:
-                self.recorder.close(outcome.as_dict())
+            failure = None
+            for observer in self.observers:
+                try:
+                    observer.on_close(outcome)
+                except Exception as exc:  # noqa: BLE001 - reported as the outcome
+                    failure = failure or ObserverError(observer, "on_close", exc)
+            if failure is not None and outcome.status != "ERROR":
+                outcome.status, outcome.reason, outcome.failure_chain = "ERROR", str(failure), []
 
 
 def failure_chain(tree: BuiltTree) -> list[dict[str, Any]]:

@@ -29,6 +29,7 @@ import pytest
 from py_trees.common import Status
 
 from .mission import Mission, parse_mission
+from .observer import TickObserver
 from .registry import Registry, installed
 from .runner import Outcome, Runner
 from .skill import Port, Skill
@@ -127,6 +128,18 @@ class Trace:
         return seen
 
 
+class _TickList(TickObserver):
+    """Keeps every tick's record (tree-level runs are short)."""
+
+    needs_telemetry = False
+
+    def __init__(self):
+        self.ticks: list[TickRecord] = []
+
+    def on_tick(self, record, telemetry, blackboard) -> None:
+        self.ticks.append(record)
+
+
 def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = None, *,
              default: str | None = "SUCCESS", blackboard: dict[str, Any] | None = None,
              registry: Registry | None = None, extra_skills: Iterable[type[Skill]] = (),
@@ -158,11 +171,12 @@ def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = No
         for name in reg.names():
             scripts.setdefault(name, [default])
     mocked = {name: mock_skill(reg.get(name), script) for name, script in scripts.items()}
+    ticks = _TickList()
     runner = Runner(m, reg, None, seed=seed, tick_hz=tick_hz, time_limit_s=max_ticks / tick_hz,
-                    keep_trace=True,
+                    observers=[ticks],
                     skill_factory=lambda cls, node, params: mocked.get(cls.name, cls)(node, None, params))
     outcome = runner.run()
-    return Trace(outcome, runner.trace, runner.tree.nodes if runner.tree else [], m)
+    return Trace(outcome, ticks.ticks, runner.tree.nodes if runner.tree else [], m)
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..errors import Diagnostic, InputError
 from ..mission import Mission
+from ..observer import TickObserver
 from ..runner import Outcome
 from ..yamlsrc import parse_yaml
 
@@ -50,23 +51,41 @@ def default_log_path(mission: Mission) -> Path:
     return Path("runs") / f"{stamp}-{mission.name}" / "log.mcap"
 
 
-class TerminalProgress:
-    """One self-rewriting status line on a terminal, at most 10 updates/s."""
+class TerminalProgress(TickObserver):
+    """One self-rewriting status line on a terminal, at most 10 updates/s:
+    mission time, tick, and the running leaf with its feedback."""
+
+    needs_telemetry = False
 
     def __init__(self, stream=sys.stderr):
         self.stream, self.last = stream, 0.0
+        self.names: dict[int, str] = {}
 
-    def __call__(self, t_s: float, tick: int, leaf: str, feedback: str) -> None:
+    def on_structure(self, nodes, t_s: float) -> None:
+        self.names = {n.id: n.name for n in nodes}
+
+    def on_tick(self, record, telemetry, blackboard) -> None:
         now = time.monotonic()
         if now - self.last < 0.1:
             return
         self.last = now
-        line = f"t={t_s:7.1f}s  tick {tick:6d}  {leaf}: {feedback}"
+        leaf, feedback = running_leaf(record)
+        line = f"t={record.t_s:7.1f}s  tick {record.tick:6d}  {self.names.get(leaf, '')}: {feedback}"
         self.stream.write("\r" + line[:110].ljust(110))
         self.stream.flush()
 
-    def done(self) -> None:
+    def on_close(self, outcome) -> None:
         self.stream.write("\n")
+
+
+def running_leaf(record) -> tuple[int | None, str]:
+    """The first running node of a tick that finished its tick first: a
+    node finishes after its children, so that is the deepest running one
+    (the first running branch's leaf). ``(node id, feedback)``."""
+    for node in record.nodes:
+        if node.status == "RUNNING":
+            return node.id, node.feedback
+    return None, ""
 
 
 def run(args) -> int:
@@ -83,12 +102,10 @@ def run(args) -> int:
     log_path = None
     if not args.no_log:
         log_path = Path(args.log) if args.log else default_log_path(mission)
-    progress = TerminalProgress() if sys.stderr.isatty() and not args.quiet else None
+    observers = [TerminalProgress()] if sys.stderr.isatty() and not args.quiet else []
     outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
-                              time_limit_s=args.time_limit, progress=progress, realtime=args.realtime,
+                              time_limit_s=args.time_limit, observers=observers, realtime=args.realtime,
                               handle_signals=True)
-    if progress:
-        progress.done()
     report_path = _write_report(log_path) if log_path and not args.no_report else None
     _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s)
     return outcome.exit_code

@@ -22,6 +22,7 @@ import pickle
 import signal
 from typing import Any, Mapping, Sequence
 
+from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import SiteInfo
 
@@ -62,8 +63,9 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
         conn.close()
 
 
-class ProcessRecorder:
-    """:class:`McapRecorder`'s interface; the work happens in a child process."""
+class ProcessRecorder(TickObserver):
+    """:class:`McapRecorder`'s interface (a tick observer, or written
+    directly); the work happens in a child process."""
 
     def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any], site: SiteInfo | None = None,
                  *, snapshot_period_s: float = 5.0, **options):
@@ -101,6 +103,14 @@ class ProcessRecorder:
             pass
         self._conn.close()
         self._proc.join(timeout=120)
+
+    # the runner's observer calls
+    on_structure = write_structure
+    on_tick = write_tick
+
+    def on_close(self, outcome) -> None:
+        """The run's :class:`~reparto.framework.runner.Outcome` ends the log."""
+        self.close(outcome.as_dict())
 
     def _send_close(self, outcome: dict) -> None:
         self._conn.send_bytes(pickle.dumps(("close", outcome)))

@@ -1,6 +1,8 @@
 """The MCAP recorder: every tick of a mission, and the robot's world, into one file.
 
-The runner creates one :class:`McapRecorder` per run and calls
+A recorder is a :class:`~reparto.framework.observer.TickObserver` of the
+runner (``on_structure`` / ``on_tick`` / ``on_close``). Written directly
+(synthetic logs, benchmarks), the same calls are
 :meth:`~McapRecorder.write_structure` once (and again if the tree changes),
 :meth:`~McapRecorder.write_tick` after every tick and
 :meth:`~McapRecorder.close` exactly when the run ends (idempotent; safe to
@@ -35,6 +37,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
+from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
@@ -93,7 +96,7 @@ TF_EPS = 5e-4
 not written again (the PD-held arm trembles by less while the base drives)."""
 
 
-class McapRecorder:
+class McapRecorder(TickObserver):
     """Writes one run's log. See the module docstring for the call protocol.
 
     ``metadata``: the run's facts (mission text, scene, seed, versions,
@@ -196,6 +199,14 @@ class McapRecorder:
     @property
     def closed(self) -> bool:
         return self._closed
+
+    # the runner's observer calls
+    on_structure = write_structure
+    on_tick = write_tick
+
+    def on_close(self, outcome) -> None:
+        """The run's :class:`~reparto.framework.runner.Outcome` ends the log."""
+        self.close(outcome.as_dict())
 
     def __enter__(self) -> "McapRecorder":
         return self
