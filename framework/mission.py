@@ -19,6 +19,7 @@ from typing import Any
 
 from .errors import Diagnostic, InputError
 from .nodes import ALIASES, CONTROL_NODES, SUBTREE_FIELDS
+from .resources import is_mission_name, shipped_mission, shipped_missions
 from .skill import REF_PATTERN
 from .yamlsrc import Loc, YList, YMap, parse_yaml, read_text
 
@@ -292,7 +293,17 @@ def _parse_subtree(name: str, sdef: Any, subtrees: YMap, mission: Mission, p: _P
 
 
 def load_mission(path: str | Path) -> Mission:
-    """Read, parse and shape-check a mission file."""
+    """Read, parse and shape-check a mission file.
+
+    A bare name that is no file here (``deliver_parcel``) is a shipped
+    mission: ``reparto run deliver_parcel`` works from any folder.
+    """
+    if not Path(path).exists():
+        shipped = shipped_mission(str(path))
+        if shipped is None and is_mission_name(str(path)):
+            raise InputError(Diagnostic(str(path), 1, 1, "no such file or shipped mission",
+                                        "shipped: " + ", ".join(shipped_missions())))
+        path = shipped or path
     return parse_mission(read_text(path), str(path))
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
+from .resources import maps_dir, scenes_dir
 from .world import Pose2D, SiteInfo, TableInfo
 from .yamlsrc import Loc, YList, YMap, load_yaml
 
@@ -357,7 +358,7 @@ def load_scene(path: str | Path) -> Scene:
     """Load and check a scene file; every problem is a located :class:`InputError`."""
     path = Path(path)
     if path.suffix not in (".yaml", ".yml") and not path.exists():
-        cand = Path(__file__).resolve().parents[1] / "scenes" / f"{path}.yaml"
+        cand = scenes_dir() / f"{path}.yaml"
         path = cand if cand.exists() else path
     sections, origin = _raw_sections(path)
     diags: list[Diagnostic] = []
@@ -509,7 +510,7 @@ def load_scene(path: str | Path) -> Scene:
     events.sort(key=lambda e: e.at_s)
 
     ck = checker("map")
-    map_path = Path(__file__).resolve().parents[1] / "maps" / f"{name or path.stem}.yaml"
+    map_path = maps_dir() / f"{name or path.stem}.yaml"
     if "map" in sections:
         if isinstance(get("map"), str):
             map_path = origin["map"].parent / get("map")

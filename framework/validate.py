@@ -26,6 +26,7 @@ from .errors import Diagnostic, InputError
 from .mission import Mission, MissionNode, expand, load_mission, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
+from .resources import scenes_dir
 from .skill import REF_PATTERN, Param, find_references
 from .yamlsrc import Loc
 
@@ -39,7 +40,7 @@ def scene_search_path(mission_path: str | None) -> list[Path]:
         dirs += [here, here.parent / "scenes"]
     dirs.append(Path.cwd() / "scenes")
     dirs += [Path(p) for p in os.environ.get("REPARTO_SCENE_PATH", "").split(os.pathsep) if p]
-    dirs.append(Path(__file__).resolve().parents[1] / "scenes")
+    dirs.append(scenes_dir())
     return dirs
 
 

@@ -30,7 +30,7 @@ from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
 from .mecanum import twist_from_wheel_speeds, wheel_speeds_from_twist
 from .odometry import OdometryNoise, WheelOdometry
-from .urdf import URDF_PATH
+from ..resources import urdf_path
 
 ROBOT_GROUP_BIT = 1 << 5
 """Collision-group bit (word 2) shared by all robot shapes: no self-collision."""
@@ -61,7 +61,7 @@ class _Robot:
         loader = scene.create_urdf_loader()
         loader.fix_root_link = True
         finger_mat = scene.create_physical_material(1.2, 1.2, 0.0)
-        self.art = loader.load(str(URDF_PATH))
+        self.art = loader.load(str(urdf_path()))
         self.art.set_name("youbot")
         self.joints = {j.name: j for j in self.art.get_active_joints()}
         names = [j.name for j in self.art.get_active_joints()]

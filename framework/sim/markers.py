@@ -16,7 +16,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-ASSETS = Path(__file__).resolve().parents[2] / "scenes" / "assets"
+from ..resources import assets_dir
+
+ASSETS = assets_dir()
 CUBE_OBJ = ASSETS / "cube_uv.obj"
 TEXTURE_PX = 400
 DICTIONARY = cv2.aruco.DICT_4X4_50

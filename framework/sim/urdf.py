@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..resources import urdf_path
 from . import youbot as yb
 
-URDF_PATH = Path(__file__).resolve().parents[2] / "scenes" / "robots" / "youbot" / "youbot.urdf"
+URDF_PATH = urdf_path()
 
 COLORS = {
     "orange": (1.0, 0.45, 0.05, 1.0),

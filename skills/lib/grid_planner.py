@@ -22,13 +22,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
-import networkx as nx
 import numba
 import numpy as np
 
 from reparto.framework.world import OccupancyMap, Pose2D
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 SQRT2 = math.sqrt(2.0)
 
@@ -280,7 +283,13 @@ def shortcut(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
 
 
 def networkx_pixel_graph(blocked: np.ndarray) -> nx.Graph:
-    """One node per free cell, 8-connected edges (same corner rule)."""
+    """One node per free cell, 8-connected edges (same corner rule).
+
+    networkx is imported here, not with the module: only benchmarks and
+    tests use the baseline, and the import costs every run ~0.3 s.
+    """
+    import networkx as nx
+
     g = nx.Graph()
     rows, cols = blocked.shape
     free = ~blocked
@@ -297,6 +306,8 @@ def networkx_pixel_graph(blocked: np.ndarray) -> nx.Graph:
 
 def networkx_pixel_graph_plan(graph: nx.Graph, start_rc, goal_rc) -> tuple[list, float]:
     """networkx A* with the Euclidean heuristic on the pixel graph."""
+    import networkx as nx
+
     h = lambda a, b: math.hypot(a[0] - b[0], a[1] - b[1])  # noqa: E731
     path = nx.astar_path(graph, tuple(start_rc), tuple(goal_rc), heuristic=h, weight="weight")
     cost = sum(graph[a][b]["weight"] for a, b in zip(path, path[1:]))

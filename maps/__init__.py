@@ -1,0 +1,1 @@
+"""Reparto's shipped maps, installed as package data (see reparto.framework.resources)."""

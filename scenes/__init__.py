@@ -1,0 +1,1 @@
+"""Reparto's shipped scenes, installed as package data (see reparto.framework.resources)."""
