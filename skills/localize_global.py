@@ -16,13 +16,15 @@ and writes ``robot_pose_est``, ``robot_pose_cov``, ``particles`` and
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
-from .lib import mcl
+if TYPE_CHECKING:
+    from .lib import mcl  # imported where used: numba's import is for runs only, not 'reparto validate'
 
 
 def resolve_pose(site, value) -> Pose2D | None:
@@ -104,6 +106,8 @@ class PoseEstimator:
     def step(self) -> bool:
         """The filter update when a new scan is there; returns whether one
         happened."""
+        from .lib import mcl
+
         scan = self.world.laser_scan()
         if scan is None or scan.stamp_s == self.last_scan_stamp:
             return False
@@ -176,6 +180,8 @@ class LocalizeGlobal(Skill):
     }
 
     def on_start(self) -> None:
+        from .lib import mcl
+
         site = self.world.site()
         cfg = mcl.MCLConfig(particles=self.p.particles, alpha_trans=self.p.alpha_trans, alpha_rot=self.p.alpha_rot,
                             conv_xy_m=self.p.conv_xy_m, conv_yaw_rad=self.p.conv_yaw_rad,

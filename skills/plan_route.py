@@ -13,13 +13,15 @@ blackboard list is the truth (a mission that clears it clears the grid).
 from __future__ import annotations
 
 import math
-
+from typing import TYPE_CHECKING
 
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import Pose2D
 
-from .lib.grid_planner import GridPlanner
 from .localize_global import resolve_pose
+
+if TYPE_CHECKING:
+    from .lib.grid_planner import GridPlanner  # imported where used: numba is for runs only
 
 
 def footprint_radius_m(footprint_xy_m: tuple[float, float]) -> float:
@@ -53,6 +55,8 @@ class PlanRoute(Skill):
         self.planner: GridPlanner | None = None
 
     def _planner(self) -> GridPlanner:
+        from .lib.grid_planner import GridPlanner
+
         if getattr(self, "planner", None) is None:
             site, robot = self.world.site(), self.world.robot()
             r = (self.p.radius_m or footprint_radius_m(robot.footprint_xy_m)) + self.p.margin_m

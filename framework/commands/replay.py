@@ -6,8 +6,6 @@ import argparse
 import sys
 
 from ..errors import Diagnostic, InputError
-from ..log.reader import LogReader
-from ..log.replay import render_blackboard, render_timeline, render_tree, symbols, transitions
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -29,6 +27,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..log.reader import LogReader
+    from ..log.replay import render_blackboard, render_timeline, render_tree, symbols, transitions
+
     out = sys.stdout
     syms = symbols(unicode=False if args.ascii else None, color=out.isatty())
     with LogReader(args.log) as log:

@@ -7,8 +7,6 @@ import os
 import sys
 
 from ..errors import Diagnostic, InputError
-from ..log.reader import LogReader
-from ..log.report import build_report
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -25,6 +23,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..log.reader import LogReader
+    from ..log.report import build_report
+
     with LogReader(args.log) as log:
         for w in log.warnings:
             print(w, file=sys.stderr)

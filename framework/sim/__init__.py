@@ -1,10 +1,16 @@
-"""The SAPIEN youBot backend (see :mod:`.backend`)."""
+"""The SAPIEN youBot backend (see :mod:`.backend`).
+
+SAPIEN is imported with :mod:`.backend`, on first use of
+:func:`make_backend` or of a backend class, not with this package: the
+validator reads :data:`BACKEND_OPTIONS` without starting the simulator.
+"""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..errors import Diagnostic, InputError
 from ..world import Pose2D
-from .backend import DriveGains, SimBackend, SimTruth, SimWorld
 from .laser import LaserConfig
 from .odometry import OdometryNoise
 
@@ -21,6 +27,20 @@ BACKEND_OPTIONS = {
 }
 """Options of :func:`make_backend`, for validators and docs."""
 
+if TYPE_CHECKING:
+    from .backend import DriveGains, SimBackend, SimTruth, SimWorld
+
+_BACKEND_NAMES = ("DriveGains", "SimBackend", "SimTruth", "SimWorld")
+
+
+def __getattr__(name: str):
+    """``from reparto.framework.sim import SimBackend`` imports SAPIEN only then."""
+    if name in _BACKEND_NAMES:
+        from . import backend
+
+        return getattr(backend, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 __all__ = ["BACKEND_OPTIONS", "make_backend", "SimBackend", "SimWorld", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
 
 
@@ -34,6 +54,7 @@ def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) ->
     ``gains`` (DriveGains).
     """
     from ..scene import Scene, load_scene
+    from .backend import SimBackend
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
