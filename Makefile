@@ -22,7 +22,8 @@ $(STAMP): pyproject.toml
 
 # Only where SAPIEN finds no Vulkan device that renders: install Mesa's
 # lavapipe from bookworm-backports (Mesa 25; bookworm's Mesa 22 lacks what
-# SAPIEN needs). Needs root or sudo; otherwise stop with what to install.
+# SAPIEN needs), added from the machine's own Debian archive (its mirror)
+# by tools/apt-backports.sh. Needs root or sudo; otherwise stop with what to install.
 $(RENDER): $(STAMP)
 	@if $(BIN)/python -m reparto.framework.doctor >/dev/null 2>&1; then \
 	  echo "renderer: ok"; \
@@ -33,8 +34,7 @@ $(RENDER): $(STAMP)
 	    echo "make: run the commands above as root, then 'make' again" >&2; exit 1; \
 	  fi; \
 	  echo "renderer: installing mesa-vulkan-drivers from bookworm-backports"; \
-	  grep -rqs bookworm-backports /etc/apt/sources.list /etc/apt/sources.list.d/ || \
-	    echo "deb http://deb.debian.org/debian bookworm-backports main" | $$SUDO tee /etc/apt/sources.list.d/backports.list >/dev/null; \
+	  $$SUDO sh tools/apt-backports.sh && \
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq -t bookworm-backports mesa-vulkan-drivers >/dev/null && \
 	  $(BIN)/python -m reparto.framework.doctor; \
