@@ -2,10 +2,20 @@
 
 Every module in :mod:`reparto.framework.commands` contributes one
 subcommand through ``add_parser(subparsers)``; its handler returns the exit
-code. Exit codes: 0 success (mission succeeded / command done), 1 mission
-failed, 2 invalid input, 3 internal error. Bad input is printed as
-``path:line:col: error: ...`` lines, never as a traceback (set
-``REPARTO_DEBUG=1`` to see tracebacks of internal errors).
+code. Bad input is printed as ``path:line:col: error: ...`` lines, never as
+a traceback (set ``REPARTO_DEBUG=1`` to see tracebacks of internal errors).
+
+Exit codes (the one list; docs/missions.md repeats it):
+
+* 0 -- success: the mission succeeded, the command did its work (also when
+  the reader of its output went away: ``reparto skills | head -1``);
+* 1 -- the mission did not succeed: FAILURE, TIMEOUT (mission time limit),
+  INTERRUPTED (SIGINT/SIGTERM, Ctrl-C during start-up);
+* 2 -- invalid input, before anything ran: a mission, scene, log, CLI
+  argument, or a log path that cannot be written;
+* 3 -- ERROR: the run could not be carried out truthfully (the log could not
+  be written: ``log: no space left on device writing PATH``; a skill raised
+  SystemExit) or an internal error.
 """
 
 from __future__ import annotations
@@ -14,11 +24,13 @@ import argparse
 import importlib
 import os
 import pkgutil
+import select
 import sys
 import traceback
 
 from . import commands
-from .errors import InputError
+from .errors import InputError, LogWriteError
+from .terminal import printable
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -65,14 +77,35 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("reparto: interrupted", file=sys.stderr)
         return EXIT_FAILED
-    except BrokenPipeError:
-        return EXIT_OK
+    except BrokenPipeError as exc:  # the reader of stdout went away, or a real failure
+        if _stdout_broken():
+            return EXIT_OK
+        print(f"reparto: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
+    except LogWriteError as exc:
+        print(printable(f"reparto: {exc}"), file=sys.stderr)
+        return EXIT_INTERNAL
     except Exception as exc:  # noqa: BLE001 - the last line of defence
         if os.environ.get("REPARTO_DEBUG"):
             traceback.print_exc()
         print(f"reparto: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)",
               file=sys.stderr)
         return EXIT_INTERNAL
+
+
+def _stdout_broken() -> bool:
+    """Whether stdout is a pipe whose reader has gone (then, like ``git log |
+    head``, that is no failure; output goes nowhere from now on)."""
+    try:
+        fd = sys.stdout.fileno()
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        broken = any(ev & (select.POLLERR | select.POLLHUP) for _fd, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
+    if broken:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), fd)
+    return broken
 
 
 if __name__ == "__main__":

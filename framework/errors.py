@@ -22,10 +22,12 @@ class Diagnostic:
     hint: str | None = None
 
     def __str__(self) -> str:
+        from .terminal import printable  # the path and message may quote hostile input
+
         text = f"{self.path}:{self.line}:{self.col}: error: {self.message}"
         if self.hint:
             text += f" ({self.hint})"
-        return text
+        return printable(text)
 
 
 class InputError(Exception):
@@ -40,3 +42,21 @@ class InputError(Exception):
 
 class InternalError(Exception):
     """A bug or an environment failure (CLI exit code 3)."""
+
+
+class LogWriteError(Exception):
+    """The run's log could not be written (disk full, file too large, the
+    writer process died). The runner stops the mission with outcome ERROR
+    and this one-line message as its reason (``log: no space left on device
+    writing runs/.../log.mcap``); what was written stays readable."""
+
+
+def describe_write_error(exc: BaseException, path: str) -> str:
+    """One line naming why writing ``path`` failed: ``log: <cause> writing <path>``."""
+    if isinstance(exc, LogWriteError):
+        return str(exc)
+    if isinstance(exc, OSError) and exc.strerror:
+        cause = exc.strerror[0].lower() + exc.strerror[1:]
+    else:
+        cause = f"{type(exc).__name__}: {exc}"
+    return f"log: {cause} writing {path}"

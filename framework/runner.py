@@ -25,6 +25,7 @@ import py_trees
 from py_trees.common import Status
 
 from .builder import BuiltTree, SkillFactory, build
+from .errors import LogWriteError
 from .mission import Mission
 from .observer import ObserverError, TickObserver
 from .registry import Registry, installed
@@ -106,7 +107,7 @@ class Runner:
             with _signals(self) if handle_signals else _nothing():
                 outcome = self._run()
         except ObserverError as exc:  # the run is an error, reported as its outcome
-            outcome = Outcome("ERROR", str(exc), self.tick + (exc.stage == "on_tick"), self.now_s())
+            outcome = Outcome("ERROR", _reason(exc), self.tick + (exc.stage == "on_tick"), self.now_s())
             self._shutdown_tree()
         except Exception as exc:  # noqa: BLE001 - reported as exit 3, the log is still closed
             outcome = Outcome("ERROR", f"{type(exc).__name__}: {exc}", self.tick, self.now_s())
@@ -220,7 +221,16 @@ class Runner:
                 except Exception as exc:  # noqa: BLE001 - reported as the outcome
                     failure = failure or ObserverError(observer, "on_close", exc)
             if failure is not None and outcome.status != "ERROR":
-                outcome.status, outcome.reason, outcome.failure_chain = "ERROR", str(failure), []
+                reason = _reason(failure)
+                if isinstance(failure.exc, LogWriteError):
+                    reason += f" (the mission ended {outcome.status})"
+                outcome.status, outcome.reason, outcome.failure_chain = "ERROR", reason, []
+
+
+def _reason(failure: ObserverError) -> str:
+    """An observer's failure as an outcome's reason; a log that cannot be
+    written already says it in one line (``log: no space left on device writing PATH``)."""
+    return str(failure.exc) if isinstance(failure.exc, LogWriteError) else str(failure)
 
 
 def failure_chain(tree: BuiltTree) -> list[dict[str, Any]]:

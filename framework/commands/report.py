@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from ..errors import Diagnostic, InputError
@@ -16,13 +15,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "trajectory over the map and counts, from the log alone.")
     p.add_argument("log", help="the run's log.mcap (or its run folder)")
     p.add_argument("-o", "--output", metavar="PATH",
-                   help="where to write (default: report.html beside the log for html, stdout for md)")
+                   help="where to write (default: LOG.report.html beside the log for html, stdout for md)")
     p.add_argument("--format", choices=("html", "md"), default="html", help="html (default) or md")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..log.paths import report_path_for
     from ..log.reader import LogReader
     from ..log.report import build_report
 
@@ -33,12 +33,12 @@ def run(args: argparse.Namespace) -> int:
         log_path = log.path
     out = args.output
     if out is None and args.format == "html":
-        out = os.path.join(os.path.dirname(os.path.abspath(log_path)), "report.html")
+        out = str(report_path_for(log_path))
     if out is None or out == "-":
         sys.stdout.write(text)
         return 0
     try:
-        with open(out, "w", encoding="utf-8") as f:
+        with open(out, "w", encoding="utf-8", errors="backslashreplace") as f:
             f.write(text)
     except OSError as e:
         raise InputError(Diagnostic(out, 1, 1, f"cannot write report: {e.strerror}")) from None

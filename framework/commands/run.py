@@ -6,13 +6,13 @@ import json
 import shlex
 import sys
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import Diagnostic, InputError
 from ..mission import Mission
 from ..observer import TickObserver
 from ..runner import Outcome
+from ..terminal import printable
 from ..yamlsrc import parse_yaml
 
 _T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
@@ -28,7 +28,8 @@ def add_parser(sub) -> None:
     p.add_argument("--start", help="start pose: a location name, 'random', or x,y,yaw (overrides the mission)")
     p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<time>-<mission>/log.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
-    p.add_argument("--no-report", action="store_true", help="do not write report.html next to the log")
+    p.add_argument("--force", action="store_true", help="overwrite an existing Reparto log at --log")
+    p.add_argument("--no-report", action="store_true", help="do not write LOG.report.html next to the log")
     p.add_argument("--realtime", action="store_true", help="pace mission time to the wall clock")
     p.add_argument("--time-limit", type=float, metavar="SECONDS", help="mission time limit (overrides the mission)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
@@ -44,11 +45,6 @@ def parse_sets(items: list[str]) -> dict:
             raise InputError(Diagnostic("--set", i, 1, f"expected KEY=VALUE, got {item!r}"))
         out[key.strip()] = parse_yaml(text, f"--set {key.strip()}") if text.strip() else ""
     return out
-
-
-def default_log_path(mission: Mission) -> Path:
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{stamp}-{mission.name}" / "log.mcap"
 
 
 class TerminalProgress(TickObserver):
@@ -70,7 +66,7 @@ class TerminalProgress(TickObserver):
             return
         self.last = now
         leaf, feedback = running_leaf(record)
-        line = f"t={record.t_s:7.1f}s  tick {record.tick:6d}  {self.names.get(leaf, '')}: {feedback}"
+        line = printable(f"t={record.t_s:7.1f}s  tick {record.tick:6d}  {self.names.get(leaf, '')}: {feedback}")
         self.stream.write("\r" + line[:110].ljust(110))
         self.stream.flush()
 
@@ -97,11 +93,13 @@ def run(args) -> int:
         print(f"reparto: the simulated world is not available yet ({exc})", file=sys.stderr)
         return 3
     mission = mission_run.mission
+    log_path = None
+    if not args.no_log:  # checked before start-up: a bad path is one line now, not a dead writer later
+        from ..log.paths import check_log_path, default_log_path
+
+        log_path = check_log_path(args.log, force=args.force) if args.log else default_log_path(mission.name)
     backend = mission_run.make_backend()
     startup_s = time.monotonic() - _T0
-    log_path = None
-    if not args.no_log:
-        log_path = Path(args.log) if args.log else default_log_path(mission)
     observers = [TerminalProgress()] if sys.stderr.isatty() and not args.quiet else []
     outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
                               time_limit_s=args.time_limit, observers=observers, realtime=args.realtime,
@@ -112,11 +110,23 @@ def run(args) -> int:
 
 
 def _write_report(log_path: Path) -> Path | None:
+    """The HTML report beside the log, named after it; a log that cannot be
+    read back (the writer failed) gets a warning instead of a report."""
     from ..log import LogReader
+    from ..log.paths import report_path_for
     from ..log.report import build_report
 
-    out = log_path.with_name("report.html")
-    out.write_text(build_report(LogReader(str(log_path)), "html"), encoding="utf-8")
+    out = report_path_for(log_path)
+    try:
+        with LogReader(str(log_path)) as log:
+            text = build_report(log, "html")
+        out.write_text(text, encoding="utf-8", errors="backslashreplace")
+    except (InputError, OSError) as e:
+        if isinstance(e, OSError) and out.exists():
+            out.unlink()  # a report cut short by a full disk is no report
+        why = f"{e.strerror.lower()} writing {out}" if isinstance(e, OSError) and e.strerror else str(e)
+        print(printable(f"reparto: warning: report not written: {why}"), file=sys.stderr)
+        return None
     return out
 
 
@@ -128,12 +138,12 @@ def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as
         print(json.dumps(d, indent=2))
         return
     rtf = outcome.sim_time_s / outcome.wall_time_s if outcome.wall_time_s > 0 else float("inf")
-    print(f"mission '{mission.name}': {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else ""))
+    print(printable(f"mission '{mission.name}': {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")))
     print(f"  mission time {outcome.sim_time_s:.1f} s, wall time {outcome.wall_time_s:.1f} s "
           f"({rtf:.1f}x real time), {outcome.ticks} ticks; start-up {startup_s:.1f} s")
     for depth, entry in enumerate(outcome.failure_chain):
-        print("  " + "  " * depth + f"x {entry['name']} [{entry['kind']}]: {entry['feedback']}")
+        print(printable("  " + "  " * depth + f"x {entry['name']} [{entry['kind']}]: {entry['feedback']}"))
     if log_path:
-        print(f"  log:    {log_path}")
+        print(printable(f"  log:    {log_path}"))
     if report_path:
-        print(f"  report: {report_path}")
+        print(printable(f"  report: {report_path}"))

@@ -16,14 +16,18 @@ complete, indexed file.
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import pickle
 import signal
+import sys
 from typing import Any, Mapping, Sequence
 
+from ..errors import LogWriteError
 from ..observer import TickObserver
-from ..ticks import NodeInfo, Telemetry, TickRecord
+from ..ticks import LogMessage, NodeInfo, Telemetry, TickRecord
+from .values import repr_value
 from ..world import SiteInfo
 
 # The blackboard keys the recorder's world channels read every tick; the
@@ -32,16 +36,40 @@ _WORLD_KEYS = ("robot_pose_est",)
 _CHANGING_KEYS = ("particles", "route")
 
 
+def _picklable_values(values: Mapping[str, Any], notes: list, warned: set[str]) -> dict[str, Any]:
+    out = {}
+    for key, value in values.items():
+        try:
+            pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+            out[key] = value
+        except Exception as exc:  # noqa: BLE001
+            out[key] = repr_value(value)
+            if key not in warned:
+                warned.add(key)
+                text = (f"blackboard '{key}' ({type(value).__name__}) cannot be sent to the log writer "
+                        f"({type(exc).__name__}: {exc}); logged as its repr")
+                notes.append(LogMessage("WARNING", "log", text))
+                print(f"reparto: warning: {text}", file=sys.stderr)
+    return out
+
+
 def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     os.nice(10)  # the mission first: the log uses what the tick leaves of the cores
+    from ..errors import describe_write_error
     from .recorder import McapRecorder
 
-    rec = McapRecorder(path, metadata, site, threaded=False, **options)
+    try:
+        rec = McapRecorder(path, metadata, site, threaded=False, **options)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
+        conn.send(("error", describe_write_error(exc, path)))
+        conn.close()
+        return
     conn.send("ready")
     outcome: dict = {"status": "INTERRUPTED", "reason": "the process that ran the mission died"}
     mirror: dict = {}  # the parent's blackboard, as far as the recorder reads it
+    error: str | None = None
     try:
         while True:
             try:
@@ -49,17 +77,35 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
             except (EOFError, OSError):
                 break
             kind = msg[0]
-            if kind == "tick":
-                _, record, telemetry, part, full = msg
-                mirror = part if full else {**mirror, **part}
-                rec.write_tick(record, telemetry, mirror)
-            elif kind == "structure":
-                rec.write_structure(msg[1], msg[2])
-            elif kind == "close":
-                outcome = msg[1]
+            try:
+                if kind == "tick":
+                    _, record, telemetry, part, full = msg
+                    mirror = part if full else {**mirror, **part}
+                    rec.write_tick(record, telemetry, mirror)
+                elif kind == "structure":
+                    rec.write_structure(msg[1], msg[2])
+                elif kind == "close":
+                    outcome = msg[1]
+                    break
+            except Exception as exc:  # noqa: BLE001 - disk full, file too large: stop, say why
+                error = describe_write_error(exc, path)
+                outcome = {"status": "ERROR", "reason": error}
                 break
     finally:
-        rec.close(outcome)
+        try:
+            rec.close(outcome)
+        except Exception as exc:  # noqa: BLE001
+            error = error or describe_write_error(exc, path)
+        if error is not None:
+            try:
+                conn.send(("error", error))
+            except OSError:
+                pass
+        else:
+            try:
+                conn.send(("closed",))
+            except OSError:
+                pass
         conn.close()
 
 
@@ -78,8 +124,13 @@ class ProcessRecorder(TickObserver):
         self._proc.start()
         child.close()
         # start-up (imports, opening the file) before the mission's first tick
-        if not self._conn.poll(120) or self._conn.recv() != "ready":
-            raise RuntimeError("the log writer process did not start")
+        answer = self._conn.recv() if self._conn.poll(120) else None
+        if answer != "ready":
+            self._conn.close()
+            self._proc.join(timeout=10)
+            raise LogWriteError(answer[1] if isinstance(answer, tuple) and answer[0] == "error"
+                                else f"log: the log writer process did not start writing {self.path}")
+        self.warnings_given: set[str] = set()
         self._snapshot_period = snapshot_period_s
         self._last_snapshot_t: float | None = None
         self._sent: dict[str, Any] = {}
@@ -93,16 +144,20 @@ class ProcessRecorder(TickObserver):
         self._send(("tick", record, telemetry, part, full))
 
     def close(self, outcome: Mapping[str, Any] | None = None) -> None:
-        """Finish the log (idempotent); waits until the child has written it."""
+        """Finish the log (idempotent); waits until the child has written it.
+        Raises :class:`LogWriteError` when the child could not write it."""
         if self._closed:
             return
         self._closed = True
         try:
-            self._send_close(dict(outcome or {"status": "SUCCESS"}))
-        except (BrokenPipeError, OSError):
+            self._conn.send_bytes(pickle.dumps(("close", dict(outcome or {"status": "SUCCESS"}))))
+        except OSError:
             pass
+        error = self._child_error(timeout_s=120)
         self._conn.close()
         self._proc.join(timeout=120)
+        if error is not None:
+            raise LogWriteError(error)
 
     # the runner's observer calls
     on_structure = write_structure
@@ -112,8 +167,21 @@ class ProcessRecorder(TickObserver):
         """The run's :class:`~reparto.framework.runner.Outcome` ends the log."""
         self.close(outcome.as_dict())
 
-    def _send_close(self, outcome: dict) -> None:
-        self._conn.send_bytes(pickle.dumps(("close", outcome)))
+    def _child_error(self, timeout_s: float) -> str | None:
+        """The child's last word: None when it closed the log, else why not."""
+        try:
+            if self._conn.poll(timeout_s):
+                answer = self._conn.recv()
+                if answer[0] == "closed":
+                    return None
+                return str(answer[1])
+        except (EOFError, OSError):
+            pass
+        self._proc.join(timeout=5)
+        code = self._proc.exitcode
+        how = f"was killed by {signal.Signals(-code).name}" if code is not None and code < 0 else \
+            f"exited with code {code}" if code is not None else "stopped answering"
+        return f"log: the log writer process {how} writing {self.path}"
 
     @property
     def closed(self) -> bool:
@@ -122,7 +190,31 @@ class ProcessRecorder(TickObserver):
     def _send(self, msg: tuple) -> None:
         if self._closed:
             raise RuntimeError("log already closed")
-        self._conn.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
+        try:
+            data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # noqa: BLE001 - a lock, a custom object: logged as its repr
+            data = pickle.dumps(self._picklable(msg), protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self._conn.send_bytes(data)
+        except OSError:  # the child died: it said why before it went
+            self._closed = True
+            error = self._child_error(timeout_s=5)
+            self._conn.close()
+            self._proc.join(timeout=10)
+            raise LogWriteError(error or f"log: the log writer process ended writing {self.path}") from None
+
+    def _picklable(self, msg: tuple) -> tuple:
+        """``msg`` with every blackboard value that cannot be pickled
+        replaced by its repr (what the recorder writes for any value it
+        cannot encode), and a warning in the log the first time for a key."""
+        if msg[0] != "tick":
+            return msg
+        _, record, telemetry, part, full = msg
+        notes: list[LogMessage] = []
+        writes = _picklable_values(record.blackboard, notes, self.warnings_given)
+        part = _picklable_values(part, notes, self.warnings_given)
+        record = dataclasses.replace(record, blackboard=writes, messages=record.messages + tuple(notes))
+        return ("tick", record, telemetry, part, full)
 
     def _blackboard_part(self, t_s: float, bb: Mapping[str, Any]) -> tuple[dict[str, Any], bool]:
         """What the child needs to mirror the blackboard as the recorder

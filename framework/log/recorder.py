@@ -28,6 +28,7 @@ import atexit
 import json
 import os
 import queue
+import sys
 import threading
 import weakref
 from collections.abc import Mapping, Sequence
@@ -37,12 +38,13 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
+from ..errors import LogWriteError, describe_write_error
 from ..observer import TickObserver
-from ..ticks import NodeInfo, Telemetry, TickRecord
+from ..ticks import LogMessage, NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
 from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
-from .values import dumps, to_json
+from .values import dumps, repr_value, to_json, utf8_text
 
 _PROTO_CLASSES = {
     "foxglove.Grid": fx.Grid,
@@ -131,8 +133,9 @@ class McapRecorder(TickObserver):
                 sid = register_schema(self._writer, _PROTO_CLASSES[ch.schema])
             self._channel_ids[ch.topic] = self._writer.register_channel(ch.topic, ch.encoding, sid)
         self._writer.add_metadata("reparto.format", {"version": FORMAT_VERSION})
-        self._writer.add_metadata("reparto.run", {str(k): v if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
-                                                  for k, v in metadata.items()})
+        self._writer.add_metadata("reparto.run", {
+            utf8_text(str(k)): utf8_text(v) if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
+            for k, v in metadata.items()})
         self._site = site
         if site is not None:
             self._writer.add_metadata("reparto.site", {"site": dumps(to_json({
@@ -152,6 +155,7 @@ class McapRecorder(TickObserver):
         self._last_t: dict[str, float] = {}
         self._tick_index: list[tuple[int, int]] = []
         self._n_ticks = 0
+        self._warned: set[str] = set()
         self._busy = False
         self._pending_close: dict | None = None
         self._closed = False
@@ -266,7 +270,19 @@ class McapRecorder(TickObserver):
             arr = _route_array(route)
             if arr is not None:
                 out.append((ids["/route"], ns, fx.poses_in_frame(t, arr).SerializeToString(), seq))
+            else:
+                self._warn_once("route", t, ns, seq, out, f"blackboard 'route' = {repr_value(route)['repr']} is not a "
+                                "route (a list of poses or an Nx2/Nx3 array); kept on /blackboard, not drawn on /route")
         return out
+
+    def _warn_once(self, key: str, t: float, ns: int, seq: int, out: list, text: str) -> None:
+        """A value of a well-known key the world channels cannot draw: one
+        WARNING in /log (and on stderr) the first time, never an abort."""
+        if key in self._warned:
+            return
+        self._warned.add(key)
+        out.append((self._channel_ids["/log"], ns, fx.log(t, LogMessage("WARNING", "log", text)).SerializeToString(), seq))
+        print(f"reparto: warning: {text}", file=sys.stderr)
 
     def _encode_telemetry(self, t, ns, seq, tel: Telemetry, est, truth, out) -> None:
         ids = self._channel_ids
@@ -351,11 +367,15 @@ class McapRecorder(TickObserver):
     # -------------------------------------------------------------- writing
     def _submit(self, items: list) -> None:
         if self._error is not None:
-            raise RuntimeError(f"log writer failed: {self._error}") from self._error
+            raise LogWriteError(describe_write_error(self._error, self.path)) from self._error
         if self._queue is not None:
             self._queue.put(items)
         else:
-            self._write_items(items)
+            try:
+                self._write_items(items)
+            except OSError as e:
+                self._error = e
+                raise LogWriteError(describe_write_error(e, self.path)) from e
 
     def _emit_now(self, topic: str, ns: int, data: bytes, seq: int) -> None:
         self._writer.add_message(self._channel_ids[topic], ns, data, ns, seq)
@@ -389,15 +409,18 @@ class McapRecorder(TickObserver):
                 self._queue.put(None)
                 self._thread.join()
             try:
-                self._writer.add_metadata("reparto.outcome", {str(k): v if isinstance(v, str) else json.dumps(v, default=str)
-                                                              for k, v in outcome.items()})
-                self._writer.add_metadata("reparto.tick_index", {
-                    "every": str(TICK_INDEX_EVERY), "ticks_ns": json.dumps(self._tick_index, separators=(",", ":"))})
-                self._writer.finish()
+                if self._error is None:  # else the file ends in a torn record: left for the sequential reader
+                    self._writer.add_metadata("reparto.outcome", {
+                        str(k): utf8_text(v) if isinstance(v, str) else json.dumps(v, default=str) for k, v in outcome.items()})
+                    self._writer.add_metadata("reparto.tick_index", {
+                        "every": str(TICK_INDEX_EVERY), "ticks_ns": json.dumps(self._tick_index, separators=(",", ":"))})
+                    self._writer.finish()
+            except OSError as e:
+                self._error = e
             finally:
                 self._file.close()
         if self._error is not None:
-            raise RuntimeError(f"log writer failed: {self._error}") from self._error
+            raise LogWriteError(describe_write_error(self._error, self.path)) from self._error
 
 
 def _same_array(a: np.ndarray | None, b: np.ndarray) -> bool:
@@ -414,7 +437,17 @@ def _route_key(route: Any) -> Any:
 
 
 def _route_array(route: Any) -> np.ndarray | None:
-    """A route (list of Pose2D, or Nx2/Nx3 array) as Nx3 (x, y, yaw)."""
+    """A route (list of Pose2D, or Nx2/Nx3 array) as Nx3 (x, y, yaw); None
+    for anything else (a mission may write any value under ``route``)."""
+    try:
+        return _route_rows(route)
+    except (TypeError, ValueError, IndexError):
+        return None
+
+
+def _route_rows(route: Any) -> np.ndarray | None:
+    if isinstance(route, (str, bytes, dict)):
+        return None
     if isinstance(route, np.ndarray):
         a = np.asarray(route, dtype=float)
         if a.ndim == 2 and a.shape[1] >= 2:

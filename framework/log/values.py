@@ -52,7 +52,7 @@ def to_json(value: Any, depth: int = 0) -> Any:
     if isinstance(value, np.ndarray):
         return _array_to_json(value)
     if depth >= _DEPTH:
-        return _repr(value)
+        return repr_value(value)
     if isinstance(value, dict):
         return {str(k): to_json(v, depth + 1) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -64,11 +64,16 @@ def to_json(value: Any, depth: int = 0) -> Any:
         return {"__type__": type(value).__name__, **fields}
     if hasattr(value, "name") and hasattr(value, "value") and type(value).__module__.startswith(("py_trees", "enum")):
         return str(value.name)
-    return _repr(value)
+    return repr_value(value)
 
 
-def _repr(value: Any) -> dict:
-    return {"__type__": "repr", "type": type(value).__name__, "repr": repr(value)[:200]}
+def repr_value(value: Any) -> dict:
+    """The tagged repr the log keeps of a value it cannot encode (never raises)."""
+    try:
+        text = repr(value)
+    except Exception as exc:  # noqa: BLE001 - a broken __repr__ must not stop the log
+        text = f"<{type(value).__name__} object: repr failed: {type(exc).__name__}>"
+    return {"__type__": "repr", "type": type(value).__name__, "repr": text[:200]}
 
 
 def _array_to_json(a: np.ndarray) -> dict:
@@ -103,8 +108,20 @@ def from_json(value: Any) -> Any:
 
 
 def dumps(obj: Any) -> bytes:
-    """Canonical compact JSON: sorted keys, no NaN, so equal input -> equal bytes."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False).encode()
+    """Canonical compact JSON: sorted keys, no NaN, so equal input -> equal bytes.
+    A lone surrogate (from a mission's ``"\\ud800"`` or a file name) is
+    written as its JSON escape, which reads back as the same string."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False,
+                      ensure_ascii=False).encode("utf-8", "backslashreplace")
+
+
+def utf8_text(text: str) -> str:
+    """``text`` that MCAP (UTF-8 strings) can store: lone surrogates as ``\\udcXX``."""
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 def loads(data: bytes) -> Any:

@@ -47,7 +47,7 @@ def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
     res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_known_start.yaml",
                           "--log", str(log)], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "SUCCESS" in res.stdout and (tmp_path / "run" / "report.html").is_file()
+    assert "SUCCESS" in res.stdout and (tmp_path / "run" / "log.report.html").is_file()
     reader = LogReader(log)
     assert reader.outcome["status"] == "SUCCESS"
     assert any(n.kind == "pick" for n in reader.structure_at())

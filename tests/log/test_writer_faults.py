@@ -1,0 +1,123 @@
+"""A log that cannot be written stops the mission as ERROR (never a false
+success) and keeps what was written readable; values the log cannot encode
+or pickle are kept as their repr with a warning and never stop the mission."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import threading
+
+from reparto.framework.log import LogReader, ProcessRecorder
+from reparto.framework.mission import parse_mission
+from reparto.framework.registry import Registry
+from reparto.framework.runner import Runner
+from reparto.framework.skill import Port, Skill, Status
+
+
+class HoldLock(Skill):
+    """Writes a value nothing can pickle (a lock) and a custom object, then waits."""
+
+    name = "hold_lock"
+    writes = {"lock": Port(None, "a lock"), "thing": Port(None, "a custom object")}
+
+    def on_start(self):
+        self.n = 0
+
+    def on_tick(self):
+        self.n += 1
+        if self.n == 1:
+            self.bb_set("lock", threading.Lock())
+            self.bb_set("thing", _Thing())
+        return Status.SUCCESS if self.n >= 30 else Status.RUNNING
+
+
+class _Thing:
+    def __repr__(self) -> str:
+        return "<a thing>"
+
+
+def _run(tmp_path, text, registry=None, **options):
+    path = tmp_path / "log.mcap"
+    recorder = ProcessRecorder(path, {"mission_name": "t"}, None, **options)
+    outcome = Runner(parse_mission(text), registry or Registry({}), None, observers=[recorder]).run()
+    return outcome, path
+
+
+def test_unpicklable_blackboard_values_are_logged_as_repr_with_a_warning(tmp_path, capfd):
+    outcome, path = _run(tmp_path, "mission: t\ntree: {hold_lock: {}}\n", Registry({"hold_lock": HoldLock}))
+    assert outcome.status == "SUCCESS" and outcome.ticks == 30
+    with LogReader(path) as log:
+        assert log.indexed and log.outcome["status"] == "SUCCESS"
+        ticks = list(log.ticks())
+        assert len(ticks) == 30
+        lock = ticks[0].blackboard["lock"]
+        assert lock["__type__"] == "repr" and "lock" in lock["repr"]
+        assert ticks[0].blackboard["thing"]["repr"] == "<a thing>"
+        warnings = [m.text for t in ticks for m in t.messages if m.level == "WARNING"]
+        assert len(warnings) == 1 and "'lock'" in warnings[0] and "repr" in warnings[0]
+        assert log.blackboard_at(1.0)["lock"]["__type__"] == "repr"
+    assert "warning: blackboard 'lock'" in capfd.readouterr().err
+
+
+def test_a_wrong_typed_well_known_key_is_logged_and_warned_not_fatal(tmp_path, capfd):
+    text = "mission: t\nblackboard: {route: 5}\nrun: {tick_hz: 10}\ntree: {wait: {seconds: 2}}\n"
+    outcome, path = _run(tmp_path, text)
+    assert outcome.status == "SUCCESS" and outcome.ticks == 21
+    with LogReader(path) as log:
+        assert log.outcome["status"] == "SUCCESS"
+        ticks = list(log.ticks())
+        assert len(ticks) == 21 and ticks[0].blackboard["route"] == 5
+        assert any("'route'" in m.text and m.level == "WARNING" for m in ticks[0].messages)
+    assert "is not a route" in capfd.readouterr().err
+
+
+FULL_DISK = textwrap.dedent("""
+    import resource, signal, sys
+    from reparto.framework.log import ProcessRecorder
+    from reparto.framework.mission import parse_mission
+    from reparto.framework.registry import Registry
+    from reparto.framework.runner import Runner
+    if __name__ == "__main__":
+        path, limit = sys.argv[1], int(sys.argv[2])
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the child inherits both: writes fail with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+        text = "mission: t\\nblackboard: {note: %r}\\nrun: {tick_hz: 50}\\ntree: {wait: {seconds: 600}}\\n"
+        mission = parse_mission(text % ("x" * 1900))
+        rec = ProcessRecorder(path, {"mission_name": "t"}, None, chunk_size=8192, snapshot_period_s=0.02)
+        outcome = Runner(mission, Registry({}), None, observers=[rec]).run()
+        print(outcome.status, outcome.exit_code, outcome.ticks)
+        print(outcome.reason)
+""")
+
+
+def test_a_full_disk_stops_the_mission_with_the_cause_and_keeps_the_log_readable(tmp_path):
+    script, path = tmp_path / "full.py", tmp_path / "log.mcap"
+    script.write_text(FULL_DISK)
+    proc = subprocess.run([sys.executable, str(script), str(path), str(200_000)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    status, reason = proc.stdout.strip().splitlines()
+    assert status.split()[:2] == ["ERROR", "3"]
+    assert int(status.split()[2]) < 30_000  # stopped, not run to its end
+    assert reason == f"log: file too large writing {path}"
+    assert "Traceback" not in proc.stderr
+    with LogReader(path) as log:
+        assert not log.indexed and log.warnings
+        ticks = list(log.ticks())
+        assert len(ticks) > 100
+        assert [t.tick for t in ticks] == list(range(len(ticks)))
+
+
+def test_a_log_that_cannot_be_opened_is_one_line_before_the_mission(tmp_path):
+    from reparto.framework.errors import LogWriteError
+
+    target = tmp_path / "a_directory"
+    target.mkdir()
+    try:
+        ProcessRecorder(target, {}, None)
+    except LogWriteError as exc:
+        assert str(exc) == f"log: is a directory writing {target}"
+    else:
+        raise AssertionError("no error")
