@@ -318,6 +318,27 @@ def networkx_pixel_graph_plan(graph: nx.Graph, start_rc, goal_rc) -> tuple[list,
 # planning in metres
 
 
+def drop_sub_cell_ends(start_xy, mid_xy: list, goal_xy, cell_m: float, clear) -> list:
+    """The waypoints ``mid_xy`` between start and goal without a first one
+    closer than ``cell_m`` to the start and a last one closer than
+    ``cell_m`` to the goal.
+
+    The cell path begins and ends at cell centres, up to half a diagonal
+    from the continuous start and goal poses: left in, such a waypoint makes
+    a hop of a few centimetres in an arbitrary direction, which a tracker
+    facing its travel direction turns to face (issue 10: 94 deg for a 2.9
+    cm hop, the base then swept a door frame). The neighbour beyond it was
+    in line of sight of the dropped cell; ``clear(p, q)`` (world points)
+    must confirm the straight leg from the start (to the goal) that
+    replaces the hop, else the waypoint is kept."""
+    mid = list(mid_xy)
+    while mid and math.dist(start_xy, mid[0]) < cell_m and clear(start_xy, mid[1] if len(mid) > 1 else goal_xy):
+        mid.pop(0)
+    while mid and math.dist(goal_xy, mid[-1]) < cell_m and clear(mid[-2] if len(mid) > 1 else start_xy, goal_xy):
+        mid.pop()
+    return mid
+
+
 @dataclass(frozen=True)
 class PlanResult:
     """A planned route. ``reason`` is None on success, else ``no_path`` or
@@ -520,6 +541,8 @@ class GridPlanner:
             mid[0] = out_start[0]
         if into_goal is not None:
             mid[-1] = into_goal[0]
+        mid = drop_sub_cell_ends((start.x, start.y), mid, (goal.x, goal.y), res,
+                                 lambda p, q: line_of_sight(self.contact_blocked, self.cell_of(*p), self.cell_of(*q)))
         pts = [(start.x, start.y)] + mid + [(goal.x, goal.y)]
         # drop points closer than half a cell to their predecessor
         dedup = [pts[0]]

@@ -45,14 +45,19 @@ class TrackerConfig:
     face_travel: bool = True
     """Turn the base to face the travel direction on the way (so a forward
     laser sees what lies ahead)."""
-    turn_first_rad: float = 0.6
-    """With ``face_travel``, on the first segment: the translation speed
-    falls linearly from full at half this heading error to zero at this
-    error, so the base turns (mostly) in place before it drives off instead
-    of sweeping its corners sideways into what it starts next to. Further
-    on it turns while it drives: the route's vertices are where it passes
-    closest to obstacles (shortcuts touch the inflation there), the worst
-    place to turn in place."""
+    turn_in_place_rad: float = 0.6
+    """With ``face_travel``: translation stops while the heading error
+    exceeds this (radians) and is at full speed below half of it (linear
+    between), so the base turns in place before it drives off instead of
+    sweeping its corners sideways. It applies on every segment, and a route
+    vertex where the travel heading turns by more than this is a stop: the
+    base drives to it, halts within ``vertex_tol_m`` and turns there (a
+    vertex has the planner's full clearance, the base's circumscribed
+    circle plus margin, so turning in place there is safe; turning while
+    driving on is not: issue 10, a 169 deg turn into a door frame). 0
+    turns it off."""
+    vertex_tol_m: float = 0.03
+    """A stop vertex counts as reached this close (metres)."""
 
 
 REVERSE_RAD = math.pi - 0.1
@@ -114,6 +119,7 @@ class PathTracker:
             self.pts = np.vstack([self.pts, self.pts])
             self.route = self.route * 2
         self.cum = polyline_lengths(self.pts)
+        self.face = [self._face_heading(i) for i in range(len(self.pts) - 1)]
         self.goal = self.route[-1]
         self.seg = 0
         self.s = 0.0
@@ -125,30 +131,58 @@ class PathTracker:
         """Distance left along the route from the last projection, metres."""
         return float(self.cum[-1] - self.s)
 
-    def _heading_target(self, pose: Pose2D, remaining: float) -> float:
-        if remaining <= self.cfg.yaw_blend_m or not self.cfg.face_travel:
-            return self.goal.yaw
-        a, b = self.pts[self.seg], self.pts[self.seg + 1]
+    def _face_heading(self, i: int) -> float | None:
+        """The yaw the base faces on segment ``i``: along it, or against it
+        on a reversing leg; None for a zero-length segment."""
+        a, b = self.pts[i], self.pts[i + 1]
         if np.hypot(*(b - a)) < 1e-6:
-            return self.goal.yaw
+            return None
         heading = math.atan2(b[1] - a[1], b[0] - a[0])
-        if self.seg + 1 < len(self.route) - 1 and abs(wrap_angle(self.route[self.seg + 1].yaw - heading)) > REVERSE_RAD:
+        if i + 1 < len(self.route) - 1 and abs(wrap_angle(self.route[i + 1].yaw - heading)) > REVERSE_RAD:
             return wrap_angle(heading + math.pi)  # a reversing leg: keep facing away from it
         return heading
 
-    def _corner_limit(self) -> float:
+    def _heading_target(self, pose: Pose2D, remaining: float) -> float:
+        if remaining <= self.cfg.yaw_blend_m or not self.cfg.face_travel:
+            return self.goal.yaw
+        face = self.face[self.seg]
+        return self.goal.yaw if face is None else face
+
+    def is_stop_vertex(self, i: int) -> bool:
+        """Whether the base halts at route vertex ``i`` (an intermediate
+        one) to turn in place: the faced heading turns there by more than
+        ``turn_in_place_rad``."""
+        cfg = self.cfg
+        if not (cfg.face_travel and cfg.turn_in_place_rad > 0.0 and 0 < i < len(self.pts) - 1):
+            return False
+        before, after = self.face[i - 1], self.face[i]
+        return before is not None and after is not None and abs(wrap_angle(after - before)) > cfg.turn_in_place_rad
+
+    def _corner_limit(self, p: np.ndarray) -> float:
         """Speed allowed now so the base can slow to the corner speed at the
-        next route vertex (by the turn angle there)."""
+        next route vertex (by the turn angle there), or stop at it (a stop
+        vertex: ``k_pos`` times the distance left, so it converges)."""
         i = self.seg + 1
         if i >= len(self.pts) - 1:
             return math.inf
+        d = max(0.0, float(self.cum[i] - self.s))
+        if self.is_stop_vertex(i):
+            d = float(np.hypot(*(self.pts[i] - p)))
+            return min(math.sqrt(2.0 * self.cfg.max_accel_m_s2 * 0.7 * d), self.cfg.k_pos * d)
         a, b, c = self.pts[i - 1], self.pts[i], self.pts[i + 1]
         h1 = math.atan2(b[1] - a[1], b[0] - a[0])
         h2 = math.atan2(c[1] - b[1], c[0] - b[0])
         turn = abs(wrap_angle(h2 - h1))
         v_corner = self.cfg.max_speed_m_s if turn < 0.1 else max(0.05, self.cfg.corner_speed_m_s * (math.pi / 2) / max(turn, 0.3))
-        d = max(0.0, float(self.cum[i] - self.s))
         return math.sqrt(v_corner ** 2 + 2.0 * self.cfg.max_accel_m_s2 * 0.7 * d)
+
+    def turn_gate(self, e_yaw_rad: float) -> float:
+        """Factor on the translation speed for a heading error: 1 below half
+        ``turn_in_place_rad``, 0 above it, linear between."""
+        cfg = self.cfg
+        if not cfg.face_travel or cfg.turn_in_place_rad <= 0.0:
+            return 1.0
+        return min(1.0, max(0.0, 2.0 - 2.0 * abs(e_yaw_rad) / cfg.turn_in_place_rad))
 
     def command(self, pose: Pose2D, dt_s: float) -> BodyTwist:
         """The base-frame twist for this step, given the estimated pose."""
@@ -158,6 +192,10 @@ class PathTracker:
         # never move backwards along the route (loops stay monotone)
         if s >= self.s - 1e-9:
             self.seg, self.s = seg, s
+        # a stop vertex: reached when the base is there; it then faces the next segment
+        nxt = self.seg + 1
+        if self.is_stop_vertex(nxt) and float(np.hypot(*(self.pts[nxt] - p))) < cfg.vertex_tol_m:
+            self.seg, self.s = nxt, float(self.cum[nxt])
         remaining = self.remaining_m()
         goal_xy = self.pts[-1]
         d_goal = float(np.hypot(*(goal_xy - p)))
@@ -171,16 +209,18 @@ class PathTracker:
         if remaining <= cfg.lookahead_m:
             target = goal_xy
         else:
-            target, _ = point_at(self.pts, self.s + cfg.lookahead_m)
+            ahead = self.s + cfg.lookahead_m
+            if self.is_stop_vertex(self.seg + 1):
+                ahead = min(ahead, float(self.cum[self.seg + 1]))  # drive to the stop, not past it
+            target, _ = point_at(self.pts, ahead)
         to_t = target - p
         dist_t = float(np.hypot(*to_t))
         v_stop = math.sqrt(2.0 * cfg.max_accel_m_s2 * 0.7 * max(d_goal, remaining))
         speed = min(cfg.max_speed_m_s, v_stop, cfg.k_pos * max(d_goal, min(remaining, dist_t)))
-        speed = min(speed, self._corner_limit())
-        # heading
+        speed = min(speed, self._corner_limit(p))
+        # heading: turn in place first where the error is large
         e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)
-        if cfg.face_travel and cfg.turn_first_rad > 0.0 and self.seg == 0 and remaining > cfg.yaw_blend_m:
-            speed *= min(1.0, max(0.0, 2.0 - 2.0 * abs(e_yaw) / cfg.turn_first_rad))
+        speed *= self.turn_gate(e_yaw)
         v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         w_stop = math.sqrt(2.0 * cfg.max_yaw_accel_rad_s2 * 0.7 * abs(e_yaw))
         w_des = 0.0 if arrived else math.copysign(min(cfg.max_yaw_rate_rad_s, w_stop, cfg.k_yaw * abs(e_yaw)), e_yaw)

@@ -216,3 +216,36 @@ def test_set_obstacles_follows_the_blackboard_list_and_clearing_restores_the_rou
     assert planner.set_obstacles([]) == 0 and planner.unmapped_cells == 0
     again = planner.plan(start, goal)
     assert again.reason is None and abs(again.cost_m - free.cost_m) < 1e-9
+
+
+def test_no_sub_cell_first_hop_from_random_starts():
+    # issue 10: the cell path starts at a cell centre, up to half a diagonal
+    # from a continuous start pose; that hop must not be a waypoint
+    m = room_map()
+    planner = gp.GridPlanner(m, radius_m=0.35, contact_radius_m=0.2)
+    rng = np.random.default_rng(5)
+    goal = Pose2D(4.0, 1.0, math.pi / 2)
+    planned = 0
+    for _ in range(200):
+        start = Pose2D(float(rng.uniform(0.3, 2.2)), float(rng.uniform(0.3, 3.7)), float(rng.uniform(-math.pi, math.pi)))
+        res = planner.plan(start, goal)
+        if res.reason is not None:
+            continue
+        planned += 1
+        a, b = res.route[0], res.route[1]
+        assert math.hypot(b.x - a.x, b.y - a.y) >= m.resolution_m, (start, res.route[:3])
+        c, d = res.route[-2], res.route[-1]
+        assert math.hypot(d.x - c.x, d.y - c.y) >= m.resolution_m
+    assert planned > 150
+
+
+def test_drop_sub_cell_ends():
+    clear = lambda p, q: True  # noqa: E731
+    mid = [(0.02, 0.01), (1.0, 0.0), (2.0, 0.0), (2.97, 0.0)]
+    assert gp.drop_sub_cell_ends((0.0, 0.0), mid, (3.0, 0.0), 0.05, clear) == [(1.0, 0.0), (2.0, 0.0)]
+    # repeatedly, down to no waypoint at all
+    assert gp.drop_sub_cell_ends((0.0, 0.0), [(0.01, 0.0), (0.03, 0.0)], (0.04, 0.0), 0.05, clear) == []
+    # kept when the straight leg replacing the hop is not clear
+    assert gp.drop_sub_cell_ends((0.0, 0.0), mid, (3.0, 0.0), 0.05, lambda p, q: False) == mid
+    # far enough: kept
+    assert gp.drop_sub_cell_ends((0.0, 0.0), [(0.06, 0.0)], (1.0, 0.0), 0.05, clear) == [(0.06, 0.0)]

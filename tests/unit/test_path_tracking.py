@@ -87,6 +87,61 @@ def test_remaining_distance_decreases_to_zero():
     assert rem[-1] < 0.03 and all(b <= a + 1e-9 for a, b in zip(rem, rem[1:]))
 
 
+def heading_errors_while_driving(route, start, cfg=None, min_speed_m_s=0.05):
+    """Drive ``route``; for every step the base translates faster than
+    ``min_speed_m_s``, the angle between its heading and its direction of
+    travel (the commanded body-frame velocity): what sweeps a corner of a
+    rectangular base sideways."""
+    tr, pose, log = drive(route, start, cfg)
+    errs = [abs(math.atan2(cmd.vy, cmd.vx)) for _, cmd in log if math.hypot(cmd.vx, cmd.vy) > min_speed_m_s]
+    return tr, pose, errs
+
+
+def test_turns_in_place_before_any_segment_not_only_the_first():
+    # issue 10: a 2.9 cm hop at 94 deg, then a long segment turning 169 deg
+    # from it; the base must face each segment before driving it
+    hop = (0.029 * math.cos(math.radians(94)), 0.029 * math.sin(math.radians(94)))
+    h2 = math.radians(94 + 169)
+    far = (hop[0] + 2.0 * math.cos(h2), hop[1] + 2.0 * math.sin(h2))
+    route = [Pose2D(0.0, 0.0, 0.0), Pose2D(*hop, math.radians(94)), Pose2D(*far, h2), Pose2D(far[0] + 2.0 * math.cos(h2), far[1] + 2.0 * math.sin(h2), h2)]
+    cfg = pt.TrackerConfig()
+    tr, pose, errs = heading_errors_while_driving(route, route[0], cfg)
+    assert tr.done and errs
+    assert max(errs) <= cfg.turn_in_place_rad + 0.05
+
+
+@pytest.mark.parametrize("turn_deg", [60, 120, 170])
+def test_sharp_vertex_is_a_stop_reached_before_turning(turn_deg):
+    h2 = math.radians(turn_deg)
+    route = [Pose2D(0.0, 0.0, 0.0), Pose2D(2.0, 0.0, 0.0), Pose2D(2.0 + 2.0 * math.cos(h2), 2.0 * math.sin(h2), h2)]
+    cfg = pt.TrackerConfig()
+    tr = pt.PathTracker(route, cfg)
+    assert tr.is_stop_vertex(1) and not tr.is_stop_vertex(0) and not tr.is_stop_vertex(2)
+    tr, pose, errs = heading_errors_while_driving(route, route[0], cfg)
+    assert tr.done and max(errs) <= cfg.turn_in_place_rad + 0.05
+    # the corner is not cut: the base passes within a few cm of the vertex
+    _, _, log = drive(route, route[0], cfg)
+    closest = min(math.hypot(p.x - 2.0, p.y) for p, _ in log)
+    assert closest < cfg.vertex_tol_m + 0.01
+
+
+def test_gentle_vertex_is_driven_through():
+    route = [Pose2D(0.0, 0.0, 0.0), Pose2D(2.0, 0.0, 0.0), Pose2D(4.0, 0.5, 0.0)]
+    tr = pt.PathTracker(route)
+    assert not tr.is_stop_vertex(1)
+    _, _, log = drive(route, route[0])
+    near = [math.hypot(c.vx, c.vy) for p, c in log if math.hypot(p.x - 2.0, p.y) < 0.05]
+    assert near and min(near) > 0.1  # no halt
+
+
+def test_turn_gate():
+    tr = pt.PathTracker([Pose2D(0, 0, 0), Pose2D(1, 0, 0)], pt.TrackerConfig(turn_in_place_rad=0.6))
+    assert tr.turn_gate(0.2) == 1.0 and tr.turn_gate(-0.3) == 1.0
+    assert math.isclose(tr.turn_gate(0.45), 0.5) and tr.turn_gate(-0.6) == 0.0 and tr.turn_gate(2.0) == 0.0
+    off = pt.PathTracker([Pose2D(0, 0, 0), Pose2D(1, 0, 0)], pt.TrackerConfig(turn_in_place_rad=0.0))
+    assert off.turn_gate(3.0) == 1.0
+
+
 def test_projection_and_point_at():
     pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
     seg, s, d = pt.project_on_polyline(pts, np.array([2.5, 1.0]))
