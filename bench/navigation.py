@@ -39,12 +39,19 @@ class MapWorld:
     """World + GroundTruth + backend on an occupancy grid (see module doc).
 
     ``extra_occupied`` adds physical obstacles the site map does not show.
+    ``hidden_occupied`` adds obstacles the base hits but the laser does not
+    see (lower than its beam plane). With ``block_on_contact`` a step that
+    would put the footprint into an obstacle leaves the base where it is
+    while the odometry counts the commanded motion (the wheels spin, as on
+    the SAPIEN base); otherwise the base passes through and ``collided``
+    records it.
     Laser: 240 beams over 240 deg, 5.6 m, 10 Hz, 1 cm noise, mounted at
     ``robot.extras['T_base_laser_xyz_m']``.
     """
 
     def __init__(self, site: SiteInfo, robot: RobotInfo, start: Pose2D, seed: int = 0,
-                 extra_occupied: np.ndarray | None = None, slip: float = 0.02):
+                 extra_occupied: np.ndarray | None = None, slip: float = 0.02,
+                 hidden_occupied: np.ndarray | None = None, block_on_contact: bool = False):
         self._site, self._robot = site, robot
         self.world, self.truth = self, self
         self.rng = np.random.default_rng(seed)
@@ -56,6 +63,8 @@ class MapWorld:
         self.physical = site.map.occupied | (extra_occupied if extra_occupied is not None else False)
         from reparto.framework.world import OccupancyMap
         self.physical_map = OccupancyMap(self.physical, site.map.resolution_m, site.map.origin)
+        self.solid = self.physical | (hidden_occupied if hidden_occupied is not None else False)
+        self.block_on_contact = block_on_contact
         lx, ly, _ = robot.extras.get("T_base_laser_xyz_m", (0.3, 0.0, 0.0))
         self.T_base_laser = Pose2D(float(lx), float(ly), 0.0)
         self.angles = np.linspace(-math.radians(120), math.radians(120), 240)
@@ -90,7 +99,11 @@ class MapWorld:
     def step(self, dt_s: float) -> None:
         c = self.cmd
         d = Pose2D(c.vx * dt_s, c.vy * dt_s, c.wz * dt_s)
+        before = self.pose
         self.pose = self.pose.compose(d)
+        if self.block_on_contact and self.footprint_hits():
+            self.pose = before
+            self.collided = True
         noisy = Pose2D(d.x * (1 + self.slip * self.rng.standard_normal()), d.y * (1 + self.slip * self.rng.standard_normal()),
                        d.yaw * (1 + self.slip * self.rng.standard_normal()))
         self.odom_pose = self.odom_pose.compose(noisy)
@@ -110,7 +123,7 @@ class MapWorld:
         y = self.pose.y + s * u + c * v
         r, col = self._site.map.world_to_cell(x, y)
         ok = (r >= 0) & (r < self.physical.shape[0]) & (col >= 0) & (col < self.physical.shape[1])
-        return bool((~ok).any() or self.physical[r[ok], col[ok]].any())
+        return bool((~ok).any() or self.solid[r[ok], col[ok]].any())
 
     def _make_scan(self) -> None:
         lp = self.pose.compose(self.T_base_laser)

@@ -8,6 +8,13 @@ distance plus ``watch_m``: the base stops, the points are appended to
 ``map_obstacles`` (plan_route merges them) and the skill fails with
 ``path_blocked`` so the mission can replan. Points near obstacles already
 in ``map_obstacles`` do not count again: the replanned route knows them.
+
+The base not moving as commanded (:mod:`.lib.motion_watch`) stops it too:
+laser points inside the footprint (plus ``contact_margin_m``) on the side it
+moves toward fail the skill with ``collision``; scans that show less than
+half the motion the odometry claims over ``stall_window_s`` fail it with
+``stalled`` (the wheels turn, the base does not: odometry, and the estimate
+with it, would run away).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
+from .lib import motion_watch as mw
 from .lib import path_tracking as pt
 
 
@@ -39,6 +47,10 @@ class FollowPath(Skill):
         "side_margin_m": Param(float, 0.05, "a new point counts when within half the footprint width plus this of the route (keep it under plan_route's narrow_margin_m, or a route squeezed past an obstacle is blocked by it again)", min=0.0, max=1.0, unit="m"),
         "min_points": Param(int, 3, "new points on the route needed to call it blocked", min=1, max=100),
         "timeout_s": Param(float, 120.0, "give up after this long", min=0.1, unit="s"),
+        "turn_in_place_rad": Param(float, 0.6, "turn in place (no translation) while the heading error exceeds this; full speed under half of it; a route vertex turning more is a stop (0: off)", min=0.0, max=3.2, unit="rad"),
+        "contact_margin_m": Param(float, 0.02, "laser points this close to the footprint, on the side the base moves toward, are a collision", min=0.0, max=0.2, unit="m"),
+        "contact_points": Param(int, 2, "points needed to call it a collision", min=1, max=100),
+        "stall_window_s": Param(float, 1.0, "stall check: compare scans this far apart with the odometry's motion between them (0: off)", min=0.0, max=10.0, unit="s"),
     }
     reads = {
         "route": Port(list, "list of Pose2D from plan_route"),
@@ -66,20 +78,47 @@ class FollowPath(Skill):
         if route:
             cfg = pt.TrackerConfig(max_speed_m_s=self.p.max_speed_m_s, max_accel_m_s2=self.p.max_accel_m_s2,
                                    max_yaw_rate_rad_s=self.p.max_yaw_rate_rad_s, lookahead_m=self.p.lookahead_m,
-                                   goal_tol_m=self.p.goal_tol_m, goal_tol_yaw_rad=math.radians(self.p.goal_tol_deg))
+                                   goal_tol_m=self.p.goal_tol_m, goal_tol_yaw_rad=math.radians(self.p.goal_tol_deg),
+                                   turn_in_place_rad=self.p.turn_in_place_rad)
             self.tracker = pt.PathTracker(list(route), cfg)
         self.t0 = self.world.time_s()
         self.t_prev = self.t0
         self.last_scan_stamp = None
         robot = self.world.robot()
+        self.footprint_xy_m = tuple(robot.footprint_xy_m)
         self.front_m = 0.5 * robot.footprint_xy_m[0]
         self.half_width_m = 0.5 * robot.footprint_xy_m[1]
+        self.stall = mw.StallWatch(mw.StallConfig(window_s=self.p.stall_window_s)) if self.p.stall_window_s > 0 else None
+        self.twist = BodyTwist()
 
-    def _blocked(self, pose: Pose2D) -> np.ndarray | None:
+    def _new_scan(self):
         scan = self.world.laser_scan()
         if scan is None or scan.stamp_s == self.last_scan_stamp:
             return None
         self.last_scan_stamp = scan.stamp_s
+        return scan
+
+    def _not_moving(self, scan) -> tuple[str, str] | None:
+        """``(reason, detail)`` when the base touches something it moves
+        toward, or does not move as the odometry says."""
+        pts = mw.scan_points_base(scan.ranges_m, scan.angles_rad, scan.T_base_laser, scan.range_min_m, scan.range_max_m)
+        inside = pts[mw.inside_footprint(pts, self.footprint_xy_m, self.p.contact_margin_m)]
+        tw = self.twist
+        if abs(tw.wz) < 0.1:  # translating: only what lies on the side it moves toward
+            inside = inside[inside @ np.array([tw.vx, tw.vy]) > 0.0]
+        if len(inside) >= self.p.contact_points:
+            c = inside.mean(axis=0)
+            return "collision", f"{len(inside)} laser points inside the footprint, around ({c[0]:.2f}, {c[1]:.2f}) m in the base frame"
+        if self.stall is not None and self.stall.update(scan.stamp_s, self.world.odometry().pose, pts):
+            chk = self.stall.last
+            moved = math.hypot(chk.odom_motion.x, chk.odom_motion.y)
+            return "stalled", (f"the scans show {chk.fraction:.0%} of the {moved:.2f} m / {math.degrees(chk.odom_motion.yaw):.0f} deg "
+                               f"the odometry moved in {self.p.stall_window_s:.1f} s")
+        return None
+
+    def _blocked(self, pose: Pose2D, scan) -> np.ndarray | None:
+        if scan is None:
+            return None
         pts = pt.scan_points_world(pose, scan.ranges_m, scan.angles_rad, scan.T_base_laser, scan.range_min_m, scan.range_max_m)
         if len(pts) == 0:
             return None
@@ -110,7 +149,12 @@ class FollowPath(Skill):
         if now - self.t0 > self.p.timeout_s:
             self.world.set_base_twist(BodyTwist())
             return self.fail("timeout", f"{self.tracker.remaining_m():.2f} m left after {self.p.timeout_s:.0f} s")
-        blocked = self._blocked(pose)
+        scan = self._new_scan()
+        fault = self._not_moving(scan) if scan is not None else None
+        if fault is not None:
+            self.world.set_base_twist(BodyTwist())
+            return self.fail(*fault)
+        blocked = self._blocked(pose, scan)
         if blocked is not None:
             self.world.set_base_twist(BodyTwist())
             known = self.bb_get("map_obstacles")
@@ -122,6 +166,7 @@ class FollowPath(Skill):
         self.t_prev = now
         twist = self.tracker.command(pose, dt)
         self.world.set_base_twist(twist)
+        self.twist = twist
         remaining = self.tracker.remaining_m()
         self.bb_set("distance_remaining_m", remaining)
         self.feedback_message = f"{remaining:.2f} m remaining"

@@ -236,3 +236,51 @@ def test_far_from_points():
     pts = np.array([[0.05, 0.0], [0.5, 0.0], [1.0, 0.3], [3.0, 3.0]])
     assert pt.far_from_points(pts, known, 0.1).tolist() == [False, True, True, True]
     assert pt.far_from_points(pts, np.zeros((0, 2)), 0.1).all()
+
+
+# --------------------------------------------------------------------------
+# the base not moving as commanded (issue 10 §5): on the map world with
+# contact blocking the base while its wheels (the odometry) run on
+
+GO = """
+mission: drive_into_something
+tree:
+  sequence:
+    children:
+      - localize_global: {mode: local, initial_pose: {x: 5.0, y: 1.4, yaw: 0.0}, initial_std_m: 0.05, initial_std_yaw_rad: 0.05}
+      - plan_route: {goal: {x: 9.0, y: 1.5, yaw: 0.0}}
+      - follow_path: {%s}
+"""
+
+
+def _box(m, x0, y0, x1, y1):
+    extra = np.zeros_like(m.occupied)
+    r0, c0 = m.world_to_cell(x0, y0)
+    r1, c1 = m.world_to_cell(x1, y1)
+    extra[r0:r1 + 1, c0:c1 + 1] = True
+    return extra
+
+
+def _leaf_feedback(outcome) -> str:
+    return outcome.failure_chain[-1]["feedback"] if outcome.failure_chain else ""
+
+
+def test_base_held_by_what_the_laser_cannot_see_fails_stalled():
+    nav = _bench_module()
+    site, robot = nav.office()
+    hidden = _box(site.map, 6.9, 1.2, 7.1, 1.8)  # under the laser's plane, on the route
+    w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, hidden_occupied=hidden, block_on_contact=True)
+    outcome, _ = nav.run_mission(GO % "", w, seed=0, time_limit_s=60.0)
+    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("stalled:"), (outcome.reason, outcome.failure_chain)
+    assert w.collided  # it did hit the box, and did not push on for long
+    assert outcome.sim_time_s < 20.0
+
+
+def test_driving_into_a_seen_obstacle_fails_collision():
+    nav = _bench_module()
+    site, robot = nav.office()
+    box = _box(site.map, 6.95, 1.4, 7.05, 1.5)  # a post: too thin to upset the localization
+    w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, extra_occupied=box, block_on_contact=True)
+    # the route watch turned off (it would stop in front of the box): contact is what is left
+    outcome, _ = nav.run_mission(GO % "unmapped_dist_m: 2.0", w, seed=0, time_limit_s=60.0)
+    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("collision:"), (outcome.reason, outcome.failure_chain)

@@ -1,0 +1,105 @@
+"""Contact and stall detection from the laser (issue 10 §5: a base pushing
+against a wall went unnoticed until the estimate was lost)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from reparto.framework.world import OccupancyMap, Pose2D
+from reparto.skills.lib import mcl
+from reparto.skills.lib import motion_watch as mw
+
+ANGLES = np.linspace(-math.radians(120), math.radians(120), 240)
+LASER = Pose2D(0.30, 0.0, 0.0)
+
+
+def room() -> OccupancyMap:
+    """A 6 x 4 m room with a pillar and a doorway: scans that fix the pose."""
+    occ = np.zeros((80, 120), bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[30:40, 70:78] = True
+    occ[55:80, 40] = True
+    return OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+
+
+def corridor() -> OccupancyMap:
+    """Two parallel walls 1.2 m apart, 40 m long: nothing along the axis
+    within the laser's range."""
+    occ = np.zeros((40, 800), bool)
+    occ[8, :] = occ[32, :] = True
+    return OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
+
+
+def scan_base(m: OccupancyMap, pose: Pose2D, rng) -> np.ndarray:
+    r = mcl.simulate_scan(m, pose.compose(LASER), ANGLES, 5.6) + rng.normal(0.0, 0.01, len(ANGLES))
+    r[r >= 5.6] = np.inf
+    return mw.scan_points_base(r, ANGLES, LASER, 0.02, 5.6)
+
+
+def run_watch(m, truth_step: Pose2D, odom_step: Pose2D, start: Pose2D, steps=25, seed=0):
+    """10 Hz scans; the true base moves by ``truth_step`` per scan, the
+    odometry claims ``odom_step``. Returns the scan index where the watch
+    first reports a stall (None: never)."""
+    rng = np.random.default_rng(seed)
+    watch = mw.StallWatch()
+    truth, odom = start, Pose2D(0.0, 0.0, 0.0)
+    for k in range(steps):
+        if watch.update(0.1 * k, odom, scan_base(m, truth, rng)):
+            return k
+        truth, odom = truth.compose(truth_step), odom.compose(odom_step)
+    return None
+
+
+def test_scaled_motion_ends_at_the_motion_and_halves_compose():
+    d = Pose2D(0.3, 0.1, 0.8)
+    assert np.allclose(mw.scaled_motion(d, 1.0).as_array(), d.as_array())
+    assert np.allclose(mw.scaled_motion(d, 0.0).as_array(), 0.0)
+    half = mw.scaled_motion(d, 0.5)
+    assert np.allclose(half.compose(half).as_array(), d.as_array())
+    straight = Pose2D(0.4, -0.2, 0.0)
+    assert np.allclose(mw.scaled_motion(straight, 0.25).as_array(), [0.1, -0.05, 0.0])
+
+
+def test_contact_points_and_range_min():
+    # one reading under the minimum range (touching the laser), one 5 cm ahead of the front face
+    pts = mw.scan_points_base(np.array([0.02, 0.04, np.inf]), np.array([0.0, 0.0, 0.5]), LASER, 0.02, 5.6)
+    assert len(pts) == 2 and np.allclose(pts[0], [0.30, 0.0])
+    inside = mw.inside_footprint(pts, (0.58, 0.38), 0.02)
+    assert inside.tolist() == [True, False]
+    assert mw.inside_footprint(np.array([[0.0, 0.2], [0.0, 0.22]]), (0.58, 0.38), 0.02).tolist() == [True, False]
+
+
+@pytest.mark.parametrize("step", [Pose2D(0.04, 0.0, 0.0), Pose2D(0.03, 0.01, 0.05), Pose2D(0.0, 0.0, 0.1)])
+def test_moving_as_commanded_is_not_a_stall(step):
+    assert run_watch(room(), step, step, Pose2D(1.5, 1.5, 0.2)) is None
+
+
+@pytest.mark.parametrize("step", [Pose2D(0.04, 0.0, 0.0), Pose2D(0.03, 0.01, 0.05), Pose2D(0.0, 0.0, 0.1)])
+def test_wheels_turning_while_the_base_stands_is_a_stall(step):
+    k = run_watch(room(), Pose2D(0.0, 0.0, 0.0), step, Pose2D(1.5, 1.5, 0.2))
+    assert k is not None and k <= 14  # the 1 s window, plus the checks in a row
+
+
+def test_moving_at_a_quarter_of_the_odometry_is_a_stall():
+    odom = Pose2D(0.04, 0.0, 0.0)
+    assert run_watch(room(), Pose2D(0.01, 0.0, 0.0), odom, Pose2D(1.5, 1.5, 0.2)) is not None
+
+
+def test_featureless_corridor_is_not_called_a_stall():
+    # along the axis the scans look alike for any fraction: no evidence, no claim
+    step = Pose2D(0.04, 0.0, 0.0)
+    assert run_watch(corridor(), step, step, Pose2D(5.0, 1.0, 0.0)) is None
+
+
+def test_kidnapped_base_is_not_called_a_stall():
+    # the scan after the jump fits no fraction of the odometry's motion
+    m = room()
+    rng = np.random.default_rng(1)
+    watch = mw.StallWatch()
+    odom = Pose2D(0.0, 0.0, 0.0)
+    step = Pose2D(0.04, 0.0, 0.0)
+    for k in range(25):
+        truth = Pose2D(1.5 + 0.04 * k, 1.5, 0.0) if k < 10 else Pose2D(4.5, 2.5, 2.0).compose(Pose2D(0.04 * (k - 10), 0.0, 0.0))
+        assert not watch.update(0.1 * k, odom, scan_base(m, truth, rng)), k
+        odom = odom.compose(step)
