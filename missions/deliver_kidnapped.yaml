@@ -35,10 +35,12 @@ tree:
 subtrees:
   go_to:
     description: >
-      Plan and drive; when the estimator reports itself lost, localize
-      globally first. When no route exists, forget the obstacles the laser
-      reported (some may have been seen from a wrong pose, as just after the
-      kidnapping) and try again: Nav2's "clear costmap" recovery.
+      Plan and drive. A blocked route (path_blocked), a collision or a stall
+      fails follow_path and the retry replans with what the laser saw; when
+      the estimator reports itself lost, localize globally first; when no
+      route exists, forget the obstacles the laser reported (some may have
+      been seen from a wrong pose) and try again: Nav2's "clear costmap"
+      recovery.
     params: [goal]
     tree:
       retry:

@@ -96,3 +96,31 @@ def test_no_route_clears_unmapped_obstacles_and_replans():
     assert trace.outcomes("clear_obstacles") == ["FAILURE"]  # cleared, then failed on purpose to replan
     writes = [t.blackboard["map_obstacles"] for t in trace.ticks if "map_obstacles" in t.blackboard]
     assert writes == [[]]
+
+
+DELIVERIES = sorted(p.stem for p in MISSIONS.glob("deliver_*.yaml"))
+
+
+@pytest.mark.parametrize("name", DELIVERIES + ["navigate_blocked"])
+def test_every_delivery_relocalizes_when_lost_and_clears_obstacles_when_no_route(name):
+    # issue 10 §5: the blocked-corridor mission could only replan
+    lost = {"status": "FAILURE", "reason": "lost", "write": {"localized": False}}
+    located = {"status": "SUCCESS", "write": {"localized": True}}
+    trace = run_tree(MISSIONS / f"{name}.yaml",
+                     {"follow_path": [lost, "SUCCESS"], "localize_global": [located],
+                      "plan_route": ["SUCCESS", {"status": "FAILURE", "reason": "no_path"}, "SUCCESS"]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("localize_global")[:2] == ["SUCCESS", "SUCCESS"]  # the first, then again after lost
+    assert trace.outcomes("clear_obstacles")[:1] == ["FAILURE"]  # cleared, then failed on purpose to replan
+    assert trace.outcomes("follow_path")[:2] == ["FAILURE", "SUCCESS"]
+
+
+@pytest.mark.parametrize("reason", ["stalled", "collision"])
+@pytest.mark.parametrize("name", DELIVERIES)
+def test_a_stall_or_collision_is_replanned(name, reason):
+    located = {"status": "SUCCESS", "write": {"localized": True}}
+    trace = run_tree(MISSIONS / f"{name}.yaml",
+                     {"follow_path": [{"status": "FAILURE", "reason": reason}, "SUCCESS"], "localize_global": [located]})
+    assert trace.result == "SUCCESS"
+    assert trace.outcomes("follow_path")[:2] == ["FAILURE", "SUCCESS"]
+    assert trace.outcomes("plan_route")[:2] == ["SUCCESS", "SUCCESS"]
