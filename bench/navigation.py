@@ -234,6 +234,45 @@ def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
     }
 
 
+def bench_first_hop(site: SiteInfo, robot: RobotInfo, n: int, seed: int = 0) -> dict:
+    """Plans of plan_route's planner between ``n`` random office start/goal
+    pairs: how many begin (end) with a waypoint closer than one grid cell
+    to the start (goal). Starts are continuous poses anywhere the planner
+    accepts a start (the estimate is never a cell centre), goals a table's
+    approach pose or a random free pose, yaws uniform."""
+    from reparto.skills.plan_route import planner_for
+    planner = planner_for(site.map, robot.footprint_xy_m)
+    res = site.map.resolution_m
+    rng = np.random.default_rng(seed)
+    starts = mcl.free_cells_world(site.map, planner.contact_radius_m + res)
+    goals = mcl.free_cells_world(site.map, 0.45)
+    names = sorted(site.tables)
+    planned = first = last = backwards = 0
+    for _ in range(n):
+        s = starts[rng.integers(len(starts))] + rng.uniform(-res / 2, res / 2, 2)
+        start = Pose2D(float(s[0]), float(s[1]), float(rng.uniform(-math.pi, math.pi)))
+        if rng.random() < 0.5:
+            goal = site.tables[names[rng.integers(len(names))]].approach
+        else:
+            g = goals[rng.integers(len(goals))]
+            goal = Pose2D(float(g[0]), float(g[1]), float(rng.uniform(-math.pi, math.pi)))
+        route = planner.plan(start, goal).route
+        if len(route) < 2 or math.hypot(goal.x - start.x, goal.y - start.y) < res:
+            continue
+        planned += 1
+        a, b = route[0], route[1]
+        if math.hypot(b.x - a.x, b.y - a.y) < res:
+            first += 1
+            if len(route) > 2:
+                c = route[2]
+                turn = wrap_angle(math.atan2(c.y - b.y, c.x - b.x) - math.atan2(b.y - a.y, b.x - a.x))
+                backwards += abs(turn) > math.pi / 2
+        y, z = route[-2], route[-1]
+        last += math.hypot(z.x - y.x, z.y - y.y) < res
+    return {"first_hop_fraction": first / planned, "first_hop_backwards_fraction": backwards / planned,
+            "last_hop_fraction": last / planned, "first_hop_plans": planned}
+
+
 LOCALIZE = """
 mission: bench_localize
 tree:
@@ -327,19 +366,77 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
 # the same skills in SAPIEN (PhysX base and laser), graded by ground truth
 
 
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` to segments ``a``-``b`` (broadcast, ``... x 2``)."""
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(p - (a + t[..., None] * ab), -1, 0))
+
+
+def footprint_corners(pose: Pose2D, footprint_xy_m) -> np.ndarray:
+    """The base's footprint rectangle in the world, ``4 x 2``, counter-clockwise."""
+    hx, hy = footprint_xy_m[0] / 2, footprint_xy_m[1] / 2
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    uv = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)])
+    return np.column_stack([pose.x + c * uv[:, 0] - s * uv[:, 1], pose.y + s * uv[:, 0] + c * uv[:, 1]])
+
+
+def rectangle_clearance_m(rect: np.ndarray, boxes: np.ndarray) -> float:
+    """Least distance (metres) between a rectangle (``4 x 2`` corners) and
+    any of ``boxes`` (``M x 4 x 2`` rectangle corners); 0 where they
+    overlap. Separating axes (the rectangles' edge normals) tell overlap;
+    otherwise the distance of two convex polygons is the least
+    vertex-to-edge distance either way."""
+    if len(boxes) == 0:
+        return math.inf
+    polys = np.concatenate([np.broadcast_to(rect, boxes.shape)[:, None], boxes[:, None]], axis=1)  # M x 2 x 4 x 2
+    overlap = np.ones(len(boxes), dtype=bool)
+    for k in range(2):
+        for e in range(2):
+            edge = polys[:, k, e + 1] - polys[:, k, e]
+            axis = np.column_stack([-edge[:, 1], edge[:, 0]])
+            proj = (polys * axis[:, None, None, :]).sum(-1)  # M x 2 x 4
+            overlap &= (proj[:, 0].min(1) <= proj[:, 1].max(1)) & (proj[:, 1].min(1) <= proj[:, 0].max(1))
+    a, b = rect, np.roll(rect, -1, axis=0)
+    ba, bb = boxes, np.roll(boxes, -1, axis=1)
+    d1 = _point_segment_distance(rect[None, :, None, :], ba[:, None], bb[:, None]).min(axis=(1, 2))
+    d2 = _point_segment_distance(boxes[:, :, None, :], a[None, None], b[None, None]).min(axis=(1, 2))
+    d = np.minimum(d1, d2)
+    d[overlap] = 0.0
+    return float(d.min())
+
+
+def base_level_boxes(scene) -> np.ndarray:
+    """Corners (``M x 4 x 2``) of every wall, furniture, table and obstacle
+    box the base could touch: those starting below the base's platform
+    (a table top above it is not in the way, its pedestal is)."""
+    from reparto.framework.sim import youbot as yb
+    top = yb.PLATFORM_TOP_Z_M
+    boxes = [b for b in list(scene.static_boxes()) + list(scene.obstacles) if b.base_z_m < top]
+    boxes += [ev.obstacle for ev in scene.events if ev.kind == "add_obstacle" and ev.obstacle.base_z_m < top]
+    return np.array([b.corners_xy() for b in boxes], dtype=float).reshape(-1, 4, 2)
+
+
 class SapienProbe:
     """Wraps a SimBackend: records ground-truth contact, the estimate's
-    error while localized, and the final true pose."""
+    error while localized, the final true pose, and (given the scene's
+    base-level boxes) the footprint's least clearance to them over the run."""
 
-    def __init__(self, backend):
+    def __init__(self, backend, boxes: np.ndarray | None = None):
         self.b, self.world, self.truth = backend, backend.world, backend.truth
         self.collided = False
         self.errors: list[float] = []
         self.final = None
+        self.boxes = boxes
+        self.footprint_xy_m = backend.world.robot().footprint_xy_m
+        self.min_clearance_m = math.inf
 
     def step(self, dt):
         self.b.step(dt)
         self.collided |= bool(self.truth.in_collision())
+        if self.boxes is not None:
+            rect = footprint_corners(self.truth.robot_pose(), self.footprint_xy_m)
+            self.min_clearance_m = min(self.min_clearance_m, rectangle_clearance_m(rect, self.boxes))
         est = py_trees_get("robot_pose_est")
         if est is not None and py_trees_get("localized") and py_trees_get("route") is not None:
             t = self.truth.robot_pose()
@@ -374,15 +471,21 @@ def _sapien_route_trial(i: int) -> dict:
     rng = np.random.default_rng(20_000 + i)
     names = sorted(site.tables)
     g = site.tables[names[i % len(names)]].approach if i % 2 == 0 else random_free_pose(site, rng)
-    probe = SapienProbe(make_backend(scene, seed=20_000 + i, start="random"))
+    probe = SapienProbe(make_backend(scene, seed=20_000 + i, start="random"), base_level_boxes(scene))
     s = probe.truth.robot_pose()  # known start: the mission is told it (local mode)
     t0 = time.perf_counter()
     outcome, _ = run_mission(NAVIGATE % (s.x, s.y, s.yaw, g.x, g.y, g.yaw), probe, seed=i, time_limit_s=150.0)
     wall = time.perf_counter() - t0
     t = probe.final
+    est = py_trees_get("robot_pose_est")
     ok = (outcome.status == "SUCCESS" and math.hypot(t.x - g.x, t.y - g.y) < 0.05
           and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3) and not probe.collided)
+    c, sn = math.cos(g.yaw), math.sin(g.yaw)
     return {"ok": bool(ok), "sim_s": outcome.sim_time_s, "wall_s": wall, "collided": probe.collided,
+            "min_clearance_m": probe.min_clearance_m,
+            "arrival_along_m": c * (t.x - g.x) + sn * (t.y - g.y) if outcome.status == "SUCCESS" else None,
+            "arrival_across_m": -sn * (t.x - g.x) + c * (t.y - g.y) if outcome.status == "SUCCESS" else None,
+            "estimate_along_m": c * (est.x - t.x) + sn * (est.y - t.y) if outcome.status == "SUCCESS" and est is not None else None,
             "err_mean": float(np.mean(probe.errors)) if probe.errors else None,
             "err_max": float(np.max(probe.errors)) if probe.errors else None,
             "status": f"{outcome.status}: {outcome.reason}"[:100]}
@@ -404,6 +507,41 @@ def _sapien_mission(args) -> dict:
     arrived = (o.status == "SUCCESS" and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05
                and abs(wrap_angle(t.yaw - goal.yaw)) < math.radians(3) and not probe.collided)
     return {"mission": name, "seed": seed, "ok": bool(arrived), "sim_s": o.sim_time_s, "wall_s": o.wall_time_s}
+
+
+def _median_spread(values, digits: int = 4) -> dict:
+    """Median and the 10th/90th percentiles, rounded."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if len(v) == 0:
+        return {"median": None, "p10": None, "p90": None}
+    return {"median": round(float(np.median(v)), digits), "p10": round(float(np.percentile(v, 10)), digits),
+            "p90": round(float(np.percentile(v, 90)), digits)}
+
+
+def route_grades(routes: list[dict]) -> dict:
+    """Ground-truth grades of the SAPIEN routes: collision-free share (the
+    footprint's least clearance to every base-level box over the run > 0),
+    that clearance, and where the base stopped relative to the goal along
+    and across its heading (successful routes)."""
+    clear = [r["min_clearance_m"] for r in routes]
+    return {
+        "collision_free_rate": round(sum(c > 0.0 for c in clear) / len(routes), 3),
+        "collision_free_routes": len(routes),
+        "collision_free_world": "SAPIEN office (PhysX base), footprint rectangle against the scene's boxes",
+        "min_clearance_m_sapien": _median_spread(clear),
+        "min_clearance_m_worst_sapien": round(float(min(clear)), 4),
+        "arrival_along_m_sapien": _median_spread([r["arrival_along_m"] for r in routes]),
+        "arrival_across_m_sapien": _median_spread([r["arrival_across_m"] for r in routes]),
+        "arrival_estimate_along_m_sapien": _median_spread([r["estimate_along_m"] for r in routes]),
+    }
+
+
+def sapien_routes(n: int) -> list[dict]:
+    """``n`` SAPIEN route trials, two at a time in fresh worker processes."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(_sapien_route_trial, range(n)))
 
 
 def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
@@ -446,6 +584,7 @@ def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
             "blocked_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_blocked.yaml"),
             "kidnapped_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_kidnapped.yaml"),
             "missions_rtf_sapien": {f"{m['mission']}:{m['seed']}": round(m["sim_s"] / m["wall_s"], 1) for m in missions},
+            **route_grades(routes),
         },
         "_sapien_wall_s": round(time.perf_counter() - t0, 1),
     }
@@ -454,8 +593,25 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few repetitions and trials (smoke run)")
     ap.add_argument("--no-sapien", action="store_true", help="skip the SAPIEN trials")
+    ap.add_argument("--routes", type=int, default=None, metavar="N",
+                    help="SAPIEN routes (arrival and collision-free figures; default 100, --quick 6)")
+    ap.add_argument("--only-routes", action="store_true", help="only the first-hop figure and the SAPIEN routes")
     args = ap.parse_args(argv)
+    if args.routes is not None and args.routes < 1:
+        ap.error("--routes must be at least 1")
+    n_routes = args.routes if args.routes is not None else (6 if args.quick else 100)
     site, robot = office()
+    if args.only_routes:
+        result = {"navigation": bench_first_hop(site, robot, 1000)}
+        t0 = time.perf_counter()
+        routes = sapien_routes(n_routes)
+        result["navigation"].update(route_grades(routes))
+        result["navigation"]["arrival_success_rate_sapien"] = round(sum(r["ok"] for r in routes) / len(routes), 3)
+        result["navigation"]["failures_sample_sapien"] = [r["status"] for r in routes if not r["ok"]][:5]
+        result["navigation"]["sapien_wall_s"] = round(time.perf_counter() - t0, 1)
+        json.dump(result, sys.stdout)
+        print()
+        return 0
     result = {"mcl": bench_mcl(site, args.quick), "plan": bench_plan(site, robot, args.quick)}
     g_trials = 10 if args.quick else 100
     t0 = time.perf_counter()
@@ -471,8 +627,9 @@ def main(argv=None) -> int:
                             "collisions": nav["collisions"], "failures_sample": nav["failures"],
                             "world": "MapWorld (kinematic base, laser ray-cast on the map)",
                             "wall_s": round(time.perf_counter() - t0, 1)}
+    result["navigation"].update(bench_first_hop(site, robot, 1000))
     if not args.no_sapien:
-        sap = bench_sapien(6 if args.quick else 100, 6 if args.quick else 50, 2 if args.quick else 5)
+        sap = bench_sapien(6 if args.quick else 100, n_routes, 2 if args.quick else 5)
         result["localization"].update(sap["localization"])
         result["navigation"].update(sap["navigation"])
         result["navigation"]["sapien_wall_s"] = sap["_sapien_wall_s"]

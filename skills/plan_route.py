@@ -58,11 +58,7 @@ class PlanRoute(Skill):
         from .lib.grid_planner import GridPlanner
 
         if getattr(self, "planner", None) is None:
-            site, robot = self.world.site(), self.world.robot()
-            r = (self.p.radius_m or footprint_radius_m(robot.footprint_xy_m)) + self.p.margin_m
-            contact = self.p.contact_radius_m or 0.5 * min(robot.footprint_xy_m) + 0.02
-            narrow = 0.5 * min(robot.footprint_xy_m) + self.p.narrow_margin_m if self.p.narrow_passages else None
-            self.planner = GridPlanner(site.map, r, contact, narrow_radius_m=narrow, narrow_cost=self.p.narrow_cost)
+            self.planner = planner_for(self.world.site().map, self.world.robot().footprint_xy_m, self.p)
         return self.planner
 
     def on_tick(self) -> Status:
@@ -86,3 +82,17 @@ class PlanRoute(Skill):
         self.bb_set("route_goal", self.p.goal)
         self.feedback_message = f"{len(result.route)} waypoints, {result.cost_m:.2f} m"
         return Status.SUCCESS
+
+
+def planner_for(occ, footprint_xy_m: tuple[float, float], p=None) -> GridPlanner:
+    """The planner plan_route uses on map ``occ`` for a base of that
+    footprint, with the skill's parameters ``p`` (attributes named as in
+    :attr:`PlanRoute.params`; None: the defaults). Benchmarks measure
+    this very planner."""
+    if p is None:
+        from types import SimpleNamespace
+        p = SimpleNamespace(**{k: v.default for k, v in PlanRoute.params.items() if k != "goal"})
+    r = (p.radius_m or footprint_radius_m(footprint_xy_m)) + p.margin_m
+    contact = p.contact_radius_m or 0.5 * min(footprint_xy_m) + 0.02
+    narrow = 0.5 * min(footprint_xy_m) + p.narrow_margin_m if p.narrow_passages else None
+    return GridPlanner(occ, r, contact, narrow_radius_m=narrow, narrow_cost=p.narrow_cost)

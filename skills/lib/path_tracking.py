@@ -42,6 +42,14 @@ class TrackerConfig:
     """Within this remaining distance the heading target is the goal yaw."""
     goal_tol_m: float = 0.02
     goal_tol_yaw_rad: float = math.radians(1.0)
+    aim_fraction: float = 0.25
+    """The base stops when within this fraction of both tolerances, or once
+    it has been within the tolerances for ``settle_s``. Stopping as soon as
+    it is within tolerance stopped it on the tolerance's edge: the approach
+    slows in proportion to the distance left (``k_pos``), so the edge is
+    where it always arrives, 1.8-2 cm short along the heading with a 2 cm
+    tolerance (issue 10)."""
+    settle_s: float = 1.0
     face_travel: bool = True
     """Turn the base to face the travel direction on the way (so a forward
     laser sees what lies ahead)."""
@@ -126,6 +134,7 @@ class PathTracker:
         self.v_world = np.zeros(2)
         self.w = 0.0
         self.done = False
+        self.within_tol_s = 0.0
 
     def remaining_m(self) -> float:
         """Distance left along the route from the last projection, metres."""
@@ -200,7 +209,11 @@ class PathTracker:
         goal_xy = self.pts[-1]
         d_goal = float(np.hypot(*(goal_xy - p)))
         e_yaw_goal = wrap_angle(self.goal.yaw - pose.yaw)
-        arrived = d_goal < cfg.goal_tol_m and abs(e_yaw_goal) < cfg.goal_tol_yaw_rad
+        within = d_goal < cfg.goal_tol_m and abs(e_yaw_goal) < cfg.goal_tol_yaw_rad
+        self.within_tol_s = self.within_tol_s + dt_s if within else 0.0
+        arrived = within and ((d_goal < cfg.aim_fraction * cfg.goal_tol_m
+                               and abs(e_yaw_goal) < cfg.aim_fraction * cfg.goal_tol_yaw_rad)
+                              or self.within_tol_s >= cfg.settle_s)
         if arrived and not self.v_world.any() and self.w == 0.0:
             self.done = True
         if self.done:
