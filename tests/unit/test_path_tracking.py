@@ -284,3 +284,15 @@ def test_driving_into_a_seen_obstacle_fails_collision():
     # the route watch turned off (it would stop in front of the box): contact is what is left
     outcome, _ = nav.run_mission(GO % "unmapped_dist_m: 2.0", w, seed=0, time_limit_s=60.0)
     assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("collision:"), (outcome.reason, outcome.failure_chain)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.0, -2.5])
+def test_arrival_is_not_biased_short_along_the_heading(yaw):
+    # issue 10: it stopped on entering the tolerance, i.e. on its edge, 2 cm short
+    c, s = math.cos(yaw), math.sin(yaw)
+    route = [Pose2D(0.0, 0.0, yaw), Pose2D(3.0 * c, 3.0 * s, yaw)]
+    cfg = pt.TrackerConfig()
+    tr, pose, _ = drive(route, route[0], cfg)
+    assert tr.done
+    along = c * (pose.x - route[-1].x) + s * (pose.y - route[-1].y)
+    assert abs(along) <= cfg.aim_fraction * cfg.goal_tol_m + 0.002, along
