@@ -55,8 +55,6 @@ class PlanRoute(Skill):
         self.planner: GridPlanner | None = None
 
     def _planner(self) -> GridPlanner:
-        from .lib.grid_planner import GridPlanner
-
         if getattr(self, "planner", None) is None:
             self.planner = planner_for(self.world.site().map, self.world.robot().footprint_xy_m, self.p)
         return self.planner
@@ -89,6 +87,8 @@ def planner_for(occ, footprint_xy_m: tuple[float, float], p=None) -> GridPlanner
     footprint, with the skill's parameters ``p`` (attributes named as in
     :attr:`PlanRoute.params`; None: the defaults). Benchmarks measure
     this very planner."""
+    from .lib.grid_planner import GridPlanner  # numba: for runs only
+
     if p is None:
         from types import SimpleNamespace
         p = SimpleNamespace(**{k: v.default for k, v in PlanRoute.params.items() if k != "goal"})

@@ -16,7 +16,7 @@ world as it is, catch that early:
 
 The stall test compares hypotheses along the odometry's own motion only (a
 one-dimensional scan matcher), so it needs no initial guess and costs a
-few k-d tree queries per scan. It stays silent where the scans cannot tell
+few nearest-neighbour searches per scan. It stays silent where the scans cannot tell
 (a featureless corridor along the motion, a kidnapped robot whose scan fits
 no fraction, too little motion in the window).
 
@@ -88,36 +88,65 @@ def scan_normals(points_xy: np.ndarray, max_gap_m: float = 0.15) -> np.ndarray:
     return n
 
 
+def _match_errors_loops(prev, normals, cur, motions, clip_m):
+    # for each motion (x, y, yaw): mean over cur of the clipped distance of
+    # the moved point to its nearest old point's line (or the point itself)
+    n_prev, n_cur = prev.shape[0], cur.shape[0]
+    out = np.empty(motions.shape[0])
+    clip2 = clip_m * clip_m
+    for f in range(motions.shape[0]):
+        mx, my, myaw = motions[f, 0], motions[f, 1], motions[f, 2]
+        c, s = math.cos(myaw), math.sin(myaw)
+        total = 0.0
+        for i in range(n_cur):
+            qx = mx + c * cur[i, 0] - s * cur[i, 1]
+            qy = my + s * cur[i, 0] + c * cur[i, 1]
+            best, jb = clip2, -1
+            for j in range(n_prev):
+                dx, dy = qx - prev[j, 0], qy - prev[j, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best, jb = d2, j
+            if jb < 0:
+                total += clip_m
+            elif normals[jb, 0] == normals[jb, 0]:  # not NaN: a line
+                total += min(clip_m, abs((qx - prev[jb, 0]) * normals[jb, 0] + (qy - prev[jb, 1]) * normals[jb, 1]))
+            else:
+                total += math.sqrt(best)
+        out[f] = total / max(1, n_cur)
+    return out
+
+
+_compiled = None
+
+
+def _kernel():
+    """The loops compiled by numba on first use (numba is imported only by
+    a run, not by ``reparto validate``)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+        _compiled = numba.njit(cache=True)(_match_errors_loops)
+    return _compiled
+
+
 def match_errors(prev_xy: np.ndarray, cur_xy: np.ndarray, delta: Pose2D, fractions: np.ndarray,
-                 clip_m: float = 0.2) -> np.ndarray:
+                 clip_m: float = 0.2, prev_normals: np.ndarray | None = None) -> np.ndarray:
     """For each fraction ``a``: the mean distance (clipped at ``clip_m``)
     from the current scan's points, moved into the old base frame by ``a *
     delta``, to the old scan: to the line through the nearest old point
     where it has a normal (so sliding along a wall costs nothing: a scan
     does not see motion along a featureless wall, and point-to-point
     distances would favour no motion by the beams' sampling alone), else
-    to that point."""
-    from scipy.spatial import cKDTree
-
-    prev = np.asarray(prev_xy, dtype=float).reshape(-1, 2)
-    normals = scan_normals(prev)
-    has_normal = np.isfinite(normals[:, 0])
-    tree = cKDTree(prev)
-    cur = np.asarray(cur_xy, dtype=float).reshape(-1, 2)
-    out = np.empty(len(fractions))
-    for i, a in enumerate(fractions):
-        m = scaled_motion(delta, float(a))
-        c, s = math.cos(m.yaw), math.sin(m.yaw)
-        moved = np.column_stack([m.x + c * cur[:, 0] - s * cur[:, 1], m.y + s * cur[:, 0] + c * cur[:, 1]])
-        d, j = tree.query(moved, distance_upper_bound=clip_m)
-        near = np.isfinite(d)
-        jn = j[near]
-        line = has_normal[jn]
-        diff = moved[near] - prev[jn]
-        dn = d[near].copy()
-        dn[line] = np.abs((diff[line] * normals[jn[line]]).sum(axis=1))
-        out[i] = float((dn.sum() + clip_m * (len(d) - near.sum())) / max(1, len(d)))
-    return out
+    to that point (``prev_normals``: :func:`scan_normals` of the old scan,
+    if already known). Brute-force nearest neighbours, compiled (a k-d
+    tree would bring scipy.spatial onto the run path for no gain at 240
+    beams)."""
+    prev = np.ascontiguousarray(prev_xy, dtype=float).reshape(-1, 2)
+    cur = np.ascontiguousarray(cur_xy, dtype=float).reshape(-1, 2)
+    normals = scan_normals(prev) if prev_normals is None else prev_normals
+    motions = np.array([scaled_motion(delta, float(a)).as_array() for a in fractions], dtype=float).reshape(-1, 3)
+    return _kernel()(prev, np.ascontiguousarray(normals, dtype=float), cur, motions, float(clip_m))
 
 
 @dataclass(frozen=True)
@@ -145,8 +174,12 @@ class StallConfig:
     """Decide only when the odometry moved at least this far ...  (metres)"""
     min_turn_rad: float = 0.15
     """... or turned this much in the window (radians)."""
-    evidence_m: float = 0.01
-    """The best fraction must match this much better than the full motion (metres)."""
+    evidence_m: float = 0.03
+    """The best fraction must match this much better than the full motion
+    (metres). A scan matches its predecessor at "no motion" a little better
+    than at the true motion even where it cannot see the motion (a
+    featureless corridor: about 0.8 cm, the beams sample the walls at the
+    same places); a stalled base in a room gives 10-18 cm."""
     fit_m: float = 0.05
     """... and match well itself (a scan no fraction explains tells nothing; metres)."""
     checks: int = 3
@@ -158,7 +191,10 @@ class StallWatch:
     when the base has not moved as the odometry claims for ``checks``
     comparisons in a row."""
 
-    FRACTIONS = np.linspace(0.0, 1.0, 11)
+    FRACTIONS = np.linspace(0.0, 1.0, 6)
+    MAX_POINTS = 60
+    """Current-scan points matched (evenly spaced over the beams): the cost
+    is fractions x points x old points per scan, about 0.3 ms."""
 
     def __init__(self, cfg: StallConfig | None = None):
         self.cfg = cfg or StallConfig()
@@ -181,7 +217,10 @@ class StallWatch:
             self.in_a_row = 0
             self.last = None
             return False
-        err = match_errors(prev, points_base_xy, delta, self.FRACTIONS)
+        cur = np.asarray(points_base_xy, dtype=float).reshape(-1, 2)
+        if len(cur) > self.MAX_POINTS:
+            cur = cur[np.linspace(0, len(cur) - 1, self.MAX_POINTS).round().astype(int)]
+        err = match_errors(prev, cur, delta, self.FRACTIONS)
         k = int(np.argmin(err))
         stalled = (self.FRACTIONS[k] <= cfg.stall_fraction and err[-1] - err[k] >= cfg.evidence_m
                    and err[k] <= cfg.fit_m)
