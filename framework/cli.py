@@ -74,13 +74,17 @@ def main(argv: list[str] | None = None) -> int:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)
         return EXIT_INPUT
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C before the mission's first tick (during start-up)
         print("reparto: interrupted", file=sys.stderr)
+        if "sapien" in sys.modules:  # a half-built world's teardown can segfault in lavapipe: skip it
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(EXIT_FAILED)
         return EXIT_FAILED
     except BrokenPipeError as exc:  # the reader of stdout went away, or a real failure
         if _stdout_broken():
             return EXIT_OK
-        print(f"reparto: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(printable(f"reparto: internal error: {type(exc).__name__}: {exc}"), file=sys.stderr)
         return EXIT_INTERNAL
     except LogWriteError as exc:
         print(printable(f"reparto: {exc}"), file=sys.stderr)
@@ -88,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - the last line of defence
         if os.environ.get("REPARTO_DEBUG"):
             traceback.print_exc()
-        print(f"reparto: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)",
+        print(printable(f"reparto: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)"),
               file=sys.stderr)
         return EXIT_INTERNAL
 

@@ -84,6 +84,8 @@ class Runner:
         self.tree: BuiltTree | None = None
         self.tick = 0
         self._stop_reason: str | None = None
+        self._observing = False
+        self._hard_stop: KeyboardInterrupt | None = None
 
     # --- clock ------------------------------------------------------------
     @property
@@ -108,6 +110,9 @@ class Runner:
                 outcome = self._run()
         except ObserverError as exc:  # the run is an error, reported as its outcome
             outcome = Outcome("ERROR", _reason(exc), self.tick + (exc.stage == "on_tick"), self.now_s())
+            self._shutdown_tree()
+        except (KeyboardInterrupt, SystemExit) as exc:  # a second signal ended a stuck tick, or a skill raised it
+            outcome = _abort_outcome(exc, self.tick, self.now_s())
             self._shutdown_tree()
         except Exception as exc:  # noqa: BLE001 - reported as exit 3, the log is still closed
             outcome = Outcome("ERROR", f"{type(exc).__name__}: {exc}", self.tick, self.now_s())
@@ -150,11 +155,15 @@ class Runner:
                 record = self._record(tree, visited, running, storage, last_values)
                 running = {b.reparto_id for b in visited if b.status is Status.RUNNING}
                 sensed = telemetry() if telemetry else None
+                self._observing = True  # a second signal waits for the observers (a log record is never cut)
                 for observer in observers:
                     try:
                         observer.on_tick(record, sensed, blackboard)
                     except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
                         raise ObserverError(observer, "on_tick", exc) from exc
+                self._observing = False
+                if self._hard_stop is not None:
+                    raise self._hard_stop
             else:
                 for skill in tree.skills:
                     skill.messages.clear()
@@ -281,11 +290,48 @@ def _nothing():
     yield
 
 
+class SecondSignal(KeyboardInterrupt):
+    """A second SIGINT/SIGTERM while a tick has not ended (a skill's
+    ``on_tick`` that never returns): the runner ends the run at once, as
+    INTERRUPTED, and still stops the skills, closes the world and the log."""
+
+
+def _abort_outcome(exc: BaseException, tick: int, t_s: float) -> Outcome:
+    """The outcome of a run that a signal or a skill's SystemExit /
+    KeyboardInterrupt ended in the middle of tick ``tick``."""
+    where = f"in tick {tick}" + (f" (in skill '{name}')" if (name := _raising_skill(exc)) else "")
+    if isinstance(exc, SecondSignal):
+        return Outcome("INTERRUPTED", f"{exc.args[0]} {where}", tick, t_s)
+    if isinstance(exc, KeyboardInterrupt):
+        return Outcome("INTERRUPTED", f"KeyboardInterrupt {where}", tick, t_s)
+    return Outcome("ERROR", f"SystemExit({exc.code!r}) raised {where}", tick, t_s)
+
+
+def _raising_skill(exc: BaseException) -> str | None:
+    """The innermost skill in the traceback of ``exc``, if any."""
+    name, tb = None, exc.__traceback__
+    while tb is not None:
+        owner = tb.tb_frame.f_locals.get("self")
+        if isinstance(owner, Skill):
+            name = owner.name
+        tb = tb.tb_next
+    return name
+
+
 @contextmanager
 def _signals(runner: Runner):
-    """SIGINT/SIGTERM ask the runner to stop cleanly after this tick."""
+    """SIGINT/SIGTERM ask the runner to stop cleanly after this tick; a
+    second one, while that tick still runs, ends it there (SecondSignal)."""
     def handler(signum, _frame):
-        runner.request_stop(f"stopped by {signal.Signals(signum).name}")
+        name = signal.Signals(signum).name
+        if runner._stop_reason is None:
+            runner.request_stop(f"stopped by {name}")
+            return
+        stop = SecondSignal(f"stopped by a second {name} while a tick did not end")
+        if runner._observing:
+            runner._hard_stop = stop  # raised once the observers have the tick
+        else:
+            raise stop
 
     previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:

@@ -28,7 +28,11 @@ goes from not-running to running (``initialise``; ``${...}`` parameters are
 resolved from the blackboard just before); ``on_tick`` every tick while
 running (``update``); ``on_stop(status)`` when it finishes or is preempted
 (``terminate``). An exception in any of them turns the node into FAILURE
-with the error as its feedback instead of crashing the mission.
+with the error as its feedback instead of crashing the mission; one in
+``setup_skill`` makes every start of the node FAILURE (``exception in
+setup_skill: ...``). ``SystemExit`` and ``KeyboardInterrupt`` are not
+caught: the runner ends the run there, as ERROR and INTERRUPTED, and says
+so in the outcome and the log.
 
 A skill receives the :class:`~reparto.framework.world.World` and the
 blackboard, nothing else: no ground truth, no file formats, no log.
@@ -239,12 +243,22 @@ class Skill(py_trees.behaviour.Behaviour):
 
     # --- py_trees lifecycle, guarded --------------------------------------
     def setup(self, **kwargs) -> None:
-        self.setup_skill()
+        self._setup_error: str | None = None
+        try:
+            self.setup_skill()
+        except Exception as exc:  # noqa: BLE001 - the node fails when it starts, the mission carries on
+            self._record_error("setup_skill", exc)
+            self._setup_error = self._error
 
     def initialise(self) -> None:
         self.failure_reason = None
         self.feedback_message = ""
         self._error: str | None = None
+        if getattr(self, "_setup_error", None) is not None:  # every start fails: setup never completed
+            self._error = self._setup_error
+            self.failure_reason = "exception"
+            self.feedback_message = f"exception in setup_skill: {self._setup_error}"
+            return
         try:
             self.p = self.resolve_params()
         except ValueError as exc:

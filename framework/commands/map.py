@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..terminal import printable
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("map", help="build occupancy maps from scenes",
@@ -28,5 +30,5 @@ def run(args) -> int:
     target = Path(args.output) if args.output else scene.map_path
     png, yml = save_map(m, target)
     rows, cols = m.shape
-    print(f"{yml}: {cols}x{rows} cells at {m.resolution_m} m, {int(m.occupied.sum())} occupied ({png.name})")
+    print(printable(f"{yml}: {cols}x{rows} cells at {m.resolution_m} m, {int(m.occupied.sum())} occupied ({png.name})"))
     return 0

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..errors import Diagnostic, InputError
+from ..terminal import printable
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -23,24 +24,27 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from ..log.paths import report_path_for
-    from ..log.reader import LogReader
+    from ..log.reader import LogReader, damage_as_input_error
     from ..log.report import build_report
 
     with LogReader(args.log) as log:
-        for w in log.warnings:
-            print(w, file=sys.stderr)
-        text = build_report(log, args.format)
+        try:
+            with damage_as_input_error(log.path):
+                text = build_report(log, args.format)
+        finally:  # last: reading may have met damage on the way
+            for w in log.warnings:
+                print(printable(w), file=sys.stderr)
         log_path = log.path
     out = args.output
     if out is None and args.format == "html":
         out = str(report_path_for(log_path))
     if out is None or out == "-":
-        sys.stdout.write(text)
+        sys.stdout.write(printable(text, multiline=True) if args.format == "md" else text)
         return 0
     try:
         with open(out, "w", encoding="utf-8", errors="backslashreplace") as f:
             f.write(text)
     except OSError as e:
         raise InputError(Diagnostic(out, 1, 1, f"cannot write report: {e.strerror}")) from None
-    print(f"wrote {out}")
+    print(printable(f"wrote {out}"))
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..terminal import printable
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("scene", help="inspect scenes (render a snapshot)",
@@ -57,5 +59,5 @@ def run(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(out), rgb[:, :, ::-1]):
         raise InputError(Diagnostic(str(out), 1, 1, "cannot write the image"))
-    print(f"{out}: {size[0]}x{size[1]} {args.camera} view of {scene.name}")
+    print(printable(f"{out}: {size[0]}x{size[1]} {args.camera} view of {scene.name}"))
     return 0

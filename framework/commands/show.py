@@ -10,6 +10,7 @@ import py_trees
 from ..builder import build
 from ..errors import Diagnostic, InputError
 from ..registry import installed
+from ..terminal import printable
 from ..validate import load_and_check
 
 
@@ -24,9 +25,11 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     mission = load_and_check(args.mission)
     tree = build(mission, installed(), None, lambda: 0.0)
+    for behaviour in tree.root.iterate():  # names come from the mission: drawn, never obeyed by the terminal
+        behaviour.name = printable(behaviour.name)
     if args.format == "ascii":
         text = py_trees.display.unicode_tree(tree.root) if _utf8() else py_trees.display.ascii_tree(tree.root)
-        print(f"{mission.name}: {mission.description}".rstrip(": "))
+        print(printable(f"{mission.name}: {mission.description}".rstrip(": ")))
         print(text.rstrip())
         return 0
     graph = py_trees.display.dot_tree(tree.root, with_blackboard_variables=False)
@@ -40,7 +43,9 @@ def run(args) -> int:
     if shutil.which("dot") is None:
         raise InputError(Diagnostic("--format", 1, 1, "png needs Graphviz's 'dot' program",
                                     "install it: apt-get install graphviz"))
-    out = args.output or f"{mission.name}.png"
+    from ..log.paths import safe_stem
+
+    out = args.output or f"{safe_stem(mission.name)}.png"
     Path(out).write_bytes(graph.create_png())
     print(out)
     return 0

@@ -6,6 +6,7 @@ import inspect
 import json
 
 from ..registry import installed
+from ..terminal import printable
 from ..schema import skill_summary
 
 
@@ -30,18 +31,18 @@ def run(args) -> int:
     for n in names:
         cls = reg.get(n)
         doc = inspect.getdoc(cls) or ""
-        print(f"{n}  ({cls.__module__}.{cls.__qualname__})")
+        print(printable(f"{n}  ({cls.__module__}.{cls.__qualname__})"))
         if doc:
-            print("    " + doc.splitlines()[0])
+            print(printable("    " + doc.splitlines()[0]))
         for pname, param in cls.params.items():
             default = "required" if param.required else f"default {param.default!r}"
             rng = "".join([f", >= {param.min:g}" if param.min is not None else "",
                            f", <= {param.max:g}" if param.max is not None else ""])
             unit = f" [{param.unit}]" if param.unit else ""
-            print(f"    {pname}: {param.type_name()}{unit}, {default}{rng} - {param.doc}")
+            print(printable(f"    {pname}: {param.type_name()}{unit}, {default}{rng} - {param.doc}"))
         for kind, ports in (("reads", cls.reads), ("writes", cls.writes)):
             if ports:
-                print(f"    {kind}: " + ", ".join(ports))
+                print(printable(f"    {kind}: " + ", ".join(ports)))
     for n, err in sorted(reg.broken.items()):
-        print(f"{n}  BROKEN: {err}")
+        print(printable(f"{n}  BROKEN: {err}"))
     return 0

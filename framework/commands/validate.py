@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import InputError
+from ..terminal import printable
 from ..validate import load_and_check
 
 
@@ -27,5 +28,5 @@ def run(args) -> int:
                 print(d, file=sys.stderr)
             continue
         if not args.quiet:
-            print(f"{path}: ok (mission '{mission.name}')")
+            print(printable(f"{path}: ok (mission '{mission.name}')"))
     return 2 if failed else 0

@@ -28,11 +28,17 @@ MAX_FOLDER_NAME = 80
 """Characters of a mission's name kept in its default run folder's name."""
 
 
+def safe_stem(name: str) -> str:
+    """A mission's name as a file name: ``[A-Za-z0-9._-]``, at most
+    :data:`MAX_FOLDER_NAME` characters, never empty, never a path."""
+    return _UNSAFE.sub("_", name).strip("._")[:MAX_FOLDER_NAME] or "mission"
+
+
 def default_log_path(mission_name: str, runs_dir: str | os.PathLike = "runs") -> Path:
     """``runs/<UTC time>-<mission name>/log.mcap``, the name reduced to safe
     characters and cut, the folder new (``-2``, ``-3``... when taken)."""
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
-    name = _UNSAFE.sub("_", mission_name).strip("._")[:MAX_FOLDER_NAME] or "mission"
+    name = safe_stem(mission_name)
     folder = Path(runs_dir) / f"{stamp}-{name}"
     n = 1
     while os.path.lexists(folder):

@@ -9,29 +9,45 @@ index in the metadata maps tick numbers to times). A log without a summary
 (the writer was killed) is read once, sequentially, up to the last readable
 record, with a warning; everything else works the same on it.
 
-Every way a file can be wrong (missing, empty, not MCAP, another program's
-MCAP, truncated before the first tick) raises
+Every way a file can be wrong (missing, empty, a FIFO, not MCAP, another
+program's MCAP, truncated before the first tick) raises
 :class:`~reparto.framework.errors.InputError` with a one-line diagnostic.
+
+Damage is read around, never a traceback: chunks are CRC-checked; a damaged
+chunk in a finalized log switches the reader to reading the whole file
+sequentially, and the sequential reader skips a damaged record by finding
+the next intact chunk after it (a warning names the skipped bytes). When the
+first chunk is lost with the channel records in it, a Reparto log's channel
+ids are known from its format (:data:`~.schemas.CHANNELS` order). A record
+that is intact for MCAP but not what Reparto writes (spoofed metadata, bad
+JSON) is one ``InputError`` line (:func:`damage_as_input_error`).
 """
 
 from __future__ import annotations
 
 import bisect
+import io
 import json
 import os
+import struct
+from collections import Counter
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
+from google.protobuf.message import DecodeError
+from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.data_stream import ReadDataStream
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ..errors import Diagnostic, InputError
 from ..ticks import LogMessage, NodeInfo, NodeTick, TickRecord
 from . import foxglove as fx
 from .recorder import _PROTO_CLASSES
-from .schemas import BY_TOPIC, LIBRARY
+from .schemas import BY_TOPIC, CHANNELS, LIBRARY
 from .values import from_json, loads
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -40,8 +56,30 @@ _LEVEL_NAMES = {fx.Log.DEBUG: "DEBUG", fx.Log.INFO: "INFO", fx.Log.WARNING: "WAR
                 fx.Log.FATAL: "ERROR", fx.Log.UNKNOWN: "INFO"}
 
 
+_CHUNK_OPCODE = 0x06
+_KNOWN_CHANNELS = {i + 1: ch.topic for i, ch in enumerate(CHANNELS)}
+"""Channel ids as the recorder registers them (one per CHANNELS entry, from 1)."""
+
+
 def _bad(path: str, msg: str) -> InputError:
     return InputError(Diagnostic(path, 1, 1, msg))
+
+
+_DAMAGE = (ValueError, KeyError, TypeError, IndexError, AttributeError, McapError, DecodeError, struct.error)
+"""What reading a damaged or spoofed record raises (JSON, UTF-8, CRC and
+protobuf errors are ValueErrors or DecodeErrors; missing fields KeyErrors)."""
+
+
+@contextmanager
+def damage_as_input_error(path: str):
+    """Turn an error from a record that is not what Reparto writes into one
+    ``InputError`` line (exit 2) naming the log, never a traceback."""
+    try:
+        yield
+    except InputError:
+        raise
+    except _DAMAGE as e:
+        raise _bad(path, f"damaged or foreign record in the log ({type(e).__name__}: {e})") from None
 
 
 @dataclass
@@ -67,6 +105,8 @@ class LogReader:
             if not os.path.isfile(candidate):
                 raise _bad(self.path, "is a directory without a log.mcap")
             self.path = candidate
+        if not os.path.isfile(self.path):
+            raise _bad(self.path, "not a regular file (a FIFO, a device or a socket), not an MCAP log")
         size = os.path.getsize(self.path)
         if size == 0:
             raise _bad(self.path, "empty file, not an MCAP log")
@@ -80,7 +120,7 @@ class LogReader:
         self._channels: dict[int, Channel] = {}
         try:
             self._f.seek(0)
-            self._reader = SeekingReader(self._f)
+            self._reader = SeekingReader(self._f, validate_crcs=True)
             summary = self._reader.get_summary()
             if summary is None or not summary.chunk_indexes:
                 raise ValueError("no summary")
@@ -98,43 +138,110 @@ class LogReader:
             self.close()
             raise _bad(self.path, f"not a Reparto log (written by {self._library or 'an unknown program'!r}, "
                                   "no /tree/ticks channel)")
-        self._tick_index: list[tuple[int, int]] = []
-        idx = self._metadata.get("reparto.tick_index")
-        if idx:
-            self._tick_index = [tuple(e) for e in json.loads(idx["ticks_ns"])]  # type: ignore[misc]
+        self._size = size
+        self._tick_index = self._read_tick_index()
         self._structures: list[tuple[int, list[NodeInfo]]] | None = None
 
-    def _read_sequentially(self, size: int) -> None:
-        seq = _Sequential()
-        self._f.seek(0)
-        records = StreamReader(self._f, record_size_limit=size).records
-        good_until = 0
+    def _read_tick_index(self) -> list[tuple[int, int]]:
+        idx = self._metadata.get("reparto.tick_index")
+        if not idx:
+            return []
         try:
-            for r in records:
-                if isinstance(r, Message):
-                    ch = self._channels.get(r.channel_id)
-                    if ch is not None:
-                        seq.messages.append((ch.topic, r.log_time, r.sequence, r.data))
-                elif isinstance(r, Channel):
-                    self._channels[r.id] = r
-                elif isinstance(r, Metadata):
-                    seq.metadata[r.name] = dict(r.metadata)
-                elif hasattr(r, "library") and hasattr(r, "profile"):
-                    seq.library = r.library
-                good_until = self._f.tell()
-        except Exception as e:  # noqa: BLE001 - a torn record ends the readable part
-            self.warnings.append(
-                f"{self.path}: warning: log has no summary and ends in a damaged record near byte "
-                f"{good_until} of {size} ({type(e).__name__}); read everything before it "
-                f"(the writer was probably killed)")
-        else:
-            if not any(w for w in self.warnings):
-                self.warnings.append(f"{self.path}: warning: log has no summary or index; read sequentially")
+            entries = [(int(t), int(ns)) for t, ns in json.loads(idx["ticks_ns"])]
+        except (*_DAMAGE, OverflowError):
+            self.warnings.append(f"{self.path}: warning: the tick index metadata is damaged; "
+                                 "ticks are found by reading from the start")
+            return []
+        return sorted(entries)
+
+    def _read_sequentially(self, size: int) -> None:
+        """Every readable record, front to back; a damaged stretch is skipped
+        up to the next intact chunk (a warning each), a torn end ends it."""
+        seq = _Sequential()
+        found: list[tuple[int, int, int, bytes]] = []  # channel id, ns, seq, data
+        pos, skip_magic = 0, False
+        while True:
+            self._f.seek(pos)
+            good_until = pos
+            try:
+                for r in StreamReader(self._f, skip_magic=skip_magic, validate_crcs=True,
+                                      record_size_limit=size).records:
+                    if isinstance(r, Message):
+                        found.append((r.channel_id, r.log_time, r.sequence, r.data))
+                    elif isinstance(r, Channel):
+                        self._channels[r.id] = r
+                    elif isinstance(r, Metadata):
+                        seq.metadata[r.name] = dict(r.metadata)
+                    elif hasattr(r, "library") and hasattr(r, "profile"):
+                        seq.library = r.library
+                    good_until = self._f.tell()
+                break
+            except Exception as e:  # noqa: BLE001 - a torn or damaged record: look for the next chunk
+                nxt = self._next_chunk(good_until + 1, size)
+                if nxt is None:
+                    self.warnings.append(
+                        f"{self.path}: warning: log has no summary and ends in a damaged record near byte "
+                        f"{good_until} of {size} ({type(e).__name__}); read everything before it "
+                        f"(the writer was probably killed)")
+                    break
+                self.warnings.append(
+                    f"{self.path}: warning: damaged records in bytes {good_until}..{nxt} of {size} skipped "
+                    f"({type(e).__name__}); read everything around them")
+                pos, skip_magic = nxt, True
+        if not self.warnings:
+            self.warnings.append(f"{self.path}: warning: log has no summary or index; read sequentially")
+        topics = {cid: ch.topic for cid, ch in self._channels.items()}
+        if seq.library.startswith(LIBRARY):  # the channel records may have been in a lost chunk
+            topics = {**_KNOWN_CHANNELS, **topics}
+        for cid, ns, sq, data in found:
+            topic = topics.get(cid)
+            if topic is not None:
+                seq.messages.append((topic, ns, sq, data))
+        for cid in set(topics) - set(self._channels):
+            self._channels[cid] = Channel(cid, 0, topics[cid], "", {})
         seq.messages.sort(key=lambda m: m[1])  # stable: keeps file order within one time
         seq.times = [m[1] for m in seq.messages]
         self._seq = seq
         self._metadata = seq.metadata
         self._library = seq.library
+
+    def _next_chunk(self, start: int, size: int) -> int | None:
+        """Offset of the first intact (parsable, CRC-valid) chunk record at
+        or after ``start``, or None."""
+        block = 1 << 20
+        pos = start
+        while pos < size:
+            self._f.seek(pos)
+            data = self._f.read(block + 9)
+            i = data.find(bytes([_CHUNK_OPCODE]))
+            while i >= 0 and i + 9 <= len(data):
+                (length,) = struct.unpack_from("<Q", data, i + 1)
+                at = pos + i
+                if at + 9 + length <= size and self._chunk_ok(at, length):
+                    return at
+                i = data.find(bytes([_CHUNK_OPCODE]), i + 1)
+            pos += block
+        return None
+
+    def _chunk_ok(self, at: int, length: int) -> bool:
+        self._f.seek(at + 9)
+        body = self._f.read(length)
+        try:
+            chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+            breakup_chunk(chunk, validate_crc=True)
+            return chunk.uncompressed_crc != 0  # a CRC was checked: not a chance match
+        except Exception:  # noqa: BLE001 - not a chunk here
+            return False
+
+    def _fall_back_to_sequential(self, error: BaseException) -> None:
+        """A chunk of an indexed log is damaged: read the whole file front to
+        back, around the damage, from now on."""
+        self.warnings.append(f"{self.path}: warning: a chunk of the log is damaged ({type(error).__name__}: "
+                             f"{error}); reading the file sequentially around the damage")
+        self._reader = None
+        metadata = self._metadata
+        self._read_sequentially(self._size)
+        self._metadata = {**self._metadata, **metadata}
 
     # ------------------------------------------------------------ plumbing
     def close(self) -> None:
@@ -155,12 +262,17 @@ class LogReader:
             reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
         """(topic, log time ns, sequence, data) of messages in [start_ns, end_ns], by time."""
         topics = [topics] if isinstance(topics, str) else list(topics)
+        given: Counter = Counter()
         if self._reader is not None:
-            it = self._reader.iter_messages(topics=topics, starting_at=start_ns, ending_at=end_ns,
-                                            log_time_order=True, reverse=reverse)
-            for _schema, ch, m in it:
-                yield ch.topic, m.log_time, m.sequence, m.data
-            return
+            try:
+                it = self._reader.iter_messages(topics=topics, starting_at=start_ns, ending_at=end_ns,
+                                                log_time_order=True, reverse=reverse)
+                for _schema, ch, m in it:
+                    given[(ch.topic, m.log_time, m.sequence)] += 1
+                    yield ch.topic, m.log_time, m.sequence, m.data
+                return
+            except Exception as e:  # noqa: BLE001 - CRC, zstd, a torn record: read around it
+                self._fall_back_to_sequential(e)
         seq = self._seq
         assert seq is not None
         lo = 0 if start_ns is None else bisect.bisect_left(seq.times, start_ns)
@@ -170,6 +282,10 @@ class LogReader:
         for i in rng:
             m = seq.messages[i]
             if m[0] in wanted:
+                key = m[:3]
+                if given[key]:  # already given before the fall-back
+                    given[key] -= 1
+                    continue
                 yield m
 
     def decoded(self, topic: str, start_ns: int | None = None, end_ns: int | None = None) -> Iterator[tuple[float, Any]]:
@@ -198,7 +314,7 @@ class LogReader:
         if self._structures is None:
             self._structures = [(ns, _nodes(loads(d))) for _t, ns, _s, d in self.raw("/tree/structure")]
             if not self._structures:
-                raise _bad(self.path, "log holds no tree structure (truncated before the first chunk?)")
+                raise _bad(self.path, "log holds no tree structure (cut before its first chunk, or that chunk is damaged)")
         return self._structures
 
     def structure_at(self, t_s: float | None = None) -> list[NodeInfo]:

@@ -18,6 +18,7 @@ from typing import Any
 import py_trees
 from py_trees.common import Status
 
+from ..terminal import printable
 from ..ticks import NodeInfo, TickRecord
 from ..world import Pose2D
 
@@ -57,12 +58,12 @@ def render_tree(nodes: Sequence[NodeInfo], tick: TickRecord | None, syms: Mappin
 
     def visit(nid: int, depth: int) -> None:
         n = by_id[nid]
-        line = "    " * depth + f"{node_symbol(n, syms)} {n.name}"
+        line = "    " * depth + f"{node_symbol(n, syms)} {printable(n.name)}"
         v = visited.get(nid)
         if v is not None:
             line += f" [{syms[Status[v.status]]}]"
             if v.feedback:
-                line += f" -- {v.feedback}"
+                line += f" -- {printable(v.feedback)}"
         lines.append(line)
         for c in n.children:
             if c in by_id:
@@ -91,8 +92,9 @@ def format_value(v: Any, width: int = 100) -> str:
 def render_blackboard(values: Mapping[str, Any]) -> str:
     if not values:
         return "(empty)"
-    w = max(len(k) for k in values)
-    return "\n".join(f"{k.ljust(w)} : {format_value(v)}" for k, v in sorted(values.items()))
+    keys = {k: printable(k) for k in values}
+    w = max(len(k) for k in keys.values())
+    return "\n".join(f"{keys[k].ljust(w)} : {printable(format_value(v))}" for k, v in sorted(values.items()))
 
 
 @dataclass(frozen=True)
@@ -137,10 +139,11 @@ def render_timeline(items: Sequence[Transition], syms: Mapping | None = None) ->
     syms = syms or symbols()
     if not items:
         return "(no transitions)"
-    w = max(len(t.name) for t in items)
+    names = {t.name: printable(t.name) for t in items}
+    w = max(len(n) for n in names.values())
     lines = []
     for t in items:
-        fb = f"  -- {t.feedback}" if t.feedback else ""
-        lines.append(f"{t.t_s:9.2f} s  tick {t.tick:6d}  {t.name.ljust(w)}  "
+        fb = f"  -- {printable(t.feedback)}" if t.feedback else ""
+        lines.append(f"{t.t_s:9.2f} s  tick {t.tick:6d}  {names[t.name].ljust(w)}  "
                      f"{syms[Status[t.before]]} -> {syms[Status[t.after]]} {t.after}{fb}")
     return "\n".join(lines)
