@@ -109,7 +109,7 @@ class MissionRun:
                 "command_line": command_line, "versions": json.dumps(versions)}
 
     def run(self, *, backend=None, log: str | Path | None = None, observers: Sequence[TickObserver] = (),
-            command_line: str = "", time_limit_s: float | None = None, realtime: bool = False,
+            command_line: str = "", time_limit_s: float | None = None, realtime: bool | float = False,
             handle_signals: bool = False) -> Outcome:
         """Tick the mission to its end and return its outcome; the runner
         stays in ``self.runner``. ``backend`` defaults to
@@ -154,7 +154,7 @@ def run_mission(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | 
                 start: "str | Pose2D | None" = None, scene: str | None = None,
                 world: dict[str, Any] | None = None, log: str | Path | None = None,
                 time_limit_s: float | None = None, observers: Sequence[TickObserver] = (),
-                realtime: bool = False, handle_signals: bool = False) -> Outcome:
+                realtime: bool | float = False, handle_signals: bool = False) -> Outcome:
     """Run one mission against the simulated robot and return its
     :class:`~reparto.framework.runner.Outcome` (the same tick stream as
     ``reparto run PATH --seed SEED --set K=V ... --start START``).

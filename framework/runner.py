@@ -66,12 +66,14 @@ class Runner:
     """Runs one mission once. ``backend`` may be None for tree-only runs
     (mocked skills, no robot). ``observers`` watch the run, in this order
     (see :mod:`~reparto.framework.observer` for the calls and what a failing
-    observer does to the outcome)."""
+    observer does to the outcome). ``realtime``: pace mission time to the
+    wall clock (True), or to a multiple of it (a number: 2.0 runs at twice
+    real time); False runs as fast as it can."""
 
     def __init__(self, mission: Mission, registry: Registry | None = None, backend: WorldBackend | None = None,
                  *, seed: int = 0, tick_hz: float | None = None, time_limit_s: float | None = None,
                  observers: Sequence[TickObserver] = (), skill_factory: SkillFactory | None = None,
-                 realtime: bool = False):
+                 realtime: bool | float = False):
         self.mission = mission
         self.registry = registry or installed()
         self.backend = backend
@@ -178,7 +180,7 @@ class Runner:
                 self.backend.step(self.dt_s)
             self.tick += 1
             if self.realtime:
-                ahead = self.now_s() - (time.perf_counter() - wall_start)
+                ahead = self.now_s() / float(self.realtime) - (time.perf_counter() - wall_start)
                 if ahead > 0:
                     time.sleep(ahead)
 

@@ -14,6 +14,7 @@ from ..observer import TickObserver
 from ..runner import Outcome
 from ..terminal import printable
 from ..yamlsrc import parse_yaml
+from .view import LiveView, add_server_arguments, parse_speed
 
 _T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
 
@@ -30,7 +31,12 @@ def add_parser(sub) -> None:
     p.add_argument("--no-log", action="store_true", help="do not write a log")
     p.add_argument("--force", action="store_true", help="overwrite an existing Reparto log at --log")
     p.add_argument("--no-report", action="store_true", help="do not write LOG.report.html next to the log")
-    p.add_argument("--realtime", action="store_true", help="pace mission time to the wall clock")
+    p.add_argument("--realtime", action="store_true", help="pace mission time to the wall clock (= --speed 1)")
+    p.add_argument("--speed", metavar="X", help="pace mission time at X times real time, or 'max' "
+                   "(default: max; with --view: 1)")
+    p.add_argument("--view", action="store_true", help="show the run live in the browser (docs/viewer.md); "
+                   "the page stays up on the written log until Ctrl-C")
+    add_server_arguments(p)
     p.add_argument("--time-limit", type=float, metavar="SECONDS", help="mission time limit (overrides the mission)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
@@ -98,14 +104,21 @@ def run(args) -> int:
         from ..log.paths import check_log_path, default_log_path
 
         log_path = check_log_path(args.log, force=args.force) if args.log else default_log_path(mission.name)
+    speed = parse_speed(args.speed) if args.speed is not None else (1.0 if args.view or args.realtime else None)
+    view = LiveView(mission.name, args) if args.view else None  # a busy port fails before the world is built
     backend = mission_run.make_backend()
     startup_s = time.monotonic() - _T0
     observers = [TerminalProgress()] if sys.stderr.isatty() and not args.quiet else []
+    if view is not None:
+        view.feed.site = backend.world.site()
+        observers.append(view.feed)
     outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
-                              time_limit_s=args.time_limit, observers=observers, realtime=args.realtime,
+                              time_limit_s=args.time_limit, observers=observers, realtime=speed or False,
                               handle_signals=True)
     report_path = _write_report(log_path) if log_path and not args.no_report else None
     _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s)
+    if view is not None:
+        view.after_run(log_path)
     return outcome.exit_code
 
 

@@ -37,10 +37,25 @@ def attempts(ticks: Iterable[TickRecord]) -> list[Attempt]:
     ends at its first visit with a terminal status (possibly the same tick),
     or when a tick no longer visits it while it runs (halted: INVALID).
     """
-    open_: dict[int, tuple[float, int]] = {}
-    done: list[Attempt] = []
-    last: TickRecord | None = None
+    tracker = AttemptTracker()
     for t in ticks:
+        tracker.add(t)
+    return tracker.attempts()
+
+
+class AttemptTracker:
+    """:func:`attempts`, one tick at a time (a live view feeds it as the
+    mission runs): ``add`` each tick, ``attempts()`` at any point gives the
+    finished attempts and the open ones as RUNNING."""
+
+    def __init__(self):
+        self.open: dict[int, tuple[float, int]] = {}
+        self.done: list[Attempt] = []
+        self.last: TickRecord | None = None
+
+    def add(self, t: TickRecord) -> list[Attempt]:
+        """Take one tick; returns the attempts it finished."""
+        open_, finished = self.open, []
         seen = set()
         for v in t.nodes:
             seen.add(v.id)
@@ -48,16 +63,20 @@ def attempts(ticks: Iterable[TickRecord]) -> list[Attempt]:
                 open_[v.id] = (t.t_s, t.tick)
             if v.status in TERMINAL:
                 s, st = open_.pop(v.id)
-                done.append(Attempt(v.id, s, t.t_s, st, t.tick, v.status))
+                finished.append(Attempt(v.id, s, t.t_s, st, t.tick, v.status))
         for nid in [n for n in open_ if n not in seen]:
             s, st = open_.pop(nid)
-            done.append(Attempt(nid, s, t.t_s, st, t.tick, "INVALID"))
-        last = t
-    if last is not None:
-        for nid, (s, st) in open_.items():
-            done.append(Attempt(nid, s, last.t_s, st, last.tick, "RUNNING"))
-    done.sort(key=lambda a: (a.start_tick, a.node))
-    return done
+            finished.append(Attempt(nid, s, t.t_s, st, t.tick, "INVALID"))
+        self.done += finished
+        self.last = t
+        return finished
+
+    def attempts(self) -> list[Attempt]:
+        out = list(self.done)
+        if self.last is not None:
+            out += [Attempt(nid, s, self.last.t_s, st, self.last.tick, "RUNNING") for nid, (s, st) in self.open.items()]
+        out.sort(key=lambda a: (a.start_tick, a.node))
+        return out
 
 
 def failure_chain(nodes: Sequence[NodeInfo], tick: TickRecord) -> list[tuple[NodeInfo, str, str]]:

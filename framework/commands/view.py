@@ -1,0 +1,119 @@
+"""``reparto view LOG``: the tree and the robot side by side in a browser."""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import Diagnostic, InputError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("view", help="show a log in the browser: tree, blackboard, map, camera, timeline",
+                       description="Serve a page that shows a log at any tick (see docs/viewer.md). "
+                                   "Stop with Ctrl-C.")
+    p.add_argument("log", metavar="LOG", help="a log.mcap (or the run folder holding one)")
+    add_server_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_server_arguments(p) -> None:
+    """--port, --host, --no-browser (shared with ``reparto run --view``)."""
+    from ..view import DEFAULT_HOST, DEFAULT_PORT
+
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
+                   help=f"port to serve on (default {DEFAULT_PORT}; 0 picks a free one)")
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help=f"address to listen on (default {DEFAULT_HOST}, this machine only; "
+                        "another address exposes the log to the network)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a web browser")
+
+
+def start_server(source, args):
+    """Start serving ``source``; a port that cannot be bound is bad input
+    (one line, exit 2)."""
+    from ..view.server import ViewServer
+
+    if not 0 <= args.port <= 65535:
+        raise InputError(Diagnostic("--port", 1, 1, f"port must be 0..65535, got {args.port}"))
+    server = ViewServer(source, args.host, args.port)
+    try:
+        url = server.start()
+    except OSError as exc:
+        reason = "already in use" if getattr(exc, "errno", None) in (98, 48, 10048) else (exc.strerror or str(exc))
+        raise InputError(Diagnostic("--port", 1, 1, f"cannot listen on {args.host}:{args.port}: {reason}",
+                                    "pick another with --port N (0: any free port)")) from None
+    print(f"viewer: {url}", flush=True)
+    if not args.no_browser:
+        _open_browser(url)
+    return server
+
+
+def _open_browser(url: str) -> None:
+    import webbrowser
+
+    try:
+        webbrowser.open(url)
+    except Exception:  # noqa: BLE001 - no browser is fine: the URL is printed
+        pass
+
+
+def wait_for_ctrl_c(server) -> None:
+    try:
+        while True:
+            server._thread.join(3600)
+            if not server._thread.is_alive():
+                return
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+
+
+class LiveView:
+    """``reparto run --view``: a :class:`~reparto.framework.view.live.LiveFeed`
+    observer and the server showing it; after the run, the written log."""
+
+    def __init__(self, mission_name: str, args):
+        from ..view.live import LiveFeed, LiveSource
+
+        self.feed = LiveFeed()
+        self.server = start_server(LiveSource(self.feed, mission_name), args)
+        self.feed.notify = self.server.notify
+
+    def after_run(self, log_path) -> None:
+        """Serve the written log (seekable through its index) until Ctrl-C."""
+        from ..view.logsource import LogSource
+
+        if log_path is not None:
+            try:
+                self.server.set_source(LogSource(str(log_path)))
+            except InputError as exc:
+                print(f"viewer: keeps the live view: {exc.diagnostics[0]}", file=sys.stderr)
+        print(f"viewer: {self.server.url} (Ctrl-C to stop)", flush=True)
+        wait_for_ctrl_c(self.server)
+
+
+def parse_speed(text: str | None) -> float | None:
+    """``--speed``: a positive multiple of real time, or ``max`` (None: unpaced)."""
+    if text is None or text == "max":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise InputError(Diagnostic("--speed", 1, 1, f"expected a positive number or 'max', got {text!r}"))
+    return value
+
+
+def run(args) -> int:
+    from ..view.logsource import LogSource
+
+    source = LogSource(args.log)
+    for warning in source.reader.warnings:
+        print(warning, file=sys.stderr)
+    server = start_server(source, args)
+    print("  serving until Ctrl-C", flush=True)
+    wait_for_ctrl_c(server)
+    source.close()
+    return 0

@@ -1,0 +1,215 @@
+"""A running mission as the page's source: a tick observer that remembers.
+
+:class:`LiveFeed` is one of the runner's observers. On the tick's thread it
+only keeps references (the tick record the runner made anyway, the world
+values of that tick, a shallow blackboard copy every ``SNAPSHOT_EVERY``
+ticks) and, at most every ``NOTIFY_PERIOD_S`` of wall time, wakes the
+server; the server builds the page's JSON on its own thread from what was
+kept. So the page drops frames when it cannot keep up, the mission never
+waits for it. It answers the same questions as
+:class:`~reparto.framework.view.logsource.LogSource`, so a page opened
+mid-run gets the history so far, and the same page works on either.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from ..log import foxglove as fx
+from ..observer import TickObserver
+from ..ticks import NodeInfo, Telemetry, TickRecord
+from ..world import Pose2D, SiteInfo
+from . import model
+
+SNAPSHOT_EVERY = 100
+"""Ticks between the shallow blackboard copies a state is rebuilt from."""
+NOTIFY_PERIOD_S = 0.05
+"""The server is woken at most this often (wall time): ~20 page updates/s."""
+CAMERA_FRAMES = 20
+"""Wrist-camera frames kept (the newest); the written log has them all."""
+PARTICLES_PERIOD_S = 0.5
+"""Mission time between kept particle clouds (as the log: at most 2 Hz)."""
+
+
+class _World(NamedTuple):
+    est: Any
+    truth: Pose2D | None
+    particles: Any
+    scan: Any
+    route: Any
+    obstacles: Any
+    objects: Any
+
+
+class LiveFeed(TickObserver):
+    """Keeps a running mission for the page; ``notify`` wakes the server.
+
+    ``site``: the map and named places (``World.site()``)."""
+
+    name = "live view"
+
+    def __init__(self, site: SiteInfo | None = None, notify: Callable[[], None] | None = None):
+        self.site = site
+        self.notify = notify
+        self.nodes: list[NodeInfo] = []
+        self.records: list[TickRecord] = []
+        self.worlds: list[_World] = []
+        self.snapshots: dict[int, dict[str, Any]] = {}
+        self.frames: deque = deque(maxlen=CAMERA_FRAMES)
+        self.timeline: model.Timeline | None = None
+        self.outcome: dict[str, Any] | None = None
+        self._last_notify = 0.0
+        self._objects: tuple = ((), None)
+        self._scan = None
+        self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------ the observer
+    def on_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
+        self.nodes = list(nodes)
+        self.timeline = model.Timeline(self.nodes)
+        self._wake(force=True)
+
+    def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
+        index = len(self.records)
+        if index % SNAPSHOT_EVERY == 0:
+            self.snapshots[index] = dict(blackboard.items())
+        objects = self._objects[1]
+        if telemetry is not None and telemetry.object_poses_true:
+            key = tuple((k, round(float(T[0][3]), 3), round(float(T[1][3]), 3))
+                        for k, T in telemetry.object_poses_true.items())
+            if key != self._objects[0]:
+                self._objects = (key, {k: [x, y] for k, x, y in key})
+                objects = self._objects[1]
+        particles = blackboard.get("particles")
+        seen, kept_t, kept = self._particles
+        if particles is not seen and record.t_s - kept_t >= PARTICLES_PERIOD_S - 1e-9:
+            kept = model.points(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
+            self._particles = (particles, record.t_s, kept)
+        if telemetry is not None and telemetry.scan is not None:
+            self._scan = telemetry.scan  # the last scan, as the log's reader finds it
+        self.worlds.append(_World(
+            blackboard.get("robot_pose_est"), telemetry.robot_pose_true if telemetry else None,
+            kept, self._scan, blackboard.get("route"),
+            blackboard.get("map_obstacles"), objects))
+        if telemetry is not None and telemetry.new_frames:
+            self.frames.extend(telemetry.new_frames)
+        with self._lock:
+            self.records.append(record)
+            self.timeline.add(record)
+        self._wake()
+
+    def on_close(self, outcome) -> None:
+        self.outcome = outcome.as_dict()
+        self._wake(force=True)
+
+    def _wake(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if self.notify is not None and (force or now - self._last_notify >= NOTIFY_PERIOD_S):
+            self._last_notify = now
+            self.notify()
+
+
+class LiveSource:
+    """What :class:`LiveFeed` kept, answered like a log."""
+
+    live = True
+
+    def __init__(self, feed: LiveFeed, mission: str = "", path: str = ""):
+        self.feed, self.mission, self.path = feed, mission, path
+        self._for_site: SiteInfo | None = None
+        self._grid = self._site = self._map_png = None
+
+    def _load_site(self) -> None:
+        """The map and places, once the feed has them (the world is built
+        after the server started)."""
+        site = self.feed.site
+        if site is None or site is self._for_site:
+            return
+        self._grid = fx.grid_cells(fx.grid(0.0, site.map))
+        self._site = {"locations": site.locations, "tables": site.tables}
+        self._map_png = model.map_png(self._grid[0])
+        self._for_site = site
+
+    @property
+    def head(self) -> int | None:
+        recs = self.feed.records
+        return recs[-1].tick if recs else None
+
+    def meta(self) -> dict[str, Any]:
+        self._load_site()
+        recs = self.feed.records
+        first = recs[0] if recs else None
+        last = recs[-1] if recs else None
+        dt = (last.t_s - first.t_s) / (last.tick - first.tick) if first and last and last.tick > first.tick else 0.05
+        return {"source": "live", "live": True, "running": self.feed.outcome is None, "path": self.path,
+                "mission": self.mission, "seed": "", "outcome": self.feed.outcome, "warnings": [], "indexed": False,
+                "nodes": [model.node_json(n) for n in self.feed.nodes],
+                "ticks": len(recs), "first_tick": first.tick if first else 0, "last_tick": last.tick if last else 0,
+                "t0": first.t_s if first else 0.0, "t1": last.t_s if last else 0.0, "dt_s": dt,
+                "site": model.site_json(self._site, self._grid), "has_camera": bool(self.feed.frames)}
+
+    def map_png(self) -> bytes | None:
+        self._load_site()
+        return self._map_png
+
+    def tick_near(self, t_s: float) -> int:
+        recs = self.feed.records
+        if not recs:
+            return 0
+        lo, hi = 0, len(recs) - 1
+        while lo < hi:  # the last tick at or before t_s
+            mid = (lo + hi + 1) // 2
+            if recs[mid].t_s <= t_s + 1e-9:
+                lo = mid
+            else:
+                hi = mid - 1
+        return recs[lo].tick
+
+    def state(self, tick: int) -> dict[str, Any] | None:
+        feed = self.feed
+        n = len(feed.records)
+        if n == 0:
+            return None
+        first = feed.records[0].tick
+        i = max(0, min(n - 1, int(tick) - first))
+        rec, w = feed.records[i], feed.worlds[i]
+        base = (i // SNAPSHOT_EVERY) * SNAPSHOT_EVERY
+        bb = dict(feed.snapshots.get(base, {}))
+        for r in feed.records[base + 1:i + 1]:
+            bb.update(r.blackboard)
+        out = model.tick_json(rec)
+        scan = w.scan
+        out.update(blackboard=model.blackboard_json(bb, logged=False), world={
+            "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
+            "truth": model.pose(w.truth),
+            "particles": w.particles,
+            "scan": model.scan_json(scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m),
+                                    scan.T_base_laser) if scan is not None else None,
+            "route": model.points(w.route, model.MAX_ROUTE_POINTS),
+            "obstacles": model.points(w.obstacles, model.MAX_OBSTACLES),
+            "objects": w.objects or {},
+        }, camera_t=self._frame_t(rec.t_s))
+        return out
+
+    def _frame_t(self, t_s: float) -> float | None:
+        best = None
+        for f in list(self.feed.frames):
+            if f.stamp_s <= t_s + 1e-9 and t_s - f.stamp_s <= 3.0:
+                best = f.stamp_s
+        return best
+
+    def camera(self, t_s: float) -> bytes | None:
+        for f in reversed(list(self.feed.frames)):
+            if f.stamp_s <= t_s + 1e-6:
+                return bytes(fx.compressed_image(f).data)
+        return None
+
+    def timeline(self) -> dict[str, Any]:
+        with self.feed._lock:
+            return self.feed.timeline.json() if self.feed.timeline else {"bars": [], "markers": [], "ticks": 0}

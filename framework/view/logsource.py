@@ -1,0 +1,278 @@
+"""A written log as the page's source: every answer read through the MCAP index.
+
+Opening reads the summary, the metadata, the structure and the first and
+last tick, never the whole file, so a one-hour log opens as fast as a
+one-minute one. A state (one tick and the world around it) reads the
+chunks around that time: the tick through the log's tick index, the
+blackboard from the nearest snapshot, the world channels in one pass over
+the last second (``WINDOW_S``: transforms have a keyframe every second, the
+laser runs at 10 Hz) and, for a channel that was quiet that long (a resting
+robot, a route planned minutes ago), a reverse search that skips chunks
+without it. Only the timeline reads every tick, on its own reader in the
+background, after the first state has been drawn.
+"""
+
+from __future__ import annotations
+
+import bisect
+import io
+import math
+import threading
+from collections import OrderedDict
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+from mcap.data_stream import ReadDataStream
+from mcap.records import Chunk, Message
+from mcap.stream_reader import breakup_chunk
+
+from ..log import foxglove as fx
+from ..log.reader import LogReader
+from ..log.values import from_json, loads
+from ..world import Pose2D
+from . import model
+
+WINDOW_S = 1.05
+"""The world channels are read over this much time before the state's tick."""
+CAMERA_MAX_AGE_S = 3.0
+"""A camera frame older than this is not shown with a state."""
+_WORLD_TOPICS = ("/robot/pose", "/robot/pose_true", "/particles", "/scan", "/route", "/tf", "/camera/wrist")
+_QUIET_TOPICS = ("/robot/pose", "/robot/pose_true", "/route")
+"""Channels whose last message may be long before the state (searched back for)."""
+
+
+CACHED_CHUNKS = 48
+"""Parsed chunks kept (about 24 MiB of messages at 512 KiB a chunk): a
+state and its neighbours read the same few chunks."""
+
+
+class CachedReader(LogReader):
+    """A :class:`LogReader` whose indexed reads parse each chunk once: the
+    mcap reader decompresses and parses a whole chunk for every query, and
+    one state asks a dozen questions of the same one or two chunks. Chunks
+    are chosen by the index (time range, and whether they hold one of the
+    channels at all) and kept in an LRU of ``CACHED_CHUNKS``."""
+
+    def __init__(self, path: str, chunks: int = CACHED_CHUNKS):
+        super().__init__(path)
+        self._chunks: OrderedDict[int, dict[int, tuple[list[int], list[tuple[int, int, bytes]]]]] = OrderedDict()
+        self._max_chunks = chunks
+
+    def raw(self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None,
+            reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
+        if self._reader is None:  # no index: the base class reads the file once, in memory
+            yield from super().raw(topics, start_ns, end_ns, reverse)
+            return
+        summary = self._reader.get_summary()
+        wanted = {topics} if isinstance(topics, str) else set(topics)
+        ids = {cid: c.topic for cid, c in summary.channels.items() if c.topic in wanted}
+        lo = -1 if start_ns is None else start_ns
+        hi = 1 << 63 if end_ns is None else end_ns
+        chunks = [ci for ci in summary.chunk_indexes
+                  if ci.message_end_time >= lo and ci.message_start_time <= hi
+                  and any(cid in ci.message_index_offsets for cid in ids)]
+        chunks.sort(key=(lambda c: (c.message_end_time, c.chunk_start_offset)) if reverse
+                    else (lambda c: (c.message_start_time, c.chunk_start_offset)), reverse=reverse)
+        for ci in chunks:
+            per_channel = self._parsed(ci)
+            rows = []
+            for cid, topic in ids.items():
+                entry = per_channel.get(cid)
+                if entry is None:
+                    continue
+                times, msgs = entry
+                a, b = bisect.bisect_left(times, lo), bisect.bisect_right(times, hi)
+                rows += [(ns, i, topic, seq, data) for i, (ns, seq, data) in enumerate(msgs[a:b], a)]
+            rows.sort(reverse=reverse)
+            for ns, _i, topic, seq, data in rows:
+                yield topic, ns, seq, data
+
+    def _parsed(self, ci) -> dict[int, tuple[list[int], list[tuple[int, int, bytes]]]]:
+        key = ci.chunk_start_offset
+        hit = self._chunks.get(key)
+        if hit is not None:
+            self._chunks.move_to_end(key)
+            return hit
+        self._f.seek(ci.chunk_start_offset + 1 + 8, io.SEEK_SET)
+        chunk = Chunk.read(ReadDataStream(self._f))
+        per: dict[int, list[tuple[int, int, bytes]]] = {}
+        for record in breakup_chunk(chunk, validate_crc=True):
+            if isinstance(record, Message):
+                per.setdefault(record.channel_id, []).append((record.log_time, record.sequence, record.data))
+        out = {}
+        for cid, msgs in per.items():
+            msgs.sort(key=lambda m: m[0])  # stable: file order within one time
+            out[cid] = ([m[0] for m in msgs], msgs)
+        self._chunks[key] = out
+        if len(self._chunks) > self._max_chunks:
+            self._chunks.popitem(last=False)
+        return out
+
+
+class LogSource:
+    """A finished (or damaged, or still growing) Reparto log, opened for the page.
+
+    Raises :class:`~reparto.framework.errors.InputError` for a file that is
+    not a readable Reparto log. Thread-safe: requests come from a pool."""
+
+    live = False
+
+    def __init__(self, path: str):
+        self.reader = CachedReader(path)
+        self.path = self.reader.path
+        self._lock = threading.Lock()
+        self._timeline: dict[str, Any] | None = None
+        self._timeline_lock = threading.Lock()
+        r = self.reader
+        self.nodes = r.structure_at()
+        self.first_tick = r.first_tick() or 0
+        self.last_tick = r.last_tick() or 0
+        first, last = r.tick(self.first_tick), r.tick(self.last_tick)
+        self.t0, self.t1 = first.t_s, last.t_s
+        self.dt_s = (self.t1 - self.t0) / (self.last_tick - self.first_tick) if self.last_tick > self.first_tick else 0.05
+        site = r.metadata.get("reparto.site")
+        self._site = from_json(loads(site["site"].encode())) if site and "site" in site else None
+        grid = None
+        for _t, g in r.decoded("/map"):
+            grid = fx.grid_cells(g)
+            break
+        self._grid = grid
+        self._map_png = model.map_png(grid[0]) if grid is not None else None
+        self.has_camera = self._has("/camera/wrist")
+
+    def _has(self, topic: str) -> bool:
+        summary = self.reader._reader.get_summary() if self.reader._reader is not None else None
+        if summary is not None and summary.statistics is not None:
+            ids = [cid for cid, c in summary.channels.items() if c.topic == topic]
+            return any(summary.statistics.channel_message_counts.get(cid, 0) for cid in ids)
+        return any(True for _ in self.reader.raw(topic))
+
+    def close(self) -> None:
+        self.reader.close()
+
+    # ------------------------------------------------------------- answers
+    def meta(self) -> dict[str, Any]:
+        r = self.reader
+        info = r.run_info
+        return {"source": "log", "live": False, "running": False, "path": self.path,
+                "mission": info.get("mission_name", ""), "seed": info.get("seed", ""),
+                "outcome": r.outcome, "warnings": list(r.warnings), "indexed": r.indexed,
+                "nodes": [model.node_json(n) for n in self.nodes],
+                "ticks": self.last_tick - self.first_tick + 1, "first_tick": self.first_tick, "last_tick": self.last_tick, "t0": self.t0, "t1": self.t1,
+                "dt_s": self.dt_s, "site": model.site_json(self._site, self._grid), "has_camera": self.has_camera}
+
+    def map_png(self) -> bytes | None:
+        return self._map_png
+
+    def tick_near(self, t_s: float) -> int:
+        """The tick at or before ``t_s`` (clamped to the log)."""
+        n = self.first_tick + int(round((t_s - self.t0) / self.dt_s + 1e-6)) if self.dt_s > 0 else self.first_tick
+        return max(self.first_tick, min(self.last_tick, n))
+
+    def state(self, tick: int) -> dict[str, Any]:
+        """The tick, the whole blackboard after it, and the world at its time."""
+        tick = max(self.first_tick, min(self.last_tick, int(tick)))
+        with self._lock:
+            rec = self.reader.tick(tick)
+            bb = self.reader.blackboard_at(rec.t_s)
+            world, camera_t = self._world(rec.t_s, bb)
+        out = model.tick_json(rec)
+        out.update(blackboard=model.blackboard_json(bb), world=world, camera_t=camera_t)
+        return out
+
+    def _world(self, t_s: float, bb: dict) -> tuple[dict[str, Any], float | None]:
+        r = self.reader
+        ns = fx.time_ns(t_s)
+        lo = max(0, ns - int(WINDOW_S * 1e9))
+        latest: dict[str, tuple[int, bytes]] = {}
+        tf: dict[str, tuple[str, Any]] = {}
+        for topic, mns, _seq, data in r.raw(_WORLD_TOPICS, lo, ns):
+            if topic == "/tf":
+                for x in fx.FrameTransforms.FromString(data).transforms:
+                    tf[x.child_frame_id] = (x.parent_frame_id, x)
+            else:
+                latest[topic] = (mns, data)
+        for topic in _QUIET_TOPICS:
+            if topic not in latest:
+                for _t, mns, _s, data in r.raw(topic, None, lo, reverse=True):
+                    latest[topic] = (mns, data)
+                    break
+
+        def decoded(topic, cls):
+            return cls.FromString(latest[topic][1]) if topic in latest else None
+
+        est, truth = decoded("/robot/pose", fx.PoseInFrame), decoded("/robot/pose_true", fx.PoseInFrame)
+        laser = tf.get("laser")
+        T_base_laser = _planar(laser[1]) if laser else None
+        scan = decoded("/scan", fx.FgLaserScan)
+        parts = decoded("/particles", fx.PosesInFrame)
+        route = decoded("/route", fx.PosesInFrame)
+        world = {
+            "est": model.pose(fx.pose_from_msg(est)) if est is not None else None,
+            "truth": model.pose(fx.pose_from_msg(truth)) if truth is not None else None,
+            "particles": [[round(p.position.x, 3), round(p.position.y, 3)] for p in parts.poses][: model.MAX_PARTICLES]
+            if parts is not None else None,
+            "scan": _scan(scan, T_base_laser) if scan is not None else None,
+            "route": [[round(p.position.x, 3), round(p.position.y, 3)] for p in route.poses][: model.MAX_ROUTE_POINTS]
+            if route is not None else None,
+            "obstacles": model.points(bb.get("map_obstacles"), model.MAX_OBSTACLES),
+            "objects": {name: [round(x.translation.x, 3), round(x.translation.y, 3)]
+                        for name, (parent, x) in sorted(tf.items()) if parent == fx.WORLD and name.startswith("parcel")},
+        }
+        cam = latest.get("/camera/wrist")
+        if cam is None:
+            for _t, mns, _s, data in r.raw("/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), lo, reverse=True):
+                cam = (mns, data)
+                break
+        camera_t = cam[0] * 1e-9 if cam is not None and t_s - cam[0] * 1e-9 <= CAMERA_MAX_AGE_S else None
+        return world, camera_t
+
+    def camera(self, t_s: float) -> bytes | None:
+        """The JPEG of the last wrist-camera frame at or before ``t_s``."""
+        ns = fx.time_ns(t_s)
+        with self._lock:
+            for _t, mns, _s, data in self.reader.raw("/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), ns,
+                                                    reverse=True):
+                return bytes(fx.CompressedImage.FromString(data).data)
+        return None
+
+    def timeline(self) -> dict[str, Any]:
+        """Bars and markers over the whole log, read once. A long log is read
+        in a child process (every tick is decoded: ~12 s for an hour here),
+        so the page's seeks are not slowed by it."""
+        with self._timeline_lock:
+            if self._timeline is None:
+                if self.last_tick - self.first_tick < IN_PROCESS_TICKS:
+                    self._timeline = timeline_of(self.path)
+                else:
+                    import multiprocessing
+                    from concurrent.futures import ProcessPoolExecutor
+
+                    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+                        self._timeline = pool.submit(timeline_of, self.path).result()
+            return self._timeline
+
+
+IN_PROCESS_TICKS = 20_000
+"""Logs with fewer ticks get their timeline read in the server's process."""
+
+
+def timeline_of(path: str) -> dict[str, Any]:
+    """The timeline of the log at ``path`` (every tick, in order)."""
+    with LogReader(path) as r:
+        tl = model.Timeline(r.structure_at())
+        for t in r.ticks():
+            tl.add(t)
+    return tl.json()
+
+
+def _planar(x) -> Pose2D:
+    q = x.rotation
+    return Pose2D(x.translation.x, x.translation.y, 2.0 * math.atan2(q.z, q.w))
+
+
+def _scan(s, T_base_laser: Pose2D | None) -> dict[str, Any]:
+    n = len(s.ranges)
+    inc = (s.end_angle - s.start_angle) / (n - 1) if n > 1 else 0.0
+    return model.scan_json(s.timestamp.seconds + s.timestamp.nanos * 1e-9, s.start_angle, inc, list(s.ranges),
+                           T_base_laser)

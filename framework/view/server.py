@@ -1,0 +1,252 @@
+"""The viewer's web server: the page, a JSON API over a source, a WebSocket.
+
+aiohttp (one well-kept library for HTTP and WebSockets, asyncio-native)
+runs on its own thread with its own event loop, so ``reparto run --view``
+keeps the mission on the main thread. Blocking reads of a log run in the
+loop's thread pool. Routes::
+
+    GET /                   the page (HTML/JS/CSS shipped in the package, no CDN)
+    GET /api/meta           structure, site, tick range, outcome, warnings
+    GET /api/state?tick=N   one tick and the world then (or ?t=SECONDS)
+    GET /api/timeline       skill bars and markers of the whole run
+    GET /api/ports          declared reads/writes of the installed skills
+    GET /api/map.png        the occupancy map
+    GET /api/camera?t=S     the wrist-camera JPEG at or before S
+    GET /ws                 live: {"type": "head", "state": ...} as ticks come
+                            (at most every LiveFeed.NOTIFY_PERIOD_S), "source"
+                            when the page should reload (the log took over)
+
+It listens on 127.0.0.1 unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import threading
+from importlib import resources
+from typing import Any
+
+from aiohttp import WSMsgType, web
+
+from ..errors import InputError
+from . import DEFAULT_HOST, DEFAULT_PORT
+
+
+def _json(data: Any, status: int = 200) -> web.Response:
+    return web.Response(text=json.dumps(data, separators=(",", ":"), allow_nan=False), status=status,
+                        content_type="application/json", headers={"Cache-Control": "no-store"})
+
+
+def _error(message: str, status: int = 400) -> web.Response:
+    return _json({"error": message}, status)
+
+
+def _number(request: web.Request, key: str) -> float | None:
+    text = request.query.get(key)
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise web.HTTPBadRequest(text=f"{key} must be a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise web.HTTPBadRequest(text=f"{key} must be finite")
+    return value
+
+
+class ViewServer:
+    """Serves one source (a :class:`LogSource` or a :class:`LiveSource`),
+    which :meth:`set_source` may replace (the live run's log, once written)."""
+
+    def __init__(self, source, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT):
+        self.source = source
+        self.host, self.port = host, port
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self._runner: web.AppRunner | None = None
+        self._sockets: set[web.WebSocketResponse] = set()
+        self._wake: asyncio.Event | None = None
+        self._generation = 0
+        self._ports: dict | None = None
+
+    @property
+    def url(self) -> str:
+        host = self.host if ":" not in self.host else f"[{self.host}]"
+        return f"http://{host}:{self.port}/"
+
+    # ---------------------------------------------------------- lifecycle
+    def start(self) -> str:
+        """Bind and serve on a background thread; returns the URL. Raises
+        OSError when the port cannot be bound (in use, not allowed)."""
+        ready = threading.Event()
+        failure: list[BaseException] = []
+
+        def serve() -> None:
+            loop = asyncio.new_event_loop()
+            self.loop = loop
+            asyncio.set_event_loop(loop)
+            try:
+                loop.run_until_complete(self._start())
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                failure.append(exc)
+                ready.set()
+                loop.close()
+                return
+            ready.set()
+            loop.run_forever()
+            loop.run_until_complete(self._stop())
+            loop.close()
+
+        self._thread = threading.Thread(target=serve, name="reparto-view", daemon=True)
+        self._thread.start()
+        ready.wait()
+        if failure:
+            raise failure[0]
+        return self.url
+
+    async def _start(self) -> None:
+        app = web.Application()
+        static = resources.files("reparto.framework.view") / "static"
+        app.router.add_get("/", self._index)
+        app.router.add_static("/static/", str(static), show_index=False)
+        app.router.add_get("/api/meta", self._meta)
+        app.router.add_get("/api/state", self._state)
+        app.router.add_get("/api/timeline", self._timeline)
+        app.router.add_get("/api/ports", self._ports_handler)
+        app.router.add_get("/api/map.png", self._map)
+        app.router.add_get("/api/camera", self._camera)
+        app.router.add_get("/ws", self._ws)
+        self._wake = asyncio.Event()
+        self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
+        await self._runner.setup()
+        site = web.TCPSite(self._runner, self.host, self.port)
+        await site.start()
+        if self.port == 0:
+            self.port = self._runner.addresses[0][1]
+        self._pusher = asyncio.ensure_future(self._push())
+
+    async def _stop(self) -> None:
+        self._pusher.cancel()
+        for ws in list(self._sockets):
+            await ws.close()
+        if self._runner is not None:
+            await self._runner.cleanup()
+
+    def stop(self) -> None:
+        """Stop serving and join the thread (idempotent)."""
+        if self.loop is not None and self._thread is not None and self._thread.is_alive():
+            self.loop.call_soon_threadsafe(self.loop.stop)
+            self._thread.join(timeout=10)
+
+    def notify(self) -> None:
+        """Thread-safe: there is a new tick (or the run ended)."""
+        loop, wake = self.loop, self._wake
+        if loop is not None and wake is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(wake.set)
+
+    def set_source(self, source) -> None:
+        """Serve ``source`` from now on; open pages reload."""
+        self.source = source
+        self._generation += 1
+        self.notify()
+
+    # ----------------------------------------------------------- handlers
+    async def _index(self, request: web.Request) -> web.Response:
+        page = (resources.files("reparto.framework.view") / "static" / "index.html").read_text(encoding="utf-8")
+        return web.Response(text=page, content_type="text/html", headers={"Cache-Control": "no-store"})
+
+    async def _blocking(self, fn, *args):
+        return await asyncio.get_running_loop().run_in_executor(None, fn, *args)
+
+    async def _meta(self, request: web.Request) -> web.Response:
+        return _json(await self._blocking(self.source.meta))
+
+    async def _state(self, request: web.Request) -> web.Response:
+        source = self.source
+        tick, t = _number(request, "tick"), _number(request, "t")
+        if tick is None and t is None:
+            return _error("give tick=N or t=SECONDS")
+        if tick is None:
+            tick = source.tick_near(t)
+        state = await self._blocking(source.state, int(tick))
+        if state is None:
+            return _error("no tick yet", 404)
+        return _json(state)
+
+    async def _timeline(self, request: web.Request) -> web.Response:
+        try:
+            return _json(await self._blocking(self.source.timeline))
+        except InputError as exc:
+            return _error(str(exc.diagnostics[0]) if exc.diagnostics else str(exc), 500)
+
+    async def _ports_handler(self, request: web.Request) -> web.Response:
+        if self._ports is None:
+            from .model import skill_ports
+
+            nodes = (await self._blocking(self.source.meta))["nodes"]
+            self._ports = await self._blocking(skill_ports, [n["skill"] for n in nodes if n["skill"]])
+        return _json(self._ports)
+
+    async def _map(self, request: web.Request) -> web.Response:
+        png = self.source.map_png()
+        if png is None:
+            return _error("this log has no map", 404)
+        return web.Response(body=png, content_type="image/png", headers={"Cache-Control": "no-store"})
+
+    async def _camera(self, request: web.Request) -> web.Response:
+        t = _number(request, "t")
+        if t is None:
+            return _error("give t=SECONDS")
+        jpeg = await self._blocking(self.source.camera, t)
+        if jpeg is None:
+            return _error("no camera frame at that time", 404)
+        return web.Response(body=jpeg, content_type="image/jpeg")
+
+    async def _ws(self, request: web.Request) -> web.WebSocketResponse:
+        ws = web.WebSocketResponse(heartbeat=20)
+        await ws.prepare(request)
+        self._sockets.add(ws)
+        await ws.send_str(json.dumps({"type": "hello", "live": self.source.live, "generation": self._generation}))
+        try:
+            async for msg in ws:
+                if msg.type == WSMsgType.ERROR:
+                    break
+        finally:
+            self._sockets.discard(ws)
+        return ws
+
+    async def _push(self) -> None:
+        """Send the newest state to every open page whenever woken: frames
+        the page could not take in time are dropped, never queued."""
+        sent_generation, sent_tick, sent_running = self._generation, None, None
+        assert self._wake is not None
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            if not self._sockets:
+                continue
+            if self._generation != sent_generation:
+                sent_generation = self._generation
+                await self._broadcast({"type": "source", "generation": sent_generation})
+                continue
+            source = self.source
+            if not source.live:
+                continue
+            head = source.head
+            running = source.feed.outcome is None
+            if head is None or (head == sent_tick and running == sent_running):
+                continue
+            state = await self._blocking(source.state, head)
+            sent_tick, sent_running = head, running
+            await self._broadcast({"type": "head", "tick": head, "running": running,
+                                   "outcome": source.feed.outcome, "state": state})
+
+    async def _broadcast(self, message: dict) -> None:
+        text = json.dumps(message, separators=(",", ":"), allow_nan=False)
+        for ws in list(self._sockets):
+            try:
+                await ws.send_str(text)
+            except (ConnectionError, RuntimeError):
+                self._sockets.discard(ws)

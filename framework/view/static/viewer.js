@@ -1,0 +1,596 @@
+// Reparto's viewer page: the tree, the blackboard, the map, the wrist camera
+// and a timeline at one selected tick of a log or of a running mission.
+// No libraries: the data is the log's tick model, served by framework/view.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const SVG = "http://www.w3.org/2000/svg";
+const NODE_W = 150, NODE_H = 34, GAP_X = 14, GAP_Y = 34, FOOTPRINT = [0.58, 0.38];
+const COLORS = { SUCCESS: "#2e9e4f", FAILURE: "#d13b3b", RUNNING: "#e0a800", INVALID: "#7b5cc4" };
+
+const view = {
+  meta: null, timeline: { bars: [], markers: [] }, ports: {}, state: null, tick: 0,
+  playing: false, speed: 1, follow: false, live: false, collapsed: new Set(), selected: null,
+  mapImage: null, cam: { scale: 40, x: 0, y: 0, user: false }, request: 0, generation: null,
+};
+
+// ------------------------------------------------------------------ data
+async function getJSON(url) {
+  const r = await fetch(url, { cache: "no-store" });
+  const body = await r.json().catch(() => ({ error: `${r.status} ${r.statusText}` }));
+  if (!r.ok) throw new Error(body.error || `${r.status} ${r.statusText}`);
+  return body;
+}
+
+function banner(text, isError) {
+  const b = $("banner");
+  b.hidden = !text;
+  b.textContent = text || "";
+  b.className = isError ? "error" : "";
+}
+
+async function load(keepTick) {
+  const meta = await getJSON("/api/meta");
+  view.meta = meta;
+  view.live = meta.live;
+  view.nodes = new Map(meta.nodes.map((n) => [n.id, n]));
+  $("mission").textContent = `${meta.mission || "mission"}${meta.seed !== "" ? ` (seed ${meta.seed})` : ""}`;
+  $("source").textContent = meta.live ? "live run" : meta.path;
+  showOutcome(meta.outcome, meta.running);
+  const notes = [...meta.warnings];
+  if (!meta.live && !meta.outcome) notes.push("this log was not finalized (the run was killed or is still being written): it shows what was written");
+  banner(notes.join(" \u2014 "), false);
+  $("follow").hidden = !meta.live;
+  layoutTree();
+  view.mapImage = null;
+  if (meta.site && meta.site.map) {
+    const img = new Image();
+    img.onload = () => { view.mapImage = img; drawMap(); };
+    img.src = `/api/map.png?g=${Date.now()}`;
+  }
+  const fromHash = parseHash();
+  let tick = meta.first_tick;
+  if (keepTick !== undefined) tick = keepTick;
+  else if (fromHash !== null) tick = null;
+  else if (meta.live) { view.follow = true; tick = meta.last_tick; }
+  setRange();
+  if (!meta.ticks) return;  // a live run that has not ticked yet: the feed will call again
+  if (tick === null) await seekTime(fromHash); else await seek(tick);
+  refreshTimeline();
+  getJSON("/api/ports").then((p) => { view.ports = p; if (view.selected !== null) showDetails(view.selected); }).catch(() => {});
+}
+
+function showOutcome(outcome, running) {
+  const el = $("outcome");
+  const status = outcome ? outcome.status : running ? "RUNNING" : "INCOMPLETE";
+  el.textContent = status + (outcome && outcome.reason ? `: ${outcome.reason}` : "");
+  el.className = `badge ${status}`;
+}
+
+async function refreshTimeline() {
+  try {
+    view.timeline = await getJSON("/api/timeline");
+    drawTimeline();
+    drawTree();
+  } catch (e) {
+    banner(`timeline: ${e.message}`, true);
+  }
+}
+
+function setRange() {
+  const s = $("scrubber");
+  s.min = view.meta.first_tick;
+  s.max = view.meta.last_tick;
+}
+
+function parseHash() {
+  const m = /t=([0-9.eE+-]+)/.exec(location.hash);
+  return m ? parseFloat(m[1]) : null;
+}
+
+async function seekTime(t) {
+  const id = ++view.request;
+  const state = await getJSON(`/api/state?t=${t}`);
+  if (id === view.request) render(state);
+}
+
+async function seek(tick) {
+  const m = view.meta;
+  tick = Math.max(m.first_tick, Math.min(m.last_tick, Math.round(tick)));
+  const id = ++view.request;
+  try {
+    const state = await getJSON(`/api/state?tick=${tick}`);
+    if (id === view.request) render(state);  // a later seek wins: older answers are dropped
+  } catch (e) {
+    banner(`tick ${tick}: ${e.message}`, true);
+  }
+}
+
+function render(state) {
+  view.state = state;
+  view.tick = state.tick;
+  $("scrubber").value = state.tick;
+  $("tick-label").textContent = `tick ${state.tick}`;
+  $("clock").textContent = `t = ${state.t_s.toFixed(2)} s`;
+  history.replaceState(null, "", `#t=${state.t_s.toFixed(2)}`);
+  drawTree();
+  drawBlackboard();
+  drawMap();
+  drawCamera();
+  drawTimeline();
+  if (view.selected !== null) showDetails(view.selected);
+  document.body.dataset.tick = state.tick;  // what has been drawn (tests, benchmarks)
+  document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
+}
+
+// ------------------------------------------------------------------ tree
+function visibleChildren(n) {
+  return view.collapsed.has(n.id) ? [] : n.children.filter((c) => view.nodes.has(c));
+}
+
+function layoutTree() {
+  const nodes = view.nodes;
+  const roots = view.meta.nodes.filter((n) => n.parent === null);
+  const pos = new Map();
+  let slot = 0, depthMax = 0;
+  const place = (n, depth) => {
+    depthMax = Math.max(depthMax, depth);
+    const kids = visibleChildren(n);
+    if (!kids.length) { pos.set(n.id, { x: slot++, depth }); return; }
+    kids.forEach((c) => place(nodes.get(c), depth + 1));
+    const xs = kids.map((c) => pos.get(c).x);
+    pos.set(n.id, { x: (Math.min(...xs) + Math.max(...xs)) / 2, depth });
+  };
+  roots.forEach((r) => place(r, 0));
+  view.layout = pos;
+  const svg = $("tree");
+  svg.setAttribute("width", Math.max(1, slot) * (NODE_W + GAP_X) + GAP_X);
+  svg.setAttribute("height", (depthMax + 1) * (NODE_H + GAP_Y) + 30);
+  buildTreeSvg();
+}
+
+const px = (p) => GAP_X + p.x * (NODE_W + GAP_X);
+const py = (p) => 8 + p.depth * (NODE_H + GAP_Y);
+
+function svgEl(tag, attrs, parent) {
+  const el = document.createElementNS(SVG, tag);
+  for (const [k, v] of Object.entries(attrs || {})) el.setAttribute(k, v);
+  if (parent) parent.appendChild(el);
+  return el;
+}
+
+function subtreeBox(id) {  // the drawn extent of a subtree's descendants
+  let x0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  const walk = (nid) => {
+    const p = view.layout.get(nid);
+    if (!p) return;
+    x0 = Math.min(x0, px(p)); x1 = Math.max(x1, px(p) + NODE_W); y1 = Math.max(y1, py(p) + NODE_H);
+    visibleChildren(view.nodes.get(nid)).forEach(walk);
+  };
+  walk(id);
+  return { x0, x1, y1 };
+}
+
+function buildTreeSvg() {
+  const svg = $("tree");
+  svg.replaceChildren();
+  const groups = svgEl("g", {}, svg), edges = svgEl("g", {}, svg), boxes = svgEl("g", {}, svg);
+  view.svgNodes = new Map();
+  view.svgEdges = new Map();
+  for (const n of view.meta.nodes) {
+    const p = view.layout.get(n.id);
+    if (!p) continue;
+    if (n.kind === "subtree") {
+      const b = subtreeBox(n.id), top = py(p) - 4;
+      svgEl("rect", { x: b.x0 - 6, y: top, width: b.x1 - b.x0 + 12, height: b.y1 - top + 6, rx: 6 }, svgEl("g", { class: "group" }, groups));
+    }
+    for (const c of visibleChildren(n)) {
+      const q = view.layout.get(c);
+      const x1 = px(p) + NODE_W / 2, y1 = py(p) + NODE_H, x2 = px(q) + NODE_W / 2, y2 = py(q);
+      const e = svgEl("path", { class: "edge", d: `M${x1},${y1} C${x1},${y1 + GAP_Y / 2} ${x2},${y2 - GAP_Y / 2} ${x2},${y2}` }, edges);
+      view.svgEdges.set(c, e);
+    }
+    const g = svgEl("g", { class: "node idle", transform: `translate(${px(p)},${py(p)})`, "data-id": n.id }, boxes);
+    svgEl("rect", { width: NODE_W, height: NODE_H }, g);
+    const title = svgEl("text", { x: 6, y: 13 }, g);
+    title.textContent = clip((n.children.length && view.collapsed.has(n.id) ? "\u25B8 " : n.kind === "subtree" ? "\u25BE " : "") + n.name, 24);
+    const kind = svgEl("text", { x: 6, y: 26, class: "kind" }, g);
+    kind.textContent = clip(n.skill ? `skill ${n.skill}` : n.kind, 26);
+    const fb = svgEl("text", { x: 2, y: NODE_H + 12, class: "feedback" }, g);
+    const tip = svgEl("title", {}, g);
+    g.addEventListener("click", (ev) => {
+      if (n.kind === "subtree" && ev.offsetX !== undefined && ev.altKey) return;
+      showDetails(n.id);
+    });
+    g.addEventListener("dblclick", () => {
+      if (!n.children.length) return;
+      if (view.collapsed.has(n.id)) view.collapsed.delete(n.id); else view.collapsed.add(n.id);
+      layoutTree(); drawTree();
+    });
+    view.svgNodes.set(n.id, { g, fb, tip, title });
+  }
+}
+
+function clip(s, n) { return s.length > n ? s.slice(0, n - 1) + "\u2026" : s; }
+
+function attemptsSoFar(id, tick) {  // runs of a node started at or before this tick
+  return view.timeline.bars.filter((b) => b[0] === id && b[1] <= tick).length;
+}
+
+function drawTree() {
+  if (!view.state || !view.svgNodes) return;
+  const visited = new Map(view.state.nodes.map((v) => [v.id, v]));
+  for (const [id, el] of view.svgNodes) {
+    const v = visited.get(id);
+    let cls = "idle", fbText = "";
+    if (v) {
+      cls = v.status === "INVALID" ? "preempted" : v.status;
+      if (v.status === "RUNNING" || v.status === "FAILURE") fbText = v.feedback || "";
+    }
+    const n = view.nodes.get(id);
+    let extra = "";
+    if (v && n.kind === "retry" && n.children.length) {
+      const k = attemptsSoFar(n.children[0], view.tick) - attemptsSoFar(id, view.tick) + 1;
+      if (k > 1) extra = `attempt ${k}`;
+    }
+    el.g.setAttribute("class", `node ${cls}${view.selected === id ? " selected" : ""}`);
+    el.g.dataset.status = cls;
+    el.fb.textContent = clip([extra, fbText].filter(Boolean).join(" \u00B7 "), 30);
+    el.tip.textContent = `${n.name} [${cls}]${fbText ? `\n${fbText}` : ""}`;
+    const e = view.svgEdges.get(id);
+    if (e) e.setAttribute("class", `edge ${v && (v.status === "FAILURE" || v.status === "RUNNING") ? v.status : ""}`);
+  }
+}
+
+// ----------------------------------------------------------- node details
+function showDetails(id) {
+  view.selected = id;
+  const n = view.nodes.get(id);
+  const panel = $("details");
+  panel.hidden = false;
+  const body = $("details-body");
+  body.replaceChildren();
+  const h = document.createElement("h3");
+  h.textContent = n.name;
+  body.appendChild(h);
+  const bb = view.state ? view.state.blackboard : {};
+  const rows = [["kind", n.kind], ["skill", n.skill || "\u2014"], ["source", n.source || "\u2014"]];
+  for (const [k, v] of Object.entries(n.params)) rows.push([`param ${k}`, v]);
+  const ports = n.skill && view.ports[n.skill];
+  if (ports) {
+    for (const k of ports.reads) rows.push([`reads ${k}`, k in bb ? bb[k] : "(unset)"]);
+    for (const k of ports.writes) rows.push([`writes ${k}`, k in bb ? bb[k] : "(unset)"]);
+  }
+  body.appendChild(table(rows));
+  const hist = view.timeline.bars.filter((b) => b[0] === id);
+  const title = document.createElement("h4");
+  title.textContent = `history (${hist.length} run${hist.length === 1 ? "" : "s"})`;
+  body.appendChild(title);
+  const ul = document.createElement("ul");
+  ul.className = "history";
+  for (const b of hist.slice(-50)) {
+    const li = document.createElement("li");
+    li.textContent = `${b[3].toFixed(2)}\u2013${b[4].toFixed(2)} s: ${b[5].toLowerCase()}`;
+    li.addEventListener("click", () => { stopFollow(); seek(b[2]); });
+    ul.appendChild(li);
+  }
+  body.appendChild(ul);
+  drawTree();
+}
+
+function table(rows, written) {
+  const t = document.createElement("table");
+  for (const [k, v] of rows) {
+    const tr = t.insertRow();
+    if (written && written.has(k)) tr.className = "written";
+    tr.insertCell().textContent = k;
+    tr.insertCell().textContent = v;
+  }
+  return t;
+}
+
+// ------------------------------------------------------------ blackboard
+function drawBlackboard() {
+  const s = view.state;
+  const t = table(Object.entries(s.blackboard), new Set(s.writes));
+  t.id = "blackboard";
+  $("blackboard").replaceWith(t);
+}
+
+// ------------------------------------------------------------------- map
+function mapTransform(canvas) {
+  const c = view.cam;
+  return { sx: (x) => canvas.width / 2 + (x - c.x) * c.scale, sy: (y) => canvas.height / 2 - (y - c.y) * c.scale };
+}
+
+function fitMap(canvas) {  // the whole map, until the user pans or zooms
+  const m = view.meta.site && view.meta.site.map;
+  if (!m || view.cam.user || !canvas.width) return;
+  const w = m.cols * m.resolution_m, h = m.rows * m.resolution_m;
+  view.cam = { scale: Math.min(canvas.width / w, canvas.height / h) * 0.95,
+    x: m.origin[0] + w / 2, y: m.origin[1] + h / 2, user: false };
+}
+
+function drawMap() {
+  const canvas = $("map");
+  const r = canvas.getBoundingClientRect();
+  if (canvas.width !== Math.round(r.width) || canvas.height !== Math.round(r.height)) {
+    canvas.width = Math.round(r.width); canvas.height = Math.round(r.height);
+  }
+  const ctx = canvas.getContext("2d");
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  if (!view.meta) return;
+  fitMap(canvas);
+  const { sx, sy } = mapTransform(canvas), k = view.cam.scale;
+  const site = view.meta.site;
+  if (site && site.map && view.mapImage) {
+    const m = site.map;
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(view.mapImage, sx(m.origin[0]), sy(m.origin[1] + m.rows * m.resolution_m), m.cols * m.resolution_m * k, m.rows * m.resolution_m * k);
+  }
+  ctx.font = "11px system-ui";
+  if (site) {
+    for (const [name, t] of Object.entries(site.tables)) {
+      ctx.strokeStyle = "#8b5e34"; ctx.lineWidth = 1.5;
+      ctx.strokeRect(sx(t.center[0] - t.size[0] / 2), sy(t.center[1] + t.size[1] / 2), t.size[0] * k, t.size[1] * k);
+      ctx.fillStyle = "#8b5e34"; ctx.fillText(name, sx(t.center[0] - t.size[0] / 2), sy(t.center[1] + t.size[1] / 2) - 3);
+    }
+    for (const [name, p] of Object.entries(site.locations)) {
+      ctx.fillStyle = "#2563eb";
+      ctx.beginPath(); ctx.arc(sx(p[0]), sy(p[1]), 3, 0, 2 * Math.PI); ctx.fill();
+      ctx.fillText(name, sx(p[0]) + 5, sy(p[1]) + 12);
+    }
+  }
+  const w = view.state && view.state.world;
+  if (!w) return;
+  if (w.obstacles) {
+    ctx.fillStyle = "#e8590c";
+    for (const p of w.obstacles) ctx.fillRect(sx(p[0]) - 2, sy(p[1]) - 2, 4, 4);
+  }
+  if (w.route && w.route.length) {
+    ctx.strokeStyle = "#2563eb"; ctx.lineWidth = 2; ctx.setLineDash([]);
+    ctx.beginPath(); w.route.forEach((p, i) => (i ? ctx.lineTo(sx(p[0]), sy(p[1])) : ctx.moveTo(sx(p[0]), sy(p[1])))); ctx.stroke();
+  }
+  if (w.particles) {
+    ctx.fillStyle = "rgba(124, 58, 237, .55)";
+    for (const p of w.particles) ctx.fillRect(sx(p[0]) - 1, sy(p[1]) - 1, 2, 2);
+  }
+  for (const [name, p] of Object.entries(w.objects || {})) {
+    ctx.fillStyle = "#c2410c"; ctx.fillRect(sx(p[0]) - 4, sy(p[1]) - 4, 8, 8);
+    ctx.fillText(name, sx(p[0]) + 6, sy(p[1]) - 4);
+  }
+  if (w.scan && w.est) {
+    const s = w.scan, b = w.est, L = s.T_base_laser;
+    const lx = b[0] + Math.cos(b[2]) * L[0] - Math.sin(b[2]) * L[1], ly = b[1] + Math.sin(b[2]) * L[0] + Math.cos(b[2]) * L[1];
+    ctx.fillStyle = "rgba(220, 38, 38, .8)";
+    s.ranges.forEach((r, i) => {
+      if (r === null) return;
+      const a = b[2] + L[2] + s.angle_min + i * s.angle_inc;
+      ctx.fillRect(sx(lx + r * Math.cos(a)) - 1, sy(ly + r * Math.sin(a)) - 1, 2, 2);
+    });
+  }
+  if (w.truth) footprint(ctx, sx, sy, k, w.truth, "#111", true);
+  if (w.est) footprint(ctx, sx, sy, k, w.est, "#16a34a", false);
+  canvas.dataset.robot = w.est ? `${sx(w.est[0]).toFixed(1)},${sy(w.est[1]).toFixed(1)}` : "";
+}
+
+function footprint(ctx, sx, sy, k, p, color, dashed) {
+  ctx.save();
+  ctx.translate(sx(p[0]), sy(p[1]));
+  ctx.rotate(-p[2]);
+  ctx.strokeStyle = color; ctx.lineWidth = 2; ctx.setLineDash(dashed ? [5, 4] : []);
+  const [L, W] = FOOTPRINT;
+  ctx.strokeRect(-L / 2 * k, -W / 2 * k, L * k, W * k);
+  ctx.beginPath(); ctx.moveTo(0, 0); ctx.lineTo(L / 2 * k, 0); ctx.stroke();
+  ctx.restore();
+}
+
+function initMapInput() {
+  const canvas = $("map");
+  let drag = null;
+  canvas.addEventListener("mousedown", (e) => { drag = { x: e.clientX, y: e.clientY }; });
+  window.addEventListener("mouseup", () => { drag = null; });
+  window.addEventListener("mousemove", (e) => {
+    if (!drag) return;
+    view.cam.user = true;
+    view.cam.x -= (e.clientX - drag.x) / view.cam.scale;
+    view.cam.y += (e.clientY - drag.y) / view.cam.scale;
+    drag = { x: e.clientX, y: e.clientY };
+    drawMap();
+  });
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const r = canvas.getBoundingClientRect(), c = view.cam;
+    const wx = c.x + (e.clientX - r.left - canvas.width / 2) / c.scale, wy = c.y - (e.clientY - r.top - canvas.height / 2) / c.scale;
+    const f = Math.exp(-e.deltaY * 0.0015);
+    c.user = true;
+    c.scale *= f;
+    c.x = wx - (wx - c.x) / f; c.y = wy - (wy - c.y) / f;
+    drawMap();
+  }, { passive: false });
+}
+
+// ---------------------------------------------------------------- camera
+function drawCamera() {
+  const t = view.state.camera_t;
+  const panel = $("camera-panel");
+  panel.hidden = !view.meta.has_camera && t === null;
+  const img = $("camera");
+  img.hidden = t === null;
+  if (t === null) { $("camera-t").textContent = "(no frame near this time)"; return; }
+  const src = `/api/camera?t=${t}`;
+  if (img.getAttribute("src") !== src) img.setAttribute("src", src);
+  $("camera-t").textContent = `frame at ${t.toFixed(2)} s`;
+}
+
+// -------------------------------------------------------------- timeline
+function timelineRows() {
+  const leaves = new Set(view.timeline.bars.map((b) => b[0]).filter((id) => {
+    const n = view.nodes.get(id);
+    return n && !n.children.length;
+  }));
+  return view.meta.nodes.filter((n) => leaves.has(n.id)).map((n) => n.id);
+}
+
+function drawTimeline() {
+  const canvas = $("timeline");
+  const r = canvas.getBoundingClientRect();
+  if (canvas.width !== Math.round(r.width)) canvas.width = Math.round(r.width);
+  canvas.height = 150;
+  const ctx = canvas.getContext("2d");
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  if (!view.meta) return;
+  const m = view.meta, t0 = m.t0, t1 = Math.max(m.t1, t0 + 1e-3);
+  const left = 120, right = canvas.width - 8, top = 14, bottom = canvas.height - 16;
+  const tx = (t) => left + (t - t0) / (t1 - t0) * (right - left);
+  view.tl = { left, right, t0, t1 };
+  canvas.dataset.bars = view.timeline.bars.length;
+  const rows = timelineRows();
+  const h = Math.max(3, Math.min(14, (bottom - top) / Math.max(1, rows.length)));
+  const rowOf = new Map(rows.map((id, i) => [id, i]));
+  ctx.font = "10px system-ui";
+  rows.forEach((id, i) => {
+    ctx.fillStyle = "#6b7280";
+    if (h >= 9) ctx.fillText(clip(view.nodes.get(id).name, 20), 2, top + i * h + h - 2);
+  });
+  for (const b of view.timeline.bars) {
+    const i = rowOf.get(b[0]);
+    if (i === undefined) continue;
+    ctx.fillStyle = COLORS[b[5]] || "#999";
+    ctx.fillRect(tx(b[3]), top + i * h + 1, Math.max(1.5, tx(b[4]) - tx(b[3])), h - 2);
+  }
+  const glyph = { failure: "\u2715", replan: "\u21BB", lost: "?", error: "!" };
+  for (const mk of view.timeline.markers) {
+    const x = tx(mk.t_s);
+    ctx.strokeStyle = mk.kind === "failure" || mk.kind === "error" ? "#d13b3b" : mk.kind === "lost" ? "#7b5cc4" : "#2563eb";
+    ctx.beginPath(); ctx.moveTo(x, top - 2); ctx.lineTo(x, bottom); ctx.stroke();
+    ctx.fillStyle = ctx.strokeStyle; ctx.fillText(glyph[mk.kind] || "\u2022", x - 3, top - 3);
+  }
+  ctx.fillStyle = "#6b7280";
+  for (let i = 0; i <= 6; i++) {
+    const t = t0 + (t1 - t0) * i / 6;
+    ctx.fillText(`${t.toFixed(t1 - t0 < 60 ? 1 : 0)} s`, tx(t) - 10, canvas.height - 3);
+  }
+  if (view.state) {
+    const x = tx(view.state.t_s);
+    ctx.strokeStyle = "#111"; ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, bottom); ctx.stroke();
+    ctx.lineWidth = 1;
+  }
+}
+
+function initTimelineInput() {
+  const canvas = $("timeline");
+  let down = false;
+  const go = (e) => {
+    const tl = view.tl;
+    if (!tl) return;
+    const x = e.clientX - canvas.getBoundingClientRect().left;
+    const t = tl.t0 + (x - tl.left) / (tl.right - tl.left) * (tl.t1 - tl.t0);
+    stopFollow();
+    seek(view.meta.first_tick + (t - view.meta.t0) / view.meta.dt_s);
+  };
+  canvas.addEventListener("mousedown", (e) => { down = true; go(e); });
+  canvas.addEventListener("mousemove", (e) => { if (down) go(e); });
+  window.addEventListener("mouseup", () => { down = false; });
+}
+
+// -------------------------------------------------------------- controls
+function failureTicks() {
+  return view.timeline.markers.filter((m) => m.kind === "failure").map((m) => m.tick);
+}
+
+function jumpFailure(dir) {
+  const ticks = failureTicks();
+  const next = dir > 0 ? ticks.find((t) => t > view.tick) : [...ticks].reverse().find((t) => t < view.tick);
+  if (next !== undefined) { stopFollow(); seek(next); }
+}
+
+function step(n) { stopFollow(); pause(); seek(view.tick + n); }
+
+function stopFollow() { view.follow = false; $("follow").classList.remove("on"); }
+
+function play() {
+  if (view.playing) return;
+  view.playing = true;
+  $("play").textContent = "||";
+  let last = performance.now(), pos = view.tick;
+  const frame = async () => {
+    if (!view.playing) return;
+    const now = performance.now();
+    pos += (now - last) / 1000 * view.speed / view.meta.dt_s;
+    last = now;
+    if (pos >= view.meta.last_tick) { pos = view.meta.last_tick; pause(); }
+    if (Math.floor(pos) !== view.tick) await seek(Math.floor(pos));  // waits for the draw: frames drop, never queue
+    requestAnimationFrame(frame);
+  };
+  requestAnimationFrame(frame);
+}
+
+function pause() { view.playing = false; $("play").textContent = "\u25B6"; }
+
+function initControls() {
+  $("play").addEventListener("click", () => { stopFollow(); view.playing ? pause() : play(); });
+  $("step-back").addEventListener("click", () => step(-1));
+  $("step-forward").addEventListener("click", () => step(1));
+  $("prev-failure").addEventListener("click", () => jumpFailure(-1));
+  $("next-failure").addEventListener("click", () => jumpFailure(1));
+  $("speed").addEventListener("change", (e) => { view.speed = parseFloat(e.target.value); });
+  $("scrubber").addEventListener("input", (e) => { stopFollow(); seek(Number(e.target.value)); });
+  $("follow").addEventListener("click", () => { view.follow = true; $("follow").classList.add("on"); seek(view.meta.last_tick); });
+  $("details-close").addEventListener("click", () => { $("details").hidden = true; view.selected = null; drawTree(); });
+  window.addEventListener("keydown", (e) => {
+    if (e.target.tagName === "INPUT" || e.target.tagName === "SELECT") return;
+    if (e.key === " ") { e.preventDefault(); stopFollow(); view.playing ? pause() : play(); }
+    else if (e.key === "ArrowLeft") step(e.shiftKey ? -Math.round(1 / view.meta.dt_s) : -1);
+    else if (e.key === "ArrowRight") step(e.shiftKey ? Math.round(1 / view.meta.dt_s) : 1);
+    else if (e.key === "[") jumpFailure(-1);
+    else if (e.key === "]") jumpFailure(1);
+    else if (e.key === "Home") { stopFollow(); seek(view.meta.first_tick); }
+    else if (e.key === "End") { if (view.live) $("follow").click(); else seek(view.meta.last_tick); }
+  });
+  window.addEventListener("hashchange", () => {
+    const t = parseHash();
+    if (t !== null && view.state && Math.abs(t - view.state.t_s) > 1e-3) { stopFollow(); seekTime(t); }
+  });
+  window.addEventListener("resize", () => { drawMap(); drawTimeline(); });
+}
+
+// ------------------------------------------------------------------ live
+function connect() {
+  const ws = new WebSocket(`ws://${location.host}/ws`);
+  let lastTimeline = 0;
+  ws.onmessage = async (ev) => {
+    const msg = JSON.parse(ev.data);
+    if (msg.type === "hello") {
+      if (view.generation !== null && msg.generation !== view.generation) await load(view.tick);
+      view.generation = msg.generation;
+    } else if (msg.type === "source") {
+      view.generation = msg.generation;
+      await load(view.tick);  // the written log took over from the live feed
+    } else if (msg.type === "head" && view.meta && view.meta.live) {
+      const m = view.meta;
+      m.last_tick = msg.tick; m.t1 = msg.state.t_s;
+      if (!m.ticks) { await load(); return; }
+      setRange();
+      showOutcome(msg.outcome, msg.running);
+      if (view.follow) { ++view.request; render(msg.state); }
+      if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); refreshTimeline(); }
+    }
+  };
+  ws.onclose = () => { setTimeout(connect, 1000); };
+}
+
+async function main() {
+  initMapInput();
+  initTimelineInput();
+  initControls();
+  try {
+    await load();
+  } catch (e) {
+    banner(`cannot show this log: ${e.message}`, true);
+  }
+  connect();
+}
+
+main();

@@ -1,0 +1,151 @@
+"""The viewer's data without a browser: a log and a live run give the page
+the same thing; bad input to ``reparto view`` is one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+import socket
+import urllib.request
+
+import pytest
+
+from reparto.framework.cli import main
+from reparto.framework.log.analysis import attempts
+from reparto.framework.log.recorder import McapRecorder
+from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
+from reparto.framework.view.live import LiveFeed, LiveSource
+from reparto.framework.view.logsource import LogSource, timeline_of
+from reparto.framework.view.model import Timeline
+from reparto.framework.view.server import ViewServer
+
+
+class _Done:
+    """What the runner hands on_close."""
+
+    def __init__(self, status):
+        self.status = status
+
+    def as_dict(self):
+        return {"status": self.status, "reason": "synthetic"}
+
+
+@pytest.fixture(scope="module")
+def recorded_and_live(tmp_path_factory):
+    """One synthetic mission fed at once to the recorder and to a LiveFeed."""
+    path = tmp_path_factory.mktemp("view") / "log.mcap"
+    m = SyntheticMission(seed=2, parcels=1, drive_ticks=400, frames=True, fail_last_place=True)
+    site = synthetic_site(2)
+    rec = McapRecorder(path, {"mission_name": "synthetic", "seed": "2"}, site, threaded=False)
+    feed = LiveFeed(site)
+    nodes = m.nodes()
+    rec.on_structure(nodes, 0.0)
+    feed.on_structure(nodes, 0.0)
+    records = []
+    for step in m.steps():
+        rec.on_tick(step.record, step.telemetry, step.blackboard)
+        feed.on_tick(step.record, step.telemetry, step.blackboard)
+        records.append(step.record)
+    status = records[-1].root_status
+    rec.on_close(_Done(status))
+    feed.on_close(_Done(status))
+    source = LogSource(str(path))
+    yield path, nodes, records, source, LiveSource(feed, "synthetic")
+    source.close()
+
+
+def test_a_log_and_a_live_run_give_the_page_the_same_states(recorded_and_live):
+    _path, nodes, records, log, live = recorded_and_live
+    assert log.meta()["nodes"] == live.meta()["nodes"] and len(log.meta()["nodes"]) == len(nodes)
+    assert (log.first_tick, log.last_tick) == (0, len(records) - 1)
+    for tick in (0, 7, 61, 100, 555, len(records) - 1):
+        a, b = log.state(tick), live.state(tick)
+        for key in ("tick", "t_s", "root_status", "nodes", "writes", "blackboard", "camera_t"):
+            assert a[key] == b[key], (tick, key)
+        wa, wb = a["world"], b["world"]
+        assert wa["est"] == wb["est"] and wa["truth"] == wb["truth"] and wa["objects"] == wb["objects"]
+        assert (wa["scan"] is None) == (wb["scan"] is None)
+        if wa["scan"]:
+            assert wa["scan"]["ranges"] == wb["scan"]["ranges"]
+            assert wa["scan"]["T_base_laser"] == wb["scan"]["T_base_laser"]
+        assert wa["route"] == wb["route"]
+    assert log.state(len(records) - 1)["root_status"] == "FAILURE"
+    assert log.timeline() == live.timeline()
+
+
+def test_the_timeline_holds_every_attempt_and_the_failures(recorded_and_live):
+    path, nodes, records, log, _live = recorded_and_live
+    tl = log.timeline()
+    expected = attempts(records)
+    assert [(b[0], b[1], b[2], b[5]) for b in tl["bars"]] == [(a.node, a.start_tick, a.end_tick, a.result)
+                                                              for a in expected]
+    by_name = {n.id: n.name for n in nodes}
+    failed = [by_name[m["node"]] for m in tl["markers"] if m["kind"] == "failure"]
+    assert "align_0" in failed and "place_0" in failed and "mission" in failed
+    assert timeline_of(str(path)) == tl
+
+
+def test_localization_lost_is_marked_only_after_a_fix():
+    from reparto.framework.ticks import NodeInfo, TickRecord
+
+    tl = Timeline([NodeInfo(0, "root", "skill", None)])
+    for i, value in enumerate([False, False, True, True, False, True]):
+        tl.add(TickRecord(i, i * 0.1, "RUNNING", (), {"localized": value}))
+    assert [(m["kind"], m["tick"]) for m in tl.json()["markers"]] == [("lost", 4)]
+
+
+def test_a_state_is_read_through_the_index_not_the_whole_file(recorded_and_live):
+    path, _nodes, records, _log, _live = recorded_and_live
+    source = LogSource(str(path))
+    try:
+        opened = set(source.reader._chunks)
+        state = source.state(len(records) // 2)
+        parsed = set(source.reader._chunks) - opened
+        total = len(source.reader._reader.get_summary().chunk_indexes)
+        assert state["world"]["est"] is not None and state["world"]["scan"] is not None
+        assert total >= 8 and 1 <= len(parsed) <= total // 2, (total, parsed)
+    finally:
+        source.close()
+
+
+def test_the_server_answers_on_loopback_and_rejects_bad_numbers(recorded_and_live):
+    _path, nodes, records, log, _live = recorded_and_live
+    server = ViewServer(log, port=0)
+    url = server.start()
+    try:
+        assert url.startswith("http://127.0.0.1:") and all(a[0] == "127.0.0.1" for a in server._runner.addresses)
+        meta = json.load(urllib.request.urlopen(url + "api/meta"))
+        assert len(meta["nodes"]) == len(nodes) and meta["outcome"]["status"] == "FAILURE"
+        state = json.load(urllib.request.urlopen(url + "api/state?t=1.0"))
+        assert state["tick"] == 20
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(url + "api/state?tick=abc")
+        assert err.value.code == 400
+        page = urllib.request.urlopen(url).read().decode()
+        assert "/static/viewer.js" in page and "http" not in page.replace("http://www.w3.org", "")  # no CDN
+    finally:
+        server.stop()
+
+
+def test_view_of_a_file_that_is_not_a_log_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "notes.mcap"
+    bad.write_text("hello")
+    assert main(["view", str(bad), "--no-browser", "--port", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"{bad}:1:1: error: not an MCAP file (bad magic bytes)"]
+
+
+def test_view_on_a_port_in_use_is_one_line_naming_it_and_exit_2(recorded_and_live, capsys):
+    path = recorded_and_live[0]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["view", str(path), "--no-browser", "--port", str(port)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"cannot listen on 127.0.0.1:{port}: already in use" in err[0]
+    assert err[0].startswith("--port:1:1: error:")
+
+
+def test_run_rejects_a_bad_speed_before_building_the_world(capsys):
+    assert main(["run", "missions/navigate.yaml", "--speed", "fast", "--no-log"]) == 2
+    assert capsys.readouterr().err.strip() == "--speed:1:1: error: expected a positive number or 'max', got 'fast'"
