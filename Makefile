@@ -7,10 +7,11 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed-stamp
 RENDER  := $(VENV)/.renderer-stamp
+BROWSER := $(VENV)/.browser-stamp
 MISSION ?= missions/deliver_parcel.yaml
 ARGS    ?=
 
-.PHONY: setup run test bench renderer clean
+.PHONY: setup run test bench renderer browser clean
 
 setup: $(STAMP) $(RENDER)
 
@@ -43,10 +44,28 @@ $(RENDER): $(STAMP)
 
 renderer: $(RENDER)
 
+# The viewer's browser tests drive Debian's chromium (headless, through
+# Playwright): install it where it is missing. Needs root or sudo.
+$(BROWSER): $(STAMP)
+	@if command -v chromium >/dev/null 2>&1; then \
+	  echo "browser: ok ($$(command -v chromium))"; \
+	else \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO="sudo -n"; \
+	  if [ -n "$$SUDO" ] && ! sudo -n true 2>/dev/null; then \
+	    echo "make: the viewer tests need chromium: run 'apt-get install chromium' as root, then 'make test' again" >&2; exit 1; \
+	  fi; \
+	  echo "browser: installing chromium"; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; \
+	fi
+	touch $@
+
+browser: $(BROWSER)
+
 run: setup
 	$(BIN)/reparto run $(MISSION) $(ARGS)
 
-test: setup
+test: setup $(BROWSER)
 	$(BIN)/python -m pytest -q $(ARGS)
 
 bench: setup

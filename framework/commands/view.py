@@ -42,10 +42,15 @@ def start_server(source, args):
         reason = "already in use" if getattr(exc, "errno", None) in (98, 48, 10048) else (exc.strerror or str(exc))
         raise InputError(Diagnostic("--port", 1, 1, f"cannot listen on {args.host}:{args.port}: {reason}",
                                     "pick another with --port N (0: any free port)")) from None
-    print(f"viewer: {url}", flush=True)
+    print(f"viewer: {url}", flush=True, file=_stream(args))
     if not args.no_browser:
         _open_browser(url)
     return server
+
+
+def _stream(args):
+    """Where the viewer's lines go: stdout, but stderr under ``--json`` (stdout is the JSON)."""
+    return sys.stderr if getattr(args, "json", False) else sys.stdout
 
 
 def _open_browser(url: str) -> None:
@@ -76,6 +81,7 @@ class LiveView:
     def __init__(self, mission_name: str, args):
         from ..view.live import LiveFeed, LiveSource
 
+        self.stream = _stream(args)
         self.feed = LiveFeed()
         self.server = start_server(LiveSource(self.feed, mission_name), args)
         self.feed.notify = self.server.notify
@@ -89,7 +95,7 @@ class LiveView:
                 self.server.set_source(LogSource(str(log_path)))
             except InputError as exc:
                 print(f"viewer: keeps the live view: {exc.diagnostics[0]}", file=sys.stderr)
-        print(f"viewer: {self.server.url} (Ctrl-C to stop)", flush=True)
+        print(f"viewer: {self.server.url} (Ctrl-C to stop)", flush=True, file=self.stream)
         wait_for_ctrl_c(self.server)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from reparto.framework.log.recorder import McapRecorder
 from reparto.framework.log.synthetic import record_synthetic
 from reparto.framework.mission import parse_mission
 from reparto.framework.registry import Registry
@@ -147,7 +148,7 @@ def test_scrubbing_moves_the_drawn_robot(page, server, failing_log):
     assert page.errors == []
 
 
-def test_a_live_run_page_follows_the_mission_as_it_runs(browser, shots):
+def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, tmp_path):
     mission = parse_mission("mission: live\nrun: {tick_hz: 20}\ntree:\n  sequence:\n    children:\n"
                             "      - wait: {name: first, seconds: 1.5}\n      - wait: {name: second, seconds: 1.5}\n"
                             "      - wait: {name: third, seconds: 1.5}\n")
@@ -155,7 +156,9 @@ def test_a_live_run_page_follows_the_mission_as_it_runs(browser, shots):
     server = ViewServer(LiveSource(feed, "live"), port=0)
     server.start()
     feed.notify = server.notify
-    runner = Runner(mission, Registry(), None, observers=[feed], realtime=True)
+    log = tmp_path / "live.mcap"
+    recorder = McapRecorder(log, {"mission_name": "live"})
+    runner = Runner(mission, Registry(), None, observers=[recorder, feed], realtime=True)
     done = {}
     thread = threading.Thread(target=lambda: done.setdefault("outcome", runner.run()))
     thread.start()
@@ -176,6 +179,11 @@ def test_a_live_run_page_follows_the_mission_as_it_runs(browser, shots):
         thread.join(10)
         page.wait_for_function("document.getElementById('outcome').textContent.startsWith('SUCCESS')", timeout=5000)
         assert done["outcome"].status == "SUCCESS"
+        # after the run the server serves the written log; the open page reloads it and still seeks
+        server.set_source(LogSource(str(log)))
+        page.wait_for_function("p => document.getElementById('source').textContent === p", arg=str(log))
+        seek(page, 15)
+        assert status_of(page, 1) == "RUNNING"  # "first" waits 1.5 s: still running at tick 15
         assert errors == []
     finally:
         context.close()
