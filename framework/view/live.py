@@ -28,10 +28,14 @@ from . import model
 
 SNAPSHOT_EVERY = 100
 """Ticks between the shallow blackboard copies a state is rebuilt from."""
-NOTIFY_PERIOD_S = 0.05
-"""The server is woken at most this often (wall time): ~20 page updates/s."""
+NOTIFY_PERIOD_S = 0.1
+"""The server is woken at most this often (wall time): 10 page updates/s,
+each a state built on the server's thread (which shares the GIL with the
+mission)."""
 CAMERA_FRAMES = 20
 """Wrist-camera frames kept (the newest); the written log has them all."""
+OBJECTS_EVERY = 5
+"""Ticks between looks at where the parcels are (they move only when carried)."""
 PARTICLES_PERIOD_S = 0.5
 """Mission time between kept particle clouds (as the log: at most 2 Hz)."""
 
@@ -80,7 +84,7 @@ class LiveFeed(TickObserver):
         if index % SNAPSHOT_EVERY == 0:
             self.snapshots[index] = dict(blackboard.items())
         objects = self._objects[1]
-        if telemetry is not None and telemetry.object_poses_true:
+        if index % OBJECTS_EVERY == 0 and telemetry is not None and telemetry.object_poses_true:
             key = tuple((k, round(float(T[0][3]), 3), round(float(T[1][3]), 3))
                         for k, T in telemetry.object_poses_true.items())
             if key != self._objects[0]:
@@ -124,6 +128,7 @@ class LiveSource:
         self.feed, self.mission, self.path = feed, mission, path
         self._for_site: SiteInfo | None = None
         self._grid = self._site = self._map_png = None
+        self._shown: dict[str, tuple[Any, str]] = {}  # key -> (value object, its line): arrays are summarised once
 
     def _load_site(self) -> None:
         """The map and places, once the feed has them (the world is built
@@ -185,7 +190,7 @@ class LiveSource:
             bb.update(r.blackboard)
         out = model.tick_json(rec)
         scan = w.scan
-        out.update(blackboard=model.blackboard_json(bb, logged=False), world={
+        out.update(blackboard=self._blackboard(bb), world={
             "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
             "truth": model.pose(w.truth),
             "particles": w.particles,
@@ -195,6 +200,18 @@ class LiveSource:
             "obstacles": model.points(w.obstacles, model.MAX_OBSTACLES),
             "objects": w.objects or {},
         }, camera_t=self._frame_t(rec.t_s))
+        return out
+
+    def _blackboard(self, bb: dict[str, Any]) -> dict[str, str]:
+        """:func:`model.blackboard_json` of a live blackboard, each value
+        formatted once per object written (a write binds a new object)."""
+        out = {}
+        for key, value in sorted(bb.items()):
+            hit = self._shown.get(key)
+            if hit is None or hit[0] is not value:
+                hit = (value, model.blackboard_json({key: value}, logged=False)[key])
+                self._shown[key] = hit
+            out[key] = hit[1]
         return out
 
     def _frame_t(self, t_s: float) -> float | None:

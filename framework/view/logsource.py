@@ -14,17 +14,17 @@ background, after the first state has been drawn.
 
 from __future__ import annotations
 
-import bisect
-import io
 import math
+import struct
 import threading
 from collections import OrderedDict
 from collections.abc import Iterable, Iterator
 from typing import Any
 
+import numpy as np
+import zstandard
 from mcap.data_stream import ReadDataStream
-from mcap.records import Chunk, Message
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Chunk
 
 from ..log import foxglove as fx
 from ..log.reader import LogReader
@@ -42,71 +42,105 @@ _QUIET_TOPICS = ("/robot/pose", "/robot/pose_true", "/route")
 
 
 CACHED_CHUNKS = 48
-"""Parsed chunks kept (about 24 MiB of messages at 512 KiB a chunk): a
-state and its neighbours read the same few chunks."""
+"""Decompressed chunks kept (about 24 MiB at 512 KiB a chunk): a state and
+its neighbours read the same few chunks."""
+_U64 = struct.Struct("<Q")
+_U32 = struct.Struct("<I")
 
 
 class CachedReader(LogReader):
-    """A :class:`LogReader` whose indexed reads parse each chunk once: the
-    mcap reader decompresses and parses a whole chunk for every query, and
-    one state asks a dozen questions of the same one or two chunks. Chunks
-    are chosen by the index (time range, and whether they hold one of the
-    channels at all) and kept in an LRU of ``CACHED_CHUNKS``."""
+    """A :class:`LogReader` whose indexed reads use the MCAP message index.
+
+    The mcap reader decompresses a whole chunk and parses every record in
+    it, in Python, for each query; one state of the page asks a dozen
+    questions, mostly of the same one or two chunks. Here a chunk is
+    decompressed once (kept in an LRU of ``CACHED_CHUNKS``), each channel's
+    message index (time and offset of every message, in the file's
+    summary section) is read once, and a query slices out just the
+    messages in its time range. Same answers as :meth:`LogReader.raw`
+    (tested); a log without an index, or with a compression other than
+    zstd or none, is read by the base class.
+    """
 
     def __init__(self, path: str, chunks: int = CACHED_CHUNKS):
         super().__init__(path)
-        self._chunks: OrderedDict[int, dict[int, tuple[list[int], list[tuple[int, int, bytes]]]]] = OrderedDict()
+        self._data: OrderedDict[int, bytes] = OrderedDict()
+        self._indexes: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._max_chunks = chunks
+        self.chunks_read = 0
+        """Chunks decompressed so far (tests check a seek reads few)."""
 
     def raw(self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None,
             reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
-        if self._reader is None:  # no index: the base class reads the file once, in memory
+        if self._reader is None:  # no index: the base class read the file once, into memory
             yield from super().raw(topics, start_ns, end_ns, reverse)
             return
         summary = self._reader.get_summary()
         wanted = {topics} if isinstance(topics, str) else set(topics)
         ids = {cid: c.topic for cid, c in summary.channels.items() if c.topic in wanted}
-        lo = -1 if start_ns is None else start_ns
-        hi = 1 << 63 if end_ns is None else end_ns
+        lo = 0 if start_ns is None else max(0, start_ns)
+        hi = (1 << 64) - 1 if end_ns is None else end_ns
+        if hi < lo:
+            return
         chunks = [ci for ci in summary.chunk_indexes
                   if ci.message_end_time >= lo and ci.message_start_time <= hi
                   and any(cid in ci.message_index_offsets for cid in ids)]
+        if any(ci.compression not in ("zstd", "") for ci in chunks):
+            yield from super().raw(topics, start_ns, end_ns, reverse)
+            return
         chunks.sort(key=(lambda c: (c.message_end_time, c.chunk_start_offset)) if reverse
                     else (lambda c: (c.message_start_time, c.chunk_start_offset)), reverse=reverse)
+        lo_a, hi_a = np.uint64(lo), np.uint64(hi)
         for ci in chunks:
-            per_channel = self._parsed(ci)
-            rows = []
-            for cid, topic in ids.items():
-                entry = per_channel.get(cid)
-                if entry is None:
-                    continue
-                times, msgs = entry
-                a, b = bisect.bisect_left(times, lo), bisect.bisect_right(times, hi)
-                rows += [(ns, i, topic, seq, data) for i, (ns, seq, data) in enumerate(msgs[a:b], a)]
-            rows.sort(reverse=reverse)
-            for ns, _i, topic, seq, data in rows:
-                yield topic, ns, seq, data
+            parts = []
+            for cid in ids:
+                if cid in ci.message_index_offsets:
+                    times, offs = self._index(ci, cid)
+                    a, b = np.searchsorted(times, lo_a, "left"), np.searchsorted(times, hi_a, "right")
+                    if b > a:
+                        parts.append((times[a:b], offs[a:b], np.full(b - a, cid, dtype=np.int64)))
+            if not parts:
+                continue
+            times, offs, cids = parts[0] if len(parts) == 1 else (np.concatenate([p[k] for p in parts]) for k in range(3))
+            if len(parts) > 1:  # by time, then file order (a tick before its blackboard writes)
+                order = np.lexsort((offs, times))
+                times, offs, cids = times[order], offs[order], cids[order]
+            data = self._chunk_data(ci)
+            for k in range(len(times) - 1, -1, -1) if reverse else range(len(times)):
+                off = int(offs[k])  # a Message record: opcode, length, channel, sequence, log and publish time, data
+                length = _U64.unpack_from(data, off + 1)[0]
+                yield ids[int(cids[k])], int(times[k]), _U32.unpack_from(data, off + 11)[0], data[off + 31:off + 9 + length]
 
-    def _parsed(self, ci) -> dict[int, tuple[list[int], list[tuple[int, int, bytes]]]]:
+    def _index(self, ci, cid: int) -> tuple[np.ndarray, np.ndarray]:
+        """One channel's (log times, offsets in the chunk) in one chunk, by time."""
+        key = (ci.chunk_start_offset, cid)
+        hit = self._indexes.get(key)
+        if hit is None:
+            self._f.seek(ci.message_index_offsets[cid])
+            head = self._f.read(9)
+            body = self._f.read(_U64.unpack_from(head, 1)[0])
+            n = _U32.unpack_from(body, 2)[0] // 16
+            pairs = np.frombuffer(body, dtype="<u8", count=2 * n, offset=6).reshape(n, 2)
+            order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+            hit = (np.ascontiguousarray(pairs[order, 0]), np.ascontiguousarray(pairs[order, 1]))
+            self._indexes[key] = hit
+        return hit
+
+    def _chunk_data(self, ci) -> bytes:
         key = ci.chunk_start_offset
-        hit = self._chunks.get(key)
-        if hit is not None:
-            self._chunks.move_to_end(key)
-            return hit
-        self._f.seek(ci.chunk_start_offset + 1 + 8, io.SEEK_SET)
+        data = self._data.get(key)
+        if data is not None:
+            self._data.move_to_end(key)
+            return data
+        self._f.seek(ci.chunk_start_offset + 1 + 8)
         chunk = Chunk.read(ReadDataStream(self._f))
-        per: dict[int, list[tuple[int, int, bytes]]] = {}
-        for record in breakup_chunk(chunk, validate_crc=True):
-            if isinstance(record, Message):
-                per.setdefault(record.channel_id, []).append((record.log_time, record.sequence, record.data))
-        out = {}
-        for cid, msgs in per.items():
-            msgs.sort(key=lambda m: m[0])  # stable: file order within one time
-            out[cid] = ([m[0] for m in msgs], msgs)
-        self._chunks[key] = out
-        if len(self._chunks) > self._max_chunks:
-            self._chunks.popitem(last=False)
-        return out
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size) if chunk.compression == "zstd" \
+            else bytes(chunk.data)
+        self.chunks_read += 1
+        self._data[key] = data
+        if len(self._data) > self._max_chunks:
+            self._data.popitem(last=False)
+        return data
 
 
 class LogSource:

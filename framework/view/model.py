@@ -10,7 +10,6 @@ that moment. Poses go out as ``[x_m, y_m, yaw_rad]`` in the world frame.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -132,9 +131,11 @@ def points(a: Any, limit: int) -> list[list[float]] | None:
 
 def scan_json(stamp_s: float, angle_min: float, angle_inc: float, ranges: Sequence[float],
               T_base_laser: Pose2D | None) -> dict[str, Any]:
-    """A scan in the laser frame; the page places it on the estimated pose."""
-    r = [None if not math.isfinite(v) else round(float(v), 3) for v in ranges]
-    return {"stamp_s": stamp_s, "angle_min": angle_min, "angle_inc": angle_inc, "ranges": r,
+    """A scan in the laser frame (the page places it on the estimated pose);
+    a beam without a return is -1."""
+    r = np.round(np.asarray(ranges, dtype=float), 3)
+    r[~np.isfinite(r)] = -1.0
+    return {"stamp_s": stamp_s, "angle_min": angle_min, "angle_inc": angle_inc, "ranges": r.tolist(),
             "T_base_laser": pose(T_base_laser) or [0.0, 0.0, 0.0]}
 
 

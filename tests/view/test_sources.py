@@ -97,14 +97,41 @@ def test_a_state_is_read_through_the_index_not_the_whole_file(recorded_and_live)
     path, _nodes, records, _log, _live = recorded_and_live
     source = LogSource(str(path))
     try:
-        opened = set(source.reader._chunks)
+        opened = source.reader.chunks_read
         state = source.state(len(records) // 2)
-        parsed = set(source.reader._chunks) - opened
+        read = source.reader.chunks_read - opened
         total = len(source.reader._reader.get_summary().chunk_indexes)
         assert state["world"]["est"] is not None and state["world"]["scan"] is not None
-        assert total >= 8 and 1 <= len(parsed) <= total // 2, (total, parsed)
+        assert total >= 8 and 1 <= read <= total // 2, (total, read)
     finally:
         source.close()
+
+
+def test_the_cached_reader_answers_as_the_log_reader_does(recorded_and_live):
+    import itertools
+    import random
+
+    from reparto.framework.log.reader import LogReader
+    from reparto.framework.view.logsource import CachedReader
+
+    path, _nodes, records, _log, _live = recorded_and_live
+    plain, cached = LogReader(str(path)), CachedReader(str(path), chunks=2)
+    rng = random.Random(0)
+    topics = ["/tree/ticks", "/blackboard", "/robot/pose", "/route", "/tf", "/scan", "/camera/wrist", "/log"]
+    end_ns = int(records[-1].t_s * 1e9)
+    try:
+        for _ in range(60):
+            t = rng.randint(0, end_ns)
+            chosen = rng.sample(topics, rng.randint(1, 4))
+            reverse = rng.random() < 0.5
+            lo, hi = (None, t) if reverse else (t, t + rng.randint(0, 3 * 10**9))
+            a = list(itertools.islice(cached.raw(chosen, lo, hi, reverse), 400))
+            b = list(itertools.islice(plain.raw(chosen, lo, hi, reverse), 400))
+            assert a == b, (chosen, lo, hi, reverse)
+        assert [r.tick for r in cached.ticks()] == [r.tick for r in records]
+    finally:
+        plain.close()
+        cached.close()
 
 
 def test_the_server_answers_on_loopback_and_rejects_bad_numbers(recorded_and_live):

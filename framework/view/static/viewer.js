@@ -364,7 +364,7 @@ function drawMap() {
     const lx = b[0] + Math.cos(b[2]) * L[0] - Math.sin(b[2]) * L[1], ly = b[1] + Math.sin(b[2]) * L[0] + Math.cos(b[2]) * L[1];
     ctx.fillStyle = "rgba(220, 38, 38, .8)";
     s.ranges.forEach((r, i) => {
-      if (r === null) return;
+      if (r === null || r < 0) return;  // no return
       const a = b[2] + L[2] + s.angle_min + i * s.angle_inc;
       ctx.fillRect(sx(lx + r * Math.cos(a)) - 1, sy(ly + r * Math.sin(a)) - 1, 2, 2);
     });
