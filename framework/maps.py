@@ -78,8 +78,10 @@ def map_image(m: OccupancyMap) -> np.ndarray:
     return np.flipud(img).copy()
 
 
-def save_map(m: OccupancyMap, yaml_path: str | Path) -> tuple[Path, Path]:
-    """Write ``<stem>.png`` and ``<stem>.yaml`` (ROS map_server); returns both paths."""
+def save_map(m: OccupancyMap, yaml_path: str | Path, built_from: str | None = None) -> tuple[Path, Path]:
+    """Write ``<stem>.png`` and ``<stem>.yaml`` (ROS map_server); returns
+    both paths. ``built_from`` (a scene's name) is kept in the YAML, so a
+    later build knows the file is that scene's map (map_server ignores it)."""
     yaml_path = Path(yaml_path)
     png_path = yaml_path.with_suffix(".png")
     yaml_path.parent.mkdir(parents=True, exist_ok=True)
@@ -88,6 +90,8 @@ def save_map(m: OccupancyMap, yaml_path: str | Path) -> tuple[Path, Path]:
     meta = {"image": png_path.name, "mode": "trinary", "resolution": float(m.resolution_m),
             "origin": [float(m.origin.x), float(m.origin.y), float(m.origin.yaw)],
             "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}
+    if built_from is not None:
+        meta["built_from"] = built_from
     yaml_path.write_text(yaml.safe_dump(meta, sort_keys=False))
     return png_path, yaml_path
 

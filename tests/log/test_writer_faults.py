@@ -121,3 +121,27 @@ def test_a_log_that_cannot_be_opened_is_one_line_before_the_mission(tmp_path):
         assert str(exc) == f"log: is a directory writing {target}"
     else:
         raise AssertionError("no error")
+
+
+class _BadRepr:
+    def __repr__(self) -> str:
+        raise RuntimeError("no repr")
+
+
+def test_values_without_equality_or_repr_never_stop_the_in_process_recorder(tmp_path):
+    import numpy as np
+
+    from reparto.framework.log import McapRecorder
+    from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
+
+    path = tmp_path / "odd.mcap"
+    with McapRecorder(path, {}) as rec:
+        rec.write_structure([NodeInfo(0, "a", "sequence", None)], 0.0)
+        for i in range(3):
+            bb = {"route": [np.array([1.0, 2.0]), np.array([3.0, 4.0])], "bad": _BadRepr(), "keys": {(1, 2): "t"}}
+            rec.write_tick(TickRecord(i, i * 0.05, "RUNNING", (NodeTick(0, "RUNNING", ""),), bb), None, bb)
+    with LogReader(path) as log:
+        ticks = list(log.ticks())
+    assert len(ticks) == 3
+    assert ticks[0].blackboard["bad"]["repr"].startswith("<_BadRepr object: repr failed")
+    assert ticks[0].blackboard["keys"] == {"(1, 2)": "t"}
