@@ -243,6 +243,7 @@ class McapRecorder(TickObserver):
             out.append((ids["/blackboard/snapshot"], ns, dumps({"tick": int(record.tick), "t_s": t,
                                                                 "values": to_json(dict(bb))}), seq))
         for m in record.messages:
+            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
             out.append((ids["/log"], ns, fx.log(t, m).SerializeToString(), seq))
 
         est = bb.get("robot_pose_est")
@@ -281,7 +282,8 @@ class McapRecorder(TickObserver):
         if key in self._warned:
             return
         self._warned.add(key)
-        out.append((self._channel_ids["/log"], ns, fx.log(t, LogMessage("WARNING", "log", text)).SerializeToString(), seq))
+        note = LogMessage("WARNING", "log", utf8_text(text))
+        out.append((self._channel_ids["/log"], ns, fx.log(t, note).SerializeToString(), seq))
         print(f"reparto: warning: {text}", file=sys.stderr)
 
     def _encode_telemetry(self, t, ns, seq, tel: Telemetry, est, truth, out) -> None:

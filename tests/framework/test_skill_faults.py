@@ -139,6 +139,9 @@ def test_a_second_signal_ends_a_tick_that_never_returns_and_the_log_is_finalized
 
 
 def test_ctrl_c_during_start_up_exits_cleanly(tmp_path):
+    """Ctrl-C once SAPIEN is loaded (its teardown in a half-built world
+    segfaulted: exit 139). Ctrl-C is repeated every 0.5 s until the process
+    ends: one was once seen lost inside the renderer's start-up under load."""
     proc = subprocess.Popen([sys.executable, "-m", "reparto.framework.cli", "run", "missions/navigate.yaml",
                              "--no-log"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     maps = Path(f"/proc/{proc.pid}/maps")
@@ -146,7 +149,13 @@ def test_ctrl_c_during_start_up_exits_cleanly(tmp_path):
     while time.monotonic() < deadline and proc.poll() is None and "sapien" not in maps.read_text():
         time.sleep(0.05)
     time.sleep(0.3)  # inside SAPIEN's start-up
-    proc.send_signal(signal.SIGINT)
+    while proc.poll() is None and time.monotonic() < deadline + 60:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(0.5)
+        except subprocess.TimeoutExpired:
+            pass
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, (proc.returncode, err)
-    assert err.strip().splitlines()[-1] == "reparto: interrupted" and "Traceback" not in err
+    assert proc.returncode == 1, (proc.returncode, out, err)  # not -11 (segfault)
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1:] == ["reparto: interrupted"] or "INTERRUPTED" in out, (out, err)

@@ -145,3 +145,20 @@ def test_values_without_equality_or_repr_never_stop_the_in_process_recorder(tmp_
     assert len(ticks) == 3
     assert ticks[0].blackboard["bad"]["repr"].startswith("<_BadRepr object: repr failed")
     assert ticks[0].blackboard["keys"] == {"(1, 2)": "t"}
+
+
+def test_lone_surrogates_in_names_and_messages_are_logged_escaped(tmp_path):
+    from reparto.framework.log import McapRecorder
+    from reparto.framework.ticks import LogMessage, NodeInfo, NodeTick, TickRecord
+
+    path = tmp_path / "surrogates.mcap"
+    odd = "a\ud800b"
+    with McapRecorder(path, {"mission_name": odd}) as rec:
+        rec.write_structure([NodeInfo(0, odd, "sequence", None)], 0.0)
+        rec.write_tick(TickRecord(0, 0.0, "SUCCESS", (NodeTick(0, "SUCCESS", odd),), {odd: odd},
+                                  (LogMessage("INFO", odd, odd),)), None, {odd: odd})
+        rec.close({"status": "SUCCESS", "reason": odd})
+    with LogReader(path) as log:
+        (tick,) = list(log.ticks())
+        assert log.structure_at()[0].name == odd and tick.nodes[0].feedback == odd  # JSON escapes read back
+        assert tick.messages[0].text == "a\\ud800b" and log.outcome["reason"] == "a\\ud800b"
