@@ -162,3 +162,31 @@ def test_lone_surrogates_in_names_and_messages_are_logged_escaped(tmp_path):
         (tick,) = list(log.ticks())
         assert log.structure_at()[0].name == odd and tick.nodes[0].feedback == odd  # JSON escapes read back
         assert tick.messages[0].text == "a\\ud800b" and log.outcome["reason"] == "a\\ud800b"
+
+
+def test_a_writer_process_that_dies_mid_run_is_an_error_naming_it(tmp_path):
+    import os
+    import signal as sig
+
+    class KillWriter(Skill):
+        """On its 5th tick kills the log writer process (an OOM killer would)."""
+
+        name = "kill_writer"
+        recorder = None
+
+        def on_start(self):
+            self.n = 0
+
+        def on_tick(self):
+            self.n += 1
+            if self.n == 5:
+                os.kill(KillWriter.recorder._proc.pid, sig.SIGKILL)
+                KillWriter.recorder._proc.join(10)
+            return Status.SUCCESS if self.n >= 200 else Status.RUNNING
+
+    path = tmp_path / "log.mcap"
+    KillWriter.recorder = rec = ProcessRecorder(path, {"mission_name": "t"}, None)
+    outcome = Runner(parse_mission("mission: t\ntree: {kill_writer: {}}\n"), Registry({"kill_writer": KillWriter}),
+                     None, observers=[rec]).run()
+    assert outcome.status == "ERROR" and outcome.exit_code == 3 and outcome.ticks < 200
+    assert outcome.reason == f"log: the log writer process was killed by SIGKILL writing {path}"
