@@ -75,6 +75,21 @@ class SetValue(_BlackboardLeaf):
         return Status.SUCCESS
 
 
+class MissionClock:
+    """Mission time, ``tick * dt_s`` seconds: the clock ``wait`` and
+    ``timeout`` read. The runner advances ``tick``. It holds two numbers and
+    no reference to the runner, so a node holding it (and a skill that walks
+    the tree up to that node) reaches neither the runner nor its backend."""
+
+    __slots__ = ("tick", "dt_s")
+
+    def __init__(self, dt_s: float, tick: int = 0):
+        self.tick, self.dt_s = tick, dt_s
+
+    def __call__(self) -> float:
+        return self.tick * self.dt_s
+
+
 class Wait(py_trees.behaviour.Behaviour):
     """RUNNING until ``seconds`` of mission time have passed."""
 

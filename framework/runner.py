@@ -24,6 +24,7 @@ from typing import Any, Sequence
 import py_trees
 from py_trees.common import Status
 
+from .behaviours import MissionClock
 from .builder import BuiltTree, SkillFactory, build
 from .errors import LogWriteError
 from .mission import Mission
@@ -84,7 +85,7 @@ class Runner:
         self.skill_factory = skill_factory
         self.realtime = realtime
         self.tree: BuiltTree | None = None
-        self.tick = 0
+        self.clock = MissionClock(1.0 / self.tick_hz)
         self._stop_reason: str | None = None
         self._observing = False
         self._hard_stop: KeyboardInterrupt | None = None
@@ -94,9 +95,18 @@ class Runner:
     def dt_s(self) -> float:
         return 1.0 / self.tick_hz
 
+    @property
+    def tick(self) -> int:
+        """Ticks done so far (the tree's clock, :class:`MissionClock`)."""
+        return self.clock.tick
+
+    @tick.setter
+    def tick(self, value: int) -> None:
+        self.clock.tick = value
+
     def now_s(self) -> float:
         """Mission time: tick count times the tick period (exact, no drift)."""
-        return self.tick * self.dt_s
+        return self.clock()
 
     def request_stop(self, reason: str = "interrupted") -> None:
         """Ask the loop to stop after the current tick (signal-safe)."""
@@ -131,7 +141,7 @@ class Runner:
             writer.register_key(key=key, access=py_trees.common.Access.WRITE)
             writer.set(key, value)
         world = self.backend.world if self.backend is not None else None
-        self.tree = tree = build(self.mission, self.registry, world, self.now_s, self.seed, self.skill_factory)
+        self.tree = tree = build(self.mission, self.registry, world, self.clock, self.seed, self.skill_factory)
         tree.root.setup_with_descendants()
         observers = self.observers
         for observer in observers:

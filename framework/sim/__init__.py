@@ -28,9 +28,9 @@ BACKEND_OPTIONS = {
 """Options of :func:`make_backend`, for validators and docs."""
 
 if TYPE_CHECKING:
-    from .backend import DriveGains, SimBackend, SimTruth, SimWorld
+    from .backend import DriveGains, SimBackend, SimTruth
 
-_BACKEND_NAMES = ("DriveGains", "SimBackend", "SimTruth", "SimWorld")
+_BACKEND_NAMES = ("DriveGains", "SimBackend", "SimTruth")
 
 
 def __getattr__(name: str):
@@ -41,7 +41,7 @@ def __getattr__(name: str):
         return getattr(backend, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-__all__ = ["BACKEND_OPTIONS", "make_backend", "SimBackend", "SimWorld", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
+__all__ = ["BACKEND_OPTIONS", "make_backend", "SimBackend", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
 
 
 def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) -> SimBackend:

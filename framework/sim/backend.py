@@ -1,15 +1,18 @@
 """The SAPIEN youBot backend: one simulated robot in one scene.
 
 :class:`SimBackend` owns the SAPIEN scene and advances it; it hands out
-:class:`SimWorld` (the skill-facing :class:`~reparto.framework.world.World`,
-which holds the simulator only in a private slot and exposes no ground
-truth) and :class:`SimTruth` (the evaluation-only
+``world`` (the skill-facing :class:`~reparto.framework.world.World`, a
+:class:`~reparto.framework.narrow_world.NarrowWorld` over a
+:class:`~.port.RobotPort` that holds readings and commands only, never the
+simulator) and :class:`SimTruth` (the evaluation-only
 :class:`~reparto.framework.world.GroundTruth`).
 
 Timing: :meth:`SimBackend.step` runs ``round(dt * physics_hz)`` PhysX
 substeps (default 200 Hz), fires due scene events between substeps, updates
 the wheel odometry once per call and the laser at its own rate (default
-10 Hz). The camera renders only in :meth:`SimWorld.capture_frame`.
+10 Hz). Commands a skill gives take effect at the start of the next step.
+The camera renders only when a skill calls ``capture_frame`` (on the
+backend's render thread, see :mod:`.port`).
 """
 
 from __future__ import annotations
@@ -28,14 +31,13 @@ from ..world import BodyTwist, CameraFrame, JointStates, LaserScan, Odometry, Po
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
-from .mecanum import twist_from_wheel_speeds, wheel_speeds_from_twist
+from .mecanum import twist_from_wheel_speeds
 from .odometry import OdometryNoise, WheelOdometry
 from ..resources import urdf_path
+from .port import MAX_WHEEL_RAD_S, RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
 
 ROBOT_GROUP_BIT = 1 << 5
 """Collision-group bit (word 2) shared by all robot shapes: no self-collision."""
-
-MAX_WHEEL_RAD_S = 0.8 / yb.MECANUM.wheel_radius_m
 
 
 @dataclass(frozen=True)
@@ -113,52 +115,6 @@ class _Robot:
         self.art.set_qvel(v)
 
 
-class SimWorld:
-    """The :class:`~reparto.framework.world.World` a skill gets. It keeps
-    the backend in a name-mangled slot and has no public path to truth."""
-
-    __slots__ = ("__b",)
-
-    def __init__(self, backend: "SimBackend"):
-        self.__b = backend
-
-    def time_s(self) -> float:
-        return self.__b._t
-
-    def site(self) -> SiteInfo:
-        return self.__b._site()
-
-    def robot(self) -> RobotInfo:
-        return self.__b._robot_info
-
-    def set_wheel_speeds(self, wheel_rad_s: np.ndarray) -> None:
-        self.__b._command_wheels(np.asarray(wheel_rad_s, dtype=float))
-
-    def set_base_twist(self, twist: BodyTwist) -> None:
-        self.__b._command_wheels(wheel_speeds_from_twist(twist, yb.MECANUM))
-
-    def odometry(self) -> Odometry:
-        return self.__b._odom.reading()
-
-    def laser_scan(self) -> LaserScan:
-        return self.__b._scan
-
-    def set_arm_targets(self, q_rad: np.ndarray) -> None:
-        self.__b._command_arm(np.asarray(q_rad, dtype=float))
-
-    def set_gripper_width(self, width_m: float) -> None:
-        self.__b._command_gripper(float(width_m))
-
-    def joint_states(self) -> JointStates:
-        return self.__b._joint_states()
-
-    def capture_frame(self) -> CameraFrame:
-        return self.__b._capture()
-
-    def __repr__(self) -> str:
-        return "<SimWorld youBot>"
-
-
 class SimTruth:
     """Ground truth for the runner, logger, benchmarks and tests."""
 
@@ -233,7 +189,10 @@ class SimBackend:
         self._camera = None
         self._camera_size = camera_size
         self._new_frames: list[CameraFrame] = []
-        self.world = SimWorld(self)
+        self._render_thread = RenderThread(self, SimBackend._capture)
+        self._port = RobotPort(self._site(), self._robot_info, self._render_thread.link)
+        self._publish()
+        self.world = self._port.world()
         self.truth = SimTruth(self)
 
     # ------------------------------------------------------------ setup helpers
@@ -253,25 +212,36 @@ class SimBackend:
         return self._site_cache
 
     # ------------------------------------------------------------ commands
+    def _take_commands(self) -> None:
+        """Apply what the skills commanded through the port since the last step."""
+        wheels, arm, gripper = self._port.take_commands()
+        if wheels is not None:
+            self._command_wheels(wheels)
+        if arm is not None:
+            self._command_arm(arm)
+        if gripper is not None:
+            self._command_gripper(gripper)
+
+    def _publish(self) -> None:
+        """Hand the latest readings to the port (what the skills' world reads)."""
+        port = self._port
+        port.now_s = self._t
+        port.last_odometry = self._odom.reading()
+        port.last_scan = self._scan
+        port.last_joints = self._joint_states()
+
     def _command_wheels(self, w: np.ndarray) -> None:
-        if w.shape != (4,) or not np.all(np.isfinite(w)):
-            raise ValueError("wheel speeds must be 4 finite numbers (FL, FR, RL, RR) in rad/s")
-        peak = float(np.max(np.abs(w)))
-        self._wheel_cmd = w * (MAX_WHEEL_RAD_S / peak) if peak > MAX_WHEEL_RAD_S else w.copy()
+        self._wheel_cmd = limit_wheel_speeds(w)
         for idx, name in enumerate(yb.WHEEL_JOINTS):
             self._robot.joints[name].set_drive_velocity_target(float(self._wheel_cmd[idx]))
 
     def _command_arm(self, q: np.ndarray) -> None:
-        if q.shape != (5,) or not np.all(np.isfinite(q)):
-            raise ValueError("arm targets must be 5 finite joint angles in rad")
-        self._arm_cmd = np.clip(q, yb.ARM_LOWER_RAD, yb.ARM_UPPER_RAD)
+        self._arm_cmd = clip_arm_targets(q)
         for name, v in zip(yb.ARM_JOINTS, self._arm_cmd):
             self._robot.joints[name].set_drive_target(float(v))
 
     def _command_gripper(self, width_m: float) -> None:
-        if not math.isfinite(width_m):
-            raise ValueError("gripper width must be finite")
-        self._finger_cmd = min(max(width_m, 0.0), yb.GRIPPER_MAX_WIDTH_M) / 2
+        self._finger_cmd = clip_gripper_width(width_m) / 2
         for name in yb.FINGER_JOINTS:
             self._robot.joints[name].set_drive_target(self._finger_cmd)
 
@@ -344,6 +314,7 @@ class SimBackend:
 
     def step(self, dt_s: float) -> None:
         """Advance ``dt_s`` seconds of sim time (whole physics substeps)."""
+        self._take_commands()
         n = max(1, int(round(dt_s * self.physics_hz)))
         h = 1.0 / self.physics_hz
         base_idx = self._robot.base_idx[2]
@@ -361,6 +332,7 @@ class SimBackend:
             self._new_scan = True
             while self._next_scan_t <= self._t + 1e-9:
                 self._next_scan_t += self._scan_period
+        self._publish()
 
     def telemetry(self) -> Telemetry:
         """Sensor readings and truth for the logger; camera frames since the last call."""
@@ -377,6 +349,7 @@ class SimBackend:
         )
 
     def close(self) -> None:
+        self._render_thread.stop()
         self._scene = None  # type: ignore[assignment]
 
 

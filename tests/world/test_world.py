@@ -1,4 +1,9 @@
-"""The SAPIEN youBot world: stepping, sensors, odometry, truth separation."""
+"""The SAPIEN youBot world: stepping, sensors, odometry, truth separation.
+
+These tests need SAPIEN and a Vulkan renderer (lavapipe on a CPU). Where the
+renderer is missing they ERROR, on purpose: a CI machine without one must
+go red, not quietly skip the simulator. Do not turn that into a skip;
+``make renderer`` (or ``make test``) installs it."""
 
 from __future__ import annotations
 
@@ -7,8 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from reparto.framework.scene import Box
-from reparto.framework.sim import SimBackend, make_backend, youbot as yb
+from reparto.framework.scene import Box, Scene
+from reparto.framework.narrow_world import WORLD_METHODS
+from reparto.framework.reach import find_path
+from reparto.framework.sim import SimBackend, SimTruth, make_backend, youbot as yb
 from reparto.framework.world import BodyTwist, GroundTruth, Pose2D, World
 
 from world_grading import expected_ranges
@@ -144,32 +151,29 @@ def test_base_stops_at_a_wall_and_reports_collision(office):
     assert b.world.odometry().pose.y > (p.y - 4.0) + 0.3
 
 
-def test_skills_have_no_public_path_to_ground_truth(home_backend):
-    import sapien
+def _simulator_or_truth(obj) -> bool:
+    """What a skill must not reach: the backend, its truth, the scene model
+    (true obstacle and parcel poses) and any SAPIEN object (from one, the
+    scene and every true pose are an attribute away)."""
+    module = type(obj).__module__ or ""
+    return (isinstance(obj, (SimBackend, SimTruth, Scene)) or module == "sapien" or module.startswith("sapien.")
+            or (isinstance(obj, GroundTruth) and not isinstance(obj, type)))
 
+
+def test_the_world_a_skill_gets_is_exactly_the_interface(home_backend):
     w = home_backend.world
-    forbidden = (SimBackend, GroundTruth, sapien.Scene, sapien.Entity)
-    seen, stack = set(), [w]
-    while stack:
-        obj = stack.pop()
-        if id(obj) in seen or isinstance(obj, (str, bytes, int, float, np.ndarray)):
-            continue
-        seen.add(id(obj))
-        assert not isinstance(obj, forbidden), f"reachable from world: {type(obj)}"
-        for name in dir(obj):
-            if name.startswith("_"):
-                continue
-            try:
-                val = getattr(obj, name)
-            except Exception:
-                continue
-            if callable(val) and not isinstance(val, type):
-                continue
-            stack.append(val)
-    assert not hasattr(w, "truth") and not hasattr(w, "__dict__")
-    # what the methods return carries no truth either
+    assert {n for n in dir(w) if not (n.startswith("__") and n.endswith("__"))} == set(WORLD_METHODS)
+    assert not hasattr(w, "__dict__") and not hasattr(w, "truth")
+
+
+def test_no_reference_chain_leads_from_the_world_to_the_simulator_or_truth(home_backend):
+    """Every reference is followed, private, name-mangled, closures and
+    bound ``__self__`` included (framework/reach.py)."""
+    w = home_backend.world
+    assert find_path(w, _simulator_or_truth) is None
+    assert find_path(home_backend, _simulator_or_truth) == "root"  # the predicate does see the backend
     for value in (w.odometry(), w.laser_scan(), w.joint_states(), w.robot(), w.site()):
-        assert not isinstance(value, forbidden)
+        assert find_path(value, _simulator_or_truth) is None
 
 
 def test_arm_fk_of_the_model_equals_the_dh_product(office):
