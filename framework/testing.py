@@ -56,8 +56,9 @@ class _ScriptCursor:
         return entry
 
 
-def mock_skill(real: type[Skill], script: Script) -> type[Skill]:
-    """A skill class with ``real``'s interface whose ticks follow ``script``."""
+def mock_skill(real: type[Skill], script: Script, starts: list | None = None) -> type[Skill]:
+    """A skill class with ``real``'s interface whose ticks follow ``script``;
+    each start appends ``(skill, node name, resolved parameters)`` to ``starts``."""
     cursor = _ScriptCursor(script)
     writes = dict(real.writes)
     for entry in script:
@@ -68,6 +69,10 @@ def mock_skill(real: type[Skill], script: Script) -> type[Skill]:
         name = real.name
         params = real.params
         reads = real.reads
+        starts: list = []
+
+        def on_start(self) -> None:
+            Mock.starts.append((real.name, self.name, dict(vars(self.p))))
 
         def on_tick(self) -> Status:
             entry = cursor.next()
@@ -79,6 +84,7 @@ def mock_skill(real: type[Skill], script: Script) -> type[Skill]:
             return Status[entry["status"]]
 
     Mock.writes = writes
+    Mock.starts = [] if starts is None else starts
     Mock.__name__ = Mock.__qualname__ = f"Mock_{real.__name__}"
     return Mock
 
@@ -91,6 +97,8 @@ class Trace:
     ticks: list[TickRecord]
     nodes: list[NodeInfo]
     mission: Mission = field(repr=False, default=None)
+    starts: list[tuple[str, str, dict]] = field(repr=False, default_factory=list)
+    """``(skill, node name, resolved parameters)`` each time a mocked skill started."""
 
     @property
     def result(self) -> str:
@@ -111,6 +119,11 @@ class Trace:
     def outcomes(self, name: str) -> list[str]:
         """Each finished run of the named node: SUCCESS or FAILURE."""
         return [s for s in self.statuses(name) if s in ("SUCCESS", "FAILURE")]
+
+    def params(self, name: str) -> list[dict]:
+        """The parameters a mocked skill (or named node) resolved, ``${...}``
+        read from the blackboard, each time it started."""
+        return [p for skill, node, p in self.starts if name in (skill, node)]
 
     def ticked(self, name: str) -> int:
         return len(self.statuses(name))
@@ -170,13 +183,14 @@ def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = No
     if default is not None:
         for name in reg.names():
             scripts.setdefault(name, [default])
-    mocked = {name: mock_skill(reg.get(name), script) for name, script in scripts.items()}
+    starts: list = []
+    mocked = {name: mock_skill(reg.get(name), script, starts) for name, script in scripts.items()}
     ticks = _TickList()
     runner = Runner(m, reg, None, seed=seed, tick_hz=tick_hz, time_limit_s=max_ticks / tick_hz,
                     observers=[ticks],
                     skill_factory=lambda cls, node, params: mocked.get(cls.name, cls)(node, None, params))
     outcome = runner.run()
-    return Trace(outcome, ticks.ticks, runner.tree.nodes if runner.tree else [], m)
+    return Trace(outcome, ticks.ticks, runner.tree.nodes if runner.tree else [], m, starts)
 
 
 @pytest.fixture

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from reparto.framework.launch import prepare
@@ -19,6 +20,18 @@ pytestmark = [pytest.mark.world, pytest.mark.slow]
 REPO = Path(__file__).parents[2]
 sys.path.insert(0, str(REPO / "bench"))
 from mission import GradingBackend, delivered  # noqa: E402  (the benchmark's own grader)
+
+
+def final_object_poses(reader: LogReader) -> dict[str, np.ndarray]:
+    """The last true world pose (4x4, translation only) of each parcel in the log's /tf."""
+    poses = {}
+    for _t, msg in reader.decoded("/tf"):
+        for tf in msg.transforms:
+            if tf.parent_frame_id == "world" and tf.child_frame_id.startswith("parcel_"):
+                T = np.eye(4)
+                T[:3, 3] = tf.translation.x, tf.translation.y, tf.translation.z
+                poses[tf.child_frame_id] = T
+    return poses
 
 
 def run_graded(mission_file: str, seed: int, **overrides):
@@ -47,9 +60,13 @@ def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
     res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_known_start.yaml",
                           "--log", str(log)], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "SUCCESS" in res.stdout and (tmp_path / "run" / "log.report.html").is_file()
+    assert (tmp_path / "run" / "log.report.html").is_file()
     reader = LogReader(log)
     assert reader.outcome["status"] == "SUCCESS"
+    # graded by the true parcel poses the log recorded, not by what the run printed
+    scene = load_scene(REPO / "scenes" / "office.yaml")
+    objects = final_object_poses(reader)
+    assert delivered(objects, scene, 7, "table_C") and not delivered(objects, scene, 7, "table_A")
     assert any(n.kind == "pick" for n in reader.structure_at())
     at = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "replay", str(log), "--at", "30"],
                         cwd=REPO, capture_output=True, text=True, timeout=120)
@@ -84,6 +101,7 @@ def test_fault_and_multi_parcel_missions_deliver(mission_file, deliveries):
     assert outcome.status == "SUCCESS", outcome.failure_chain
     for parcel, table in deliveries:
         assert delivered(backend.final_objects, scene, parcel, table), (parcel, table)
+    # every scene event due before the mission ended fired, and nothing else
     fired = [e.kind for e in backend.inner.fired_events]
-    if mission_file == "deliver_kidnapped.yaml":
-        assert "kidnap" in fired
+    assert fired == [e.kind for e in scene.events if e.at_s <= outcome.sim_time_s]
+    assert fired[:1] == (["kidnap"] if mission_file == "deliver_kidnapped.yaml" else [])

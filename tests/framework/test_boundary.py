@@ -95,7 +95,7 @@ def test_nothing_a_running_skill_holds_leads_to_the_runner_backend_or_truth():
                             "      sequence: {children: [{wait: {seconds: 0.2}}, {probe: {}}]}\n")
     Probe.found = []
     outcome = Runner(mission, Registry({"probe": Probe}), FakeBackend()).run()
-    assert outcome.status == "SUCCESS" and Probe.found == [None]
+    assert (outcome.status, outcome.reason, Probe.found) == ("SUCCESS", "", [None])
 
 
 class LeakyClock:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from reparto.framework.skill import Port, Skill, Status
 from reparto.framework.testing import run_tree
 
 
@@ -159,11 +160,47 @@ def test_failure_chain_reaches_the_failing_leaf(registry):
     assert chain[-1]["reason"] == "grasp_failed" and trace.outcome.reason == "grasp_failed"
 
 
-def test_same_seed_same_trace(registry):
-    tree = "{sequence: {children: [{wave: {times: 3}}, {retry: {child: {fetch: {marker_id: 2}}}}]}}"
-    a = run_tree(mission(tree), registry=registry, default=None, seed=5)
-    b = run_tree(mission(tree), registry=registry, default=None, seed=5)
-    assert a.ticks == b.ticks
+class Roll(Skill):
+    """Writes a draw of its random generator each tick, three ticks long."""
+
+    name = "roll"
+    writes = {"roll": Port(float, "the last draw")}
+
+    def on_start(self):
+        self.n = 0
+
+    def on_tick(self):
+        self.n += 1
+        self.bb_set("roll", float(self.rng.random()))
+        return Status.SUCCESS if self.n >= 3 else Status.RUNNING
+
+
+def test_same_seed_same_trace_another_seed_another(registry):
+    """Each node's generator is seeded from the mission seed and the node:
+    a run repeats exactly from its seed, and only from it."""
+    tree = "{sequence: {children: [{roll: {name: r1}}, {wave: {times: 2}}, {roll: {name: r2}}]}}"
+
+    def rolls(seed):
+        trace = run_tree(mission(tree), registry=registry, extra_skills=[Roll], default=None, seed=seed)
+        return trace, [t.blackboard["roll"] for t in trace.ticks if "roll" in t.blackboard]
+
+    (a, rolls_a), (b, rolls_b), (_, rolls_c) = rolls(5), rolls(5), rolls(6)
+    assert len(rolls_a) == 6 and len(set(rolls_a)) == 6  # two nodes, three draws each, all different
+    assert a.ticks == b.ticks and rolls_a == rolls_b
+    assert rolls_c != rolls_a and not set(rolls_c) & set(rolls_a)
+
+
+def test_a_selector_whose_children_all_fail_reports_the_last_one(registry):
+    """As py_trees' Selector does: its final outcome is the last child's,
+    so the failure chain (and the mission's reason) follows the last."""
+    trace = run_tree(mission("{selector: {name: sel, children: [{fetch: {name: a, marker_id: 1}}, "
+                             "{fetch: {name: b, marker_id: 2}}]}}"),
+                     {"fetch": [{"status": "FAILURE", "reason": "first_reason"},
+                                {"status": "FAILURE", "reason": "second_reason"}]}, registry=registry)
+    assert trace.result == "FAILURE" and trace.outcomes("a") == ["FAILURE"] and trace.outcomes("b") == ["FAILURE"]
+    chain = trace.outcome.failure_chain
+    assert [c["name"] for c in chain] == ["sel", "b"]
+    assert chain[-1]["reason"] == "second_reason" and trace.outcome.reason == "second_reason"
 
 
 def test_defaults_fill_parameters_the_mission_leaves_out(registry):

@@ -60,7 +60,11 @@ def test_failed_localization_stops_the_mission_at_once():
 def test_parameters_reach_the_skills():
     trace = run_tree(MISSIONS / "deliver_parcel.yaml", blackboard={"parcel": 12, "pickup": "table_B"})
     pick = next(n for n in trace.nodes if n.kind == "pick")
-    assert pick.params == {"marker_id": "${parcel}"}
+    assert pick.params == {"marker_id": "${parcel}"}  # the tree keeps the reference ...
+    assert [p["marker_id"] for p in trace.params("pick")] == [12]  # ... the skill gets the value
+    assert [p["marker_id"] for p in trace.params("align_with_aruco")] == [12]
+    assert [p["target"] for p in trace.params("place")] == ["table_C"]  # the mission's default dropoff
+    assert [p["goal"] for p in trace.params("plan_route")] == ["table_B", "table_C"]
     routes = [n.name for n in trace.nodes if n.kind == "subtree"]
     assert routes == ["go_to goal=${pickup}", "go_to goal=${dropoff}"]
 

@@ -56,6 +56,7 @@ class FakeWorld:
         self.width, self.width_target = 0.02, 0.02
         self.tables = tables
         self.held: np.ndarray | None = None  # T_tool_parcel while grasped
+        self.after_drop = None  # a test's hook: world -> None, when the parcel has come to rest
         x, y, yaw = parcel_xy_yaw
         self.T_world_parcel = Pose2D(x, y, yaw).matrix(TABLE_TOP + PARCEL / 2)
         self.rng = rng
@@ -161,6 +162,8 @@ class FakeWorld:
         if np.linalg.norm(np.array([x, y]) - plat[:2, 3]) < 0.2:
             z = plat[2, 3] + PARCEL / 2
         self.T_world_parcel = Pose2D(x, y, yaw).matrix(z)
+        if self.after_drop is not None:
+            self.after_drop(self)
 
 
 # As scenes/office.yaml lays them out: the robot parks 0.32 m from the
@@ -308,3 +311,50 @@ def test_align_pick_place_moves_the_parcel():
     assert np.all(np.abs(world.T_world_parcel[:2, 3] - t.place_center_xy_m) <= np.array(t.place_size_xy_m) / 2)
     assert abs(world.T_world_parcel[2, 3] - (TABLE_TOP + PARCEL / 2)) < 1e-9
     assert place.bb_get("carrying") is None
+
+
+def _carrying_to_table_c(seed):
+    """A world where pick has put parcel 7 on the platform and the base
+    stands at table_C's approach pose; and the pose feed place reads."""
+    world = _world(seed, 0.03, 0.02, -0.04)
+    assert _run(_make(AlignWithAruco, world, marker_id=7), world) == Status.SUCCESS
+    assert _run(_make(Pick, world, marker_id=7), world) == Status.SUCCESS
+    world.drive_to(TABLES["table_C"].approach)
+    bb = py_trees.blackboard.Client(name="localizer")
+    bb.register_key("robot_pose_est", access=py_trees.common.Access.WRITE)
+    return world, lambda: bb.set("robot_pose_est", world.base)
+
+
+def test_place_reports_not_verified_when_the_marker_is_not_seen_after_placing():
+    world, feed = _carrying_to_table_c(6)
+    world.after_drop = lambda w: w.T_world_parcel.__setitem__((slice(0, 3), 3), [9.0, 9.0, 0.02])  # knocked away
+    place = _make(Place, world, target="table_C")
+    assert _run(place, world, bb=feed) == Status.FAILURE
+    assert place.failure_reason == "not_verified" and "not seen" in place.feedback_message
+
+
+def _shift_after_drop(dx_m):
+    def shift(w):
+        w.T_world_parcel[0, 3] += dx_m
+    return shift
+
+
+@pytest.mark.parametrize("tol_m,status", [(0.03, Status.FAILURE), (0.09, Status.SUCCESS)])
+def test_place_verify_tolerance_decides(tol_m, status):
+    """The parcel slides 6 cm after release (still in view): outside a 3 cm
+    tolerance that is not_verified, inside a 9 cm one it is placed."""
+    world, feed = _carrying_to_table_c(7)
+    world.after_drop = _shift_after_drop(-0.06)
+    place = _make(Place, world, target="table_C", verify_tol_m=tol_m)
+    assert _run(place, world, bb=feed) == status, place.feedback_message
+    if status == Status.FAILURE:
+        assert place.failure_reason == "not_verified" and "from the drop point" in place.feedback_message
+        seen_cm = float(place.feedback_message.split("marker seen ")[1].split(" cm")[0])
+        assert 4.5 < seen_cm < 7.5  # the measured error is the slide, not noise
+
+
+def test_place_without_verify_does_not_look():
+    world, feed = _carrying_to_table_c(8)
+    world.after_drop = lambda w: w.T_world_parcel.__setitem__((slice(0, 3), 3), [9.0, 9.0, 0.02])
+    place = _make(Place, world, target="table_C", verify=False)
+    assert _run(place, world, bb=feed) == Status.SUCCESS, place.feedback_message

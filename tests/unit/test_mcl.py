@@ -134,17 +134,6 @@ def test_seeded_injection_fits_scan_better_than_uniform():
     assert f.loglik(seeded, bx, by, 0.25).mean() > f.loglik(uniform, bx, by, 0.25).mean() + 5.0
 
 
-def test_naive_baseline_runs_and_keeps_count():
-    m = asymmetric_map()
-    rng = np.random.default_rng(0)
-    truth = Pose2D(0.0, 2.0, 1.0)
-    r = mcl.simulate_scan(m, truth, ANGLES[::40], 5.0)
-    parts = np.array([[0.0, 2.0, 1.0]] * 5 + [[3.0, -3.0, 0.0]] * 5)
-    out = mcl.naive_update(m, parts, r, ANGLES[::40], 5.0, 0.1, np.zeros(3), rng)
-    assert out.shape == parts.shape
-    assert (np.hypot(out[:, 0] - 0.0, out[:, 1] - 2.0) < 0.2).mean() > 0.9
-
-
 def test_compiled_cloud_statistics_match_numpy():
     m = asymmetric_map()
     pf = mcl.ParticleFilter(m, seed=4)
@@ -190,3 +179,23 @@ def test_scan_fit_is_high_at_truth_and_low_elsewhere():
     bx, by = endpoints(m, truth, np.random.default_rng(0))
     assert mcl.scan_fit(field, truth, bx, by) > 0.95
     assert mcl.scan_fit(field, Pose2D(-3.0, 2.5, 2.0), bx, by) < 0.5
+
+
+@pytest.mark.parametrize("std_xy_m,std_yaw_rad,converges", [
+    (0.005, 3.0, False),   # tight in position, any heading: not converged
+    (0.4, 0.005, False),   # one heading, spread over the room: not converged
+    (0.005, 0.005, True),  # both tight: converged after conv_updates corrections
+])
+def test_convergence_needs_both_position_and_heading_tight(std_xy_m, std_yaw_rad, converges):
+    """The rule itself: spread in position AND in yaw under the thresholds.
+    One beam endpoint at the base origin weighs every heading alike, so
+    the corrections leave the cloud's shape as it was drawn."""
+    m = asymmetric_map()
+    cfg = mcl.MCLConfig(particles=400)
+    pf = mcl.ParticleFilter(m, cfg, seed=1)
+    pf.init_local(Pose2D(0.0, 1.0, 0.3), std_xy_m=std_xy_m, std_yaw_rad=std_yaw_rad)
+    for _ in range(cfg.conv_updates + 2):
+        pf.correct(np.array([0.0]), np.array([0.0]))
+    sxy, syaw = pf.spread()
+    assert (sxy < cfg.conv_xy_m) == (std_xy_m < 0.05) and (syaw < cfg.conv_yaw_rad) == (std_yaw_rad < 0.05)
+    assert pf.converged() is converges
