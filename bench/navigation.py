@@ -29,6 +29,7 @@ from reparto.skills.lib import grid_planner as gp
 from reparto.skills.lib import mcl
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
 
 
 # --------------------------------------------------------------------------
@@ -159,6 +160,13 @@ def run_mission(text: str, backend, seed: int = 0, time_limit_s: float = 200.0):
 
 
 def bench_mcl(site: SiteInfo, quick: bool) -> dict:
+    """Update rate of the skills' filter (steady state, in blocks of updates:
+    median and spread over the blocks) and of the thesis' method written
+    three ways (bench/_mcl_baselines.py), all on the same scan, timed warm;
+    speedups are ratios of medians."""
+    from _mcl_baselines import naive_update, plain_update, vectorized_update
+    from _stats import figure, time_calls
+
     rng = np.random.default_rng(0)
     truth = Pose2D(5.0, 4.0, 0.3)
     angles = np.linspace(-2.09, 2.09, 240)
@@ -166,7 +174,7 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     r = mcl.simulate_scan(site.map, truth, angles, 5.6)
     bx, by = mcl.scan_endpoints_base(r[sel], angles[sel], Pose2D(0, 0, 0), 0.02, 5.6)
     bx, by = bx[:60], by[:60]
-    out = {}
+    out: dict = {}
     for n in (1000, 10000):
         for impl in ("numba", "numpy"):
             pf = mcl.ParticleFilter(site.map, mcl.MCLConfig(particles=n), seed=1)
@@ -175,23 +183,30 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
             for _ in range(20):  # warm-up: JIT and the per-sigma tables (steady state is measured)
                 pf.predict(np.array([0.01, 0.0, 0.005]))
                 pf.correct(bx, by, force_resample=True)
-            reps = 30 if quick else (300 if n == 1000 else 100)
-            t0 = time.perf_counter()
-            for _ in range(reps):
-                pf.predict(np.array([0.01, 0.0, 0.005]))
-                pf.correct(bx, by, force_resample=True)
-            hz = reps / (time.perf_counter() - t0)
+            block = 3 if quick else (30 if n == 1000 else 10)
+
+            def updates():
+                for _ in range(block):
+                    pf.predict(np.array([0.01, 0.0, 0.005]))
+                    pf.correct(bx, by, force_resample=True)
+            rates = [block / t for t in time_calls(updates, 10, warmup=0)]
             key = f"update_hz_{n}x60" if impl == "numba" else f"numpy_update_hz_{n}x60"
-            out[key] = round(hz, 1)
-    # the thesis' method: per-particle Python loop, per-beam ray casting
+            figure(out, key, rates, higher_is_better=True)
+    # the thesis' method: per-particle ray casting of every beam, three ways
     parts = mcl.ParticleFilter(site.map, seed=2)
     parts.init_local(truth, 0.3, 0.3, n=1000)
     p0 = parts.particles.copy()
-    t0 = time.perf_counter()
-    mcl.naive_update(site.map, p0, r[sel][:60], angles[sel][:60], 5.6, 0.1, np.array([0.01, 0.0, 0.005]), rng)
-    naive_hz = 1.0 / (time.perf_counter() - t0)
-    out["naive_update_hz_1000x60"] = round(naive_hz, 3)
-    out["speedup_vs_naive"] = round(out["update_hz_1000x60"] / naive_hz, 1)
+    z, a, delta = r[sel][:60], angles[sel][:60], np.array([0.01, 0.0, 0.005])
+    repeats = {"plain": (1, 1) if quick else (5, 1), "numpy": (2, 1) if quick else (7, 1),
+               "naive_repo": (1, 0) if quick else (3, 0)}  # (timed, warm-up); the naive one has nothing to warm
+    for name, fn in (("plain", plain_update), ("numpy", vectorized_update), ("naive_repo", naive_update)):
+        timed, warm = repeats[name]
+        times = time_calls(lambda: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm)
+        figure(out, f"baseline_{name}_hz_1000x60", [1.0 / t for t in times], higher_is_better=True)
+    ours = out["update_hz_1000x60"]
+    out["speedup_vs_plain_raycast"] = round(ours / out["baseline_plain_hz_1000x60"], 1)
+    out["speedup_vs_numpy_raycast"] = round(ours / out["baseline_numpy_hz_1000x60"], 1)
+    out["speedup_vs_naive_repo_baseline"] = round(ours / out["baseline_naive_repo_hz_1000x60"], 1)
     out["numba_vs_numpy_10000x60"] = round(out["update_hz_10000x60"] / out["numpy_update_hz_10000x60"], 2)
     return out
 
@@ -222,10 +237,13 @@ def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
         t0 = time.perf_counter()
         _, cost = gp.astar(planner.blocked, s_rc, g_rc)
         a_times.append(time.perf_counter() - t0)
+    from _stats import figure
+    out: dict = {}
+    figure(out, "ms_office", [1e3 * t for t in times], higher_is_better=False)
+    figure(out, "astar_ms_office_C_to_D", [1e3 * t for t in a_times], higher_is_better=False)
+    figure(out, "networkx_ms_office_C_to_D", [1e3 * t for t in nx_times], higher_is_better=False)
     return {
-        "ms_office": round(1e3 * float(np.median(times)), 3),
-        "astar_ms_office_C_to_D": round(1e3 * float(np.median(a_times)), 3),
-        "networkx_ms_office_C_to_D": round(1e3 * float(np.median(nx_times)), 2),
+        **out,
         "networkx_graph_build_ms": round(1e3 * build_s, 1),
         "speedup_vs_networkx_pixel_graph": round(float(np.median(nx_times)) / float(np.median(a_times)), 1),
         "cost_diff_vs_networkx_cells": abs(cost - nx_cost),

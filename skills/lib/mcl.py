@@ -663,7 +663,7 @@ def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarra
 
 
 # --------------------------------------------------------------------------
-# ray casting (simulated scans for tests and benchmarks; the naive baseline)
+# ray casting (simulated scans for tests and benchmarks; the baselines are in bench/_mcl_baselines.py)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -692,44 +692,3 @@ def simulate_scan(m: OccupancyMap, pose: Pose2D, angles_rad: np.ndarray, max_ran
     would measure on the occupancy grid: ray marching at a quarter cell."""
     return _raycast_numba(m.occupied, m.origin.x, m.origin.y, m.resolution_m, pose.x, pose.y, pose.yaw,
                           np.asarray(angles_rad, dtype=np.float64), max_range_m)
-
-
-def naive_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray, angles_rad: np.ndarray,
-                 max_range_m: float, sigma_m: float, delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """The thesis' filter step, written plainly: for every particle (a
-    Python loop) apply the motion, ray-cast every beam on the grid (Python),
-    weigh by the squared range differences, then resample by drawing with
-    replacement. Returns the new particles. Only the benchmark's baseline."""
-    grid = occ.occupied
-    rows, cols = grid.shape
-    res = occ.resolution_m
-    step = res * 0.25
-    n = len(particles)
-    new = np.empty_like(particles)
-    logw = np.empty(n)
-    for i in range(n):
-        x, y, th = particles[i]
-        dx = delta[0] + rng.normal(0, 0.01)
-        dy = delta[1] + rng.normal(0, 0.01)
-        dt = delta[2] + rng.normal(0, 0.01)
-        x, y = x + math.cos(th) * dx - math.sin(th) * dy, y + math.sin(th) * dx + math.cos(th) * dy
-        th = th + dt
-        new[i] = (x, y, th)
-        acc = 0.0
-        for j in range(len(angles_rad)):
-            c, s = math.cos(th + angles_rad[j]), math.sin(th + angles_rad[j])
-            r = step
-            expected = max_range_m
-            while r <= max_range_m:
-                col = int(math.floor((x + c * r - occ.origin.x) / res))
-                row = int(math.floor((y + s * r - occ.origin.y) / res))
-                if row < 0 or row >= rows or col < 0 or col >= cols or grid[row, col]:
-                    expected = r
-                    break
-                r += step
-            z = ranges_m[j] if math.isfinite(ranges_m[j]) else max_range_m
-            acc += -0.5 * ((z - expected) / sigma_m) ** 2
-        logw[i] = acc
-    w = np.exp(logw - logw.max())
-    w /= w.sum()
-    return new[rng.choice(n, n, p=w)]

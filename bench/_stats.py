@@ -1,0 +1,46 @@
+"""How every timed benchmark figure is reported: median and spread.
+
+A timed figure is measured several times; its value is the **median** (the
+goals in ``_goals.py`` are judged on it), and beside it goes
+``<key>_spread``: ``{"min", "max", "n", "fastest"}`` (``fastest`` is the
+best sample: the smallest time or the largest rate). The machine is shared,
+so one run's fastest sample says more about the neighbours than the code.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Callable, Iterable
+
+
+def spread(samples: Iterable[float], higher_is_better: bool, digits: int = 4) -> dict:
+    """``{"median", "min", "max", "n", "fastest"}`` of the samples, rounded
+    to ``digits`` significant digits."""
+    xs = [float(x) for x in samples]
+    if not xs:
+        raise ValueError("no samples")
+    r = lambda x: float(f"{x:.{digits}g}")  # noqa: E731
+    return {"median": r(statistics.median(xs)), "min": r(min(xs)), "max": r(max(xs)), "n": len(xs),
+            "fastest": r(max(xs) if higher_is_better else min(xs))}
+
+
+def figure(out: dict, key: str, samples: Iterable[float], higher_is_better: bool, digits: int = 4) -> float:
+    """Put the median of ``samples`` under ``out[key]`` and their spread
+    under ``out[key + "_spread"]``; returns the median."""
+    s = spread(samples, higher_is_better, digits)
+    out[key] = s.pop("median")
+    out[key + "_spread"] = s
+    return out[key]
+
+
+def time_calls(fn: Callable[[], object], repeats: int, warmup: int = 1) -> list[float]:
+    """Wall seconds of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return times
