@@ -27,14 +27,14 @@ import sapien
 from ..errors import Diagnostic, InputError
 from ..scene import Scene, SceneEvent
 from ..ticks import Telemetry
-from ..world import BodyTwist, CameraFrame, JointStates, LaserScan, Odometry, Pose2D, RobotInfo, SiteInfo, wrap_angle
+from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
 from .mecanum import twist_from_wheel_speeds
 from .odometry import OdometryNoise, WheelOdometry
 from ..resources import urdf_path
-from .port import MAX_WHEEL_RAD_S, RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
+from .port import RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
 
 ROBOT_GROUP_BIT = 1 << 5
 """Collision-group bit (word 2) shared by all robot shapes: no self-collision."""

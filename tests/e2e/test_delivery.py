@@ -14,6 +14,7 @@ import pytest
 
 from reparto.framework.launch import prepare
 from reparto.framework.log import LogReader
+from reparto.framework.scene import load_scene
 
 pytestmark = [pytest.mark.world, pytest.mark.slow]
 
