@@ -1,8 +1,10 @@
 """The goals of every benchmark figure, and a Markdown table of a results
 file against them (``python bench/_goals.py [bench/results/latest.json]``).
 
-docs/benchmarks.md carries this table as measured; ``make bench`` prints it
-after the run.
+A timed figure's value is its median (``bench/_stats.py``): goals are
+judged on the median, and the table shows the spread beside it.
+docs/benchmarks.md carries this table (``bench/make_page.py`` makes it from
+the committed results file); ``make bench`` prints it after the run.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ GOALS = [
     ("world.frame_ms", None, None, ""),
     ("mcl.update_hz_1000x60", ">=", 1000, "1000 particles: 1776 s for one route"),
     ("mcl.update_hz_10000x60", ">=", 150, ""),
-    ("mcl.speedup_vs_naive", ">=", 100, "per-particle ray casting"),
+    ("mcl.speedup_vs_plain_raycast", ">=", 100, "per-particle ray casting"),
+    ("mcl.speedup_vs_numpy_raycast", None, None, "ray casting, vectorised"),
     ("plan.ms_office", "<=", 5, ""),
     ("plan.speedup_vs_networkx_pixel_graph", ">=", 20, "networkx A*, one node per pixel"),
     ("localization.global_success_rate", ">=", 0.99, "low at 3000 particles; wrong at 1000-2000"),
@@ -56,16 +59,32 @@ def lookup(results: dict, key: str):
     return node
 
 
+def shown(results: dict, key: str) -> str:
+    """The figure as text: ``median (min-max, n=N)`` where it has a spread."""
+    value = lookup(results, key)
+    if value is None:
+        return "not measured"
+    text = f"{value:.4g}" if isinstance(value, float) else str(value)
+    sp = lookup(results, key + "_spread")
+    if isinstance(sp, dict) and {"min", "max", "n"} <= set(sp):
+        text += f" ({sp['min']:.4g}-{sp['max']:.4g}, n={sp['n']})"
+    return text
+
+
+def met(results: dict, key: str, op: str | None, goal) -> str:
+    value = lookup(results, key)
+    if op is None or not isinstance(value, (int, float)) or isinstance(value, bool):
+        return "-"
+    return "yes" if _OPS[op](value, goal) else "**no**"
+
+
 def table(results: dict) -> str:
-    rows = ["| figure | measured | goal | met |", "|---|---|---|---|"]
+    rows = ["| figure | measured (median, spread) | goal | met |", "|---|---|---|---|"]
     for key, op, goal, _thesis in GOALS:
-        value = lookup(results, key)
-        shown = "not measured" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
         if op is None:
-            rows.append(f"| `{key}` | {shown} | - | - |")
+            rows.append(f"| `{key}` | {shown(results, key)} | - | - |")
             continue
-        met = "-" if not isinstance(value, (int, float)) else ("yes" if _OPS[op](value, goal) else "**no**")
-        rows.append(f"| `{key}` | {shown} | {op} {goal:g} | {met} |")
+        rows.append(f"| `{key}` | {shown(results, key)} | {op} {goal:g} | {met(results, key, op, goal)} |")
     return "\n".join(rows)
 
 

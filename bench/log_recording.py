@@ -35,6 +35,9 @@ import numpy as np  # noqa: E402
 from reparto.framework.log import LogReader, McapRecorder
 from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__))))
+from _stats import figure  # noqa: E402
+
 
 def steps(n_ticks: int, seed: int = 0):
     """Synthetic steps with particles refreshed at 10 Hz throughout (as a tracking MCL would)."""
@@ -115,9 +118,12 @@ def main() -> None:
             times.append((time.perf_counter() - t0) * 1e3)
             assert tick.tick == n_tick
         log.close()
-        out["seek_ms_1h"] = float(np.median(times))
+        seek: dict = {}
+        figure(seek, "seek_ms_1h", times, higher_is_better=False)
         out["seek_ms_1h_max"] = float(np.max(times))
-    print(json.dumps({"log": {k: round(v, 4) for k, v in out.items()}}))
+    result = {k: round(v, 4) for k, v in out.items()}
+    result.update(seek)
+    print(json.dumps({"log": result}))
 
 
 if __name__ == "__main__":

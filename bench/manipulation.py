@@ -15,7 +15,9 @@ follow_path to table_C, place. Ground truth grades; the skills never see it:
   tolerances 1 / 1.5 cm plus the marker estimate's error);
 - pick succeeds when the skill says so and the parcel truly rests on the
   rear platform;
-- place.error_m: true parcel centre vs. table_C's place-region centre.
+- place succeeds when the skill says so and the parcel truly rests on
+  table_C's top *inside its place region*; place.error_m: true parcel
+  centre vs. the region's centre (over every place the skill reported done).
 
 Usage: python bench/manipulation.py [--trials N] [--physics-hz HZ]
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -44,6 +47,8 @@ from reparto.skills.place import Place
 from reparto.skills.plan_route import PlanRoute
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "office.yaml"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _stats import figure  # noqa: E402
 DT_S = 0.05
 
 
@@ -116,10 +121,13 @@ def trial(scene, seed: int, physics_hz: float) -> dict:
     P = b.truth.object_poses()["parcel_7"]
     table = site.tables["table_C"]
     on_top = abs(P[2, 3] - table.top_height_m - scene.parcel_size_m / 2) < 0.004
-    if ok and on_top:
+    in_region = bool(np.all(np.abs(P[:2, 3] - np.asarray(table.place_center_xy_m)) <= np.asarray(table.place_size_xy_m) / 2))
+    if ok:
         out["place_error_m"] = float(np.linalg.norm(P[:2, 3] - np.asarray(table.place_center_xy_m)))
-    elif ok:
+    if ok and not on_top:
         out["place"], out["reason"] = False, "place:not_on_table"
+    elif ok and not in_region:
+        out["place"], out["reason"] = False, "place:outside_place_region"
     return _close(b, h, out, t0)
 
 
@@ -142,8 +150,10 @@ def vision(scene, frames, K_by_shape) -> dict:
         d = det.find(rgb, 7, K, scene.marker_length_m)
         times.append((time.perf_counter() - t0) * 1000.0)
         found += d is not None
-    out = {"detect_ms": round(float(np.median(times)), 2), "detect_ms_p95": round(float(np.percentile(times, 95)), 2),
+    out = {"detect_ms_p95": round(float(np.percentile(times, 95)), 2) if times else None,
            "frames": len(frames), "marker_found_rate": round(found / max(len(frames), 1), 3)}
+    if times:
+        figure(out, "detect_ms", times, higher_is_better=False)
     for w, hgt in ((640, 480), (320, 240)):
         b = SimBackend(scene, 0, "table_A", camera_size=(w, hgt))
         b.world.set_arm_targets(np.asarray(LOOK_Q_RAD))
@@ -155,7 +165,7 @@ def vision(scene, frames, K_by_shape) -> dict:
             t0 = time.perf_counter()
             b.world.capture_frame()
             ts.append((time.perf_counter() - t0) * 1000.0)
-        out[f"render_ms_{w}x{hgt}"] = round(float(np.median(ts)), 1)
+        figure(out, f"render_ms_{w}x{hgt}", ts, higher_is_better=False)
         b.close()
     return out
 
@@ -191,7 +201,7 @@ def main() -> None:
     out = {
         "manipulation": {"backend": "sapien", "trials": n, "physics_hz": args.physics_hz, "failures": fails,
                          "trial_sim_s_mean": round(sim_s / n, 1), "trial_wall_s_mean": round(wall_s / n, 2),
-                         "real_time_factor": round(sim_s / wall_s, 1)},
+                         "real_time_factor_overall": round(sim_s / wall_s, 1)},
         "align": {"success_rate": n_align / n,
                   "true_error_m_max": [round(float(v), 4) for v in np.abs(align_err).max(axis=0)] if len(align_err) else None},
         "pick": {"success_rate": n_pick / max(n_align, 1), "success_rate_end_to_end": n_pick / n},
@@ -199,6 +209,8 @@ def main() -> None:
                   "error_m_max": float(np.max(errs)) if errs else None},
         "vision": vision(scene, frames, K_by_shape),
     }
+    figure(out["manipulation"], "real_time_factor", [r["sim_s"] / r["wall_s"] for r in results if r["wall_s"] > 0],
+           higher_is_better=True)
     out["manipulation"]["bench_wall_s"] = round(time.perf_counter() - t_all, 1)
     print(json.dumps(out))
 

@@ -4,7 +4,7 @@
   ``missions/deliver_parcel.yaml`` (seed 0) with full MCAP logging, headless,
   on this machine; ``mission.rtf_no_log`` is the same run without the log, so
   ``log.overhead_fraction`` = wall(log) / wall(no log) - 1 comes from the
-  same seed side by side (three rounds, fastest of each; the log written by
+  same seed side by side (three rounds, medians, spread beside; the log written by
   a ProcessRecorder as ``reparto run`` does, and for comparison by the
   in-process threaded recorder). Start-up (imports, building the world, and the
   one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
@@ -32,7 +32,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 MISSION = REPO / "missions" / "deliver_parcel.yaml"
 SEEDS = int(os.environ.get("REPARTO_BENCH_SEEDS", "20"))
-PAIRS = 3
+PAIRS = int(os.environ.get("REPARTO_BENCH_ROUNDS", "3"))
+sys.path.insert(0, str(REPO / "bench"))
+from _stats import figure, spread  # noqa: E402
 
 
 class GradingBackend:
@@ -100,27 +102,35 @@ def main() -> None:
     # The speed runs: the same seed without the log, with the log in a child
     # process (as `reparto run` does) and with the in-process threaded
     # recorder, one after the other, each in a fresh process, nothing else
-    # running; PAIRS rounds, the fastest of each kind compared (noise on a
-    # shared machine only adds time).
+    # running; PAIRS rounds, the medians of each kind compared (the fastest
+    # beside them in the spread).
     runs = {kind: [] for kind in ("none", "process", "thread")}
     for _ in range(PAIRS):
         for kind, log in (("none", False), ("process", True), ("thread", "thread")):
             runs[kind].append(_fresh(spawn, run_one, 0, log))
-    best = {kind: min(rs, key=lambda r: r["wall_s"]) for kind, rs in runs.items()}
-    with_log, no_log = best["process"], best["none"]
+    seed0 = runs["process"][0]
+    mission_out: dict = {}
+    rtf = {kind: [r["sim_s"] / r["wall_s"] for r in rs] for kind, rs in runs.items()}
+    figure(mission_out, "rtf", rtf["process"], higher_is_better=True)
+    figure(mission_out, "rtf_no_log", rtf["none"], higher_is_better=True)
+    wall = {kind: [r["wall_s"] for r in rs] for kind, rs in runs.items()}
+    log_out: dict = {}
+    # overhead: of the median walls; its spread from the rounds' own pairs
+    log_out["overhead_fraction"] = round(statistics.median(wall["process"]) / statistics.median(wall["none"]) - 1.0, 3)
+    log_out["overhead_fraction_spread"] = spread([w / n - 1.0 for w, n in zip(wall["process"], wall["none"])],
+                                                 higher_is_better=False, digits=3)
+    log_out["overhead_fraction_in_process_thread"] = round(
+        statistics.median(wall["thread"]) / statistics.median(wall["none"]) - 1.0, 3)
+    log_out["overhead_walls_s"] = {k: [round(w, 3) for w in ws] for k, ws in wall.items()}
     with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
         trials = list(pool.map(run_one, range(1, SEEDS + 1), [False] * SEEDS))
     ok = [t for t in trials if t["delivered"]]
     failures = [{"seed": t["seed"], "status": t["status"], "chain": t["failure_chain"]} for t in trials if not t["delivered"]]
     print(json.dumps({
-        "mission": {"rtf": round(with_log["sim_s"] / with_log["wall_s"], 2),
-                    "rtf_no_log": round(no_log["sim_s"] / no_log["wall_s"], 2),
-                    "sim_s_seed0": round(with_log["sim_s"], 2), "wall_s_seed0": round(with_log["wall_s"], 2),
-                    "seed0_status": with_log["status"],
-                    "renderer_warm_up_s": round(with_log["renderer_warm_up_s"], 2)},
-        "log": {"overhead_fraction": round(with_log["wall_s"] / no_log["wall_s"] - 1.0, 3),
-                "overhead_fraction_in_process_thread": round(best["thread"]["wall_s"] / no_log["wall_s"] - 1.0, 3),
-                "overhead_walls_s": {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}},
+        "mission": {**mission_out, "rounds": PAIRS,
+                    "sim_s_seed0": round(seed0["sim_s"], 2), "seed0_status": seed0["status"],
+                    "renderer_warm_up_s": round(statistics.median(r["renderer_warm_up_s"] for r in runs["process"]), 2)},
+        "log": log_out,
         "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
                      "median_mission_s": round(statistics.median(t["sim_s"] for t in ok), 1) if ok else None,
                      "failures": failures},

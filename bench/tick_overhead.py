@@ -5,8 +5,9 @@ Reparto with every skill replaced by a scripted mock (RUNNING for a few ticks
 then SUCCESS, with realistic blackboard writes), ticked by the Runner with
 logging off; once as the same shape of plain py_trees behaviours that do the
 same work, ticked in a bare ``root.tick_once()`` loop. Both run the whole
-mission to SUCCESS, alternating 15 rounds; the minima are compared (noise on
-a shared machine only adds), medians reported beside them.
+mission to SUCCESS, alternating 15 rounds; the medians are compared, the
+spread (with the fastest round) beside them; the ratio's spread is that of
+the rounds' own ratios.
 
 Prints ``{"tick": {"overhead_ratio_vs_bare_py_trees": R, "us_per_tick": U}}``.
 """
@@ -14,7 +15,6 @@ Prints ``{"tick": {"overhead_ratio_vs_bare_py_trees": R, "us_per_tick": U}}``.
 from __future__ import annotations
 
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -25,6 +25,8 @@ from py_trees.common import Status
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+sys.path.insert(0, str(REPO / "bench"))
+from _stats import figure, spread  # noqa: E402
 from reparto.framework.builder import build  # noqa: E402
 from reparto.framework.registry import installed  # noqa: E402
 from reparto.framework.runner import Runner  # noqa: E402
@@ -126,14 +128,14 @@ def main() -> None:
         t, bare_ticks = run_bare(mission, registry)
         assert bare_ticks == ticks, (bare_ticks, ticks)
         bare.append(t / bare_ticks)
-    # The minimum over interleaved rounds: on a shared machine noise only ever adds time.
-    us_ours, us_bare = min(ours) * 1e6, min(bare) * 1e6
-    print(json.dumps({"tick": {"overhead_ratio_vs_bare_py_trees": round(us_ours / us_bare, 3),
-                               "us_per_tick": round(us_ours, 1), "us_per_tick_bare_py_trees": round(us_bare, 1),
-                               "us_per_tick_median": round(statistics.median(ours) * 1e6, 1),
-                               "us_per_tick_bare_median": round(statistics.median(bare) * 1e6, 1),
-                               "ticks_per_run": ticks, "rounds": ROUNDS}}))
-
+    # Medians over interleaved rounds (goals are judged on them); the spread beside.
+    out: dict = {}
+    us_ours = figure(out, "us_per_tick", [t * 1e6 for t in ours], higher_is_better=False)
+    us_bare = figure(out, "us_per_tick_bare_py_trees", [t * 1e6 for t in bare], higher_is_better=False)
+    out["overhead_ratio_vs_bare_py_trees"] = round(us_ours / us_bare, 3)
+    out["overhead_ratio_vs_bare_py_trees_spread"] = spread([o / b for o, b in zip(ours, bare)], higher_is_better=False,
+                                                           digits=3)
+    print(json.dumps({"tick": {**out, "ticks_per_run": ticks, "rounds": ROUNDS}}))
 
 if __name__ == "__main__":
     main()

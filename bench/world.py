@@ -12,11 +12,15 @@ What a mission pays for the world, measured on the office scene:
   physics and 10 Hz laser; beside it the same loop at 100, 250 and 500 Hz
   physics and with the laser at 40 Hz, as ratios to the default, so the
   choice of rates can be judged on the same machine in the same run.
+
+Timed figures are medians with their spread (``bench/_stats.py``);
+``config`` is read from the backend that was measured.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -25,20 +29,23 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+DT_S = 0.05
 
 from reparto.framework.scene import load_scene  # noqa: E402
 from reparto.framework.sim import make_backend  # noqa: E402
 from reparto.framework.world import BodyTwist  # noqa: E402
+from _stats import figure  # noqa: E402
 
 
 def rtf(scene, seconds: float = 20.0, **options) -> float:
     b = make_backend(scene, seed=0, **options)
     b.world.set_base_twist(BodyTwist(0.3, 0.0, 0.15))
     b.world.set_arm_targets(np.array([0.0, 0.4, 0.8, 1.2, 0.0]))
-    n = int(seconds / 0.05)
+    n = int(seconds / DT_S)
     t0 = time.perf_counter()
     for _ in range(n):
-        b.step(0.05)
+        b.step(DT_S)
         b.world.odometry()
         b.world.laser_scan()
         b.telemetry()
@@ -47,47 +54,63 @@ def rtf(scene, seconds: float = 20.0, **options) -> float:
     return seconds / wall
 
 
+def config_of(b) -> dict:
+    """The world's actual settings, read from the backend that was measured."""
+    laser = b._laser.cfg
+    return {"physics_hz": b.physics_hz, "laser_hz": laser.rate_hz, "laser_beams": laser.beams,
+            "laser_range_max_m": laser.range_max_m, "laser_noise_std_m": laser.noise_std_m,
+            "camera_size": list(b._camera_size), "control_dt_s": DT_S}
+
+
 def main() -> None:
     scene = load_scene(ROOT / "scenes" / "office.yaml")
     b = make_backend(scene, seed=0)
     b.world.set_base_twist(BodyTwist(0.3, 0.0, 0.15))
     b.world.set_arm_targets(np.array([0.0, 0.4, 0.8, 1.2, 0.0]))
-    steps = 4000
-    t0 = time.perf_counter()
-    b.step(steps / b.physics_hz)  # one call: substeps only (+1 odometry update, a few scans)
-    physics_steps_per_s = steps / (time.perf_counter() - t0)
+    out: dict = {}
+    steps = 800
+    rates = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        b.step(steps / b.physics_hz)  # one call: substeps only (+1 odometry update, a few scans)
+        rates.append(steps / (time.perf_counter() - t0))
+    figure(out, "physics_steps_per_s", rates, higher_is_better=True)
 
     pose = b.truth.robot_pose()
-    reps = 200
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        b._laser.scan(pose, 0.0)
-    scan_ms = (time.perf_counter() - t0) / reps * 1e3
+    scans = []
+    for _ in range(10):
+        t0 = time.perf_counter()
+        for _ in range(20):
+            b._laser.scan(pose, 0.0)
+        scans.append((time.perf_counter() - t0) / 20 * 1e3)
+    figure(out, "scan_ms", scans, higher_is_better=False)
 
     t0 = time.perf_counter()
     b.world.capture_frame()
     first_frame_s = time.perf_counter() - t0
-    reps = 20
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        b.step(0.05)
+    frames = []
+    for _ in range(20):
+        b.step(DT_S)
+        t0 = time.perf_counter()
         b.world.capture_frame()
-    frame_ms = (time.perf_counter() - t0) / reps * 1e3
+        frames.append((time.perf_counter() - t0) * 1e3)
+    figure(out, "frame_ms", frames, higher_is_better=False)
+    config = config_of(b)
     b.close()
 
-    base = rtf(scene)
-    variants = {f"physics_{hz}hz": rtf(scene, physics_hz=hz) for hz in (100, 250, 500)}
-    variants["laser_40hz"] = rtf(scene, laser_rate_hz=40.0)
-    out = {"world": {
-        "physics_steps_per_s": round(physics_steps_per_s, 1),
-        "scan_ms": round(scan_ms, 3),
-        "frame_ms": round(frame_ms, 2),
-        "first_frame_s": round(first_frame_s, 2),
-        "rtf_idle": round(base, 1),
-        "rtf_ratio_vs_default": {k: round(v / base, 3) for k, v in variants.items()},
-        "config": {"physics_hz": 200, "laser_hz": 10, "laser_beams": 240, "control_dt_s": 0.05},
-    }}
-    print(json.dumps(out))
+    # the loop at the default rates and its variants, interleaved, three rounds:
+    # each variant's ratio is the median of its rounds over the median default
+    variants = {"default": {}, **{f"physics_{hz}hz": {"physics_hz": hz} for hz in (100, 250, 500)},
+                "laser_40hz": {"laser_rate_hz": 40.0}}
+    samples: dict[str, list[float]] = {k: [] for k in variants}
+    for _ in range(3):
+        for name, options in variants.items():
+            samples[name].append(rtf(scene, **options))
+    base = figure(out, "rtf_idle", samples.pop("default"), higher_is_better=True)
+    out["first_frame_s"] = round(first_frame_s, 2)
+    out["rtf_ratio_vs_default"] = {k: round(statistics.median(v) / base, 3) for k, v in samples.items()}
+    out["config"] = config
+    print(json.dumps({"world": out}))
 
 
 if __name__ == "__main__":

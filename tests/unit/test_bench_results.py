@@ -1,0 +1,101 @@
+"""bench/run_all.py's results file and bench/make_page.py's page: merging a
+subset of scripts, the machine and commit recorded, every figure on the
+page (also ones nobody declared), goals judged on the median, and the
+committed page being exactly what the committed results file gives."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+sys.path.insert(0, str(BENCH))
+import _goals  # noqa: E402
+import _stats  # noqa: E402
+import make_page  # noqa: E402
+import run_all  # noqa: E402
+
+
+def test_spread_is_median_with_min_max_and_the_fastest():
+    out: dict = {}
+    assert _stats.figure(out, "rtf", [11.7, 8.7, 8.0], higher_is_better=True) == 8.7
+    assert out["rtf_spread"] == {"min": 8.0, "max": 11.7, "n": 3, "fastest": 11.7}
+    assert _stats.spread([3.0, 1.0, 2.0, 10.0], higher_is_better=False)["fastest"] == 1.0
+
+
+def test_goals_are_judged_on_the_median():
+    """The issue's example: fastest 11.7 meets rtf >= 10, the median 8.7 does not."""
+    results: dict = {"mission": {}}
+    _stats.figure(results["mission"], "rtf", [11.7, 8.7, 8.0], higher_is_better=True)
+    row = next(r for r in _goals.table(results).splitlines() if "`mission.rtf`" in r)
+    assert "8.7 (8-11.7, n=3)" in row and row.endswith("| **no** |")
+
+
+def _fake_bench(tmp_path, monkeypatch, scripts: dict[str, str]):
+    for name, body in scripts.items():
+        (tmp_path / f"{name}.py").write_text(body)
+    monkeypatch.setattr(run_all, "benchmarks", lambda: {n: tmp_path / f"{n}.py" for n in sorted(scripts)})
+    monkeypatch.setattr(run_all, "RESULTS", tmp_path / "results")
+
+
+def test_a_subset_replaces_its_own_figures_and_keeps_the_others(tmp_path, monkeypatch):
+    _fake_bench(tmp_path, monkeypatch, {
+        "alpha": 'import json; print(json.dumps({"a.x": 1, "a.old": 5}))',
+        "beta": 'import json; print(json.dumps({"b": {"y": 2}}))',
+    })
+    out = tmp_path / "results" / "2026-12-13.json"
+    assert run_all.main(["--out", str(out)]) == 0
+    first = json.loads(out.read_text())
+    assert first["a"] == {"x": 1, "old": 5} and first["b"] == {"y": 2}
+    meta = first["_meta"]
+    assert meta["machine"]["cores"] >= 1 and meta["date"] == "2026-12-13"
+    assert set(meta["scripts"]) == {"alpha", "beta"}
+    assert len(meta["scripts"]["alpha"]["load_avg_start"]) == 3 and meta["scripts"]["alpha"]["commit"]
+    (tmp_path / "alpha.py").write_text('import json; print(json.dumps({"a.x": 3}))')
+    assert run_all.main(["alpha", "--out", str(out)]) == 0
+    second = json.loads(out.read_text())
+    assert second["a"] == {"x": 3}  # alpha's old figure is gone, not left stale
+    assert second["b"] == {"y": 2} and second["_meta"]["scripts"]["beta"] == meta["scripts"]["beta"]
+
+
+def test_a_failing_script_is_an_error_and_drops_its_old_figures(tmp_path, monkeypatch):
+    _fake_bench(tmp_path, monkeypatch, {"alpha": 'import json; print(json.dumps({"a.x": 1}))'})
+    out = tmp_path / "r.json"
+    assert run_all.main(["--out", str(out)]) == 0
+    (tmp_path / "alpha.py").write_text("raise SystemExit('broken')")
+    assert run_all.main(["--out", str(out)]) == 1
+    res = json.loads(out.read_text())
+    assert "a" not in res and "alpha" in res["errors"]
+
+
+def test_an_unknown_script_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    _fake_bench(tmp_path, monkeypatch, {"alpha": "print('{}')"})
+    assert run_all.main(["nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["run_all.py: error: no benchmark 'nope' (have: alpha)"]
+
+
+def test_the_page_shows_undeclared_figures_and_says_what_is_missing():
+    results = {"_meta": {"date": "2026-12-13", "machine": {"cores": 2}, "scripts": {}},
+               "viewer": {"frames_per_s": 30.0, "frames_per_s_spread": {"min": 28.0, "max": 31.0, "n": 5, "fastest": 31.0},
+                          "speedup_vs_polling": 4.2}}
+    page, missing = make_page.render("{{viewer.frames_per_s:spread}} / {{mcl.update_hz_1000x60}}\n"
+                                     "{{TABLE:ratios}}\n{{TABLE:figures}}\n{{TABLE:goals}}", results, "r.json")
+    assert page.splitlines()[1] == "30 (28-31, n=5) / not measured"
+    assert missing == ["mcl.update_hz_1000x60"]
+    assert "| `viewer.speedup_vs_polling` | 4.2 |" in page          # a ratio nobody declared
+    assert "| `viewer.frames_per_s` | 30 (28-31, n=5) |" in page     # every figure of the file
+    assert "| `mcl.update_hz_1000x60` | not measured | >= 1000 | - |" in page  # goals from _goals.py
+    with pytest.raises(ValueError, match="unknown table"):
+        make_page.render("{{TABLE:nope}}", results, "r.json")
+
+
+def test_the_committed_page_is_what_the_committed_results_file_gives():
+    files = run_all.dated_files()
+    assert files, "no committed bench/results/YYYY-MM-DD.json"
+    res = subprocess.run([sys.executable, str(BENCH / "make_page.py"), "--check"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
