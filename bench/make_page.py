@@ -108,7 +108,8 @@ def source_text(results: dict, source: str) -> str:
         load = ", ".join(f"{x:g}" for x in s.get("load_avg_start", [])) or "?"
         c = s.get("commit", "?")[:10] + (" (+ local changes)" if s.get("dirty") else "")
         state = " **failed**" if "error" in s else ""
-        lines.append(f"| `{name}`{state} | {s.get('started', '?')} | {s.get('wall_s', '?')} | {load} | `{c}` |")
+        args = " " + " ".join(s["args"]) if s.get("args") else ""
+        lines.append(f"| `{name}{args}`{state} | {s.get('started', '?')} | {s.get('wall_s', '?')} | {load} | `{c}` |")
     if results.get("errors"):
         lines += ["", "Failed in that run: " + "; ".join(f"`{k}`: {v}" for k, v in sorted(results["errors"].items()))]
     return "\n".join(lines)

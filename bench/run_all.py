@@ -10,6 +10,7 @@ when it is the one docs/benchmarks.md is made from) and a copy to
     python bench/run_all.py                      # every script
     python bench/run_all.py navigation mission   # only these, merged into today's file
     python bench/run_all.py --out bench/results/2026-12-13.json world
+    python bench/run_all.py manipulation --args "manipulation=--trials 10"
 
 Running a subset merges into the existing file: the figures of the scripts
 that ran replace their old ones, the others stay (on a day with no file
@@ -124,13 +125,15 @@ def commit() -> dict:
             "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
 
 
-def run_script(path: Path) -> tuple[dict | None, dict]:
-    """(figures or None, meta) of one benchmark script."""
+def run_script(path: Path, args: list[str] = ()) -> tuple[dict | None, dict]:
+    """(figures or None, meta) of one benchmark script run with ``args``."""
     meta = {"started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "load_avg_start": [round(x, 2) for x in os.getloadavg()], **commit()}
+    if args:
+        meta["args"] = list(args)
     t0 = time.perf_counter()
-    print(f"bench: {path.name} ...", file=sys.stderr, flush=True)
-    res = subprocess.run([sys.executable, str(path)], capture_output=True, text=True)
+    print(f"bench: {path.name} {' '.join(args)}...", file=sys.stderr, flush=True)
+    res = subprocess.run([sys.executable, str(path), *args], capture_output=True, text=True)
     meta["wall_s"] = round(time.perf_counter() - t0, 1)
     try:
         if res.returncode != 0:
@@ -153,7 +156,18 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description="Run the benchmarks and merge their figures into a dated results file.")
     ap.add_argument("scripts", nargs="*", help="benchmark names (bench/NAME.py); default: all")
     ap.add_argument("--out", type=Path, help="results file (default: bench/results/<today UTC>.json)")
+    ap.add_argument("--args", action="append", default=[], metavar="NAME=ARGS",
+                    help="arguments for one script, e.g. 'manipulation=--trials 10' (recorded with its figures)")
     args = ap.parse_args(argv)
+    script_args: dict[str, list[str]] = {}
+    for item in args.args:
+        name, sep, rest = item.partition("=")
+        if not sep:
+            return fail(f"--args {item!r}: expected NAME=ARGS")
+        script_args[name] = rest.split()
+    unknown = [s for s in script_args if s not in benchmarks()]
+    if unknown:
+        return fail(f"--args: no benchmark {', '.join(map(repr, unknown))}")
     known = benchmarks()
     unknown = [s for s in args.scripts if s not in known]
     if unknown:
@@ -181,7 +195,7 @@ def main(argv: list[str]) -> int:
         old = scripts_meta.get(name, {}).get("keys", [])
         for path in old:
             drop(results, path)
-        figures, info = run_script(known[name])
+        figures, info = run_script(known[name], script_args.get(name, []))
         errors.pop(name, None)
         if figures is None:
             errors[name] = info["error"]
