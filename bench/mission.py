@@ -96,7 +96,16 @@ def _fresh(ctx, fn, *args):
         return pool.submit(fn, *args).result()
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    global SEEDS, PAIRS
+    import argparse
+    ap = argparse.ArgumentParser(description="Whole missions: real-time factor and delivery success rate.")
+    ap.add_argument("--seeds", type=int, default=SEEDS, help=f"delivery trials (default {SEEDS})")
+    ap.add_argument("--rounds", type=int, default=PAIRS, help=f"speed rounds of each kind (default {PAIRS})")
+    args = ap.parse_args(argv)
+    if args.seeds < 1 or args.rounds < 1:
+        ap.error("--seeds and --rounds must be at least 1")
+    SEEDS, PAIRS = args.seeds, args.rounds
     t0 = time.perf_counter()
     spawn = multiprocessing.get_context("spawn")
     # The speed runs: the same seed without the log, with the log in a child
