@@ -110,6 +110,12 @@ def source_text(results: dict, source: str) -> str:
         state = " **failed**" if "error" in s else ""
         args = " " + " ".join(s["args"]) if s.get("args") else ""
         lines.append(f"| `{name}{args}`{state} | {s.get('started', '?')} | {s.get('wall_s', '?')} | {load} | `{c}` |")
+    loads = [s["load_avg_start"][0] for s in meta.get("scripts", {}).values() if s.get("load_avg_start")]
+    cores = m.get("cores") or 0
+    if loads and cores and max(loads) > cores:
+        lines += ["", f"**Measured on a loaded machine:** scripts started at a 1-minute load average of up to "
+                      f"{max(loads):g} on {cores} cores, so absolute speeds here are low and spreads wide; "
+                      "read the ratios, and re-run on a quiet machine before quoting a time."]
     if results.get("errors"):
         lines += ["", "Failed in that run: " + "; ".join(f"`{k}`: {v}" for k, v in sorted(results["errors"].items()))]
     return "\n".join(lines)
