@@ -112,7 +112,8 @@ def build(mission: Mission, registry: Registry, world: World | None, clock: Call
         nodes.append(None)  # type: ignore[arg-type]  # reserve the pre-order slot
         made.append(None)  # type: ignore[arg-type]
         name = node.name or (node.type if node.type != "subtree" else node.subtree)
-        params = {k: v for k, v in node.fields.items() if k != "name"}
+        params = {k: v for k, v in node.fields.items() if k not in ("name", "ports")}
+        ports = dict(node.fields.get("ports") or {}) if node.type not in CONTROL_NODES else {}
         child_ids = [make(child, node_id) for child in node.children]
         children = [made[i] for i in child_ids]
         spec = CONTROL_NODES.get(node.type)
@@ -131,10 +132,13 @@ def build(mission: Mission, registry: Registry, world: World | None, clock: Call
             skill_name = node.type
             behaviour = (skill_factory or (lambda c, n, p: c(n, world, p)))(cls, name, params)
             if isinstance(behaviour, Skill):
+                if ports:
+                    behaviour.bind_ports(ports)
                 behaviour.services = services
                 behaviour.rng = np.random.default_rng([seed, node_id])
         source = f"{mission.path}:{node.loc.line}:{node.loc.col}"
-        nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source)
+        nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source,
+                                 ports)
         made[node_id] = behaviour
         return node_id
 

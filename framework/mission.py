@@ -102,6 +102,12 @@ class Mission:
         return copy
 
 
+def port_loc_key(port: Any, value: bool = False) -> str:
+    """The :attr:`MissionNode.field_locs` key of a ``ports:`` entry's name
+    (or, with ``value``, of the blackboard key it maps to)."""
+    return f"ports.{port}" + ("=" if value else "")
+
+
 def suggest(word: str, options) -> str | None:
     """``did you mean 'pick'?`` for a misspelt name, or None."""
     close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
@@ -147,6 +153,10 @@ class _Parser:
                 continue
             node.fields[name] = val
             node.field_locs[name] = body.loc_of(name)
+            if name == "ports" and isinstance(val, YMap):
+                for port in val:
+                    node.field_locs[port_loc_key(port)] = val.key_loc(port)
+                    node.field_locs[port_loc_key(port, value=True)] = val.loc_of(port)
         if child_field == "children":
             children = body.get("children")
             if children is None:

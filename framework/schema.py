@@ -11,7 +11,7 @@ from typing import Any
 from .mission import RUN_SETTINGS, TOP_LEVEL
 from .nodes import ALIASES, CONTROL_NODES
 from .registry import Registry
-from .skill import REQUIRED, Param, Skill
+from .skill import KEY_PATTERN, REQUIRED, Param, Skill
 
 _JSON_TYPES = {int: "integer", float: "number", str: "string", bool: "boolean", list: "array", dict: "object"}
 _REF = {"type": "string", "pattern": r"\$\{[A-Za-z_][A-Za-z0-9_./]*\}"}
@@ -34,6 +34,16 @@ def param_schema(param: Param) -> dict[str, Any]:
     if param.default is not REQUIRED and param.default is not None:
         out["default"] = param.default
     return out
+
+
+def ports_schema(cls: type[Skill]) -> dict[str, Any]:
+    """A skill node's ``ports:``: each declared port -> a blackboard key name."""
+    declared = {**cls.reads, **cls.writes}
+    return {"type": "object", "additionalProperties": False,
+            "description": "store ports under other blackboard keys (port: key)",
+            "properties": {port: {"type": "string", "pattern": "^" + KEY_PATTERN.pattern + "$",
+                                  **({"description": decl.doc} if decl.doc else {})}
+                           for port, decl in declared.items()}}
 
 
 def _body(params: dict[str, Param], extra: dict[str, Any] | None = None, doc: str = "") -> dict[str, Any]:
@@ -78,7 +88,7 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
     for name in registry.names():
         cls = registry.get(name)
         params = {"name": Param(str, default=None, doc="display name of the node")} | cls.params
-        variants.append(_node(name, _body(params, None, (cls.__doc__ or "").strip().split("\n")[0])))
+        variants.append(_node(name, _body(params, {"ports": ports_schema(cls)}, (cls.__doc__ or "").strip().split("\n")[0])))
     variants.append({"type": "object", "required": ["subtree"], "additionalProperties": False,
                      "properties": {"subtree": {"type": "string"}, "with": {"type": "object"},
                                     "name": {"type": "string"}}})

@@ -53,7 +53,8 @@ from py_trees.common import Access, Status
 
 from .world import World
 
-__all__ = ["Skill", "Param", "Port", "Status", "REQUIRED", "resolve_references", "find_references", "REF_PATTERN"]
+__all__ = ["Skill", "Param", "Port", "Status", "REQUIRED", "resolve_references", "find_references", "REF_PATTERN",
+           "KEY_PATTERN"]
 
 
 class _Required:
@@ -66,6 +67,9 @@ REQUIRED: Any = _Required()
 
 REF_PATTERN = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_./]*)\}")
 """``${name}``: a blackboard value read when the node starts."""
+
+KEY_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+"""A blackboard key a node's ``ports:`` may map a port to."""
 
 _TYPE_NAMES = {int: "integer", float: "number", str: "string", bool: "boolean", list: "list", dict: "mapping"}
 
@@ -175,7 +179,8 @@ class Skill(py_trees.behaviour.Behaviour):
     reads: ClassVar[dict[str, Port]] = {}
     writes: ClassVar[dict[str, Port]] = {}
 
-    def __init__(self, node_name: str, world: World | None, params: dict[str, Any]):
+    def __init__(self, node_name: str, world: World | None, params: dict[str, Any],
+                 ports: dict[str, str] | None = None):
         self.skill_name = type(self).name
         super().__init__(name=node_name)
         self.world = world
@@ -183,10 +188,10 @@ class Skill(py_trees.behaviour.Behaviour):
         self.p = SimpleNamespace()
         self.failure_reason: str | None = None
         self.bb = self.attach_blackboard_client(name=node_name)
-        for key in self.reads:
-            self.bb.register_key(key=key, access=Access.READ)
-        for key in self.writes:
-            self.bb.register_key(key=key, access=Access.WRITE)
+        self.ports: dict[str, str] = {}
+        """Port name -> the blackboard key it is stored under (the
+        mission's ``ports:``; a port not named there is its own key)."""
+        self.bind_ports(ports or {})
         for ref in sorted(find_references(self._raw_params) - set(self.reads) - set(self.writes)):
             self.bb.register_key(key=ref, access=Access.READ)
         self.messages: list[tuple[str, str]] = []
@@ -196,6 +201,21 @@ class Skill(py_trees.behaviour.Behaviour):
         self.services: dict = {}
         """Shared with every skill of the mission by the builder (the runner
         calls each service once before every tick)."""
+
+    def bind_ports(self, ports: dict[str, str]) -> None:
+        """Store each declared port under the key ``ports`` maps it to
+        (py_trees' ``remap_to``): the skill goes on reading and writing its
+        port names, the blackboard holds them where the mission said."""
+        unknown = set(ports) - set(self.reads) - set(self.writes)
+        if unknown:
+            raise ValueError(f"skill '{self.skill_name}' has no port {', '.join(map(repr, sorted(unknown)))}")
+        for key in list(self.ports):
+            self.bb.unregister_key(key, clear=False)
+        self.ports = {port: ports.get(port, port) for port in {**self.reads, **self.writes}}
+        for port in self.reads:
+            self.bb.register_key(key=port, access=Access.READ, remap_to="/" + self.ports[port])
+        for port in self.writes:
+            self.bb.register_key(key=port, access=Access.WRITE, remap_to="/" + self.ports[port])
 
     # --- hooks for subclasses -------------------------------------------
     def setup_skill(self) -> None:

@@ -24,7 +24,9 @@ class NodeInfo:
     ``id`` is stable for a given mission file (pre-order index); ``kind`` is
     the mission-format node type (``sequence``, ``retry``, ``skill``...);
     ``skill`` the registered skill name for leaves; ``source`` the
-    ``path:line:col`` of the node in the mission file.
+    ``path:line:col`` of the node in the mission file; ``ports`` the
+    skill's remapped ports (port name -> blackboard key; ports not remapped
+    are left out).
     """
 
     id: int
@@ -35,6 +37,7 @@ class NodeInfo:
     skill: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    ports: dict[str, str] = field(default_factory=dict)
 
 
 class NodeTick(NamedTuple):

@@ -23,11 +23,11 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
-from .mission import Mission, MissionNode, expand, load_mission, suggest
+from .mission import Mission, MissionNode, expand, load_mission, port_loc_key, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
 from .resources import scenes_dir
-from .skill import REF_PATTERN, Param, find_references
+from .skill import KEY_PATTERN, REF_PATTERN, Param, Skill, find_references
 from .yamlsrc import Loc
 
 
@@ -120,10 +120,52 @@ def _check(mission: Mission, registry: Registry | None, check_scene: bool) -> _C
 def _keys_written(node: MissionNode, registry: Registry) -> set[str]:
     cls = registry.get(node.type)
     if cls is not None:
-        return set(cls.writes)
+        ports = mapped_ports(node, cls)
+        return {ports[port] for port in cls.writes}
     if node.type == "set" and isinstance(node.fields.get("key"), str):
         return {node.fields["key"]}
     return set()
+
+
+def mapped_ports(node: MissionNode, cls: type[Skill]) -> dict[str, str]:
+    """Every declared port of a skill node -> the blackboard key it uses:
+    its ``ports:`` entry when that is a valid key, else the port's name."""
+    given = node.fields.get("ports")
+    given = given if isinstance(given, dict) else {}
+    out = {}
+    for port in {**cls.reads, **cls.writes}:
+        key = given.get(port, port)
+        out[port] = key if isinstance(key, str) and KEY_PATTERN.fullmatch(key) else port
+    return out
+
+
+def _check_ports(node: MissionNode, cls: type[Skill], ctx: _Context) -> None:
+    """``ports:`` names declared ports and maps them to key names; every
+    read that is not optional is written by something under its key."""
+    what = f"skill '{node.type}'"
+    given = node.fields.get("ports")
+    declared = {**cls.reads, **cls.writes}
+    if given is not None and not isinstance(given, dict):
+        ctx.err(node.field_locs.get("ports", node.loc), f"{what}: 'ports' must be a mapping of port: blackboard key,"
+                f" got {type(given).__name__} {given!r}")
+    for port, key in (given.items() if isinstance(given, dict) else ()):
+        if port not in declared:
+            ctx.err(node.field_locs.get(port_loc_key(port), node.loc), f"{what} has no port '{port}'",
+                    suggest(str(port), declared) or f"its ports: {', '.join(sorted(declared)) or 'none'}")
+        elif not isinstance(key, str) or not KEY_PATTERN.fullmatch(key):
+            ctx.err(node.field_locs.get(port_loc_key(port, value=True), node.loc),
+                    f"{what} port '{port}': a port maps to a blackboard key name such as 'route_out', got {key!r}")
+    ports = mapped_ports(node, cls)
+    for port, decl in cls.reads.items():
+        key = ports[port]
+        if decl.optional or key in ctx.mission.blackboard or key in ctx.runtime_keys:
+            continue
+        remapped = key != port
+        loc = node.field_locs.get(port_loc_key(port, value=True), node.loc) if remapped else node.loc
+        via = f" (its port '{port}')" if remapped else ""
+        known = set(ctx.mission.blackboard) | ctx.runtime_keys
+        ctx.err(loc, f"{what} reads '{key}'{via} but nothing in the mission writes it",
+                suggest(key, known) or "add a node that writes it, or map the port with 'ports:'")
 
 
 def _check_node(node: MissionNode, ctx: _Context) -> None:
@@ -139,8 +181,11 @@ def _check_node(node: MissionNode, ctx: _Context) -> None:
             ctx.err(node.loc, f"unknown skill '{node.type}'", suggest(node.type, options) or "see 'reparto skills'")
             return
         params, what = {"name": Param(str, default=None)} | cls.params, f"skill '{node.type}'"
+        _check_ports(node, cls, ctx)
     for key, value in node.fields.items():
         loc = node.field_locs.get(key, node.loc)
+        if key == "ports" and spec is None:
+            continue
         if key not in params:
             ctx.err(loc, f"{what} has no parameter '{key}'",
                     suggest(str(key), params) or f"it takes: {', '.join(k for k in params if k != 'name') or 'none'}")

@@ -25,8 +25,8 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     mission = load_and_check(args.mission)
     tree = build(mission, installed(), None, lambda: 0.0)
-    for behaviour in tree.root.iterate():  # names come from the mission: drawn, never obeyed by the terminal
-        behaviour.name = printable(behaviour.name)
+    for info, behaviour in zip(tree.nodes, tree.behaviours):  # names come from the mission: drawn, never obeyed
+        behaviour.name = printable(behaviour.name + ports_label(info.ports))
     if args.format == "ascii":
         text = py_trees.display.unicode_tree(tree.root) if _utf8() else py_trees.display.ascii_tree(tree.root)
         print(printable(f"{mission.name}: {mission.description}".rstrip(": ")))
@@ -49,6 +49,11 @@ def run(args) -> int:
     Path(out).write_bytes(graph.create_png())
     print(out)
     return 0
+
+
+def ports_label(ports: dict[str, str]) -> str:
+    """`` [route -> route_out]``: a node's remapped ports, or nothing."""
+    return " [" + ", ".join(f"{port} -> {key}" for port, key in sorted(ports.items())) + "]" if ports else ""
 
 
 def _utf8() -> bool:

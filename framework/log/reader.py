@@ -412,8 +412,17 @@ def open_log(path: str | os.PathLike) -> LogReader:
 
 def _nodes(body: dict) -> list[NodeInfo]:
     return [NodeInfo(id=n["id"], name=n["name"], kind=n["kind"], parent=n["parent"], children=tuple(n["children"]),
-                     skill=n.get("skill"), params=from_json(n.get("params", {})), source=n.get("source", ""))
+                     skill=n.get("skill"), params=from_json(n.get("params", {})), source=n.get("source", ""),
+                     ports=_ports(n.get("ports")))
             for n in body["nodes"]]
+
+
+def _ports(value) -> dict[str, str]:
+    """A node's remapped ports; anything but a mapping of strings (an older
+    or a spoofed log) reads as none."""
+    if not isinstance(value, dict):
+        return {}
+    return {k: v for k, v in value.items() if isinstance(k, str) and isinstance(v, str)}
 
 
 def _tick(body: dict, bb: dict, msgs: list) -> TickRecord:

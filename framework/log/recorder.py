@@ -177,7 +177,8 @@ class McapRecorder(TickObserver):
         """The tree as built (again whenever it changes)."""
         body = {"t_s": float(t_s), "nodes": [
             {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
-             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source} for n in nodes]}
+             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source, "ports": dict(n.ports)}
+            for n in nodes]}
         self._submit([(self._channel_ids["/tree/structure"], fx.time_ns(t_s), dumps(body), 0)])
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:

@@ -45,6 +45,8 @@ TREE_STRUCTURE_SCHEMA = {
                     "skill": {"type": ["string", "null"]},
                     "params": {"type": "object"},
                     "source": {"type": "string"},
+                    "ports": {"type": "object", "additionalProperties": {"type": "string"},
+                              "description": "remapped ports of a skill: port name -> blackboard key"},
                 },
             },
         },
@@ -112,7 +114,7 @@ JSON_SCHEMAS = {
 
 CHANNELS: tuple[Channel, ...] = (
     Channel("/tree/structure", "json", "reparto.TreeStructure", "at start; again if the tree changes",
-            "node ids, names, kinds, parameters, parent/children, mission-file source"),
+            "node ids, names, kinds, parameters, parent/children, mission-file source, remapped ports"),
     Channel("/tree/ticks", "json", "reparto.TreeTick", "every tick",
             "tick number, sim time, root status, each visited node's status and feedback"),
     Channel("/blackboard", "json", "reparto.BlackboardWrites", "every tick with writes",

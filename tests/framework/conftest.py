@@ -49,6 +49,30 @@ class Fetch(Skill):
         return Status.SUCCESS
 
 
+class Plan(Skill):
+    """Write a one-waypoint route to `goal` (stand-in for plan_route)."""
+
+    name = "plan"
+    params = {"goal": Param(str, doc="where")}
+    writes = {"route": Port(list, "the route")}
+
+    def on_tick(self):
+        self.bb_set("route", [self.p.goal])
+        return Status.SUCCESS
+
+
+class Follow(Skill):
+    """Append the route it reads to `followed` (stand-in for follow_path)."""
+
+    name = "follow"
+    reads = {"route": Port(list, "the route to drive")}
+    writes = {"followed": Port(list, "every route driven, in order")}
+
+    def on_tick(self):
+        self.bb_set("followed", (self.bb_get("followed") or []) + [self.bb_get("route")])
+        return Status.SUCCESS
+
+
 @pytest.fixture
 def registry() -> Registry:
-    return Registry({c.name: c for c in (Wave, Explode, Fetch)})
+    return Registry({c.name: c for c in (Wave, Explode, Fetch, Plan, Follow)})
