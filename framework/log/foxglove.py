@@ -2,9 +2,8 @@
 
 Small pure functions, one per message type, so each is tested alone and the
 recorder stays a scheduler. Times are sim seconds since mission start,
-written as protobuf Timestamps; frames are ``world`` (the map frame),
-``base`` (estimated base), ``base_true``, ``laser``, ``camera`` and
-``parcel_<id>``.
+written as protobuf Timestamps; frame names are in :mod:`.frames` (the
+robot's are its URDF link names).
 """
 
 from __future__ import annotations
@@ -14,6 +13,7 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
@@ -27,14 +27,16 @@ from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector2_pb2 import Vector2
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from ..ticks import LogMessage
 from ..world import CameraFrame, JointStates, LaserScan, OccupancyMap, Pose2D
+from . import frames as fr
 
-WORLD = "world"
+WORLD = fr.WORLD
 
 MAP_OCCUPIED, MAP_FREE, MAP_UNKNOWN = 100, 0, 255
 """Cell values of the ``occupied`` uint8 field of /map."""
@@ -132,30 +134,46 @@ def subsample(a: np.ndarray, max_n: int) -> np.ndarray:
     return a[np.linspace(0, n - 1, max_n).astype(int)]
 
 
+MAP_GREY = {MAP_FREE: 254, MAP_OCCUPIED: 0, MAP_UNKNOWN: 205}
+"""Grey level of each cell value as Foxglove draws /map: ROS map_server's
+"map" colours (free white, obstacle black, unknown grey)."""
+
+
 def grid(t_s: float, m: OccupancyMap) -> Grid:
-    """An occupancy map as a uint8 Grid (row 0 = bottom = lowest world y, as in Foxglove)."""
+    """An occupancy map as a Grid (row 0 = bottom = lowest world y, as in
+    Foxglove). Each cell is five bytes: ``red``, ``green``, ``blue``,
+    ``alpha`` (uint8: Foxglove draws a Grid with these fields in exactly
+    these colours, map grey) and ``occupied`` (the cell value, for readers)."""
     cells = np.where(m.occupied, MAP_OCCUPIED, MAP_FREE).astype(np.uint8)
     if m.unknown is not None:
         cells[np.asarray(m.unknown, dtype=bool)] = MAP_UNKNOWN
     rows, cols = cells.shape
+    lut = np.zeros(256, dtype=np.uint8)
+    for value, grey in MAP_GREY.items():
+        lut[value] = grey
+    grey = lut[cells]
+    data = np.stack([grey, grey, grey, np.full_like(grey, 255), cells], axis=-1)
+    u8 = PackedElementField.UINT8
+    fields = [PackedElementField(name=n, offset=i, type=u8) for i, n in enumerate(("red", "green", "blue", "alpha", "occupied"))]
     return Grid(
         timestamp=stamp(t_s), frame_id=WORLD, pose=pose2d_pose(m.origin), column_count=cols,
-        cell_size=Vector2(x=m.resolution_m, y=m.resolution_m), row_stride=cols, cell_stride=1,
-        fields=[PackedElementField(name="occupied", offset=0, type=PackedElementField.UINT8)],
-        data=np.ascontiguousarray(cells).tobytes(),
+        cell_size=Vector2(x=m.resolution_m, y=m.resolution_m), row_stride=cols * 5, cell_stride=5,
+        fields=fields, data=np.ascontiguousarray(data).tobytes(),
     )
 
 
 def grid_cells(g: Grid) -> tuple[np.ndarray, float, Pose2D]:
     """Back from :func:`grid`: (uint8 cells rows x cols, resolution m, origin pose)."""
     cols = g.column_count
-    cells = np.frombuffer(g.data, dtype=np.uint8).reshape(-1, g.row_stride)[:, :cols]
+    offset = next((f.offset for f in g.fields if f.name == "occupied"), 0)
+    raw = np.frombuffer(g.data, dtype=np.uint8).reshape(-1, g.row_stride)
+    cells = raw[:, offset::g.cell_stride][:, :cols]
     q = g.pose.orientation
     yaw = 2.0 * math.atan2(q.z, q.w)
-    return cells, g.cell_size.x, Pose2D(g.pose.position.x, g.pose.position.y, yaw)
+    return np.ascontiguousarray(cells), g.cell_size.x, Pose2D(g.pose.position.x, g.pose.position.y, yaw)
 
 
-def laser_scan(s: LaserScan, frame: str = "laser") -> FgLaserScan:
+def laser_scan(s: LaserScan, frame: str = fr.LASER) -> FgLaserScan:
     """A scan in its own frame; ``pose`` is the laser frame's origin (identity)."""
     n = len(s.ranges_m)
     return FgLaserScan(
@@ -172,13 +190,24 @@ def joint_states(j: JointStates) -> FgJointStates:
     return FgJointStates(timestamp=stamp(j.stamp_s), joints=joints)
 
 
-def compressed_image(f: CameraFrame, quality: int = 85, frame: str = "camera") -> CompressedImage:
+def compressed_image(f: CameraFrame, quality: int = 85, frame: str = fr.CAMERA) -> CompressedImage:
     """An RGB frame as JPEG (OpenCV encodes BGR, hence the channel swap)."""
     ok, buf = cv2.imencode(".jpg", cv2.cvtColor(np.asarray(f.rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
                            [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         raise ValueError("JPEG encoding failed")
     return CompressedImage(timestamp=stamp(f.stamp_s), frame_id=frame, data=buf.tobytes(), format="jpeg")
+
+
+def camera_calibration(f: CameraFrame, frame: str = fr.CAMERA) -> CameraCalibration:
+    """The pinhole model of an image (no distortion, as the simulated camera),
+    so Foxglove projects the image into the 3D panel and overlays it."""
+    h, w = np.asarray(f.rgb).shape[:2]
+    K = np.asarray(f.K, dtype=float).reshape(3, 3)
+    P = np.hstack([K, np.zeros((3, 1))])
+    return CameraCalibration(timestamp=stamp(f.stamp_s), frame_id=frame, width=int(w), height=int(h),
+                             distortion_model="plumb_bob", D=[0.0] * 5, K=K.ravel().tolist(),
+                             R=np.eye(3).ravel().tolist(), P=P.ravel().tolist())
 
 
 def log(t_s: float, m: LogMessage) -> Log:

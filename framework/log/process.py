@@ -1,12 +1,16 @@
 """The recorder in a child process: logging off the tick's critical path.
 
-Encoding a tick into Foxglove messages and MCAP records is pure Python work
-(~0.4 ms a tick on this machine) that a thread cannot take off the tick,
-because it holds the GIL. :class:`ProcessRecorder` has the interface of
-:class:`~reparto.framework.log.recorder.McapRecorder` but only pickles each
-tick's records down a pipe; a child process (on the second core) runs an
-unthreaded McapRecorder on them. ``bench/mission.py`` measures the
-difference (``log.overhead_fraction``).
+A recorder has two halves (:mod:`.recorder`): the *selection* of what a tick
+writes (cheap, needs the whole tick) and the *encoding* into Foxglove
+messages and MCAP records (~0.3-0.4 ms of Python a tick here, holding the
+GIL, so a thread cannot take it off the tick). :class:`ProcessRecorder` has
+the interface of :class:`~reparto.framework.log.recorder.McapRecorder`; it
+selects on the mission's thread and pickles only the selection
+(:class:`~.selection.LoggedTick`, about 1 kB a tick: no particle arrays, no
+unchanged scans) down a pipe to a child process (on the other core, at
+nice 10) that encodes and writes it. The halves are the in-process
+recorder's, so the file is byte-identical. ``bench/mission.py`` measures
+the difference (``log.overhead_fraction``).
 
 The child ignores SIGINT/SIGTERM (the parent stops the mission and closes
 the log); if the parent dies, even by SIGKILL, the child reads end-of-file
@@ -27,16 +31,16 @@ from typing import Any, Mapping, Sequence
 from ..errors import LogWriteError
 from ..observer import TickObserver
 from ..ticks import LogMessage, NodeInfo, Telemetry, TickRecord
-from .values import repr_value
 from ..world import SiteInfo
+from .selection import LoggedTick, TickSelector
+from .values import repr_value
 
-# The blackboard keys the recorder's world channels read every tick; the
-# whole blackboard only goes over for the periodic snapshot.
-_WORLD_KEYS = ("robot_pose_est",)
-_CHANGING_KEYS = ("particles", "route")
+_SELECT_OPTIONS = ("particles_hz", "max_particles", "tf_hz", "snapshot_period_s")
 
 
-def _picklable_values(values: Mapping[str, Any], notes: list, warned: set[str]) -> dict[str, Any]:
+def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set[str]) -> dict[str, Any] | None:
+    if values is None:
+        return None
     out = {}
     for key, value in values.items():
         try:
@@ -58,17 +62,16 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     os.nice(10)  # the mission first: the log uses what the tick leaves of the cores
     from ..errors import describe_write_error
-    from .recorder import McapRecorder
+    from .recorder import LogWriter
 
     try:
-        rec = McapRecorder(path, metadata, site, threaded=False, **options)
+        sink = LogWriter(path, metadata, site, **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
         conn.send(("error", describe_write_error(exc, path)))
         conn.close()
         return
     conn.send("ready")
     outcome: dict = {"status": "INTERRUPTED", "reason": "the process that ran the mission died"}
-    mirror: dict = {}  # the parent's blackboard, as far as the recorder reads it
     error: str | None = None
     try:
         while True:
@@ -79,33 +82,26 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
             kind = msg[0]
             try:
                 if kind == "tick":
-                    _, record, telemetry, part, full = msg
-                    mirror = part if full else {**mirror, **part}
-                    rec.write_tick(record, telemetry, mirror)
+                    sink.write_tick(msg[1])
                 elif kind == "structure":
-                    rec.write_structure(msg[1], msg[2])
+                    sink.write_structure(msg[1], msg[2])
                 elif kind == "close":
                     outcome = msg[1]
                     break
             except Exception as exc:  # noqa: BLE001 - disk full, file too large: stop, say why
                 error = describe_write_error(exc, path)
                 outcome = {"status": "ERROR", "reason": error}
+                sink.failed = True
                 break
     finally:
         try:
-            rec.close(outcome)
+            sink.finish(outcome)
         except Exception as exc:  # noqa: BLE001
             error = error or describe_write_error(exc, path)
-        if error is not None:
-            try:
-                conn.send(("error", error))
-            except OSError:
-                pass
-        else:
-            try:
-                conn.send(("closed",))
-            except OSError:
-                pass
+        try:
+            conn.send(("error", error) if error is not None else ("closed",))
+        except OSError:
+            pass
         conn.close()
 
 
@@ -114,13 +110,14 @@ class ProcessRecorder(TickObserver):
     directly); the work happens in a child process."""
 
     def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any], site: SiteInfo | None = None,
-                 *, snapshot_period_s: float = 5.0, **options):
+                 **options):
         self.path = os.fspath(path)
+        options.pop("threaded", None)
+        self._select = TickSelector(**{k: options.pop(k) for k in _SELECT_OPTIONS if k in options})
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=True)
         self._proc = ctx.Process(target=_serve, name="reparto-log-writer", daemon=False,
-                                 args=(child, self.path, dict(metadata), site,
-                                       dict(options, snapshot_period_s=snapshot_period_s)))
+                                 args=(child, self.path, dict(metadata), site, options))
         self._proc.start()
         child.close()
         # start-up (imports, opening the file) before the mission's first tick
@@ -131,17 +128,13 @@ class ProcessRecorder(TickObserver):
             raise LogWriteError(answer[1] if isinstance(answer, tuple) and answer[0] == "error"
                                 else f"log: the log writer process did not start writing {self.path}")
         self.warnings_given: set[str] = set()
-        self._snapshot_period = snapshot_period_s
-        self._last_snapshot_t: float | None = None
-        self._sent: dict[str, Any] = {}
         self._closed = False
 
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         self._send(("structure", list(nodes), t_s))
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
-        part, full = self._blackboard_part(record.t_s, blackboard)
-        self._send(("tick", record, telemetry, part, full))
+        self._send(("tick", self._select(record, telemetry, blackboard)))
 
     def close(self, outcome: Mapping[str, Any] | None = None) -> None:
         """Finish the log (idempotent); waits until the child has written it.
@@ -207,30 +200,10 @@ class ProcessRecorder(TickObserver):
         """``msg`` with every blackboard value that cannot be pickled
         replaced by its repr (what the recorder writes for any value it
         cannot encode), and a warning in the log the first time for a key."""
-        if msg[0] != "tick":
+        if msg[0] != "tick" or not isinstance(msg[1], LoggedTick):
             return msg
-        _, record, telemetry, part, full = msg
+        lt = msg[1]
         notes: list[LogMessage] = []
-        writes = _picklable_values(record.blackboard, notes, self.warnings_given)
-        part = _picklable_values(part, notes, self.warnings_given)
-        record = dataclasses.replace(record, blackboard=writes, messages=record.messages + tuple(notes))
-        return ("tick", record, telemetry, part, full)
-
-    def _blackboard_part(self, t_s: float, bb: Mapping[str, Any]) -> tuple[dict[str, Any], bool]:
-        """What the child needs to mirror the blackboard as the recorder
-        reads it: everything when a snapshot is due (same rule as the
-        recorder's; ``full`` True), else the pose, and the large values only
-        when a new object was written (the child keeps the last one)."""
-        last = self._last_snapshot_t
-        if last is None or t_s - last >= self._snapshot_period - 1e-9:
-            self._last_snapshot_t = t_s
-            part = dict(bb.items())
-            self._sent.update({k: part.get(k) for k in _CHANGING_KEYS})
-            return part, True
-        part = {k: bb.get(k) for k in _WORLD_KEYS if k in bb}
-        for key in _CHANGING_KEYS:
-            value = bb.get(key)
-            if value is not None and self._sent.get(key) is not value:  # a new object: a write
-                self._sent[key] = value
-                part[key] = value
-        return part, False
+        writes = _picklable_values(lt.writes, notes, self.warnings_given)
+        snapshot = _picklable_values(lt.snapshot, notes, self.warnings_given)
+        return ("tick", dataclasses.replace(lt, writes=writes, snapshot=snapshot, messages=lt.messages + tuple(notes)))

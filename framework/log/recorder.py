@@ -11,11 +11,15 @@ table in :mod:`.schemas`; docs/log-format.md describes them.
 
 Why it is shaped like this:
 
-* write_tick is on the tick's critical path, so it only encodes what changed
-  (scan stamp, route, particles at most ``particles_hz``, transforms at most
-  ``tf_hz``) and, with ``threaded=True``, hands the encoded bytes to a
-  writer thread that does the MCAP framing and zstd compression (zstd
-  releases the GIL). bench/log_recording.py measures both modes.
+* write_tick is on the tick's critical path, so it only *selects* what the
+  log writes (:class:`~.selection.TickSelector`: the scan when its stamp
+  changed, the route when it changed, particles at most ``particles_hz``,
+  transforms at most ``tf_hz``) and, with ``threaded=True``, hands that
+  selection to a writer thread that encodes it (:class:`LogWriter`:
+  Foxglove protobufs, JSON, MCAP framing, zstd). The
+  :class:`~.process.ProcessRecorder` runs the same two halves in two
+  processes, so both write the same bytes. bench/log_recording.py measures
+  the modes.
 * the file is written unbuffered by the process (chunks go straight to the
   OS), so after SIGKILL every finished chunk is on disk and readable.
 * a close() that arrives while write_tick runs (a signal) is deferred to the
@@ -28,7 +32,6 @@ import atexit
 import json
 import os
 import queue
-import sys
 import threading
 import weakref
 from collections.abc import Mapping, Sequence
@@ -43,8 +46,11 @@ from ..observer import TickObserver
 from ..ticks import LogMessage, NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
+from . import frames as fr
+from . import scene3d
 from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
-from .values import dumps, repr_value, to_json, utf8_text
+from .selection import LoggedTick, TickSelector
+from .values import dumps, to_json, utf8_text
 
 _PROTO_CLASSES = {
     "foxglove.Grid": fx.Grid,
@@ -55,7 +61,12 @@ _PROTO_CLASSES = {
     "foxglove.CompressedImage": fx.CompressedImage,
     "foxglove.JointStates": fx.FgJointStates,
     "foxglove.Log": fx.Log,
+    "foxglove.SceneUpdate": fx.SceneUpdate,
+    "foxglove.CameraCalibration": fx.CameraCalibration,
 }
+
+_MOVED_LINKS = ("arm_", "gripper_")
+"""URDF links whose /tf the robot's telemetry gives (``link_poses_true``)."""
 
 TICK_INDEX_EVERY = 100
 """Every this many ticks the (tick, log time) pair goes into the seek index."""
@@ -91,11 +102,145 @@ class _UnbufferedFile:
             self._fd = -1
 
 
-JOINT_EPS = 1e-4
-"""rad (or m): joint motion below this is not written again."""
-TF_EPS = 5e-4
-"""m (and rotation-matrix entries, ~0.03 deg): a frame that moved less is
-not written again (the PD-held arm trembles by less while the base drives)."""
+
+class LogWriter:
+    """The encoding half: :class:`~.selection.LoggedTick` s into one MCAP file.
+
+    Opens the file, writes the channels, the metadata, the map and the 3D
+    scene at once; :meth:`write_tick` encodes one selected tick; :meth:`finish`
+    writes the outcome, the seek index and the summary. Not thread-safe: one
+    caller (the recorder's writer thread, or the log process).
+
+    ``scene``: the :class:`~reparto.framework.scene.Scene` (walls, furniture,
+    tables, parcels, events) drawn on ``/scene``; ``robot_urdf``: the
+    robot's URDF, drawn on ``/robot/model`` (both optional).
+    """
+
+    def __init__(self, path: str, metadata: Mapping[str, Any], site: SiteInfo | None = None, *,
+                 scene=None, robot_urdf: str | os.PathLike | None = None,
+                 chunk_size: int = 512 * 1024, jpeg_quality: int = 85):
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        self._file = _UnbufferedFile(path)
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library=f"{LIBRARY} reparto")
+        self._ids: dict[str, int] = {}
+        for ch in CHANNELS:
+            if ch.encoding == "json":
+                sid = self._writer.register_schema(ch.schema, "jsonschema", schema_bytes(ch.schema))
+            else:
+                sid = register_schema(self._writer, _PROTO_CLASSES[ch.schema])
+            self._ids[ch.topic] = self._writer.register_channel(ch.topic, ch.encoding, sid)
+        self._writer.add_metadata("reparto.format", {"version": FORMAT_VERSION})
+        self._writer.add_metadata("reparto.run", {
+            utf8_text(str(k)): utf8_text(v) if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
+            for k, v in metadata.items()})
+        self._writer.add_metadata("reparto.time", {
+            "log_time": "mission time since the mission's start, counted from the Unix epoch (1970-01-01T00:00:00Z)",
+            "wall_clock_start_utc": utf8_text(str(metadata.get("wall_clock_start_utc", "not recorded")))})
+        if site is not None:
+            self._writer.add_metadata("reparto.site", {"site": dumps(to_json({
+                "locations": site.locations, "tables": site.tables, "marker_length_m": site.marker_length_m,
+                "parcel_size_m": site.parcel_size_m})).decode()})
+            self._add("/map", 0, fx.grid(0.0, site.map).SerializeToString())
+        self._events = []
+        if scene is not None:
+            self._add("/scene", 0, scene3d.site_entities(0.0, scene).SerializeToString())
+            self._add("/scene", 0, scene3d.parcel_entities(0.0, scene).SerializeToString())
+            self._events = sorted(scene.events, key=lambda e: e.at_s)
+        self._fixed_tf: list = []
+        self._laser_z = 0.0
+        if robot_urdf is not None:
+            self._add("/robot/model", 0, scene3d.urdf_entities(0.0, robot_urdf).SerializeToString())
+            self._add("/robot/model", 0, scene3d.urdf_entities(
+                0.0, robot_urdf, ns="robot_est", frame_prefix="est/", rgba_override=scene3d.EST_RGBA,
+                links=[fr.BASE]).SerializeToString())
+            # the URDF's joints the log does not move itself: fixed mounts
+            # (the camera body) and the wheels (drawn unspun); the base, the
+            # laser, the arm and the gripper come from the robot's telemetry
+            for kind, parent, child, T in scene3d.urdf_joint_frames(robot_urdf):
+                if child == fr.LASER:
+                    self._laser_z = float(T[2, 3])
+                elif kind in ("fixed", "continuous") and child != fr.BASE and not child.startswith(_MOVED_LINKS):
+                    self._fixed_tf.append((parent, child, T))
+            self._fixed_tf.append((fr.BASE_EST, "est/" + fr.BASE, np.eye(4)))
+        self._jpeg_quality = jpeg_quality
+        self.failed = False
+        """True after a write failed: the file then ends in a torn record and
+        :meth:`finish` only closes it (left for the sequential reader)."""
+        self._tf_key_t = -np.inf
+        self._tick_index: list[tuple[int, int]] = []
+        self._n_ticks = 0
+
+    def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
+        body = {"t_s": float(t_s), "nodes": [
+            {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
+             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source} for n in nodes]}
+        self._add("/tree/structure", fx.time_ns(t_s), dumps(body))
+
+    def write_tick(self, lt: LoggedTick) -> None:
+        t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
+        add = self._add
+        body = {"tick": lt.tick, "t_s": t, "root_status": lt.root_status,
+                "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes]}
+        add("/tree/ticks", ns, dumps(body), seq)
+        if self._n_ticks % TICK_INDEX_EVERY == 0:
+            self._tick_index.append((lt.tick, ns))
+        self._n_ticks += 1
+        if lt.writes:
+            add("/blackboard", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.writes)}), seq)
+        if lt.snapshot is not None:
+            add("/blackboard/snapshot", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.snapshot)}), seq)
+        for m in lt.messages:
+            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
+            add("/log", ns, fx.log(t, m).SerializeToString(), seq)
+        while self._events and self._events[0].at_s <= t + 1e-9:
+            add("/scene", ns, scene3d.event_update(t, self._events.pop(0)).SerializeToString(), seq)
+        if lt.pose_est is not None:
+            add("/robot/pose", ns, fx.pose_in_frame(t, lt.pose_est).SerializeToString(), seq)
+        if lt.pose_true is not None:
+            add("/robot/pose_true", ns, fx.pose_in_frame(t, lt.pose_true).SerializeToString(), seq)
+        if lt.scan is not None:
+            add("/scan", fx.time_ns(lt.scan.stamp_s), fx.laser_scan(lt.scan).SerializeToString(), seq)
+        if lt.joints is not None:
+            add("/joint_states", ns, fx.joint_states(lt.joints).SerializeToString(), seq)
+        for f in lt.frames:
+            fns = fx.time_ns(f.stamp_s)
+            add("/tf", fns, fx.frame_transforms([fx.frame_transform(f.stamp_s, fr.ARM_BASE, fr.CAMERA, f.T_armbase_camera)])
+                .SerializeToString(), seq)
+            add("/camera/wrist/calibration", fns, fx.camera_calibration(f).SerializeToString(), seq)
+            add("/camera/wrist", fns, fx.compressed_image(f, self._jpeg_quality).SerializeToString(), seq)
+        if lt.transforms:
+            tfs = [fx.frame_transform(t, p, c, T.matrix(self._laser_z) if c == fr.LASER and isinstance(T, Pose2D) else T)
+                   for p, c, T in lt.transforms]
+            if self._fixed_tf and t - self._tf_key_t >= 1.0 - 1e-9:  # the URDF's fixed joints, once a second
+                self._tf_key_t = t
+                tfs += [fx.frame_transform(t, p, c, T) for p, c, T in self._fixed_tf]
+            add("/tf", ns, fx.frame_transforms(tfs).SerializeToString(), seq)
+        if lt.particles is not None:
+            add("/particles", ns, fx.poses_in_frame(t, lt.particles).SerializeToString(), seq)
+        if lt.route is not None:
+            add("/route", ns, fx.poses_in_frame(t, lt.route).SerializeToString(), seq)
+        if lt.obstacles is not None:
+            add("/map/obstacles", ns, scene3d.recorded_obstacles(t, lt.obstacles).SerializeToString(), seq)
+
+    def finish(self, outcome: Mapping[str, Any]) -> None:
+        """Outcome, seek index, summary; closes the file. Raises the OSError
+        of a failed write (and sets :attr:`failed`)."""
+        try:
+            if not self.failed:
+                self._writer.add_metadata("reparto.outcome", {
+                    str(k): utf8_text(v) if isinstance(v, str) else json.dumps(v, default=str) for k, v in outcome.items()})
+                self._writer.add_metadata("reparto.tick_index", {
+                    "every": str(TICK_INDEX_EVERY), "ticks_ns": json.dumps(self._tick_index, separators=(",", ":"))})
+                self._writer.finish()
+        except OSError:
+            self.failed = True
+            raise
+        finally:
+            self._file.close()
+
+    def _add(self, topic: str, ns: int, data: bytes, seq: int = 0) -> None:
+        self._writer.add_message(self._ids[topic], ns, data, ns, seq)
 
 
 class McapRecorder(TickObserver):
@@ -103,7 +248,8 @@ class McapRecorder(TickObserver):
 
     ``metadata``: the run's facts (mission text, scene, seed, versions,
     command line), stored as the MCAP metadata record ``reparto.run``;
-    ``site``: the map and named places, stored as /map and ``reparto.site``.
+    ``site``: the map and named places, stored as /map and ``reparto.site``;
+    ``scene`` and ``robot_urdf``: the 3D scene and robot (see :class:`LogWriter`).
     """
 
     def __init__(
@@ -113,6 +259,8 @@ class McapRecorder(TickObserver):
         site: SiteInfo | None = None,
         *,
         threaded: bool = True,
+        scene=None,
+        robot_urdf: str | os.PathLike | None = None,
         chunk_size: int = 512 * 1024,
         particles_hz: float = 2.0,
         max_particles: int = 200,
@@ -121,41 +269,10 @@ class McapRecorder(TickObserver):
         jpeg_quality: int = 85,
     ):
         self.path = os.fspath(path)
-        os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
-        self._file = _UnbufferedFile(self.path)
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile=PROFILE, library=f"{LIBRARY} reparto")
-        self._channel_ids: dict[str, int] = {}
-        for ch in CHANNELS:
-            if ch.encoding == "json":
-                sid = self._writer.register_schema(ch.schema, "jsonschema", schema_bytes(ch.schema))
-            else:
-                sid = register_schema(self._writer, _PROTO_CLASSES[ch.schema])
-            self._channel_ids[ch.topic] = self._writer.register_channel(ch.topic, ch.encoding, sid)
-        self._writer.add_metadata("reparto.format", {"version": FORMAT_VERSION})
-        self._writer.add_metadata("reparto.run", {
-            utf8_text(str(k)): utf8_text(v) if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
-            for k, v in metadata.items()})
-        self._site = site
-        if site is not None:
-            self._writer.add_metadata("reparto.site", {"site": dumps(to_json({
-                "locations": site.locations, "tables": site.tables, "marker_length_m": site.marker_length_m,
-                "parcel_size_m": site.parcel_size_m})).decode()})
-            self._emit_now("/map", 0, fx.grid(0.0, site.map).SerializeToString(), 0)
-
-        self._particles_period = 1.0 / particles_hz if particles_hz > 0 else float("inf")
-        self._tf_period = 1.0 / tf_hz if tf_hz > 0 else 0.0
-        self._tf_keyframe_period = 1.0
-        self._last_tf: tuple[list[str], np.ndarray | None] = ([], None)
-        self._snapshot_period = snapshot_period_s
-        self._max_particles = max_particles
-        self._jpeg_quality = jpeg_quality
-        self._last: dict[str, Any] = {}
-        self._T_base_laser: Pose2D | None = None
-        self._last_t: dict[str, float] = {}
-        self._tick_index: list[tuple[int, int]] = []
-        self._n_ticks = 0
-        self._warned: set[str] = set()
+        self._sink = LogWriter(self.path, metadata, site, scene=scene, robot_urdf=robot_urdf,
+                               chunk_size=chunk_size, jpeg_quality=jpeg_quality)
+        self._select = TickSelector(particles_hz=particles_hz, max_particles=max_particles, tf_hz=tf_hz,
+                                    snapshot_period_s=snapshot_period_s)
         self._busy = False
         self._pending_close: dict | None = None
         self._closed = False
@@ -175,11 +292,7 @@ class McapRecorder(TickObserver):
     # ------------------------------------------------------------------ API
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         """The tree as built (again whenever it changes)."""
-        body = {"t_s": float(t_s), "nodes": [
-            {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
-             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source, "ports": dict(n.ports)}
-            for n in nodes]}
-        self._submit([(self._channel_ids["/tree/structure"], fx.time_ns(t_s), dumps(body), 0)])
+        self._submit(("structure", list(nodes), float(t_s)))
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
         """One tick: the tree, the blackboard writes, and the world channels that changed."""
@@ -187,7 +300,7 @@ class McapRecorder(TickObserver):
             return
         self._busy = True
         try:
-            self._submit(self._encode_tick(record, telemetry, blackboard))
+            self._submit(self._select(record, telemetry, blackboard))
         finally:
             self._busy = False
             if self._pending_close is not None:
@@ -224,184 +337,39 @@ class McapRecorder(TickObserver):
         else:
             self.close({"status": "ERROR", "reason": f"{exc_type.__name__}: {exc}"})
 
-    # ------------------------------------------------------------ encoding
-    def _encode_tick(self, record: TickRecord, tel: Telemetry | None, bb: Mapping[str, Any]) -> list:
-        t = float(record.t_s)
-        ns = fx.time_ns(t)
-        ids = self._channel_ids
-        out = []
-        body = {"tick": int(record.tick), "t_s": t, "root_status": record.root_status,
-                "nodes": [{"id": n.id, "status": n.status, "feedback": n.feedback} for n in record.nodes]}
-        seq = int(record.tick) & 0xFFFFFFFF
-        out.append((ids["/tree/ticks"], ns, dumps(body), seq))
-        if self._n_ticks % TICK_INDEX_EVERY == 0:
-            self._tick_index.append((int(record.tick), ns))
-        self._n_ticks += 1
-        if record.blackboard:
-            out.append((ids["/blackboard"], ns, dumps({"tick": int(record.tick), "t_s": t,
-                                                       "values": to_json(dict(record.blackboard))}), seq))
-        if self._due("snapshot", t, self._snapshot_period):
-            out.append((ids["/blackboard/snapshot"], ns, dumps({"tick": int(record.tick), "t_s": t,
-                                                                "values": to_json(dict(bb))}), seq))
-        for m in record.messages:
-            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
-            out.append((ids["/log"], ns, fx.log(t, m).SerializeToString(), seq))
-
-        est = bb.get("robot_pose_est")
-        est = est if isinstance(est, Pose2D) else None
-        truth = tel.robot_pose_true if tel is not None else None
-        if est is not None and self._changed("est", est):
-            out.append((ids["/robot/pose"], ns, fx.pose_in_frame(t, est).SerializeToString(), seq))
-        if truth is not None and self._changed("truth", truth):
-            out.append((ids["/robot/pose_true"], ns, fx.pose_in_frame(t, truth).SerializeToString(), seq))
-
-        if tel is not None:
-            self._encode_telemetry(t, ns, seq, tel, est, truth, out)
-
-        particles = bb.get("particles")
-        if isinstance(particles, np.ndarray) and particles.ndim == 2 and particles.shape[1] >= 3 \
-                and t - self._last_t.get("particles", -np.inf) >= self._particles_period - 1e-9 \
-                and not _same_array(self._last.get("particles"), particles):
-            self._last["particles"] = particles.copy()
-            self._last_t["particles"] = t
-            sub = fx.subsample(particles[:, :3], self._max_particles)
-            out.append((ids["/particles"], ns, fx.poses_in_frame(t, sub).SerializeToString(), seq))
-
-        route = bb.get("route")
-        if route is not None and self._changed("route", _route_key(route)):
-            arr = _route_array(route)
-            if arr is not None:
-                out.append((ids["/route"], ns, fx.poses_in_frame(t, arr).SerializeToString(), seq))
-            else:
-                self._warn_once("route", t, ns, seq, out, f"blackboard 'route' = {repr_value(route)['repr']} is not a "
-                                "route (a list of poses or an Nx2/Nx3 array); kept on /blackboard, not drawn on /route")
-        return out
-
-    def _warn_once(self, key: str, t: float, ns: int, seq: int, out: list, text: str) -> None:
-        """A value of a well-known key the world channels cannot draw: one
-        WARNING in /log (and on stderr) the first time, never an abort."""
-        if key in self._warned:
-            return
-        self._warned.add(key)
-        note = LogMessage("WARNING", "log", utf8_text(text))
-        out.append((self._channel_ids["/log"], ns, fx.log(t, note).SerializeToString(), seq))
-        print(f"reparto: warning: {text}", file=sys.stderr)
-
-    def _encode_telemetry(self, t, ns, seq, tel: Telemetry, est, truth, out) -> None:
-        ids = self._channel_ids
-        scan = tel.scan
-        if scan is not None:
-            self._T_base_laser = scan.T_base_laser
-        if scan is not None and self._changed("scan_stamp", scan.stamp_s):
-            out.append((ids["/scan"], fx.time_ns(scan.stamp_s), fx.laser_scan(scan).SerializeToString(), seq))
-        j = tel.joints
-        if j is not None and self._joints_moved(j):
-            out.append((ids["/joint_states"], ns, fx.joint_states(j).SerializeToString(), seq))
-        for f in tel.new_frames:
-            out.append((ids["/camera/wrist"], fx.time_ns(f.stamp_s),
-                        fx.compressed_image(f, self._jpeg_quality).SerializeToString(), seq))
-        base = est if est is not None else truth
-        if base is None and not tel.link_poses_true and not tel.object_poses_true:
-            return
-        if t - self._last_t.get("tf", -np.inf) < self._tf_period - 1e-9:
-            return
-        keyframe = t - self._last_t.get("tf_key", -np.inf) >= self._tf_keyframe_period - 1e-9
-        laser = self._T_base_laser
-        # Arm links relative to the true base (they change only when the arm
-        # moves), parcels relative to the world (only when they are moved):
-        # each is written when it changed, and all of them once a second.
-        link_parent = "base_true" if truth is not None else fx.WORLD
-        names = list(tel.link_poses_true) + list(tel.object_poses_true)
-        parents = [link_parent] * len(tel.link_poses_true) + [fx.WORLD] * len(tel.object_poses_true)
-        changed = []
-        if names:
-            T_all = np.array(list(tel.link_poses_true.values()) + list(tel.object_poses_true.values()), dtype=float)
-            n_links = len(tel.link_poses_true)
-            if truth is not None and n_links:
-                T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]
-            last_names, last_T = self._last_tf
-            if keyframe or last_names != names:
-                moved = np.ones(len(names), dtype=bool)
-            else:
-                moved = np.abs(T_all - last_T).reshape(len(names), -1).max(axis=1) > TF_EPS
-                T_all = np.where(moved[:, None, None], T_all, last_T)  # keep the written pose as reference
-            self._last_tf = (names, T_all)
-            changed = [(parents[i], names[i], T_all[i]) for i in np.flatnonzero(moved)]
-        bases_moved = self._changed("tf_bases", (base, truth))
-        if not changed and not bases_moved:
-            return
-        self._last_t["tf"] = t
-        if keyframe:
-            self._last_t["tf_key"] = t
-        tfs = []
-        if base is not None:
-            tfs.append(fx.frame_transform(t, fx.WORLD, "base", base))
-        if truth is not None:
-            tfs.append(fx.frame_transform(t, fx.WORLD, "base_true", truth))
-        if laser is not None and (truth is not None or base is not None) and (keyframe or self._changed("tf_laser", laser)):
-            tfs.append(fx.frame_transform(t, "base_true" if truth is not None else "base", "laser", laser))
-        for parent, name, T in changed:
-            tfs.append(fx.frame_transform(t, parent, name, T))
-        out.append((ids["/tf"], ns, fx.frame_transforms(tfs).SerializeToString(), seq))
-
-    def _joints_moved(self, j) -> bool:
-        """Joint states are written when a joint moved (by more than
-        ``JOINT_EPS``), not while the arm rests (most of a mission)."""
-        q = np.append(np.asarray(j.positions, float), j.gripper_width_m)
-        last = self._last.get("joints")
-        if last is not None and last.shape == q.shape and np.max(np.abs(last - q)) <= JOINT_EPS:
-            return False
-        self._last["joints"] = q
-        return True
-
-    def _changed(self, key: str, value: Any) -> bool:
-        try:
-            same = key in self._last and bool(self._last[key] == value)
-        except Exception:  # noqa: BLE001 - a value without a plain == (a tuple of arrays): say changed
-            same = False
-        if same:
-            return False
-        self._last[key] = value
-        return True
-
-    def _due(self, key: str, t: float, period: float) -> bool:
-        last = self._last_t.get(key)
-        if last is not None and t - last < period - 1e-9:
-            return False
-        self._last_t[key] = t
-        return True
-
     # -------------------------------------------------------------- writing
-    def _submit(self, items: list) -> None:
+    def _submit(self, item) -> None:
         if self._error is not None:
             raise LogWriteError(describe_write_error(self._error, self.path)) from self._error
         if self._queue is not None:
-            self._queue.put(items)
+            self._queue.put(item)
         else:
             try:
-                self._write_items(items)
+                self._write(item)
             except OSError as e:
                 self._error = e
                 raise LogWriteError(describe_write_error(e, self.path)) from e
 
-    def _emit_now(self, topic: str, ns: int, data: bytes, seq: int) -> None:
-        self._writer.add_message(self._channel_ids[topic], ns, data, ns, seq)
-
-    def _write_items(self, items: list) -> None:
-        add = self._writer.add_message
-        for cid, ns, data, seq in items:
-            add(cid, ns, data, ns, seq)
+    def _write(self, item) -> None:
+        try:
+            if isinstance(item, LoggedTick):
+                self._sink.write_tick(item)
+            else:
+                self._sink.write_structure(item[1], item[2])
+        except OSError:
+            self._sink.failed = True
+            raise
 
     def _drain(self) -> None:
         q = self._queue
         assert q is not None
         while True:
-            items = q.get()
-            if items is None:
+            item = q.get()
+            if item is None:
                 return
             if self._error is None:
                 try:
-                    self._write_items(items)
+                    self._write(item)
                 except BaseException as e:  # noqa: BLE001 - reported on the next call
                     self._error = e
 
@@ -416,56 +384,8 @@ class McapRecorder(TickObserver):
                 self._queue.put(None)
                 self._thread.join()
             try:
-                if self._error is None:  # else the file ends in a torn record: left for the sequential reader
-                    self._writer.add_metadata("reparto.outcome", {
-                        str(k): utf8_text(v) if isinstance(v, str) else json.dumps(v, default=str) for k, v in outcome.items()})
-                    self._writer.add_metadata("reparto.tick_index", {
-                        "every": str(TICK_INDEX_EVERY), "ticks_ns": json.dumps(self._tick_index, separators=(",", ":"))})
-                    self._writer.finish()
+                self._sink.finish(outcome)
             except OSError as e:
-                self._error = e
-            finally:
-                self._file.close()
+                self._error = self._error or e
         if self._error is not None:
             raise LogWriteError(describe_write_error(self._error, self.path)) from self._error
-
-
-def _same_array(a: np.ndarray | None, b: np.ndarray) -> bool:
-    return a is not None and a.shape == b.shape and np.array_equal(a, b)
-
-
-def _route_key(route: Any) -> Any:
-    if isinstance(route, np.ndarray):
-        return ("nd", route.shape, route.tobytes())
-    try:
-        return tuple(route)
-    except TypeError:
-        return repr(route)
-
-
-def _route_array(route: Any) -> np.ndarray | None:
-    """A route (list of Pose2D, or Nx2/Nx3 array) as Nx3 (x, y, yaw); None
-    for anything else (a mission may write any value under ``route``)."""
-    try:
-        return _route_rows(route)
-    except (TypeError, ValueError, IndexError):
-        return None
-
-
-def _route_rows(route: Any) -> np.ndarray | None:
-    if isinstance(route, (str, bytes, dict)):
-        return None
-    if isinstance(route, np.ndarray):
-        a = np.asarray(route, dtype=float)
-        if a.ndim == 2 and a.shape[1] >= 2:
-            return np.column_stack([a[:, 0], a[:, 1], a[:, 2] if a.shape[1] > 2 else np.zeros(len(a))])
-        return None
-    rows = []
-    for p in route:
-        if isinstance(p, Pose2D):
-            rows.append((p.x, p.y, p.yaw))
-        elif isinstance(p, (tuple, list)) and len(p) >= 2:
-            rows.append((float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0))
-        else:
-            return None
-    return np.array(rows, dtype=float).reshape(-1, 3)

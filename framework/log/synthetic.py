@@ -14,13 +14,20 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import py_trees
 from py_trees.common import Status
 
 from ..ticks import LogMessage, NodeInfo, NodeTick, Telemetry, TickRecord
+from ..scene import Box, Parcel, Scene, SceneEvent, Table
 from ..world import CameraFrame, JointStates, LaserScan, OccupancyMap, Pose2D, SiteInfo, TableInfo
+
+ROBOT_URDF = Path(__file__).resolve().parents[2] / "scenes" / "robots" / "youbot" / "youbot.urdf"
+"""The youBot's URDF, drawn on /robot/model (the synthetic links are named as its links)."""
+ARM_LINKS = ("arm_base", "arm_link_1", "arm_link_2", "arm_link_3", "arm_link_4", "arm_link_5", "gripper_tcp",
+             "gripper_finger_left_link", "gripper_finger_right_link")
 
 
 class _Mock(py_trees.behaviour.Behaviour):
@@ -139,14 +146,19 @@ class SyntheticMission:
             noise = self.rng.normal(0, [0.03, 0.03, 0.01])
             self.bb["robot_pose_est"] = Pose2D(self.truth.x + noise[0], self.truth.y + noise[1], self.truth.yaw + noise[2])
             self.bb["path_progress"] = round(f, 4)
+            if b.count == b.ticks // 2:  # an obstacle the map lacks, seen on the way
+                known = self.bb.get("map_obstacles")
+                seen = self.rng.uniform([1, 1], [9, 7], (8, 2))
+                self.bb["map_obstacles"] = seen if known is None else np.vstack([known, seen])
         elif b.skill in ("pick", "place"):
             self.joints = self.joints + self.rng.normal(0, 0.02, 5)
             self.bb["gripper_closed"] = b.skill == "pick" and b.count > b.ticks // 2
         elif b.skill == "align_with_aruco":
             self.bb["marker_offset"] = [float(v) for v in self.rng.normal(0, 0.01, 3)]
             if self.frames and b.count % 5 == 0:
+                K = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
                 self.new_frames.append(CameraFrame(self.t, self.rng.integers(0, 255, (480, 640, 3), dtype=np.uint8),
-                                                   np.eye(3), np.eye(4)))
+                                                   K, np.eye(4)))
 
     # ----------------------------------------------------------- stepping
     def steps(self, max_ticks: int | None = None) -> Iterator[SyntheticStep]:
@@ -177,10 +189,10 @@ class SyntheticMission:
         c, s = math.cos(self.truth.yaw), math.sin(self.truth.yaw)
         T[:2, :2] = [[c, -s], [s, c]]
         links = {}
-        for i in range(7):
+        for i, name in enumerate(ARM_LINKS):
             L = T.copy()
             L[2, 3] = 0.1 + 0.05 * i + 0.01 * float(np.sum(self.joints[: min(i, 5)]))
-            links[f"arm_link_{i}"] = L
+            links[name] = L
         objects = {}
         for k in range(3):
             O = np.eye(4)
@@ -201,6 +213,24 @@ def _preorder(root) -> list:
             visit(c)
     visit(root)
     return out
+
+
+def synthetic_scene(seed: int = 0) -> Scene:
+    """The 3D scene of :func:`synthetic_site`: four walls, the two tables,
+    parcels 0-2 (the synthetic telemetry's ``parcel_<k>`` frames), an
+    obstacle that appears at 5 s and a kidnap at 8 s."""
+    walls = [Box("wall_s", (5.0, 0.0), (10.0, 0.1, 1.0)), Box("wall_n", (5.0, 8.0), (10.0, 0.1, 1.0)),
+             Box("wall_w", (0.0, 4.0), (0.1, 8.0, 1.0)), Box("wall_e", (10.0, 4.0), (0.1, 8.0, 1.0))]
+    tables = {n: Table(n, (x, 2.6), (0.6, 0.4), 0.4, "south", Pose2D(x, 2.0, math.pi / 2), (x, 2.6), (0.6, 0.4))
+              for n, x in (("table_A", 2.0), ("table_C", 8.0))}
+    parcels = {k: Parcel(k, "table_A", (2.0 + k, 3.0, 0.75), 0.0, 0.05, 0.1) for k in range(3)}
+    events = [SceneEvent(5.0, "add_obstacle", obstacle=Box("event_obstacle_0", (5.0, 5.0), (0.3, 0.3, 0.5))),
+              SceneEvent(8.0, "kidnap", pose=Pose2D(4.0, 4.0, 1.0))]
+    return Scene(name="synthetic", path=Path("synthetic.yaml"), description="synthetic room", floor_size_xy_m=(10.0, 8.0),
+                 wall_height_m=1.0, walls=walls, furniture=[Box("cabinet", (9.0, 7.0), (0.8, 0.4, 1.2))],
+                 obstacles=[Box("box_0", (6.0, 6.0), (0.4, 0.4, 0.4))], tables=tables, parcels=parcels,
+                 locations={"home": Pose2D(1.0, 1.0, 0.0)}, events=events, map_path=Path("synthetic.png"),
+                 marker_length_m=0.04, parcel_size_m=0.05)
 
 
 def synthetic_site(seed: int = 0) -> SiteInfo:
@@ -229,8 +259,9 @@ def record_synthetic(path, seed: int = 1, threaded: bool = True, max_ticks: int 
 
     m = SyntheticMission(seed=seed, **mission_kw)
     meta = {"mission": "mission: synthetic\n", "seed": seed, "scene": "synthetic"}
-    rec = (ProcessRecorder(path, meta, synthetic_site(seed)) if process
-           else McapRecorder(path, meta, synthetic_site(seed), threaded=threaded))
+    world = {"scene": synthetic_scene(seed), "robot_urdf": ROBOT_URDF}
+    rec = (ProcessRecorder(path, meta, synthetic_site(seed), **world) if process
+           else McapRecorder(path, meta, synthetic_site(seed), threaded=threaded, **world))
     nodes = m.nodes()
     rec.write_structure(nodes, 0.0)
     records = []

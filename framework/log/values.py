@@ -36,8 +36,33 @@ MAX_STRING = 2000
 _DEPTH = 6
 
 
+class Summary:
+    """A large value already reduced to its JSON form (see :func:`compact`)."""
+
+    __slots__ = ("json",)
+
+    def __init__(self, json_value: Any):
+        self.json = json_value
+
+    def __reduce__(self):
+        return (Summary, (self.json,))
+
+
+def compact(value: Any) -> Any:
+    """``value``, or, when it is a large array or list, the :class:`Summary`
+    that :func:`to_json` would make of it: the same JSON later, a few bytes
+    to keep or send now (a 1000-particle array is 24 kB)."""
+    if isinstance(value, np.ndarray) and value.size > MAX_EXACT_ELEMENTS:
+        return Summary(_array_to_json(value))
+    if isinstance(value, (list, tuple)) and len(value) > MAX_EXACT_ELEMENTS:
+        return Summary(to_json(value, 1))  # as a value of the blackboard dict
+    return value
+
+
 def to_json(value: Any, depth: int = 0) -> Any:
     """A JSON-ready form of one blackboard or parameter value (deterministic)."""
+    if isinstance(value, Summary):
+        return value.json
     if value is None or isinstance(value, (bool, str)):
         if isinstance(value, str) and len(value) > MAX_STRING:
             return value[:MAX_STRING] + f"...[{len(value)} chars]"

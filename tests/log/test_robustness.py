@@ -205,5 +205,9 @@ def test_recover_rewrites_a_truncated_log_as_indexed(tmp_path, mission_log):
     with LogReader(cut) as a, LogReader(fixed) as b:
         assert b.indexed and not a.indexed
         ticks = list(b.ticks())
-        assert ticks == list(a.ticks()) == records[: len(ticks)]
+        assert ticks == list(a.ticks())
+        # the cut may fall between a tick's records (its tree, then its
+        # blackboard writes): every tick but the last is whole
+        assert ticks[:-1] == records[: len(ticks) - 1]
+        assert ticks[-1].nodes == records[len(ticks) - 1].nodes
         assert b.tick(ticks[-1].tick) == ticks[-1]

@@ -1,0 +1,260 @@
+"""What of a tick the log writes: the recorder's rates and change tests.
+
+A tick hands the recorder everything (the tick record, the robot's
+telemetry, the whole blackboard) but the log keeps much less: the scan only
+when its stamp changed, the transforms at most ``tf_hz`` and only the frames
+that moved, the particles at most ``particles_hz`` and subsampled, large
+blackboard values as a summary. :class:`TickSelector` makes those decisions
+and returns a small :class:`LoggedTick`; the encoder
+(:mod:`.recorder`'s ``LogWriter``) turns it into MCAP records.
+
+Why the split: the selection is cheap and needs the full tick, the encoding
+is the expensive part and needs only the selection. The
+:class:`~reparto.framework.log.process.ProcessRecorder` selects on the
+mission's thread and sends the child only what it will write (about 1 kB a
+tick instead of ~60 kB of particles, records and telemetry), and the
+in-process recorder runs the same selector, so both write the same bytes.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..ticks import LogMessage, Telemetry, TickRecord
+from ..world import CameraFrame, JointStates, LaserScan, Pose2D
+from . import frames as fr
+from .foxglove import subsample
+from .values import compact, repr_value
+
+JOINT_EPS = 1e-4
+"""rad (or m): joint motion below this is not written again."""
+TF_EPS = 5e-4
+"""m (and rotation-matrix entries, ~0.03 deg): a frame that moved less is
+not written again (the PD-held arm trembles by less while the base drives)."""
+
+
+_NONE = object()
+
+
+@dataclass(slots=True)
+class LoggedTick:
+    """The part of one tick that the log writes (everything else is dropped).
+
+    ``writes`` / ``snapshot`` are blackboard values made small by
+    :func:`~reparto.framework.log.values.compact`; the world fields are
+    ``None`` (or empty) when nothing is written this tick; ``transforms`` are
+    ``(parent, child, T_parent_child)`` with a 4x4 matrix or a Pose2D.
+    """
+
+    tick: int
+    t_s: float
+    root_status: str
+    nodes: tuple
+    writes: dict | None = None
+    snapshot: dict | None = None
+    messages: tuple[LogMessage, ...] = ()
+    pose_est: Pose2D | None = None
+    pose_true: Pose2D | None = None
+    scan: LaserScan | None = None
+    joints: JointStates | None = None
+    frames: list[CameraFrame] = field(default_factory=list)
+    transforms: list | None = None
+    particles: np.ndarray | None = None
+    route: np.ndarray | None = None
+    obstacles: np.ndarray | None = None
+
+
+class TickSelector:
+    """Decides, tick by tick, what the log writes (stateful: it remembers
+    what was written last)."""
+
+    def __init__(self, *, particles_hz: float = 2.0, max_particles: int = 200, tf_hz: float = 10.0,
+                 snapshot_period_s: float = 5.0, tf_keyframe_period_s: float = 1.0):
+        self._particles_period = 1.0 / particles_hz if particles_hz > 0 else float("inf")
+        self._tf_period = 1.0 / tf_hz if tf_hz > 0 else 0.0
+        self._tf_keyframe_period = tf_keyframe_period_s
+        self._snapshot_period = snapshot_period_s
+        self._max_particles = max_particles
+        self._last: dict[str, Any] = {}
+        self._last_t: dict[str, float] = {}
+        self._last_tf: tuple[list[str], np.ndarray | None] = ([], None)
+        self._T_base_laser: Pose2D | None = None
+        self._warned: set[str] = set()
+
+    def __call__(self, record: TickRecord, tel: Telemetry | None, bb: Mapping[str, Any]) -> LoggedTick:
+        t = float(record.t_s)
+        out = LoggedTick(int(record.tick), t, record.root_status, tuple(record.nodes),
+                         messages=tuple(record.messages))
+        if record.blackboard:
+            out.writes = {str(k): compact(v) for k, v in record.blackboard.items()}
+        if self._due("snapshot", t, self._snapshot_period):
+            out.snapshot = {str(k): compact(v) for k, v in bb.items()}
+
+        est = bb.get("robot_pose_est")
+        est = est if isinstance(est, Pose2D) else None
+        truth = tel.robot_pose_true if tel is not None else None
+        if est is not None and self._changed("est", est):
+            out.pose_est = est
+        if truth is not None and self._changed("truth", truth):
+            out.pose_true = truth
+        if tel is not None:
+            self._telemetry(t, tel, est, truth, out)
+
+        particles = bb.get("particles")
+        if isinstance(particles, np.ndarray) and particles.ndim == 2 and particles.shape[1] >= 3 \
+                and t - self._last_t.get("particles", -np.inf) >= self._particles_period - 1e-9 \
+                and not _same_array(self._last.get("particles"), particles):
+            self._last["particles"] = particles.copy()
+            self._last_t["particles"] = t
+            out.particles = subsample(np.array(particles[:, :3], dtype=float), self._max_particles)
+
+        route = bb.get("route")
+        if route is not None and self._changed("route", _route_key(route)):
+            out.route = route_array(route)
+            if out.route is None and "route" not in self._warned:  # drawn on /route: say once why not
+                self._warned.add("route")
+                text = (f"blackboard 'route' = {repr_value(route)['repr']} is not a route (a list of poses or an "
+                        "Nx2/Nx3 array); kept on /blackboard, not drawn on /route")
+                out.messages += (LogMessage("WARNING", "log", text),)
+                print(f"reparto: warning: {text}", file=sys.stderr)
+
+        obstacles = bb.get("map_obstacles")
+        if obstacles is not self._last.get("obstacles", _NONE):  # a write binds a new object
+            self._last["obstacles"] = obstacles
+            out.obstacles = _points_xy(obstacles)
+        return out
+
+    def _telemetry(self, t: float, tel: Telemetry, est, truth, out: LoggedTick) -> None:
+        scan = tel.scan
+        if scan is not None:
+            self._T_base_laser = scan.T_base_laser
+            if self._changed("scan_stamp", scan.stamp_s):
+                out.scan = scan
+        j = tel.joints
+        if j is not None and self._joints_moved(j):
+            out.joints = j
+        out.frames = list(tel.new_frames)
+        out.transforms = self._transforms(t, tel, est, truth)
+
+    def _transforms(self, t: float, tel: Telemetry, est, truth) -> list | None:
+        """The /tf entries due this tick: the bases whenever they moved, the
+        arm links (relative to the true base: they change only when the arm
+        moves) and the parcels (relative to the world) when they moved, and
+        every frame once a second, at most ``tf_hz``."""
+        if est is None and truth is None and not tel.link_poses_true and not tel.object_poses_true:
+            return None
+        if t - self._last_t.get("tf", -np.inf) < self._tf_period - 1e-9:
+            return None
+        keyframe = t - self._last_t.get("tf_key", -np.inf) >= self._tf_keyframe_period - 1e-9
+        link_parent = fr.BASE if truth is not None else fr.WORLD
+        names = list(tel.link_poses_true) + list(tel.object_poses_true)
+        parents = [link_parent] * len(tel.link_poses_true) + [fr.WORLD] * len(tel.object_poses_true)
+        changed = []
+        if names:
+            T_all = np.array(list(tel.link_poses_true.values()) + list(tel.object_poses_true.values()), dtype=float)
+            n_links = len(tel.link_poses_true)
+            if truth is not None and n_links:
+                T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]
+            last_names, last_T = self._last_tf
+            if keyframe or last_names != names:
+                moved = np.ones(len(names), dtype=bool)
+            else:
+                moved = np.abs(T_all - last_T).reshape(len(names), -1).max(axis=1) > TF_EPS
+                T_all = np.where(moved[:, None, None], T_all, last_T)  # keep the written pose as reference
+            self._last_tf = (names, T_all)
+            changed = [(parents[i], names[i], T_all[i]) for i in np.flatnonzero(moved)]
+        bases_moved = self._changed("tf_bases", (est, truth))
+        if not changed and not bases_moved:
+            return None
+        self._last_t["tf"] = t
+        if keyframe:
+            self._last_t["tf_key"] = t
+        tfs: list = []
+        if est is not None:
+            tfs.append((fr.WORLD, fr.BASE_EST, est))
+        if truth is not None:
+            tfs.append((fr.WORLD, fr.BASE, truth))
+        elif est is not None:
+            tfs.append((fr.WORLD, fr.BASE, est))  # no truth (a replayed or real robot): the estimate
+        laser = self._T_base_laser
+        if laser is not None and (keyframe or self._changed("tf_laser", laser)):
+            tfs.append((fr.BASE, fr.LASER, laser))
+        tfs.extend(changed)
+        return tfs
+
+    def _joints_moved(self, j: JointStates) -> bool:
+        """Joint states are written when a joint moved (by more than
+        ``JOINT_EPS``), not while the arm rests (most of a mission)."""
+        q = np.append(np.asarray(j.positions, float), j.gripper_width_m)
+        last = self._last.get("joints")
+        if last is not None and last.shape == q.shape and np.max(np.abs(last - q)) <= JOINT_EPS:
+            return False
+        self._last["joints"] = q
+        return True
+
+    def _changed(self, key: str, value: Any) -> bool:
+        if key in self._last and self._last[key] == value:
+            return False
+        self._last[key] = value
+        return True
+
+    def _due(self, key: str, t: float, period: float) -> bool:
+        last = self._last_t.get(key)
+        if last is not None and t - last < period - 1e-9:
+            return False
+        self._last_t[key] = t
+        return True
+
+
+def _points_xy(value: Any) -> np.ndarray:
+    """A K x 2 array of points (copied), or an empty one for anything else."""
+    try:
+        a = np.array(value, dtype=float) if value is not None else np.zeros((0, 2))
+    except (TypeError, ValueError):
+        return np.zeros((0, 2))
+    return a.reshape(-1, 2) if a.ndim == 2 and a.shape[1] == 2 else np.zeros((0, 2))
+
+
+def _same_array(a: np.ndarray | None, b: np.ndarray) -> bool:
+    return a is not None and a.shape == b.shape and np.array_equal(a, b)
+
+
+def _route_key(route: Any) -> Any:
+    if isinstance(route, np.ndarray):
+        return ("nd", route.shape, route.tobytes())
+    try:
+        return tuple(route)
+    except TypeError:
+        return repr(route)
+
+
+def route_array(route: Any) -> np.ndarray | None:
+    """A route (list of Pose2D, or Nx2/Nx3 array) as Nx3 (x, y, yaw); None
+    for anything else (a mission may write any value under ``route``)."""
+    try:
+        return _route_rows(route)
+    except (TypeError, ValueError, IndexError):
+        return None
+
+
+def _route_rows(route: Any) -> np.ndarray | None:
+    if isinstance(route, (str, bytes, dict)):
+        return None
+    if isinstance(route, np.ndarray):
+        a = np.asarray(route, dtype=float)
+        if a.ndim == 2 and a.shape[1] >= 2:
+            return np.column_stack([a[:, 0], a[:, 1], a[:, 2] if a.shape[1] > 2 else np.zeros(len(a))])
+        return None
+    rows = []
+    for p in route:
+        if isinstance(p, Pose2D):
+            rows.append((p.x, p.y, p.yaw))
+        elif isinstance(p, (tuple, list)) and len(p) >= 2:
+            rows.append((float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0))
+        else:
+            return None
+    return np.array(rows, dtype=float).reshape(-1, 3)
