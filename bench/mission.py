@@ -70,7 +70,7 @@ def delivered(objects: dict, scene, parcel: int, table: str) -> bool:
 def run_one(seed: int, log: bool | str) -> dict:
     """One mission; ``log``: False, True / "process" (ProcessRecorder, as
     ``reparto run``) or "thread" (the in-process McapRecorder)."""
-    from reparto.framework.launch import prepare
+    from reparto.framework.launch import log_world, prepare
     from reparto.framework.log import McapRecorder, ProcessRecorder
 
     run = prepare(MISSION, seed=seed)
@@ -82,7 +82,8 @@ def run_one(seed: int, log: bool | str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         if log:
             cls = McapRecorder if log == "thread" else ProcessRecorder
-            recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site())
+            recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site(),
+                           **log_world(scene, inner))
         outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])

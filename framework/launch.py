@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -106,7 +107,8 @@ class MissionRun:
                 "scene": str(self.scene.path), "seed": str(self.seed), "start": self.start_name,
                 "world": json.dumps(self.world_options, default=str),
                 "overrides": json.dumps(dict(m.blackboard.items()), default=str),
-                "command_line": command_line, "versions": json.dumps(versions)}
+                "command_line": command_line, "versions": json.dumps(versions),
+                "wall_clock_start_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
     def run(self, *, backend=None, log: str | Path | None = None, observers: Sequence[TickObserver] = (),
             command_line: str = "", time_limit_s: float | None = None, realtime: bool | float = False,
@@ -123,10 +125,18 @@ class MissionRun:
             from .log import ProcessRecorder
 
             Path(log).parent.mkdir(parents=True, exist_ok=True)
-            watchers.insert(0, ProcessRecorder(str(log), self.metadata(command_line), site=backend.world.site()))
+            watchers.insert(0, ProcessRecorder(str(log), self.metadata(command_line), site=backend.world.site(),
+                                               **log_world(self.scene, backend)))
         self.runner = runner = Runner(self.mission, self.registry or installed(), backend, seed=self.seed,
                                       time_limit_s=time_limit_s, observers=watchers, realtime=realtime)
         return runner.run(handle_signals=handle_signals)
+
+
+def log_world(scene, backend) -> dict[str, Any]:
+    """What the log draws in 3D besides the map: the scene (walls,
+    furniture, tables, parcels, events) and the robot's URDF, if the
+    backend has one."""
+    return {"scene": scene, "robot_urdf": getattr(backend, "robot_urdf", None)}
 
 
 def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None = None,

@@ -21,10 +21,11 @@ import py_trees
 from py_trees.common import Status
 
 from ..ticks import LogMessage, NodeInfo, NodeTick, Telemetry, TickRecord
+from ..resources import urdf_path
 from ..scene import Box, Parcel, Scene, SceneEvent, Table
 from ..world import CameraFrame, JointStates, LaserScan, OccupancyMap, Pose2D, SiteInfo, TableInfo
 
-ROBOT_URDF = Path(__file__).resolve().parents[2] / "scenes" / "robots" / "youbot" / "youbot.urdf"
+ROBOT_URDF = urdf_path()
 """The youBot's URDF, drawn on /robot/model (the synthetic links are named as its links)."""
 ARM_LINKS = ("arm_base", "arm_link_1", "arm_link_2", "arm_link_3", "arm_link_4", "arm_link_5", "gripper_tcp",
              "gripper_finger_left_link", "gripper_finger_right_link")

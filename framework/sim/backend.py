@@ -148,6 +148,11 @@ class SimTruth:
 class SimBackend:
     """Drives the simulation; see the module docstring for timing."""
 
+    @property
+    def robot_urdf(self):
+        """The robot's URDF, for whoever draws it (the log's /robot/model)."""
+        return urdf_path()
+
     def __init__(self, scene: Scene, seed: int, start="home", *, laser: LaserConfig = LaserConfig(),
                  odometry_noise: OdometryNoise = OdometryNoise(), physics_hz: float = 200.0,
                  camera_size: tuple[int, int] = yb.CAMERA_SIZE_PX, gains: DriveGains = DriveGains()):
