@@ -16,6 +16,9 @@ from ..terminal import printable
 from ..yamlsrc import parse_yaml
 from .view import LiveView, add_server_arguments, parse_speed
 
+FOXGLOVE_PORT = 8765
+"""Foxglove's default WebSocket port (``--foxglove`` without a value)."""
+
 _T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
 
 
@@ -38,6 +41,9 @@ def add_parser(sub) -> None:
                    "the page stays up on the written log until Ctrl-C")
     add_server_arguments(p)
     p.add_argument("--time-limit", type=float, metavar="SECONDS", help="mission time limit (overrides the mission)")
+    p.add_argument("--foxglove", nargs="?", type=int, const=FOXGLOVE_PORT, metavar="PORT",
+                   help="serve the log's channels live over the Foxglove WebSocket protocol while running, "
+                        f"on PORT (default {FOXGLOVE_PORT}; 0 picks a free one) at --host")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(func=run)
@@ -93,6 +99,8 @@ def running_leaf(record) -> tuple[int | None, str]:
 def run(args) -> int:
     from ..launch import prepare
 
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        raise InputError(Diagnostic("--foxglove", 1, 1, f"port must be 0..65535, got {args.foxglove}"))
     try:
         mission_run = prepare(args.mission, seed=args.seed, overrides=parse_sets(args.set), start=args.start)
     except ImportError as exc:
@@ -112,6 +120,8 @@ def run(args) -> int:
     if view is not None:
         view.feed.site = backend.world.site()
         observers.append(view.feed)
+    if args.foxglove is not None:
+        observers.append(_live_feed(args, mission_run, backend))
     outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
                               time_limit_s=args.time_limit, observers=observers, realtime=speed or False,
                               handle_signals=True)
@@ -120,6 +130,20 @@ def run(args) -> int:
     if view is not None:
         view.after_run(log_path)
     return outcome.exit_code
+
+
+def _live_feed(args, mission_run, backend):
+    """The ``--foxglove`` observer, listening before the first tick."""
+    from ..launch import log_world
+    from ..log.live import FoxgloveLive
+
+    try:
+        live = FoxgloveLive(backend.world.site(), **log_world(mission_run.scene, backend), host=args.host,
+                            port=args.foxglove)
+    except Exception as exc:  # noqa: BLE001 - address in use, bad host: one line, exit 2
+        raise InputError(Diagnostic("--foxglove", 1, 1, f"cannot serve Foxglove on {args.host}:{args.foxglove}: {exc}")) from None
+    print(f"foxglove: live at {live.url} (Foxglove: Open connection -> Foxglove WebSocket)", file=sys.stderr, flush=True)
+    return live
 
 
 def _write_report(log_path: Path) -> Path | None:

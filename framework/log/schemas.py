@@ -97,6 +97,20 @@ BLACKBOARD_SCHEMA = {
 }
 
 
+POSE_ERROR_SCHEMA = {
+    "title": "reparto.PoseError",
+    "description": "How far the estimated base pose is from the true one (ground truth, for evaluation).",
+    "type": "object",
+    "required": ["t_s", "position_m", "heading_rad"],
+    "additionalProperties": False,
+    "properties": {
+        "t_s": {"type": "number", "description": "sim time, seconds since mission start"},
+        "position_m": {"type": "number", "minimum": 0, "description": "distance between estimate and truth, m"},
+        "heading_rad": {"type": "number", "minimum": 0, "description": "absolute heading error, rad (0..pi)"},
+    },
+}
+
+
 @dataclass(frozen=True)
 class Channel:
     """One logged topic: how it is encoded and when it is written."""
@@ -109,7 +123,7 @@ class Channel:
 
 
 JSON_SCHEMAS = {
-    s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA)
+    s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA, POSE_ERROR_SCHEMA)
 }
 
 CHANNELS: tuple[Channel, ...] = (
@@ -139,6 +153,8 @@ CHANNELS: tuple[Channel, ...] = (
             "blackboard 'robot_pose_est' (estimated base pose) in frame world"),
     Channel("/robot/pose_true", "protobuf", "foxglove.PoseInFrame", "every tick the true pose changed",
             "ground-truth base pose in frame world"),
+    Channel("/robot/pose_error", "json", "reparto.PoseError", "every tick the estimate or the truth changed (both known)",
+            "localization error: position (m) and heading (rad) of the estimate against ground truth"),
     Channel("/particles", "protobuf", "foxglove.PosesInFrame", "when changed, at most 2 Hz",
             "blackboard 'particles' (Nx3 x, y, yaw), evenly subsampled to at most 200"),
     Channel("/scan", "protobuf", "foxglove.LaserScan", "when the scan's stamp changed (laser rate)",

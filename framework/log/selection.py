@@ -18,6 +18,7 @@ in-process recorder runs the same selector, so both write the same bytes.
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -66,6 +67,7 @@ class LoggedTick:
     particles: np.ndarray | None = None
     route: np.ndarray | None = None
     obstacles: np.ndarray | None = None
+    pose_error: tuple[float, float] | None = None
 
 
 class TickSelector:
@@ -101,6 +103,8 @@ class TickSelector:
             out.pose_est = est
         if truth is not None and self._changed("truth", truth):
             out.pose_true = truth
+        if (out.pose_est is not None or out.pose_true is not None) and est is not None and truth is not None:
+            out.pose_error = pose_error(est, truth)
         if tel is not None:
             self._telemetry(t, tel, est, truth, out)
 
@@ -208,6 +212,12 @@ class TickSelector:
             return False
         self._last_t[key] = t
         return True
+
+
+def pose_error(est: Pose2D, truth: Pose2D) -> tuple[float, float]:
+    """(position error m, |heading error| rad wrapped to [0, pi]) of an estimate."""
+    d = math.atan2(math.sin(est.yaw - truth.yaw), math.cos(est.yaw - truth.yaw))
+    return math.hypot(est.x - truth.x, est.y - truth.y), abs(d)
 
 
 def _points_xy(value: Any) -> np.ndarray:

@@ -48,7 +48,7 @@ def test_every_documented_channel_is_in_the_file_with_its_schema(decoded):
 
 def test_json_channels_validate_against_their_schema(decoded):
     channels, out, _ = decoded
-    for topic in ("/tree/structure", "/tree/ticks", "/blackboard", "/blackboard/snapshot"):
+    for topic in ("/tree/structure", "/tree/ticks", "/blackboard", "/blackboard/snapshot", "/robot/pose_error"):
         schema = json.loads(channels[topic][1].data)
         validator = jsonschema.Draft202012Validator(schema)
         for _ns, body in out[topic]:
@@ -207,3 +207,28 @@ def test_the_3d_scene_shows_the_site_robot_parcels_and_events(decoded):
     assert all(e.frame_locked for e in model.values())
     obstacles = [m for _, m in out["/map/obstacles"] if m.entities]
     assert obstacles and len(obstacles[0].entities[0].cubes) == 8  # the 8 points the mission recorded
+
+
+def test_the_shipped_foxglove_layout_names_only_channels_of_the_log():
+    """docs/foxglove/reparto-layout.json: every panel in the layout is
+    configured, and every topic a panel shows is a channel the log has."""
+    from pathlib import Path
+
+    layout = json.loads((Path(__file__).resolve().parents[2] / "docs" / "foxglove" / "reparto-layout.json").read_text())
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    panels = leaves(layout["layout"])
+    assert sorted(panels) == sorted(layout["configById"])
+    assert {p.split("!")[0] for p in panels} >= {"3D", "Image", "RosOut", "Plot", "RawMessages"}
+    topics = {c.topic for c in CHANNELS}
+    named = set()
+    for panel, config in layout["configById"].items():
+        named |= set(config.get("topics", {}))
+        named |= {config[k] for k in ("topicPath",) if k in config}
+        named |= {v for k, v in config.get("imageMode", {}).items() if k.endswith("Topic")}
+        named |= {p["value"].split(".")[0] for p in config.get("paths", [])}
+        named |= {v["cameraInfoTopic"] for v in config.get("topics", {}).values() if "cameraInfoTopic" in v}
+    assert named and named <= topics, sorted(named - topics)
+    assert {"/map", "/scene", "/robot/model", "/camera/wrist", "/robot/pose_error", "/tree/ticks"} <= named

@@ -1,0 +1,134 @@
+"""Selected ticks into Foxglove and Reparto messages: the expensive half of a recorder.
+
+:class:`TickEncoder` turns the static world (map, 3D scene, robot model),
+the tree structure and each :class:`~.selection.LoggedTick` into
+``(topic, log time ns, bytes, sequence)`` messages and hands them to an
+``emit`` callback: the MCAP file (:class:`~.recorder.LogWriter`) and the
+live feed (:class:`~.live.FoxgloveLive`) share it, so both carry the same
+channels and the same bytes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..ticks import LogMessage, NodeInfo
+from ..world import Pose2D, SiteInfo
+from . import foxglove as fx
+from . import frames as fr
+from . import scene3d
+from .selection import LoggedTick
+from .values import dumps, to_json, utf8_text
+
+TICK_INDEX_EVERY = 100
+"""Every this many ticks the (tick, log time) pair goes into the seek index."""
+
+_MOVED_LINKS = ("arm_", "gripper_")
+"""URDF links whose /tf the robot's telemetry gives (``link_poses_true``)."""
+
+STATIC_TOPICS = ("/map", "/scene", "/robot/model", "/tree/structure")
+"""Topics written once (or at events): a live client that joins late needs them again."""
+
+Emit = Callable[[str, int, bytes, int], None]
+
+
+class TickEncoder:
+    """Encodes for one run; ``emit(topic, ns, data, seq)`` receives every message.
+
+    ``scene``: the :class:`~reparto.framework.scene.Scene` (walls, furniture,
+    tables, parcels, events) drawn on ``/scene``; ``robot_urdf``: the
+    robot's URDF, drawn on ``/robot/model`` (both optional).
+    """
+
+    def __init__(self, emit: Emit, site: SiteInfo | None = None, *, scene=None, robot_urdf=None,
+                 jpeg_quality: int = 85):
+        self._add = emit
+        self._site, self._scene, self._urdf = site, scene, robot_urdf
+        self._jpeg_quality = jpeg_quality
+        self._events = sorted(scene.events, key=lambda e: e.at_s) if scene is not None else []
+        self._fixed_tf: list = []
+        self._laser_z = 0.0
+        if robot_urdf is not None:
+            # the URDF's joints the log does not move itself: fixed mounts
+            # (the camera body) and the wheels (drawn unspun); the base, the
+            # laser, the arm and the gripper come from the robot's telemetry
+            for kind, parent, child, T in scene3d.urdf_joint_frames(robot_urdf):
+                if child == fr.LASER:
+                    self._laser_z = float(T[2, 3])
+                elif kind in ("fixed", "continuous") and child != fr.BASE and not child.startswith(_MOVED_LINKS):
+                    self._fixed_tf.append((parent, child, T))
+            self._fixed_tf.append((fr.BASE_EST, "est/" + fr.BASE, np.eye(4)))
+        self._tf_key_t = -np.inf
+        self.tick_index: list[tuple[int, int]] = []
+        self._n_ticks = 0
+
+    def start(self) -> None:
+        """The static world at log time 0: the map, the 3D scene, the robot model."""
+        site, scene, robot_urdf = self._site, self._scene, self._urdf
+        if site is not None:
+            self._add("/map", 0, fx.grid(0.0, site.map).SerializeToString(), 0)
+        if scene is not None:
+            self._add("/scene", 0, scene3d.site_entities(0.0, scene).SerializeToString(), 0)
+            self._add("/scene", 0, scene3d.parcel_entities(0.0, scene).SerializeToString(), 0)
+        if robot_urdf is not None:
+            self._add("/robot/model", 0, scene3d.urdf_entities(0.0, robot_urdf).SerializeToString(), 0)
+            self._add("/robot/model", 0, scene3d.urdf_entities(
+                0.0, robot_urdf, ns="robot_est", frame_prefix="est/", rgba_override=scene3d.EST_RGBA,
+                links=[fr.BASE]).SerializeToString(), 0)
+
+    def structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
+        body = {"t_s": float(t_s), "nodes": [
+            {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
+             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source} for n in nodes]}
+        self._add("/tree/structure", fx.time_ns(t_s), dumps(body), 0)
+
+    def tick(self, lt: LoggedTick) -> None:
+        t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
+        add = self._add
+        body = {"tick": lt.tick, "t_s": t, "root_status": lt.root_status,
+                "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes]}
+        add("/tree/ticks", ns, dumps(body), seq)
+        if self._n_ticks % TICK_INDEX_EVERY == 0:
+            self.tick_index.append((lt.tick, ns))
+        self._n_ticks += 1
+        if lt.writes:
+            add("/blackboard", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.writes)}), seq)
+        if lt.snapshot is not None:
+            add("/blackboard/snapshot", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.snapshot)}), seq)
+        for m in lt.messages:
+            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
+            add("/log", ns, fx.log(t, m).SerializeToString(), seq)
+        while self._events and self._events[0].at_s <= t + 1e-9:
+            add("/scene", ns, scene3d.event_update(t, self._events.pop(0)).SerializeToString(), seq)
+        if lt.pose_est is not None:
+            add("/robot/pose", ns, fx.pose_in_frame(t, lt.pose_est).SerializeToString(), seq)
+        if lt.pose_true is not None:
+            add("/robot/pose_true", ns, fx.pose_in_frame(t, lt.pose_true).SerializeToString(), seq)
+        if lt.pose_error is not None:
+            add("/robot/pose_error", ns, dumps({"t_s": t, "position_m": lt.pose_error[0],
+                                                "heading_rad": lt.pose_error[1]}), seq)
+        if lt.scan is not None:
+            add("/scan", fx.time_ns(lt.scan.stamp_s), fx.laser_scan(lt.scan).SerializeToString(), seq)
+        if lt.joints is not None:
+            add("/joint_states", ns, fx.joint_states(lt.joints).SerializeToString(), seq)
+        for f in lt.frames:
+            fns = fx.time_ns(f.stamp_s)
+            add("/tf", fns, fx.frame_transforms([fx.frame_transform(f.stamp_s, fr.ARM_BASE, fr.CAMERA, f.T_armbase_camera)])
+                .SerializeToString(), seq)
+            add("/camera/wrist/calibration", fns, fx.camera_calibration(f).SerializeToString(), seq)
+            add("/camera/wrist", fns, fx.compressed_image(f, self._jpeg_quality).SerializeToString(), seq)
+        if lt.transforms:
+            tfs = [fx.frame_transform(t, p, c, T.matrix(self._laser_z) if c == fr.LASER and isinstance(T, Pose2D) else T)
+                   for p, c, T in lt.transforms]
+            if self._fixed_tf and t - self._tf_key_t >= 1.0 - 1e-9:  # the URDF's fixed joints, once a second
+                self._tf_key_t = t
+                tfs += [fx.frame_transform(t, p, c, T) for p, c, T in self._fixed_tf]
+            add("/tf", ns, fx.frame_transforms(tfs).SerializeToString(), seq)
+        if lt.particles is not None:
+            add("/particles", ns, fx.poses_in_frame(t, lt.particles).SerializeToString(), seq)
+        if lt.route is not None:
+            add("/route", ns, fx.poses_in_frame(t, lt.route).SerializeToString(), seq)
+        if lt.obstacles is not None:
+            add("/map/obstacles", ns, scene3d.recorded_obstacles(t, lt.obstacles).SerializeToString(), seq)
