@@ -16,6 +16,17 @@ side in one run:
   so this is a pessimistic bound. The real-mission figure is
   ``log.overhead_fraction`` (added by the runner's benchmark).
 * ``mb_per_min_no_images``: file size per minute of sim time.
+* the log process's two inputs, side by side on the same ticks:
+  ``send_us_per_tick_whole_tick`` pickles what the mission process sent
+  before (the tick record with its blackboard writes, the telemetry, and
+  the blackboard values the recorder reads: 1000-particle arrays, scans,
+  link poses every tick), ``send_us_per_tick_selected`` runs the selector
+  and pickles its :class:`LoggedTick` (what it sends now);
+  ``send_bytes_per_tick_*`` the pickled sizes.
+* the two protobuf encoders, side by side: ``encode_us_protobuf`` (Python
+  protobuf classes of foxglove-schemas-protobuf, as written through
+  mcap-protobuf-support) and ``encode_us_foxglove_sdk`` (foxglove-sdk's
+  compiled message classes) for a 240-beam scan, ten transforms and a pose.
 * ``seek_ms_1h``: in a one-hour log (72 000 ticks), median time to fetch a
   random tick and the blackboard at it (``seek_ms_1h_max`` the worst of
   20); ``open_ms_1h`` the cost of opening it (summary, metadata).
@@ -77,12 +88,93 @@ def mission_wall(path: str | None, n: int) -> float:
     return time.perf_counter() - t0
 
 
+def send_cost(pre: list) -> dict:
+    """Per tick, what the mission's thread pays to hand a tick to the log
+    process: the whole tick (as before) vs the selection (now)."""
+    import pickle
+
+    from reparto.framework.log.selection import TickSelector
+
+    def whole():
+        sent: dict = {}
+        for _m, s in pre:
+            part = {"robot_pose_est": s.blackboard.get("robot_pose_est")}
+            for key in ("particles", "route"):
+                v = s.blackboard.get(key)
+                if v is not None and sent.get(key) is not v:
+                    sent[key] = part[key] = v
+            yield pickle.dumps(("tick", s.record, s.telemetry, part, False), protocol=pickle.HIGHEST_PROTOCOL)
+
+    def selected():
+        select = TickSelector()
+        for _m, s in pre:
+            yield pickle.dumps(("tick", select(s.record, s.telemetry, s.blackboard)), protocol=pickle.HIGHEST_PROTOCOL)
+
+    out = {}
+    for _round in range(2):  # alternated, the faster of two rounds each
+        for name, fn in (("whole_tick", whole), ("selected", selected)):
+            t0 = time.perf_counter()
+            n_bytes = sum(len(b) for b in fn())
+            us = (time.perf_counter() - t0) / len(pre) * 1e6
+            out[f"send_us_per_tick_{name}"] = min(us, out.get(f"send_us_per_tick_{name}", us))
+            out[f"send_bytes_per_tick_{name}"] = n_bytes / len(pre)
+    return out
+
+
+def encoder_cost(n: int = 2000) -> dict:
+    """A 240-beam scan, ten transforms and a pose, encoded ``n`` times by
+    each protobuf implementation (alternated, the faster of two rounds)."""
+    import foxglove.messages as sdk
+
+    from reparto.framework.log import foxglove as fx
+    from reparto.framework.world import LaserScan, Pose2D
+
+    rng = np.random.default_rng(0)
+    scan = LaserScan(1.0, -2.0, 4.0 / 240, 0.05, 5.6, rng.uniform(0.3, 5.0, 240), Pose2D(0.2, 0.0, 0.0))
+    Ts = [np.eye(4) for _ in range(10)]
+    pose = Pose2D(1.0, 2.0, 0.3)
+
+    def with_protobuf():
+        fx.laser_scan(scan).SerializeToString()
+        fx.frame_transforms([fx.frame_transform(1.0, "base_link", f"link_{i}", T) for i, T in enumerate(Ts)]).SerializeToString()
+        fx.pose_in_frame(1.0, pose).SerializeToString()
+
+    def with_sdk():
+        ts = sdk.Timestamp(sec=1, nsec=0)
+        sdk.LaserScan(timestamp=ts, frame_id="laser_link",
+                      pose=sdk.Pose(position=sdk.Vector3(x=0, y=0, z=0), orientation=sdk.Quaternion(x=0, y=0, z=0, w=1)),
+                      start_angle=scan.angle_min_rad, end_angle=scan.angle_min_rad + scan.angle_increment_rad * 239,
+                      ranges=scan.ranges_m.tolist()).encode()
+        tfs = []
+        for i, T in enumerate(Ts):
+            x, y, z, w = fx.matrix_quaternion(T[:3, :3])
+            tfs.append(sdk.FrameTransform(timestamp=ts, parent_frame_id="base_link", child_frame_id=f"link_{i}",
+                                          translation=sdk.Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+                                          rotation=sdk.Quaternion(x=x, y=y, z=z, w=w)))
+        sdk.FrameTransforms(transforms=tfs).encode()
+        q = fx.yaw_quaternion(pose.yaw)
+        sdk.PoseInFrame(timestamp=ts, frame_id="world", pose=sdk.Pose(
+            position=sdk.Vector3(x=pose.x, y=pose.y, z=0.0), orientation=sdk.Quaternion(x=0, y=0, z=q.z, w=q.w))).encode()
+
+    out: dict = {}
+    for _round in range(2):
+        for name, fn in (("protobuf", with_protobuf), ("foxglove_sdk", with_sdk)):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            us = (time.perf_counter() - t0) / n * 1e6
+            out[f"encode_us_{name}"] = min(us, out.get(f"encode_us_{name}", us))
+    return out
+
+
 def main() -> None:
     out: dict = {}
     with tempfile.TemporaryDirectory() as d:
         pre = list(steps(4000))
         out["write_us_per_tick"], out["write_us_per_tick_threaded_incl_drain"] = write_cost(f"{d}/a.mcap", pre, True)
         out["write_us_per_tick_unthreaded"], _ = write_cost(f"{d}/b.mcap", pre, False)
+        out.update(send_cost(pre[:2000]))
+        out.update(encoder_cost())
         minutes = pre[-1][1].record.t_s / 60.0
         out["mb_per_min_no_images"] = os.path.getsize(f"{d}/b.mcap") / 1e6 / minutes
         del pre

@@ -84,12 +84,23 @@ def run_one(seed: int, log: bool | str) -> dict:
             cls = McapRecorder if log == "thread" else ProcessRecorder
             recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site(),
                            **log_world(scene, inner))
+        cpu0, child0 = time.process_time(), _children_cpu_s()
         outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
+        cpu_s, writer_cpu_s = time.process_time() - cpu0, _children_cpu_s() - child0
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
     return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,
             "sim_s": outcome.sim_time_s, "wall_s": outcome.wall_time_s, "renderer_warm_up_s": startup_renderer_s,
+            "cpu_s": cpu_s, "writer_cpu_s": writer_cpu_s,
             "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain]}
+
+
+def _children_cpu_s() -> float:
+    """CPU seconds of this process's finished children (the log writer process)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def _fresh(ctx, fn, *args):
@@ -132,6 +143,12 @@ def main(argv: list[str] | None = None) -> None:
     log_out["overhead_fraction_in_process_thread"] = round(
         statistics.median(wall["thread"]) / statistics.median(wall["none"]) - 1.0, 3)
     log_out["overhead_walls_s"] = {k: [round(w, 3) for w in ws] for k, ws in wall.items()}
+    # CPU time is steadier than wall time on a shared machine: the mission
+    # process's CPU with the log over without (what the tick pays), and the
+    # writer process's CPU (what the other core pays), of the medians
+    cpu_none = statistics.median(r["cpu_s"] for r in runs["none"])
+    log_out["overhead_cpu_fraction"] = round(statistics.median(r["cpu_s"] for r in runs["process"]) / cpu_none - 1.0, 3)
+    log_out["writer_cpu_fraction"] = round(statistics.median(r["writer_cpu_s"] for r in runs["process"]) / cpu_none, 3)
     with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
         trials = list(pool.map(run_one, range(1, SEEDS + 1), [False] * SEEDS))
     ok = [t for t in trials if t["delivered"]]

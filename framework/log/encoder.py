@@ -19,7 +19,7 @@ from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
 from . import frames as fr
 from . import scene3d
-from .selection import LoggedTick
+from .selection import LoggedTick, TickSelector
 from .values import dumps, to_json, utf8_text
 
 TICK_INDEX_EVERY = 100
@@ -60,6 +60,7 @@ class TickEncoder:
                 elif kind in ("fixed", "continuous") and child != fr.BASE and not child.startswith(_MOVED_LINKS):
                     self._fixed_tf.append((parent, child, T))
             self._fixed_tf.append((fr.BASE_EST, "est/" + fr.BASE, np.eye(4)))
+        self._refine = TickSelector().refine
         self._tf_key_t = -np.inf
         self.tick_index: list[tuple[int, int]] = []
         self._n_ticks = 0
@@ -85,6 +86,7 @@ class TickEncoder:
         self._add("/tree/structure", fx.time_ns(t_s), dumps(body), 0)
 
     def tick(self, lt: LoggedTick) -> None:
+        lt = self._refine(lt)
         t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
         add = self._add
         body = {"tick": lt.tick, "t_s": t, "root_status": lt.root_status,

@@ -68,6 +68,10 @@ class LoggedTick:
     route: np.ndarray | None = None
     obstacles: np.ndarray | None = None
     pose_error: tuple[float, float] | None = None
+    tf_input: tuple | None = None
+    """``(est, truth, link poses, object poses, T_base_laser)`` when /tf is
+    due (at most ``tf_hz``); :meth:`TickSelector.refine` turns it into
+    ``transforms`` (the frames that moved)."""
 
 
 class TickSelector:
@@ -138,29 +142,36 @@ class TickSelector:
             self._T_base_laser = scan.T_base_laser
             if self._changed("scan_stamp", scan.stamp_s):
                 out.scan = scan
-        j = tel.joints
-        if j is not None and self._joints_moved(j):
-            out.joints = j
+        out.joints = tel.joints
         out.frames = list(tel.new_frames)
-        out.transforms = self._transforms(t, tel, est, truth)
+        if (est is not None or truth is not None or tel.link_poses_true or tel.object_poses_true) \
+                and self._due("tf", t, self._tf_period):
+            out.tf_input = (est, truth, dict(tel.link_poses_true), dict(tel.object_poses_true), self._T_base_laser)
 
-    def _transforms(self, t: float, tel: Telemetry, est, truth) -> list | None:
-        """The /tf entries due this tick: the bases whenever they moved, the
-        arm links (relative to the true base: they change only when the arm
-        moves) and the parcels (relative to the world) when they moved, and
-        every frame once a second, at most ``tf_hz``."""
-        if est is None and truth is None and not tel.link_poses_true and not tel.object_poses_true:
-            return None
-        if t - self._last_t.get("tf", -np.inf) < self._tf_period - 1e-9:
-            return None
+    def refine(self, lt: LoggedTick) -> LoggedTick:
+        """The second, value-based half of the selection (the log process's
+        side: it costs numpy time the tick should not pay): joint states only
+        when a joint moved, /tf only for the frames that moved."""
+        if lt.joints is not None and not self._joints_moved(lt.joints):
+            lt.joints = None
+        if lt.tf_input is not None:
+            lt.transforms = self._transforms(lt.t_s, *lt.tf_input)
+            lt.tf_input = None
+        return lt
+
+    def _transforms(self, t: float, est, truth, links: dict, objects: dict, laser) -> list | None:
+        """The /tf entries of a tick where /tf is due: the bases whenever
+        they moved, the arm links (relative to the true base: they change
+        only when the arm moves) and the parcels (relative to the world)
+        when they moved, and every frame once a second."""
         keyframe = t - self._last_t.get("tf_key", -np.inf) >= self._tf_keyframe_period - 1e-9
         link_parent = fr.BASE if truth is not None else fr.WORLD
-        names = list(tel.link_poses_true) + list(tel.object_poses_true)
-        parents = [link_parent] * len(tel.link_poses_true) + [fr.WORLD] * len(tel.object_poses_true)
+        names = list(links) + list(objects)
+        parents = [link_parent] * len(links) + [fr.WORLD] * len(objects)
         changed = []
         if names:
-            T_all = np.array(list(tel.link_poses_true.values()) + list(tel.object_poses_true.values()), dtype=float)
-            n_links = len(tel.link_poses_true)
+            T_all = np.array(list(links.values()) + list(objects.values()), dtype=float)
+            n_links = len(links)
             if truth is not None and n_links:
                 T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]
             last_names, last_T = self._last_tf
@@ -174,7 +185,6 @@ class TickSelector:
         bases_moved = self._changed("tf_bases", (est, truth))
         if not changed and not bases_moved:
             return None
-        self._last_t["tf"] = t
         if keyframe:
             self._last_t["tf_key"] = t
         tfs: list = []
@@ -184,7 +194,6 @@ class TickSelector:
             tfs.append((fr.WORLD, fr.BASE, truth))
         elif est is not None:
             tfs.append((fr.WORLD, fr.BASE, est))  # no truth (a replayed or real robot): the estimate
-        laser = self._T_base_laser
         if laser is not None and (keyframe or self._changed("tf_laser", laser)):
             tfs.append((fr.BASE, fr.LASER, laser))
         tfs.extend(changed)
