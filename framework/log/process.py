@@ -57,6 +57,10 @@ def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set
     return out
 
 
+class _Stop(Exception):
+    """The log process cannot go on (it has said why)."""
+
+
 def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -65,7 +69,7 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
     from .recorder import LogWriter
 
     try:
-        sink = LogWriter(path, metadata, site, **options)
+        sink = LogWriter(path, metadata, site, defer_world=True, **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
         conn.send(("error", describe_write_error(exc, path)))
         conn.close()
@@ -74,6 +78,13 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
     outcome: dict = {"status": "INTERRUPTED", "reason": "the process that ran the mission died"}
     error: str | None = None
     try:
+        try:
+            sink.write_world()
+        except Exception as exc:  # noqa: BLE001 - a bad URDF, a full disk: the run is an error
+            error = describe_write_error(exc, path)
+            outcome = {"status": "ERROR", "reason": error}
+            sink.failed = sink.failed or isinstance(exc, OSError)  # a torn file is left unfinalized
+            raise _Stop from None
         while True:
             try:
                 msg = pickle.loads(conn.recv_bytes())
@@ -91,8 +102,10 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
             except Exception as exc:  # noqa: BLE001 - disk full, file too large: stop, say why
                 error = describe_write_error(exc, path)
                 outcome = {"status": "ERROR", "reason": error}
-                sink.failed = True
+                sink.failed = sink.failed or isinstance(exc, OSError)  # a torn file is left unfinalized
                 break
+    except _Stop:
+        pass
     finally:
         try:
             sink.finish(outcome)

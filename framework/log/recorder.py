@@ -111,7 +111,7 @@ class LogWriter:
 
     def __init__(self, path: str, metadata: Mapping[str, Any], site: SiteInfo | None = None, *,
                  scene=None, robot_urdf: str | os.PathLike | None = None,
-                 chunk_size: int = 512 * 1024, jpeg_quality: int = 85):
+                 chunk_size: int = 512 * 1024, jpeg_quality: int = 85, defer_world: bool = False):
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self._file = _UnbufferedFile(path)
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
@@ -138,6 +138,13 @@ class LogWriter:
         """True after a write failed: the file then ends in a torn record and
         :meth:`finish` only closes it (left for the sequential reader)."""
         self._enc = TickEncoder(self._add, site, scene=scene, robot_urdf=robot_urdf, jpeg_quality=jpeg_quality)
+        if not defer_world:
+            self.write_world()
+
+    def write_world(self) -> None:
+        """The map, the 3D scene and the robot model (at once, unless the
+        writer was made with ``defer_world``: the log process answers
+        "ready" first, so building them overlaps the mission's start)."""
         self._enc.start()
 
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
