@@ -210,7 +210,11 @@ class TickSelector:
         return True
 
     def _changed(self, key: str, value: Any) -> bool:
-        if key in self._last and self._last[key] == value:
+        try:
+            same = key in self._last and bool(self._last[key] == value)
+        except Exception:  # noqa: BLE001 - a value without a plain == (a tuple of arrays): say changed
+            same = False
+        if same:
             return False
         self._last[key] = value
         return True

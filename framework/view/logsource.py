@@ -27,6 +27,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Chunk
 
 from ..log import foxglove as fx
+from ..log import frames as fr
 from ..log.reader import LogReader
 from ..log.values import from_json, loads
 from ..world import Pose2D
@@ -236,7 +237,7 @@ class LogSource:
             return cls.FromString(latest[topic][1]) if topic in latest else None
 
         est, truth = decoded("/robot/pose", fx.PoseInFrame), decoded("/robot/pose_true", fx.PoseInFrame)
-        laser = tf.get("laser")
+        laser = tf.get(fr.LASER)
         T_base_laser = _planar(laser[1]) if laser else None
         scan = decoded("/scan", fx.FgLaserScan)
         parts = decoded("/particles", fx.PosesInFrame)
