@@ -82,7 +82,8 @@ class TickEncoder:
     def structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         body = {"t_s": float(t_s), "nodes": [
             {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
-             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source} for n in nodes]}
+             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source, "ports": dict(n.ports)}
+            for n in nodes]}
         self._add("/tree/structure", fx.time_ns(t_s), dumps(body), 0)
 
     def tick(self, lt: LoggedTick) -> None:
