@@ -295,4 +295,4 @@ def test_arrival_is_not_biased_short_along_the_heading(yaw):
     tr, pose, _ = drive(route, route[0], cfg)
     assert tr.done
     along = c * (pose.x - route[-1].x) + s * (pose.y - route[-1].y)
-    assert abs(along) <= cfg.aim_fraction * cfg.goal_tol_m + 0.002, along
+    assert abs(along) <= 0.25 * cfg.goal_tol_m + 0.002, along  # well inside the 2 cm tolerance
