@@ -486,7 +486,9 @@ def _sapien_route_trial(i: int) -> dict:
     from reparto.framework.sim import make_backend
     scene = load_scene(ROOT / "scenes" / "office.yaml")
     site = scene.site_info()
-    rng = np.random.default_rng(20_000 + i)
+    # the goal's own stream: seeded like the backend's, its first draw was
+    # the start itself (half the routes went nowhere before issue 10)
+    rng = np.random.default_rng([20_000 + i, 1])
     names = sorted(site.tables)
     g = site.tables[names[i % len(names)]].approach if i % 2 == 0 else random_free_pose(site, rng)
     probe = SapienProbe(make_backend(scene, seed=20_000 + i, start="random"), base_level_boxes(scene))
