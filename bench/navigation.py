@@ -538,14 +538,22 @@ def _median_spread(values, digits: int = 4) -> dict:
             "p90": round(float(np.percentile(v, 90)), digits)}
 
 
+CONTACT_M = 1e-3
+"""A clearance at or under this is contact: PhysX rests bodies in contact
+a few micrometres apart, and the backend's ``in_collision`` counts contact
+points separated by less than 1 mm."""
+
+
 def route_grades(routes: list[dict]) -> dict:
     """Ground-truth grades of the SAPIEN routes: collision-free share (the
-    footprint's least clearance to every base-level box over the run > 0),
+    footprint's least clearance to every base-level box over the run above
+    :data:`CONTACT_M`, and no PhysX contact of the base),
     that clearance, and where the base stopped relative to the goal along
     and across its heading (successful routes)."""
     clear = [r["min_clearance_m"] for r in routes]
+    free = [c > CONTACT_M and not r["collided"] for c, r in zip(clear, routes)]
     return {
-        "collision_free_rate": round(sum(c > 0.0 for c in clear) / len(routes), 3),
+        "collision_free_rate": round(sum(free) / len(routes), 3),
         "collision_free_routes": len(routes),
         "collision_free_world": "SAPIEN office (PhysX base), footprint rectangle against the scene's boxes",
         "min_clearance_m_sapien": _median_spread(clear),

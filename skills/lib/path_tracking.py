@@ -39,7 +39,8 @@ class TrackerConfig:
     """Proportional gain on the distance to the goal near the end, 1/s."""
     k_yaw: float = 2.5
     yaw_blend_m: float = 0.8
-    """Within this remaining distance the heading target is the goal yaw."""
+    """Within this remaining distance, on the last segment, the heading
+    target is the goal yaw (the base turns while it drives there)."""
     goal_tol_m: float = 0.02
     goal_tol_yaw_rad: float = math.radians(1.0)
     aim_fraction: float = 0.25
@@ -54,10 +55,11 @@ class TrackerConfig:
     """Turn the base to face the travel direction on the way (so a forward
     laser sees what lies ahead)."""
     turn_in_place_rad: float = 0.6
-    """With ``face_travel``: translation stops while the heading error
-    exceeds this (radians) and is at full speed below half of it (linear
-    between), so the base turns in place before it drives off instead of
-    sweeping its corners sideways. It applies on every segment, and a route
+    """With ``face_travel``: translation stops while the error to the
+    travel heading exceeds this (radians) and is at full speed below half
+    of it (linear between), so the base turns in place before it drives off
+    instead of sweeping its corners sideways. It applies on every segment
+    (not to the goal's yaw at the end), and a route
     vertex where the travel heading turns by more than this is a stop: the
     base drives to it, halts within ``vertex_tol_m`` and turns there (a
     vertex has the planner's full clearance, the base's circumscribed
@@ -151,11 +153,20 @@ class PathTracker:
             return wrap_angle(heading + math.pi)  # a reversing leg: keep facing away from it
         return heading
 
-    def _heading_target(self, pose: Pose2D, remaining: float) -> float:
-        if remaining <= self.cfg.yaw_blend_m or not self.cfg.face_travel:
-            return self.goal.yaw
+    def _heading_target(self, pose: Pose2D, remaining: float) -> tuple[float, bool]:
+        """``(yaw, travel)``: the yaw to face now, and whether it is the
+        travel heading (else the goal's yaw). The goal's yaw is faced on the
+        last segment only, within ``yaw_blend_m`` of the goal: a planner's
+        straight leg into the goal makes the vertex before it the place to
+        turn (it has room); turning toward the goal's yaw earlier, wherever
+        0.8 m from the goal happens to be, put a corner of the base into a
+        table (a SAPIEN route of the collision-free benchmark)."""
+        if not self.cfg.face_travel:
+            return self.goal.yaw, False
+        if self.seg >= len(self.pts) - 2 and remaining <= self.cfg.yaw_blend_m:
+            return self.goal.yaw, False
         face = self.face[self.seg]
-        return self.goal.yaw if face is None else face
+        return (self.goal.yaw, False) if face is None else (face, True)
 
     def is_stop_vertex(self, i: int) -> bool:
         """Whether the base halts at route vertex ``i`` (an intermediate
@@ -232,8 +243,10 @@ class PathTracker:
         speed = min(cfg.max_speed_m_s, v_stop, cfg.k_pos * max(d_goal, min(remaining, dist_t)))
         speed = min(speed, self._corner_limit(p))
         # heading: turn in place first where the error is large
-        e_yaw = wrap_angle(self._heading_target(pose, remaining) - pose.yaw)
-        speed *= self.turn_gate(e_yaw)
+        target_yaw, travel = self._heading_target(pose, remaining)
+        e_yaw = wrap_angle(target_yaw - pose.yaw)
+        if travel:
+            speed *= self.turn_gate(e_yaw)
         v_des = np.zeros(2) if dist_t < 1e-9 or arrived else to_t / dist_t * speed
         w_stop = math.sqrt(2.0 * cfg.max_yaw_accel_rad_s2 * 0.7 * abs(e_yaw))
         w_des = 0.0 if arrived else math.copysign(min(cfg.max_yaw_rate_rad_s, w_stop, cfg.k_yaw * abs(e_yaw)), e_yaw)
