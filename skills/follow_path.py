@@ -48,8 +48,8 @@ class FollowPath(Skill):
         "min_points": Param(int, 3, "new points on the route needed to call it blocked", min=1, max=100),
         "timeout_s": Param(float, 120.0, "give up after this long", min=0.1, unit="s"),
         "turn_in_place_rad": Param(float, 0.6, "turn in place (no translation) while the heading error exceeds this; full speed under half of it; a route vertex turning more is a stop (0: off)", min=0.0, max=3.2, unit="rad"),
-        "contact_margin_m": Param(float, 0.02, "laser points this close to the footprint, on the side the base moves toward, are a collision", min=0.0, max=0.2, unit="m"),
-        "contact_points": Param(int, 2, "points needed to call it a collision", min=1, max=100),
+        "contact_margin_m": Param(float, 0.01, "laser points this close to the footprint, on the side the base moves toward, are a collision", min=0.0, max=0.2, unit="m"),
+        "contact_points": Param(int, 3, "points needed to call it a collision", min=1, max=100),
         "stall_window_s": Param(float, 1.0, "stall check: compare scans this far apart with the odometry's motion between them (0: off)", min=0.0, max=10.0, unit="s"),
     }
     reads = {
