@@ -136,7 +136,7 @@ def build(mission: Mission, registry: Registry, world: World | None, clock: Call
                     behaviour.bind_ports(ports)
                 behaviour.services = services
                 behaviour.rng = np.random.default_rng([seed, node_id])
-        source = f"{mission.path}:{node.loc.line}:{node.loc.col}"
+        source = f"{node.path or mission.path}:{node.loc.line}:{node.loc.col}"
         nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source,
                                  ports)
         made[node_id] = behaviour

@@ -104,6 +104,7 @@ class MissionRun:
                 versions[dist] = "unknown"
         m = self.mission
         return {"mission_name": m.name, "mission_path": m.path, "mission_text": m.text,
+                "mission_included": json.dumps(m.included),
                 "scene": str(self.scene.path), "seed": str(self.seed), "start": self.start_name,
                 "world": json.dumps(self.world_options, default=str),
                 "overrides": json.dumps(dict(m.blackboard.items()), default=str),

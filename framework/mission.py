@@ -13,6 +13,7 @@ See docs/missions.md for the format.
 from __future__ import annotations
 
 import difflib
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,9 +31,12 @@ TOP_LEVEL = {
     "blackboard": "mission parameters, overridable with --set key=value",
     "tree": "the root node (required)",
     "subtrees": "named reusable trees with declared params",
+    "include": "files whose subtrees this mission uses (paths relative to this file)",
     "run": "runner settings: tick_hz, time_limit_s",
     "world": "world options: start (location, 'random' or {x, y, yaw}), sensor noise, events",
 }
+LIBRARY_KEYS = {"description", "subtrees", "include"}
+"""What an included file may hold: it brings subtrees, not a mission."""
 RUN_SETTINGS = {"tick_hz": (float, 1.0, 1000.0), "time_limit_s": (float, 0.1, 86400.0)}
 
 
@@ -51,6 +55,8 @@ class MissionNode:
     with_args: dict[str, Any] = field(default_factory=dict)
     call_chain: tuple[str, ...] = ()
     """Subtree names this node was expanded through (outermost first)."""
+    path: str = ""
+    """The file the node is written in (an included file), "" for the mission's."""
 
     @property
     def name(self) -> str | None:
@@ -68,6 +74,8 @@ class SubtreeDef:
     params: list[str]
     tree: MissionNode
     loc: Loc
+    path: str = ""
+    """The file it is defined in (an included one), "" for the mission's."""
 
 
 @dataclass
@@ -85,6 +93,9 @@ class Mission:
     run: dict[str, float] = field(default_factory=dict)
     world: dict[str, Any] = field(default_factory=dict)
     world_loc: Loc = Loc(1, 1)
+    included: dict[str, str] = field(default_factory=dict)
+    """Every file brought in by ``include`` (directly or not): path -> text,
+    recorded with the run so that it can be reproduced."""
 
     def where(self, loc: Loc) -> str:
         return f"{self.path}:{loc.line}:{loc.col}"
@@ -115,8 +126,10 @@ def suggest(word: str, options) -> str | None:
 
 
 class _Parser:
-    def __init__(self, path: str):
+    def __init__(self, path: str, own: bool = True):
         self.path = path
+        self.node_path = "" if own else path
+        """What nodes record as their file: "" in the mission itself."""
         self.errors: list[Diagnostic] = []
 
     def error(self, loc: Loc, message: str, hint: str | None = None) -> None:
@@ -145,7 +158,7 @@ class _Parser:
         if not isinstance(body, YMap):
             self.error(body_loc, f"the body of '{key}' must be a mapping of its options, got {_describe(body)}")
             return None
-        node = MissionNode(node_type, key_loc)
+        node = MissionNode(node_type, key_loc, path=self.node_path)
         spec = CONTROL_NODES.get(node_type)
         child_field = spec.child_field if spec else None
         for name, val in body.items():
@@ -193,7 +206,7 @@ class _Parser:
         if not isinstance(args, dict):
             self.error(value.loc_of("with"), f"'with' must be a mapping of subtree parameters, got {_describe(args)}")
             args = {}
-        node = MissionNode("subtree", value.key_loc("subtree"), subtree=name, with_args=dict(args))
+        node = MissionNode("subtree", value.key_loc("subtree"), subtree=name, with_args=dict(args), path=self.node_path)
         if "name" in value:
             node.fields["name"] = value["name"]
         node.field_locs = {k: args.key_loc(k) if isinstance(args, YMap) else value.loc for k in args}
@@ -261,6 +274,8 @@ def parse_mission(text: str, path: str = "<string>") -> Mission:
         subtrees = {}
     for sname, sdef in subtrees.items():
         _parse_subtree(str(sname), sdef, subtrees, mission, p)
+    own = Path(path).resolve() if not path.startswith("<") else None
+    _parse_includes(doc, path, (own,) if own else (), mission, p)
     if p.errors:
         raise InputError(p.errors)
     return mission
@@ -299,7 +314,75 @@ def _parse_subtree(name: str, sdef: Any, subtrees: YMap, mission: Mission, p: _P
         return
     tree = p.node(sdef["tree"], sdef.loc_of("tree"))
     if tree:
-        mission.subtrees[name] = SubtreeDef(name, list(params), tree, loc)
+        mission.subtrees[name] = SubtreeDef(name, list(params), tree, loc, p.node_path)
+
+
+def _parse_includes(doc: YMap, path: str, stack: tuple[Path, ...], mission: Mission, p: _Parser) -> None:
+    """Bring in the subtrees of the files ``doc`` includes (relative to
+    ``path``, the file ``doc`` was read from), depth first. A file met
+    twice (two files include a third) is read once; a file that includes
+    itself, directly or not, is a cycle; a subtree name defined twice is a
+    clash. Both are errors at the including line."""
+    if "include" not in doc:
+        return
+    entries = doc["include"]
+    if not isinstance(entries, YList):
+        p.error(doc.loc_of("include"), "'include' must be a list of file paths (relative to this file)")
+        return
+    base = os.path.dirname(path) if not path.startswith("<") else ""
+    for i, rel in enumerate(entries):
+        loc = entries.loc_of(i)
+        if not isinstance(rel, str) or not rel:
+            p.error(loc, f"an include must be a file path, got {_describe(rel)}")
+            continue
+        shown = os.path.normpath(os.path.join(base, rel))
+        target = Path(shown).resolve()
+        if target in stack:
+            chain = [str(s) for s in stack[stack.index(target):]] + [str(target)]
+            p.error(loc, f"include cycle: {' -> '.join(os.path.relpath(c) for c in chain)}")
+            continue
+        if shown in mission.included:
+            continue
+        if not target.is_file():
+            p.error(loc, f"cannot include '{rel}': no such file", f"paths are relative to {base or '.'}/")
+            continue
+        try:
+            text = read_text(target)
+            lib = parse_yaml(text, shown)
+        except InputError as exc:
+            p.errors.extend(exc.diagnostics)
+            continue
+        mission.included[shown] = text
+        _parse_library(lib, shown, stack + (target,), mission, p, loc, rel)
+
+
+def _parse_library(doc: Any, path: str, stack: tuple[Path, ...], mission: Mission, including: _Parser,
+                   include_loc: Loc, as_written: str) -> None:
+    """One included file: its own includes, then its subtrees; its errors
+    point into it, a clashing name at the line that included it."""
+    p = _Parser(path, own=False)
+    if not isinstance(doc, YMap):
+        p.error(Loc(1, 1), f"an included file must be a mapping with 'subtrees', got {_describe(doc)}")
+        including.errors.extend(p.errors)
+        return
+    for key in doc:
+        if key not in LIBRARY_KEYS:
+            p.error(doc.key_loc(key), f"'{key}' in an included file: it holds only {', '.join(sorted(LIBRARY_KEYS))}",
+                    suggest(str(key), LIBRARY_KEYS))
+    _parse_includes(doc, path, stack, mission, p)
+    subtrees = doc.get("subtrees", {}) or {}
+    if not isinstance(subtrees, dict):
+        p.error(doc.loc_of("subtrees"), "'subtrees' must be a mapping of name: {params, tree}")
+        subtrees = {}
+    for name in subtrees:
+        first = mission.subtrees.get(str(name))
+        if first is not None:
+            where = f"{first.path or mission.path}:{first.loc.line}:{first.loc.col}"
+            including.error(include_loc, f"subtree '{name}' of '{as_written}' is already defined (at {where})",
+                            "rename one of them")
+            continue
+        _parse_subtree(str(name), subtrees[name], subtrees, mission, p)
+    including.errors.extend(p.errors)
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -340,8 +423,8 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
     as the wrapper that keeps the subtree visible in the tree."""
     errors: list[Diagnostic] = []
 
-    def err(loc: Loc, msg: str, hint: str | None = None):
-        errors.append(Diagnostic(mission.path, loc.line, loc.col, msg, hint))
+    def err(node: MissionNode, loc: Loc, msg: str, hint: str | None = None):
+        errors.append(Diagnostic(node.path or mission.path, loc.line, loc.col, msg, hint))
 
     def visit(node: MissionNode, args: dict, chain: tuple[str, ...]) -> MissionNode | None:
         if node.type == "subtree":
@@ -349,29 +432,29 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
             sdef = mission.subtrees.get(name)
             loc = node.field_locs.get("subtree", node.loc)
             if sdef is None:
-                err(loc, f"unknown subtree '{name}'", suggest(name, mission.subtrees))
+                err(node, loc, f"unknown subtree '{name}'", suggest(name, mission.subtrees))
                 return None
             if name in chain:
-                err(loc, f"recursive subtree '{name}' (via {' -> '.join(chain + (name,))})")
+                err(node, loc, f"recursive subtree '{name}' (via {' -> '.join(chain + (name,))})")
                 return None
             call_args = {k: substitute(v, args) for k, v in node.with_args.items()}
             for k in call_args:
                 if k not in sdef.params:
-                    err(node.field_locs.get(k, loc), f"subtree '{name}' has no parameter '{k}'",
+                    err(node, node.field_locs.get(k, loc), f"subtree '{name}' has no parameter '{k}'",
                         suggest(k, sdef.params) or f"its params: {', '.join(sdef.params) or 'none'}")
             missing = [k for k in sdef.params if k not in call_args]
             for k in missing:
-                err(loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
+                err(node, loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
             if missing:
                 return None
             body = visit(sdef.tree, call_args, chain + (name,))
             if body is None:
                 return None
             label = node.name or " ".join([name] + [f"{k}={v}" for k, v in call_args.items()])
-            wrapper = MissionNode("subtree", node.loc, {"name": label}, {}, [body], name, call_args, chain)
+            wrapper = MissionNode("subtree", node.loc, {"name": label}, {}, [body], name, call_args, chain, node.path)
             return wrapper
         out = MissionNode(node.type, node.loc, substitute(node.fields, args), dict(node.field_locs), [],
-                          call_chain=chain)
+                          call_chain=chain, path=node.path)
         for child in node.children:
             built = visit(child, args, chain)
             if built:

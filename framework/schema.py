@@ -112,6 +112,7 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
                     "properties": {k: {"type": "number", "minimum": lo, "maximum": hi}
                                    for k, (_, lo, hi) in RUN_SETTINGS.items()}},
             "world": {"type": "object", "description": TOP_LEVEL["world"]},
+            "include": {"type": "array", "items": {"type": "string"}, "description": TOP_LEVEL["include"]},
         },
         "$defs": {"node": {"oneOf": variants}},
     }

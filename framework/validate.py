@@ -66,9 +66,11 @@ class _Context:
     scene: Any = None
     errors: list[Diagnostic] = field(default_factory=list)
     runtime_keys: set[str] = field(default_factory=set)
+    path: str = ""
+    """The file of the node being checked (an included one), "" for the mission's."""
 
     def err(self, loc: Loc, message: str, hint: str | None = None) -> None:
-        d = Diagnostic(self.mission.path, loc.line, loc.col, message, hint)
+        d = Diagnostic(self.path or self.mission.path, loc.line, loc.col, message, hint)
         if d not in self.errors:
             self.errors.append(d)
 
@@ -112,7 +114,9 @@ def _check(mission: Mission, registry: Registry | None, check_scene: bool) -> _C
     for node in root.walk():
         ctx.runtime_keys |= _keys_written(node, ctx.registry)
     for node in root.walk():
+        ctx.path = node.path
         _check_node(node, ctx)
+    ctx.path = ""
     _check_world(ctx)
     return ctx
 

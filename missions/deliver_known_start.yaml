@@ -1,6 +1,7 @@
 mission: deliver_known_start
 description: The robot starts at home and knows it; local localization, then the delivery.
 scene: office
+include: [shared/navigation.yaml]   # go_to and its recovery
 world:
   start: home
 blackboard:
@@ -26,35 +27,3 @@ tree:
       - subtree: go_to
         with: {goal: "${dropoff}"}
       - place: {target: "${dropoff}"}
-subtrees:
-  go_to:
-    description: >
-      Plan and drive. A blocked route (path_blocked), a collision or a stall
-      fails follow_path and the retry replans with what the laser saw; when
-      the estimator reports itself lost, localize globally first; when no
-      route exists, forget the obstacles the laser reported (some may have
-      been seen from a wrong pose) and try again: Nav2's "clear costmap"
-      recovery.
-    params: [goal]
-    tree:
-      retry:
-        name: recover_and_replan
-        attempts: 4
-        child:
-          sequence:
-            children:
-              - selector:
-                  name: relocalize_if_lost
-                  children:
-                    - check: {key: localized, value: true}
-                    - localize_global: {mode: global, timeout_s: 60}
-              - selector:
-                  name: plan_or_clear_obstacles
-                  children:
-                    - plan_route: {goal: "${goal}"}
-                    - sequence:
-                        name: clear_obstacles
-                        children:
-                          - set: {key: map_obstacles, value: []}
-                          - fail: {name: replan_after_clearing}
-              - follow_path: {}

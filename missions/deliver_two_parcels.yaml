@@ -4,6 +4,7 @@ description: >
   parcel 12 from table_B to table_D. One localization, one subtree per
   delivery.
 scene: office
+include: [shared/navigation.yaml]   # go_to and its recovery
 world:
   start: random
 blackboard:
@@ -44,34 +45,3 @@ subtrees:
           - subtree: go_to
             with: {goal: "${dropoff}"}
           - place: {target: "${dropoff}"}
-  go_to:
-    description: >
-      Plan and drive. A blocked route (path_blocked), a collision or a stall
-      fails follow_path and the retry replans with what the laser saw; when
-      the estimator reports itself lost, localize globally first; when no
-      route exists, forget the obstacles the laser reported (some may have
-      been seen from a wrong pose) and try again: Nav2's "clear costmap"
-      recovery.
-    params: [goal]
-    tree:
-      retry:
-        name: recover_and_replan
-        attempts: 4
-        child:
-          sequence:
-            children:
-              - selector:
-                  name: relocalize_if_lost
-                  children:
-                    - check: {key: localized, value: true}
-                    - localize_global: {mode: global, timeout_s: 60}
-              - selector:
-                  name: plan_or_clear_obstacles
-                  children:
-                    - plan_route: {goal: "${goal}"}
-                    - sequence:
-                        name: clear_obstacles
-                        children:
-                          - set: {key: map_obstacles, value: []}
-                          - fail: {name: replan_after_clearing}
-              - follow_path: {}

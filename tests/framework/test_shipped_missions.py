@@ -65,7 +65,7 @@ def test_parameters_reach_the_skills():
     assert [p["marker_id"] for p in trace.params("align_with_aruco")] == [12]
     assert [p["target"] for p in trace.params("place")] == ["table_C"]  # the mission's default dropoff
     assert [p["goal"] for p in trace.params("plan_route")] == ["table_B", "table_C"]
-    routes = [n.name for n in trace.nodes if n.kind == "subtree"]
+    routes = [n.name for n in trace.nodes if n.kind == "subtree" and n.name.startswith("go_to")]
     assert routes == ["go_to goal=${pickup}", "go_to goal=${dropoff}"]
 
 

@@ -1,0 +1,3 @@
+include: [../include_cycle.yaml]
+subtrees:
+  noop: {tree: {succeed: {}}}

@@ -1,0 +1,4 @@
+subtrees:
+  wave_at:
+    params: [where]
+    tree: {wav: {where: "${where}"}}

@@ -1,0 +1,4 @@
+subtrees:
+  go_to:
+    params: [goal]
+    tree: {succeed: {}}
