@@ -11,11 +11,17 @@ from ..schema import mission_schema
 def add_parser(sub) -> None:
     p = sub.add_parser("schema", help="print the JSON Schema of missions (for editors / yaml-language-server)")
     p.add_argument("-o", "--output", help="write to a file instead of stdout")
+    p.add_argument("--batch", action="store_true", help="the schema of batch files ('reparto batch') instead")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    text = json.dumps(mission_schema(installed()), indent=2)
+    if args.batch:
+        from ..batch.spec import batch_schema
+
+        text = json.dumps(batch_schema(), indent=2)
+    else:
+        text = json.dumps(mission_schema(installed()), indent=2)
     if args.output:
         with open(args.output, "w", encoding="utf-8") as f:
             f.write(text + "\n")

@@ -1,0 +1,129 @@
+"""A batch worker: one long-lived process that runs missions one at a time.
+
+It keeps what a process pays for once warm across its runs: the Python
+imports, the renderer's compiled pipelines (lavapipe JIT-compiles them on a
+process's first frame), numba's compiled filters and planners. Each run goes
+through :func:`~reparto.framework.launch.prepare` like ``reparto run``, so
+it has the same tick stream, and is graded by ground truth here
+(:mod:`.grade`). :class:`RunWorker` is plain Python; the engine wraps it as
+a Ray actor.
+
+While a run goes, the process's stderr (fd 2, inherited by the log writer)
+goes to a file per run, so that when a run kills the process the engine can
+record the tail of what it printed.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from .spec import RunSpec, resolve_refs
+
+
+def stderr_path(out_dir: str, run_id: str) -> Path:
+    return Path(out_dir) / ".stderr" / f"{run_id}.txt"
+
+
+def log_path(out_dir: str, run_id: str) -> Path:
+    return Path(out_dir) / "logs" / f"{run_id}.mcap"
+
+
+class RunWorker:
+    """Runs :class:`RunSpec` s; see the module docstring."""
+
+    def __init__(self, out_dir: str, version: str):
+        self.out_dir, self.version = out_dir, version
+        self.node = socket.gethostname()
+        self.warm_s = 0.0
+
+    def ping(self) -> dict[str, Any]:
+        import ray
+
+        return {"pid": os.getpid(), "node_id": ray.get_runtime_context().get_node_id()}
+
+    def warm_up(self, spec: dict[str, Any]) -> float:
+        """Pay the once-per-process costs now (imports, render pipelines,
+        the first world build), outside every run's time; returns seconds."""
+        t0 = time.perf_counter()
+        from ..launch import prepare
+        from ..registry import installed
+
+        installed().names()
+        s = RunSpec(**_spec_args(spec))
+        run = prepare(s.mission, seed=s.seed, overrides=dict(s.overrides) or None, scene=s.scene,
+                      start=dict(s.world).get("start"), world=_world_options(s))
+        run.make_backend(warm_renderer=True).close()
+        self.warm_s = time.perf_counter() - t0
+        return self.warm_s
+
+    def run(self, spec: dict[str, Any], keep_logs: str, expect: dict[str, Any]) -> dict[str, Any]:
+        """One run, graded; returns its result row (never raises for a
+        failed or broken run: that is a row too)."""
+        s = RunSpec(**_spec_args(spec))
+        run_id = s.run_id(self.version)
+        err_file = stderr_path(self.out_dir, run_id)
+        err_file.parent.mkdir(parents=True, exist_ok=True)
+        saved = os.dup(2)
+        with open(err_file, "wb", buffering=0) as f:
+            os.dup2(f.fileno(), 2)
+            try:
+                row = self._run(s, run_id, keep_logs, expect)
+            finally:
+                sys.stderr.flush()
+                os.dup2(saved, 2)
+                os.close(saved)
+        if row["status"] != "ERROR":
+            err_file.unlink(missing_ok=True)
+        return row
+
+    def _run(self, s: RunSpec, run_id: str, keep_logs: str, expect: dict[str, Any]) -> dict[str, Any]:
+        import ray
+
+        from ..launch import prepare
+        from .grade import GradedBackend, grade
+
+        t0 = time.perf_counter()
+        row: dict[str, Any] = {"run_id": run_id, "key": s.key(self.version), "node": self.node,
+                               "node_id": ray.get_runtime_context().get_node_id() if ray.is_initialized() else "",
+                               "pid": os.getpid(), "log": ""}
+        log = log_path(self.out_dir, run_id) if keep_logs != "none" else None
+        try:
+            run = prepare(s.mission, seed=s.seed, overrides=dict(s.overrides) or None, scene=s.scene,
+                          start=dict(s.world).get("start"), world=_world_options(s))
+            backend = GradedBackend(run.make_backend(warm_renderer=False), run.scene)
+            outcome = run.run(backend=backend, log=log, time_limit_s=s.time_limit_s,
+                              command_line="reparto run " + " ".join(s.cli_args()))
+            grades = grade(outcome.status, backend, resolve_refs(expect, run.mission.blackboard))
+            chain = outcome.failure_chain
+            leaf = chain[-1] if chain else {}
+            row |= {"status": outcome.status, "reason": outcome.reason, "leaf": leaf.get("name", ""),
+                    "leaf_kind": leaf.get("kind", ""), "leaf_reason": leaf.get("reason", ""),
+                    "sim_time_s": outcome.sim_time_s, "tick_wall_s": outcome.wall_time_s,
+                    "ticks": outcome.ticks} | grades.as_dict()
+        except Exception as exc:  # noqa: BLE001 - a broken run is a row, the batch goes on
+            row |= {"status": "ERROR", "reason": f"{type(exc).__name__}: {exc}", "leaf": "", "leaf_kind": "",
+                    "leaf_reason": "", "sim_time_s": 0.0, "tick_wall_s": 0.0, "ticks": 0, "success": False,
+                    "failed": "outcome", "stderr_tail": traceback.format_exc()[-2000:]}
+        if log is not None and log.exists():
+            if keep_logs == "failures" and row.get("success"):
+                log.unlink()
+            else:
+                row["log"] = str(log)
+        row["wall_s"] = time.perf_counter() - t0
+        return row
+
+
+def _spec_args(spec: dict[str, Any]) -> dict[str, Any]:
+    return {"mission": spec["mission"], "scene": spec["scene"], "seed": int(spec["seed"]),
+            "overrides": tuple(spec["overrides"].items()), "world": tuple(spec["world"].items()),
+            "time_limit_s": spec["time_limit_s"]}
+
+
+def _world_options(s: RunSpec) -> dict[str, Any]:
+    return {k: v for k, v in s.world if k != "start"} or None

@@ -1,0 +1,145 @@
+"""``reparto batch`` on Ray: a local batch with faults, the tick stream
+against ``reparto run``, Ctrl-C and --resume, and a two-node cluster on
+loopback. The runs are a two-second mission in the office (the real world,
+seeded start and sensor noise), so the Ray and SAPIEN start-up dominate."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from reparto.framework.batch.engine import read_rows, run_batch  # noqa: E402
+from reparto.framework.batch.worker import RunWorker  # noqa: E402
+from reparto.framework.log import LogReader  # noqa: E402
+
+pytestmark = [pytest.mark.world, pytest.mark.slow]
+
+HERE = Path(__file__).parent
+REPO = HERE.parents[1]
+WAIT = HERE / "wait_in_office.yaml"
+CRASH_SEED, HANG_SEED = 4, 5
+
+
+class FaultyWorker(RunWorker):
+    """Kills its own process on CRASH_SEED (after a word on stderr) and
+    never returns on HANG_SEED; runs the others normally."""
+
+    def _run(self, s, run_id, keep_logs, expect):
+        if s.seed == CRASH_SEED:
+            os.write(2, b"segfault-like death of the worker\n")
+            os.kill(os.getpid(), signal.SIGKILL)
+        if s.seed == HANG_SEED:
+            time.sleep(3600)
+        return super()._run(s, run_id, keep_logs, expect)
+
+
+def batch_file(tmp_path: Path, seeds: str, **extra) -> Path:
+    p = tmp_path / "wait.yaml"
+    lines = ["batch: wait", f"mission: {WAIT}", f"seeds: {seeds}", "keep_logs: all"] + [f"{k}: {v}" for k, v in extra.items()]
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs."""
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    tmp = tmp_path_factory.mktemp("local")
+    result = run_batch(batch_file(tmp, "0..5", hang_timeout_s=20), tmp / "out", workers=2, worker_class=FaultyWorker)
+    return result
+
+
+def test_local_batch_grades_every_run_and_survives_a_crash_and_a_hang(local):
+    rows = {r["seed"]: r for r in local.rows}
+    assert sorted(rows) == [0, 1, 2, 3, 4, 5]
+    for seed in range(4):
+        assert rows[seed]["status"] == "SUCCESS" and rows[seed]["success"], rows[seed]
+        assert rows[seed]["ticks"] == 41 and rows[seed]["sim_time_s"] == pytest.approx(2.0)
+        assert rows[seed]["min_clearance_m"] > 0 and not rows[seed]["contact"]
+        assert Path(rows[seed]["log"]).is_file()
+    assert rows[CRASH_SEED]["status"] == "CRASHED" and not rows[CRASH_SEED]["success"]
+    assert "segfault-like death of the worker" in rows[CRASH_SEED]["stderr_tail"]
+    assert rows[HANG_SEED]["status"] == "HUNG" and "20 s" in rows[HANG_SEED]["reason"]
+    # the workers stayed warm: two processes ran the good runs, at least one more than once
+    pids = [rows[s]["pid"] for s in range(4)]
+    assert len(set(pids)) <= 3 and len(pids) > len(set(pids))
+    out = local.out_dir
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["overall"]["runs"] == 6 and summary["overall"]["successes"] == 4
+    assert {(c["node"], c["count"]) for c in summary["failure_causes"]} == {("CRASHED", 1), ("HUNG", 1)}
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(out / "runs.parquet").num_rows == 6
+    import csv
+
+    with open(out / "runs.csv", newline="") as f:
+        assert len(list(csv.reader(f))) == 7
+    html = (out / "report.html").read_text()
+    assert "Wilson" in html and "CRASHED" in html and "data:image/png;base64" in html
+    assert "4/6" in (out / "summary.md").read_text()
+    assert local.exit_code == 1
+
+
+def test_a_batch_run_has_the_tick_stream_of_reparto_run(local, tmp_path):
+    row = next(r for r in local.rows if r["seed"] == 2)
+    log = tmp_path / "cli.mcap"
+    res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", str(WAIT), "--seed", "2",
+                          "--log", str(log), "--no-report"], capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert res.returncode == 0, res.stderr
+    assert row["command"].startswith("reparto run ") and "--seed 2" in row["command"]
+    a, b = LogReader(row["log"]), LogReader(log)
+    assert list(a.ticks()) == list(b.ticks())
+    for topic in ("/scan", "/tf", "/robot/pose_true"):
+        got = [m for m in a.raw(topic)]
+        want = [m for m in b.raw(topic)]
+        assert got and [x[-1] for x in got] == [x[-1] for x in want], topic
+
+
+def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):
+    batch = batch_file(tmp_path, "0..5")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "reparto.framework.cli", "batch", str(batch), "-o", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while len(read_rows(out)) < 1 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    done = summary["overall"]["runs"]
+    assert summary["interrupted"] and 1 <= done < 6 and summary["planned_runs"] == 6
+    res = subprocess.run(cmd + ["--resume"], cwd=REPO, capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stdout + res.stderr
+    rows = read_rows(out)
+    assert sorted(r["seed"] for r in rows) == [0, 1, 2, 3, 4, 5]  # each once: the done ones were skipped
+    assert f"{done} already done" in res.stdout
+
+
+def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_path):
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False,
+                                                              "object_store_memory": 80 * 1024 * 1024})
+    try:
+        cluster.add_node(num_cpus=1, object_store_memory=80 * 1024 * 1024)
+        cluster.wait_for_nodes()
+        result = run_batch(batch_file(tmp_path, "0..3"), tmp_path / "out", workers=2, address=cluster.address)
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
+    assert len({r["node_id"] for r in result.rows}) == 2  # both nodes ran runs
+    fields = ("status", "ticks", "sim_time_s", "min_clearance_m")
+    here = {r["key"]: tuple(r[f] for f in fields) for r in local.rows if r["seed"] < 4}
+    there = {r["key"]: tuple(r[f] for f in fields) for r in result.rows}
+    assert there == here
