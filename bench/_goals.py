@@ -45,6 +45,8 @@ GOALS = [
     ("mission.rtf", ">=", 10, "350 s for one route at 100 particles"),
     ("delivery.success_rate", ">=", 0.95, ""),
     ("delivery.median_mission_s", None, None, ""),
+    ("batch.speedup_vs_sequential_cli", ">=", 2.5, ""),
+    ("batch.per_run_overhead_s", "<=", 0.3, ""),
 ]
 
 _OPS = {"<=": operator.le, ">=": operator.ge}

@@ -2,10 +2,13 @@
 ``import reparto.framework`` stays cheap for the CLI):
 
 * :func:`run_mission` / :func:`prepare` (:mod:`.launch`): one mission run,
-  the path ``reparto run`` takes.
+  the path ``reparto run`` takes;
+* :func:`run_batch` / :func:`load_batch` (:mod:`.batch`): many runs on Ray,
+  the path ``reparto batch`` takes.
 """
 
-_PUBLIC = {"run_mission": "launch", "prepare": "launch", "MissionRun": "launch", "Outcome": "runner"}
+_PUBLIC = {"run_mission": "launch", "prepare": "launch", "MissionRun": "launch", "Outcome": "runner",
+           "run_batch": "batch.engine", "load_batch": "batch.spec"}
 
 __all__ = sorted(_PUBLIC)
 

@@ -16,6 +16,7 @@ record the tail of what it printed.
 from __future__ import annotations
 
 import os
+import resource
 import socket
 import sys
 import time
@@ -116,6 +117,7 @@ class RunWorker:
             else:
                 row["log"] = str(log)
         row["wall_s"] = time.perf_counter() - t0
+        row["worker_max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
         return row
 
 
