@@ -9,12 +9,13 @@
   in-process threaded recorder). Start-up (imports, building the world, and the
   one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
   is outside the loop and reported apart.
-* ``delivery.success_rate``: over ``SEEDS`` seeds, each a random start pose
-  and the default sensor noise. A run counts only if the mission succeeds
-  *and* ground truth (read here, never by a skill) has parcel 7 resting on
-  table_C's top. Failures are listed with their failure chain.
-
-The success trials run two at a time (one per core) in worker processes.
+* ``delivery.success_rate``: the batch ``bench/batches/delivery.yaml``
+  (seeds 1..``SEEDS``, each a random start pose and the default sensor
+  noise) through ``reparto batch``'s engine on 2 workers. A run counts only
+  if the mission succeeds *and* ground truth (read in the worker, never by
+  a skill) has parcel 7 resting on table_C's top and the base never touched
+  the scene. ``delivery.success_wilson95`` is its Wilson 95 % interval;
+  failures are listed with their failing leaf and reason.
 """
 
 from __future__ import annotations
@@ -29,8 +30,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from reparto.framework.batch.grade import parcel_on_table as delivered  # noqa: F401 (tests import it from here)
+from reparto.framework.batch.results import wilson_interval
+
 REPO = Path(__file__).resolve().parents[1]
 MISSION = REPO / "missions" / "deliver_parcel.yaml"
+BATCH = REPO / "bench" / "batches" / "delivery.yaml"
 SEEDS = int(os.environ.get("REPARTO_BENCH_SEEDS", "20"))
 PAIRS = int(os.environ.get("REPARTO_BENCH_ROUNDS", "3"))
 sys.path.insert(0, str(REPO / "bench"))
@@ -53,18 +58,6 @@ class GradingBackend:
     def close(self):
         self.final_objects = self.truth.object_poses()
         self.inner.close()
-
-
-def delivered(objects: dict, scene, parcel: int, table: str) -> bool:
-    """Parcel ``parcel`` lies on ``table``'s top (from ground truth)."""
-    T = objects.get(f"parcel_{parcel}")
-    if T is None:
-        return False
-    t = scene.tables[table]
-    (cx, cy), (sx, sy) = t.center_xy_m, t.size_xy_m
-    x, y, z = T[0, 3], T[1, 3], T[2, 3]
-    on_top = abs(z - (t.height_m + scene.parcel_size_m / 2)) < 0.02
-    return on_top and abs(x - cx) <= sx / 2 and abs(y - cy) <= sy / 2
 
 
 def run_one(seed: int, log: bool | str) -> dict:
@@ -101,6 +94,17 @@ def _children_cpu_s() -> float:
 
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
+
+
+def delivery_batch() -> list[dict]:
+    """The rows of ``bench/batches/delivery.yaml`` over seeds 1..SEEDS."""
+    from reparto.framework.batch.engine import run_batch
+    from reparto.framework.batch.spec import load_batch
+
+    spec = load_batch(BATCH)
+    spec.seeds = list(range(1, SEEDS + 1))
+    with tempfile.TemporaryDirectory() as tmp:
+        return run_batch(spec, Path(tmp) / "delivery", workers=2).rows
 
 
 def _fresh(ctx, fn, *args):
@@ -149,17 +153,18 @@ def main(argv: list[str] | None = None) -> None:
     cpu_none = statistics.median(r["cpu_s"] for r in runs["none"])
     log_out["overhead_cpu_fraction"] = round(statistics.median(r["cpu_s"] for r in runs["process"]) / cpu_none - 1.0, 3)
     log_out["writer_cpu_fraction"] = round(statistics.median(r["writer_cpu_s"] for r in runs["process"]) / cpu_none, 3)
-    with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
-        trials = list(pool.map(run_one, range(1, SEEDS + 1), [False] * SEEDS))
-    ok = [t for t in trials if t["delivered"]]
-    failures = [{"seed": t["seed"], "status": t["status"], "chain": t["failure_chain"]} for t in trials if not t["delivered"]]
+    trials = delivery_batch()
+    ok = [t for t in trials if t["success"]]
+    failures = [{"seed": t["seed"], "status": t["status"], "leaf": t["leaf"], "reason": t["reason"][:120],
+                 "failed": t["failed"]} for t in trials if not t["success"]]
     print(json.dumps({
         "mission": {**mission_out, "rounds": PAIRS,
                     "sim_s_seed0": round(seed0["sim_s"], 2), "seed0_status": seed0["status"],
                     "renderer_warm_up_s": round(statistics.median(r["renderer_warm_up_s"] for r in runs["process"]), 2)},
         "log": log_out,
         "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
-                     "median_mission_s": round(statistics.median(t["sim_s"] for t in ok), 1) if ok else None,
+                     "success_wilson95": [round(v, 3) for v in wilson_interval(len(ok), len(trials))],
+                     "median_mission_s": round(statistics.median(t["sim_time_s"] for t in ok), 1) if ok else None,
                      "failures": failures},
         "mission_bench": {"wall_s": round(time.perf_counter() - t0, 1)},
     }))
