@@ -384,44 +384,18 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
 # the same skills in SAPIEN (PhysX base and laser), graded by ground truth
 
 
-def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points ``p`` to segments ``a``-``b`` (broadcast, ``... x 2``)."""
-    ab = b - a
-    t = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
-    return np.hypot(*np.moveaxis(p - (a + t[..., None] * ab), -1, 0))
-
-
 def footprint_corners(pose: Pose2D, footprint_xy_m) -> np.ndarray:
     """The base's footprint rectangle in the world, ``4 x 2``, counter-clockwise."""
-    hx, hy = footprint_xy_m[0] / 2, footprint_xy_m[1] / 2
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    uv = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)])
-    return np.column_stack([pose.x + c * uv[:, 0] - s * uv[:, 1], pose.y + s * uv[:, 0] + c * uv[:, 1]])
+    from reparto.framework.batch.grade import rectangle_corners
+    return rectangle_corners(pose, footprint_xy_m)
 
 
 def rectangle_clearance_m(rect: np.ndarray, boxes: np.ndarray) -> float:
     """Least distance (metres) between a rectangle (``4 x 2`` corners) and
-    any of ``boxes`` (``M x 4 x 2`` rectangle corners); 0 where they
-    overlap. Separating axes (the rectangles' edge normals) tell overlap;
-    otherwise the distance of two convex polygons is the least
-    vertex-to-edge distance either way."""
-    if len(boxes) == 0:
-        return math.inf
-    polys = np.concatenate([np.broadcast_to(rect, boxes.shape)[:, None], boxes[:, None]], axis=1)  # M x 2 x 4 x 2
-    overlap = np.ones(len(boxes), dtype=bool)
-    for k in range(2):
-        for e in range(2):
-            edge = polys[:, k, e + 1] - polys[:, k, e]
-            axis = np.column_stack([-edge[:, 1], edge[:, 0]])
-            proj = (polys * axis[:, None, None, :]).sum(-1)  # M x 2 x 4
-            overlap &= (proj[:, 0].min(1) <= proj[:, 1].max(1)) & (proj[:, 1].min(1) <= proj[:, 0].max(1))
-    a, b = rect, np.roll(rect, -1, axis=0)
-    ba, bb = boxes, np.roll(boxes, -1, axis=1)
-    d1 = _point_segment_distance(rect[None, :, None, :], ba[:, None], bb[:, None]).min(axis=(1, 2))
-    d2 = _point_segment_distance(boxes[:, :, None, :], a[None, None], b[None, None]).min(axis=(1, 2))
-    d = np.minimum(d1, d2)
-    d[overlap] = 0.0
-    return float(d.min())
+    any of ``boxes`` (``M x 4 x 2``); 0 where they overlap (the batch
+    grader's polygon clearance)."""
+    from reparto.framework.batch.grade import polygon_clearances_m
+    return float(polygon_clearances_m(rect, boxes).min()) if len(boxes) else math.inf
 
 
 def base_level_boxes(scene) -> np.ndarray:

@@ -8,9 +8,13 @@ it has the same tick stream, and is graded by ground truth here
 (:mod:`.grade`). :class:`RunWorker` is plain Python; the engine wraps it as
 a Ray actor.
 
-While a run goes, the process's stderr (fd 2, inherited by the log writer)
-goes to a file per run, so that when a run kills the process the engine can
-record the tail of what it printed.
+While a run goes, the process's stderr (fd 2) goes to a file per run, so
+that when a run kills the process the engine can record the tail of what it
+printed. A kept log is written in this process (:class:`McapRecorder`, its
+writer thread), not by a log-writer child as ``reparto run`` does: starting
+and joining that child cost ~2-4 s a run here, more than many runs' tick
+loops; the price is that a run which kills its worker loses its log (its
+row keeps the stderr tail). The log's content is the same either way.
 """
 
 from __future__ import annotations
@@ -98,8 +102,14 @@ class RunWorker:
             run = prepare(s.mission, seed=s.seed, overrides=dict(s.overrides) or None, scene=s.scene,
                           start=dict(s.world).get("start"), world=_world_options(s))
             backend = GradedBackend(run.make_backend(warm_renderer=False), run.scene)
-            outcome = run.run(backend=backend, log=log, time_limit_s=s.time_limit_s,
-                              command_line="reparto run " + " ".join(s.cli_args()))
+            observers = []
+            if log is not None:  # in this process: no log-writer process to start per run (seconds here)
+                from ..log import McapRecorder
+
+                log.parent.mkdir(parents=True, exist_ok=True)
+                meta = run.metadata("reparto run " + " ".join(s.cli_args()))
+                observers.append(McapRecorder(str(log), meta, site=backend.world.site()))
+            outcome = run.run(backend=backend, observers=observers, time_limit_s=s.time_limit_s)
             grades = grade(outcome.status, backend, resolve_refs(expect, run.mission.blackboard))
             chain = outcome.failure_chain
             leaf = chain[-1] if chain else {}
