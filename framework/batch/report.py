@@ -89,7 +89,7 @@ def batch_report(summary: dict[str, Any], rows: list[dict[str, Any]], out_dir: s
         link = f'<a href="{e(rel)}">{e(os.path.basename(log))}</a>' if log else "(no log kept)"
         tail = f"<details><summary>stderr</summary><pre>{e(r['stderr_tail'])}</pre></details>" if r.get("stderr_tail") else ""
         failing.append(f"<tr><td>{e(r['run_id'])}</td><td>{e(r.get('status', ''))}</td>"
-                       f"<td>{e(str(r.get('leaf', '')))}: {e(str(r.get('reason', '')))[:200]}</td><td>{link}</td>"
+                       f"<td>{e(': '.join(x for x in (str(r.get('leaf') or ''), str(r.get('reason', ''))[:200]) if x))}</td><td>{link}</td>"
                        f"<td><pre>{e(chr(10).join(cmds))}</pre>{tail}</td></tr>")
     failing_html = "".join(failing) or "<tr><td colspan=5>none</td></tr>"
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Batch {e(summary['batch'])}</title>
