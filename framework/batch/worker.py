@@ -90,7 +90,7 @@ class RunWorker:
     def _run(self, s: RunSpec, run_id: str, keep_logs: str, expect: dict[str, Any]) -> dict[str, Any]:
         import ray
 
-        from ..launch import prepare
+        from ..launch import log_world, prepare
         from .grade import GradedBackend, grade
 
         t0 = time.perf_counter()
@@ -108,7 +108,8 @@ class RunWorker:
 
                 log.parent.mkdir(parents=True, exist_ok=True)
                 meta = run.metadata("reparto run " + " ".join(s.cli_args()))
-                observers.append(McapRecorder(str(log), meta, site=backend.world.site()))
+                observers.append(McapRecorder(str(log), meta, site=backend.world.site(),
+                                              **log_world(run.scene, backend.inner)))
             outcome = run.run(backend=backend, observers=observers, time_limit_s=s.time_limit_s)
             grades = grade(outcome.status, backend, resolve_refs(expect, run.mission.blackboard))
             chain = outcome.failure_chain
