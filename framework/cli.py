@@ -29,7 +29,7 @@ import sys
 import traceback
 
 from . import commands
-from .errors import InputError, LogWriteError
+from .errors import InputError, LogWriteError, UsageError
 from .terminal import printable
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -68,14 +68,18 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_INPUT
+    prog = f"reparto {args.command}"
     try:
         return int(args.func(args))
     except InputError as exc:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)
         return EXIT_INPUT
+    except UsageError as exc:
+        print(f"{prog}: error: {exc} (see '{prog} --help')", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:  # Ctrl-C before the mission's first tick (during start-up)
-        print("reparto: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted", file=sys.stderr)
         if "sapien" in sys.modules:  # a half-built world's teardown can segfault in lavapipe: skip it
             sys.stdout.flush()
             sys.stderr.flush()
@@ -84,15 +88,15 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError as exc:  # the reader of stdout went away, or a real failure
         if _stdout_broken():
             return EXIT_OK
-        print(printable(f"reparto: internal error: {type(exc).__name__}: {exc}"), file=sys.stderr)
+        print(printable(f"{prog}: internal error: {type(exc).__name__}: {exc}"), file=sys.stderr)
         return EXIT_INTERNAL
     except LogWriteError as exc:
-        print(printable(f"reparto: {exc}"), file=sys.stderr)
+        print(printable(f"{prog}: {exc}"), file=sys.stderr)
         return EXIT_INTERNAL
     except Exception as exc:  # noqa: BLE001 - the last line of defence
         if os.environ.get("REPARTO_DEBUG"):
             traceback.print_exc()
-        print(printable(f"reparto: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)"),
+        print(printable(f"{prog}: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)"),
               file=sys.stderr)
         return EXIT_INTERNAL
 

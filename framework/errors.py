@@ -40,6 +40,15 @@ class InputError(Exception):
         super().__init__("\n".join(str(d) for d in self.diagnostics))
 
 
+class UsageError(Exception):
+    """A bad command-line argument that is no file's fault (``reparto skills
+    nosuchskill``): the CLI prints ``reparto SUBCOMMAND: error: ...``, exit 2."""
+
+    def __init__(self, message: str, hint: str | None = None):
+        self.message, self.hint = message, hint
+        super().__init__(message + (f" ({hint})" if hint else ""))
+
+
 class InternalError(Exception):
     """A bug or an environment failure (CLI exit code 3)."""
 

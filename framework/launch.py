@@ -113,14 +113,15 @@ class MissionRun:
 
     def run(self, *, backend=None, log: str | Path | None = None, observers: Sequence[TickObserver] = (),
             command_line: str = "", time_limit_s: float | None = None, realtime: bool | float = False,
-            handle_signals: bool = False) -> Outcome:
+            handle_signals: bool = False, warm_renderer: bool = True) -> Outcome:
         """Tick the mission to its end and return its outcome; the runner
         stays in ``self.runner``. ``backend`` defaults to
         :meth:`make_backend`; ``log`` writes an MCAP log there (a
         :class:`~reparto.framework.log.ProcessRecorder`, the first
         observer); ``observers`` watch the run after it (a recorder of
-        your own, progress, a live view: see :mod:`~reparto.framework.observer`)."""
-        backend = backend if backend is not None else self.make_backend()
+        your own, progress, a live view: see :mod:`~reparto.framework.observer`);
+        ``warm_renderer`` as in :meth:`make_backend`."""
+        backend = backend if backend is not None else self.make_backend(warm_renderer)
         watchers = list(observers)
         if log is not None:
             from .log import ProcessRecorder

@@ -116,3 +116,66 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
         },
         "$defs": {"node": {"oneOf": variants}},
     }
+
+
+# ------------------------------------------------------------------ scenes
+
+def _vec(n: int, minimum: float | None = None, doc: str = "") -> dict[str, Any]:
+    item: dict[str, Any] = {"type": "number"} | ({"minimum": minimum} if minimum is not None else {})
+    return {"type": "array", "items": item, "minItems": n, "maxItems": n, "description": doc}
+
+
+def _strict(properties: dict[str, Any], required: tuple[str, ...] = (), doc: str = "") -> dict[str, Any]:
+    return {"type": "object", "additionalProperties": False, "required": list(required),
+            "properties": properties, "description": doc}
+
+
+def scene_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of scene files, for editors.
+
+    It mirrors the checks of :func:`reparto.framework.scene.load_scene`
+    (keys, types, ranges); what needs the whole scene (a parcel's table
+    exists, an obstacle removed was added, geometry) only the loader checks.
+    """
+    from .scene import EVENT_KINDS, SIDES
+
+    name = {"type": "string", "pattern": "^[A-Za-z0-9_]+$"}
+    pose = _vec(3, doc="[x_m, y_m, yaw_deg] in the world frame")
+    box = _strict({"name": name, "center": _vec(2, doc="[x_m, y_m] of the box's centre"),
+                   "size": _vec(3, 0.01, "[x_m, y_m, z_m]"), "yaw_deg": {"type": "number"},
+                   "color": _vec(3, 0.0, "RGB, 0..1")}, ("center", "size"))
+    table = _strict({"center": _vec(2, doc="[x_m, y_m]"), "size": _vec(2, 0.2, "[x_m, y_m] of the top"),
+                     "height_m": {"type": "number", "minimum": 0.08, "maximum": 0.5},
+                     "approach_from": {"enum": sorted(SIDES)},
+                     "approach_gap_m": {"type": "number", "minimum": 0.0, "maximum": 2.0},
+                     "place_size": _vec(2, 0.02, "[x_m, y_m] of the place zone")},
+                    ("center", "size", "height_m", "approach_from"))
+    event_kinds = {"kidnap": pose, "add_obstacle": box, "remove_obstacle": name}
+    event = {"oneOf": [_strict({"at_s": {"type": "number", "minimum": 0.0}, kind: event_kinds[kind]}, ("at_s", kind))
+                       for kind in EVENT_KINDS]}
+    properties = {
+        "scene": name | {"description": "the scene's name (missions refer to it)"},
+        "description": {"type": "string"},
+        "extends": {"type": "string", "description": "a scene name or path this one changes"},
+        "map": {"type": "string", "description": "map YAML, relative to this file"},
+        "floor": _strict({"size": _vec(2, 1.0, "[x_m, y_m]")}, ("size",)),
+        "walls": _strict({"height_m": {"type": "number", "minimum": 0.1, "maximum": 5.0},
+                          "thickness_m": {"type": "number", "minimum": 0.02, "maximum": 1.0},
+                          "segments": {"type": "array", "items": _vec(4, doc="[x0, y0, x1, y1] in m")}},
+                         ("segments",)),
+        "furniture": {"type": "array", "items": box, "description": "static boxes (in the map)"},
+        "obstacles": {"type": "array", "items": box, "description": "boxes the map does not know"},
+        "tables": {"type": "object", "propertyNames": name, "additionalProperties": table},
+        "locations": {"type": "object", "propertyNames": name, "additionalProperties": pose},
+        "markers": _strict({"marker_length_m": {"type": "number", "minimum": 0.01},
+                            "parcel_size_m": {"type": "number", "minimum": 0.02, "maximum": 0.07},
+                            "parcel_mass_kg": {"type": "number", "minimum": 0.005, "maximum": 0.5}}),
+        "parcels": {"type": "array", "items": _strict(
+            {"id": {"type": "integer", "minimum": 0, "maximum": 49, "description": "ArUco DICT_4X4_50 id"},
+             "table": name, "offset": _vec(2, doc="[x_m, y_m] from the table's centre"),
+             "yaw_deg": {"type": "number"}}, ("id", "table"))},
+        "events": {"type": "array", "items": event},
+    }
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "Reparto scene",
+            "type": "object", "additionalProperties": False, "properties": properties,
+            "if": {"not": {"required": ["extends"]}}, "then": {"required": ["scene"]}}

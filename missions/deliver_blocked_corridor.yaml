@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: deliver_blocked_corridor
 description: >
   A crate the map does not know stands in the corridor (scene

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: deliver_kidnapped
 description: >
   The robot starts at home and knows it. On its way to table_B it is carried

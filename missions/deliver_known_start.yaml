@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: deliver_known_start
 description: The robot starts at home and knows it; local localization, then the delivery.
 scene: office

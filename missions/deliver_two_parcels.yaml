@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: deliver_two_parcels
 description: >
   Two deliveries in one mission: parcel 7 from table_A to table_C, then

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: navigate
 description: >
   Issue 4's navigation check: start anywhere, localize globally, plan a route

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
 mission: navigate_kidnapped
 description: >
   The robot knows it starts at home and drives to table_B; at t = 20 s, on

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/scene.schema.json
 # The office: a 10 x 8 m floor, a corridor along y = 3.4..4.6 m between two
 # rooms to the south (A, D) and two to the north (C, B). Doorways are 1.1 m.
 # Poses are [x_m, y_m, yaw_deg] in the world frame (origin: south-west corner).

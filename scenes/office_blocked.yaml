@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/scene.schema.json
 # The office with a crate in the corridor that the map does not know.
 scene: office_blocked
 description: A 0.4 m crate stands in the corridor between room A's and room D's doors; the map does not know it.

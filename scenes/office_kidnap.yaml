@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/scene.schema.json
 # The office where the robot is carried away (without being told) 20 s in,
 # and a crate appears in the corridor at 30 s and goes away at 90 s.
 scene: office_kidnap

@@ -12,7 +12,10 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("map", help="build occupancy maps from scenes",
                               description="Occupancy maps (ROS map_server PNG + YAML) built from scene geometry.")
     sub = p.add_subparsers(dest="map_command", metavar="ACTION", required=True)
-    b = sub.add_parser("build", help="rasterize a scene's static geometry at laser height (0.05 m cells)")
+    b = sub.add_parser("build", help="rasterize a scene's static geometry at laser height (0.05 m cells)",
+                       description="Rasterize the walls and furniture of a scene that reach the laser's "
+                                   "height into a ROS map_server map (PNG + YAML), as localization and "
+                                   "planning read it.")
     b.add_argument("scene", help="scene YAML (e.g. scenes/office.yaml) or a scene name")
     b.add_argument("-o", "--output", help="map YAML to write, with its PNG beside it (default: the scene's "
                                           "'map:' if that map is this scene's, else SCENE_NAME.map.yaml beside the scene)")

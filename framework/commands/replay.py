@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import math
 import sys
 
-from ..errors import Diagnostic, InputError
+from ..errors import Diagnostic, InputError, UsageError
 from ..terminal import printable
 
 
@@ -24,6 +26,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--node", metavar="NAME", help="with --timeline: only this node's transitions")
     p.add_argument("--no-blackboard", action="store_true", help="do not print the blackboard")
     p.add_argument("--ascii", action="store_true", help="ASCII glyphs even on a unicode terminal")
+    p.add_argument("--json", action="store_true", help="print the tick (or the timeline) as JSON (docs/cli.md)")
     p.set_defaults(func=run)
     return p
 
@@ -67,18 +70,26 @@ def _replay(args: argparse.Namespace, log) -> int:
                 raise InputError(Diagnostic(args.log, 1, 1, f"no node named {args.node!r} in this log",
                                             hint="nodes: " + ", ".join(sorted(names))))
             items = [t for t in items if t.name == args.node]
-        print(render_timeline(items, syms), file=out)
+        if args.json:
+            print(json.dumps({"log": str(args.log), "transitions": [dataclasses.asdict(t) for t in items]},
+                             indent=2), file=out)
+        else:
+            print(render_timeline(items, syms), file=out)
         return 0
+    last = log.last_tick()
+    if last is None:
+        raise InputError(Diagnostic(args.log, 1, 1, "log holds no ticks (truncated before the first chunk?)"))
     if args.tick is not None:
         tick = log.tick(args.tick)
     elif args.at is not None:
-        tick = log.tick_at(args.at)
+        tick = _tick_at(log, args.at, log.tick(last))
     else:
-        last = log.last_tick()
-        if last is None:
-            raise InputError(Diagnostic(args.log, 1, 1, "log holds no ticks (truncated before the first chunk?)"))
         tick = log.tick(last)
     nodes = log.structure_at(tick.t_s)
+    if args.json:
+        print(json.dumps(tick_json(nodes, tick, None if args.no_blackboard else log.blackboard_at(tick.t_s)),
+                         indent=2, default=json_value), file=out)
+        return 0
     print(printable(f"tick {tick.tick} at {tick.t_s:.3f} s: root {tick.root_status}"), file=out)
     print(render_tree(nodes, tick, syms), file=out)
     for m in tick.messages:
@@ -87,3 +98,40 @@ def _replay(args: argparse.Namespace, log) -> int:
         print("\nblackboard:", file=out)
         print(render_blackboard(log.blackboard_at(tick.t_s)), file=out)
     return 0
+
+
+def _tick_at(log, at_s: float, last):
+    """The tick shown by ``--at``: the last one at or before ``at_s``; a
+    moment outside the log is an error, not its last (or first) tick."""
+    if at_s < 0:
+        raise UsageError(f"--at {at_s:g} s is before the mission's start (0 s)")
+    if at_s > last.t_s:
+        raise UsageError(f"--at {at_s:g} s is after the log's end",
+                         f"its last tick, {last.tick}, is at {last.t_s:.3f} s")
+    return log.tick_at(at_s)
+
+
+def tick_json(nodes, tick, blackboard) -> dict:
+    """``replay --json``: one tick, every node in pre-order with its status
+    at that tick (``null`` when the tick did not visit it)."""
+    visited = {v.id: v for v in tick.nodes}
+    return {
+        "tick": tick.tick, "t_s": tick.t_s, "root_status": tick.root_status,
+        "nodes": [{"id": n.id, "name": n.name, "kind": n.kind, "skill": n.skill, "parent": n.parent,
+                   "status": visited[n.id].status if n.id in visited else None,
+                   "feedback": visited[n.id].feedback if n.id in visited else None} for n in nodes],
+        "messages": [{"level": m.level, "source": m.source, "text": m.text} for m in tick.messages],
+        "blackboard": blackboard,
+    }
+
+
+def json_value(v):
+    """JSON for what the blackboard holds: arrays as lists, dataclasses
+    (poses) as objects, anything else as its text."""
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return dataclasses.asdict(v)
+    if isinstance(v, tuple) and hasattr(v, "_asdict"):
+        return v._asdict()
+    return str(v)

@@ -18,6 +18,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="PATH",
                    help="where to write (default: LOG.report.html beside the log for html, stdout for md)")
     p.add_argument("--format", choices=("html", "md"), default="html", help="html (default) or md")
+    p.add_argument("--json", action="store_true",
+                   help="print the post-mortem's figures as JSON on stdout instead (docs/cli.md)")
     p.set_defaults(func=run)
     return p
 
@@ -30,6 +32,13 @@ def run(args: argparse.Namespace) -> int:
     with LogReader(args.log) as log:
         try:
             with damage_as_input_error(log.path):
+                if args.json:
+                    import json
+
+                    from ..log.report import analyse, report_json
+
+                    print(json.dumps(report_json(analyse(log)), indent=2))
+                    return 0
                 text = build_report(log, args.format)
         finally:  # last: reading may have met damage on the way
             for w in log.warnings:

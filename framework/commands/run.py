@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shlex
 import sys
 import time
@@ -19,13 +20,38 @@ from .view import LiveView, add_server_arguments, parse_speed
 FOXGLOVE_PORT = 8765
 """Foxglove's default WebSocket port (``--foxglove`` without a value)."""
 
-_T0 = time.monotonic()  # import time of the CLI: start-up is measured from here
+_T0 = time.monotonic()  # import time of the CLI: start-up is measured from here where /proc is missing
+
+
+def process_age_s() -> float:
+    """Seconds since this process started (Linux: from /proc, so the
+    interpreter's own start and the imports count), else since the CLI's import."""
+    try:
+        with open("/proc/self/stat", encoding="ascii") as f:
+            start_ticks = int(f.read().rpartition(")")[2].split()[19])
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return time.monotonic() - _T0
+
+
+class FirstTick(TickObserver):
+    """Notes the process's age when the first tick has been ticked: the
+    start-up a user waits for (imports, validation, world, log)."""
+
+    needs_telemetry = False
+
+    def __init__(self):
+        self.age_s: float | None = None
+
+    def on_tick(self, record, telemetry, blackboard) -> None:
+        if self.age_s is None:
+            self.age_s = process_age_s()
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run a mission against the simulated robot",
                        description="Validate and run a mission; exit 0 if it succeeds, 1 if it fails.")
-    p.add_argument("mission", metavar="MISSION")
+    p.add_argument("mission", metavar="MISSION", help="mission YAML file, or the name of a shipped mission")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a blackboard parameter (repeatable); VALUE is YAML")
@@ -59,43 +85,6 @@ def parse_sets(items: list[str]) -> dict:
     return out
 
 
-class TerminalProgress(TickObserver):
-    """One self-rewriting status line on a terminal, at most 10 updates/s:
-    mission time, tick, and the running leaf with its feedback."""
-
-    needs_telemetry = False
-
-    def __init__(self, stream=sys.stderr):
-        self.stream, self.last = stream, 0.0
-        self.names: dict[int, str] = {}
-
-    def on_structure(self, nodes, t_s: float) -> None:
-        self.names = {n.id: n.name for n in nodes}
-
-    def on_tick(self, record, telemetry, blackboard) -> None:
-        now = time.monotonic()
-        if now - self.last < 0.1:
-            return
-        self.last = now
-        leaf, feedback = running_leaf(record)
-        line = printable(f"t={record.t_s:7.1f}s  tick {record.tick:6d}  {self.names.get(leaf, '')}: {feedback}")
-        self.stream.write("\r" + line[:110].ljust(110))
-        self.stream.flush()
-
-    def on_close(self, outcome) -> None:
-        self.stream.write("\n")
-
-
-def running_leaf(record) -> tuple[int | None, str]:
-    """The first running node of a tick that finished its tick first: a
-    node finishes after its children, so that is the deepest running one
-    (the first running branch's leaf). ``(node id, feedback)``."""
-    for node in record.nodes:
-        if node.status == "RUNNING":
-            return node.id, node.feedback
-    return None, ""
-
-
 def run(args) -> int:
     from ..launch import prepare
 
@@ -114,9 +103,14 @@ def run(args) -> int:
         log_path = check_log_path(args.log, force=args.force) if args.log else default_log_path(mission.name)
     speed = parse_speed(args.speed) if args.speed is not None else (1.0 if args.view or args.realtime else None)
     view = LiveView(mission.name, args) if args.view else None  # a busy port fails before the world is built
-    backend = mission_run.make_backend()
-    startup_s = time.monotonic() - _T0
-    observers = [TerminalProgress()] if sys.stderr.isatty() and not args.quiet else []
+    # the renderer is not warmed: the mission's first camera frame compiles it (docs/architecture.md)
+    backend = mission_run.make_backend(warm_renderer=False)
+    first_tick = FirstTick()
+    observers: list[TickObserver] = [first_tick]
+    if sys.stderr.isatty() and not args.quiet and not args.json:
+        from ..progress import RichProgress
+
+        observers.append(RichProgress())
     if view is not None:
         view.feed.site = backend.world.site()
         observers.append(view.feed)
@@ -126,7 +120,9 @@ def run(args) -> int:
                               time_limit_s=args.time_limit, observers=observers, realtime=speed or False,
                               handle_signals=True)
     report_path = _write_report(log_path) if log_path and not args.no_report else None
-    _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s)
+    startup_s = first_tick.age_s if first_tick.age_s is not None else process_age_s()
+    _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s,
+                   getattr(backend, "first_frame_s", None))
     if view is not None:
         view.after_run(log_path)
     return outcome.exit_code
@@ -168,9 +164,12 @@ def _write_report(log_path: Path) -> Path | None:
 
 
 def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as_json: bool,
-                   startup_s: float) -> None:
+                   startup_s: float, first_frame_s: float | None = None) -> None:
+    """``startup_s``: process start to the first tick; ``first_frame_s``: the
+    renderer's first frame, paid inside the mission's wall time."""
     if as_json:
         d = outcome.as_dict() | {"log": str(log_path) if log_path else None, "startup_s": round(startup_s, 2),
+                                 "first_frame_s": None if first_frame_s is None else round(first_frame_s, 2),
                                  "report": str(report_path) if report_path else None}
         print(json.dumps(d, indent=2))
         return
@@ -178,6 +177,8 @@ def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as
     print(printable(f"mission '{mission.name}': {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")))
     print(f"  mission time {outcome.sim_time_s:.1f} s, wall time {outcome.wall_time_s:.1f} s "
           f"({rtf:.1f}x real time), {outcome.ticks} ticks; start-up {startup_s:.1f} s")
+    if first_frame_s is not None:
+        print(f"  the renderer's first frame took {first_frame_s:.1f} s of the wall time (pipelines compiled)")
     for depth, entry in enumerate(outcome.failure_chain):
         print(printable("  " + "  " * depth + f"x {entry['name']} [{entry['kind']}]: {entry['feedback']}"))
     if log_path:

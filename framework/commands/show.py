@@ -15,9 +15,12 @@ from ..validate import load_and_check
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("show", help="draw a mission's tree as ascii, Graphviz dot or PNG")
-    p.add_argument("mission", metavar="MISSION")
-    p.add_argument("--format", choices=("ascii", "dot", "png"), default="ascii")
+    p = sub.add_parser("show", help="draw a mission's tree as ascii, Graphviz dot or PNG",
+                       description="Validate a mission and draw the tree it builds (subtrees expanded, each "
+                                   "node with its parameters), as py_trees' ascii, Graphviz dot or a PNG. "
+                                   "Runs nothing.")
+    p.add_argument("mission", metavar="MISSION", help="mission YAML file, or the name of a shipped mission")
+    p.add_argument("--format", choices=("ascii", "dot", "png"), default="ascii", help="ascii (default), dot or png")
     p.add_argument("-o", "--output", help="output file (png: default MISSION_NAME.png)")
     p.set_defaults(func=run)
 

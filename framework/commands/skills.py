@@ -11,9 +11,12 @@ from ..schema import skill_summary
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("skills", help="list installed skills with their parameters and blackboard ports")
+    p = sub.add_parser("skills", help="list installed skills with their parameters and blackboard ports",
+                       description="The skills installed through the 'reparto.skills' entry points: each "
+                                   "one's parameters (type, unit, default, range) and the blackboard keys "
+                                   "it reads and writes.")
     p.add_argument("name", nargs="?", help="show one skill only")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--json", action="store_true", help="machine-readable output (docs/cli.md)")
     p.set_defaults(func=run)
 
 
@@ -21,10 +24,11 @@ def run(args) -> int:
     reg = installed()
     names = [args.name] if args.name else reg.names()
     if args.name and args.name not in reg:
-        from ..errors import Diagnostic, InputError
+        from ..errors import UsageError
         from ..mission import suggest
 
-        raise InputError(Diagnostic("<args>", 1, 1, f"no skill named '{args.name}'", suggest(args.name, reg.names())))
+        raise UsageError(f"no skill named '{args.name}'",
+                         suggest(args.name, reg.names()) or "installed: " + ", ".join(reg.names()))
     if args.json:
         print(json.dumps({n: skill_summary(reg.get(n)) for n in names}, indent=2, default=str))
         return 0

@@ -245,6 +245,26 @@ def render_html(pm: PostMortem) -> str:
     return "".join(parts)
 
 
+def report_json(pm: PostMortem) -> dict[str, Any]:
+    """``reparto report --json``: the report's figures without the plots."""
+    c = pm.counts
+    loc = None
+    if len(pm.loc_t):
+        loc = {"mean_m": float(pm.loc_pos_err.mean()), "max_m": float(pm.loc_pos_err.max()),
+               "final_m": float(pm.loc_pos_err[-1])}
+    return {
+        "log": str(pm.path), "status": pm.status, "reason": (pm.outcome or {}).get("reason") or None,
+        "run": dict(pm.run_info), "warnings": list(pm.warnings),
+        "duration_s": pm.last_tick.t_s if pm.last_tick is not None else None,
+        "ticks": c.ticks, "replans": c.replans, "retries": c.retries,
+        "chain": [{"name": n.name, "status": s, "feedback": fb, "source": n.source} for n, s, fb in pm.chain],
+        "skills": [{"node": name, "skill": skill, "attempts": k, "failures": f, "time_s": round(secs, 3)}
+                   for name, skill, k, f, secs in _skill_rows(pm)],
+        "localization_error": loc,
+        "errors": list(pm.errors),
+    }
+
+
 def build_report(log: LogReader, fmt: str = "html") -> str:
     import matplotlib
 
@@ -253,4 +273,4 @@ def build_report(log: LogReader, fmt: str = "html") -> str:
     return render_html(pm) if fmt == "html" else render_markdown(pm)
 
 
-__all__ = ["PostMortem", "analyse", "build_report", "render_html", "render_markdown", "Any"]
+__all__ = ["PostMortem", "analyse", "build_report", "render_html", "render_markdown", "report_json", "Any"]

@@ -194,6 +194,9 @@ class SimBackend:
         self._camera = None
         self._camera_size = camera_size
         self._new_frames: list[CameraFrame] = []
+        self.first_frame_s: float | None = None
+        """Wall seconds the first rendered frame took (lavapipe compiles the
+        render pipelines then, once per process); None until one is rendered."""
         self._render_thread = RenderThread(self, SimBackend._capture)
         self._port = RobotPort(self._site(), self._robot_info, self._render_thread.link)
         self._publish()
@@ -277,20 +280,30 @@ class SimBackend:
         """Render one throw-away wrist frame now; returns its cost in s.
 
         The first frame of a process compiles the render pipelines (lavapipe
-        JIT-compiles them: seconds). Doing it while the world is built keeps
-        that start-up cost out of the mission's first ``capture_frame``."""
+        JIT-compiles them: seconds to tens of seconds on a loaded CPU).
+        Benchmarks call this to keep that cost out of a mission's wall time;
+        ``reparto run`` does not, so a mission's first tick does not wait for
+        it and a mission without a camera never pays it. (A warm-up thread
+        does not help: SAPIEN holds the GIL while it renders.) The frame
+        changes nothing in the simulation."""
         t0 = time.perf_counter()
         camera = self._wrist_camera()
         self._scene.update_render()
         camera.take_picture()
         camera.get_picture("Color")
-        return time.perf_counter() - t0
+        cost = time.perf_counter() - t0
+        if self.first_frame_s is None:
+            self.first_frame_s = cost
+        return cost
 
     def _capture(self) -> CameraFrame:
+        t0 = time.perf_counter()
         camera = self._wrist_camera()  # before update_render: a new camera needs one
         self._scene.update_render()
         camera.take_picture()
         rgba = self._camera.get_picture("Color")
+        if self.first_frame_s is None:
+            self.first_frame_s = time.perf_counter() - t0
         rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
         q = self._robot.qpos()[self._robot.arm_idx]
         frame = CameraFrame(self._t, rgb, self._camera.get_intrinsic_matrix().astype(float), yb.T_armbase_camera(q))

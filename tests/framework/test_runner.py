@@ -7,9 +7,9 @@ import re
 
 import pytest
 
-from reparto.framework.commands.run import TerminalProgress, running_leaf
 from reparto.framework.mission import parse_mission
 from reparto.framework.observer import TickObserver
+from reparto.framework.progress import RichProgress, running_leaf
 from reparto.framework.runner import Runner
 from reparto.framework.ticks import NodeTick, TickRecord
 
@@ -156,23 +156,29 @@ def test_an_observer_failing_to_close_turns_the_outcome_into_error(registry, mis
     assert outcome.failure_chain == [] and later.closes == 1
 
 
-def test_terminal_progress_shows_the_running_leaf_and_ends_its_line(registry):
+def test_progress_line_fits_the_terminal_and_the_final_one_stays(registry):
+    pytest.importorskip("rich")
+    from rich.console import Console
+
     mission = parse_mission("mission: t\ntree: {sequence: {children: [{wave: {times: 2}}, "
-                            "{wave: {name: second, times: 3}}]}}\n")
+                            "{wave: {name: second_with_a_very_long_name_that_does_not_fit_in_forty_columns, "
+                            "times: 3}}]}}\n")
     stream = io.StringIO()
-    progress = TerminalProgress(stream)
-    progress.last = -1e9
+    progress = RichProgress(Console(file=stream, width=40, force_terminal=True, color_system=None))
+    progress.min_period_s = 0.0  # every tick drawn
     seen = []
 
-    class Unthrottled(TickObserver):
+    class Snapshot(TickObserver):
         def on_tick(self, record, telemetry, blackboard):
-            progress.last = -1e9  # every tick drawn
-            seen.append(stream.getvalue().rsplit("\r", 1)[-1].strip())
+            seen.append(stream.getvalue())
 
-    Runner(mission, registry, None, observers=[progress, Unthrottled()]).run()
-    assert seen[0].startswith("t=    0.0s  tick      0  wave:")
-    assert [re.search(r"tick +\d+  (\w*):", line).group(1) for line in seen] == ["wave", "second", "second", ""]
-    assert stream.getvalue().endswith("\n")
+    outcome = Runner(mission, registry, None, observers=[progress, Snapshot()]).run()
+    lines = [re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", line) for line in stream.getvalue().replace("\r", "\n").split("\n")]
+    drawn = [line for line in lines if line.strip()]
+    assert drawn and max(len(line) for line in drawn) <= 40  # cut to the width, never wrapped
+    assert any("wave:" in line for line in drawn) and any("second_with" in line and "\u2026" in line for line in drawn)
+    assert drawn[-1].startswith("t=") and drawn[-1].rstrip().endswith(outcome.status)  # the final line stays
+    assert len(seen) == outcome.ticks
 
 
 def test_running_leaf_is_the_first_running_node_to_finish_its_tick():

@@ -158,4 +158,4 @@ def test_ctrl_c_during_start_up_exits_cleanly(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, (proc.returncode, out, err)  # not -11 (segfault)
     assert "Traceback" not in err
-    assert err.strip().splitlines()[-1:] == ["reparto: interrupted"] or "INTERRUPTED" in out, (out, err)
+    assert err.strip().splitlines()[-1:] == ["reparto run: interrupted"] or "INTERRUPTED" in out, (out, err)
