@@ -6,8 +6,9 @@ monotonic clock (so the interpreter's own start counts):
 
 - ``imports_s``: interpreter start and the CLI's imports;
 - ``validation_s``: loading the skills, the mission and its scene, checks;
-- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot)
-  while the log writer's process starts beside it, and the tree's build;
+- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot),
+  then the log writer's process (its imports, the file opened) and the
+  tree's build;
 - ``tick_s``: the first tick itself (localization's set-up, numba's import);
 
 ``first_tick_s`` is their sum, measured twice: the first run (``cold``)
