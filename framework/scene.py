@@ -318,10 +318,16 @@ def _event(ck: _Checker, raw, loc: Loc, i: int) -> SceneEvent | None:
 
 
 def _resolve_base(path: Path, ref: str) -> Path:
+    """``extends:`` target: a path relative to the scene file, or the name of
+    a scene beside it or of a shipped one (``extends: office`` in a project)."""
     cand = Path(ref)
     if cand.suffix not in (".yaml", ".yml"):
         cand = cand.with_suffix(".yaml")
-    return cand if cand.is_absolute() else path.parent / cand
+    if cand.is_absolute():
+        return cand
+    local = path.parent / cand
+    shipped = scenes_dir() / cand
+    return shipped if not local.exists() and "/" not in ref and shipped.exists() else local
 
 
 def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str, Path]]:

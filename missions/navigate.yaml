@@ -1,8 +1,8 @@
 # yaml-language-server: $schema=../docs/mission.schema.json
 mission: navigate
 description: >
-  Issue 4's navigation check: start anywhere, localize globally, plan a route
-  to a table and drive it (replanning when the route is blocked).
+  Navigation alone: start anywhere, localize globally, plan a route to a
+  table and drive it (replanning when the route is blocked).
 scene: office
 world:
   start: random

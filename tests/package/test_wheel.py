@@ -123,3 +123,13 @@ def test_run_delivers_the_parcel(installed_wheel):
     assert res.returncode == 0, res.stdout + res.stderr
     assert '"status": "SUCCESS"' in res.stdout
     assert (empty / "out" / "log.mcap").stat().st_size > 0
+
+
+def test_init_makes_a_project_whose_tree_test_passes(installed_wheel):
+    reparto, python, empty = installed_wheel
+    res = _run([reparto, "init", "proj"], empty)
+    assert res.returncode == 0, res.stdout + res.stderr
+    res = _run([reparto, "validate", "missions/my_delivery.yaml"], empty / "proj")
+    assert res.returncode == 0, res.stdout + res.stderr
+    res = _run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider"], empty / "proj")
+    assert res.returncode == 0 and "3 passed" in res.stdout, res.stdout + res.stderr
