@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 
 from .observer import TickObserver
+from .terminal import printable
 
 
 def running_leaf(record) -> tuple[int | None, str]:
@@ -65,6 +66,6 @@ class RichProgress(TickObserver):
         from rich.text import Text
 
         line = Text(f"t={record.t_s:7.1f} s  tick {record.tick:6d}  ", style="bold")
-        line.append(text)
+        line.append(printable(text))  # a skill's feedback must not move the cursor
         line.no_wrap, line.overflow = True, "ellipsis"
         self.live.update(line, refresh=True)
