@@ -45,6 +45,7 @@ GOALS = [
     ("startup.first_tick_s", "<=", 1.5, ""),
     ("startup.cold_first_tick_s", None, None, ""),
     ("startup.renderer_s", None, None, ""),
+    ("startup.first_tick_warmed_renderer_s", None, None, ""),
     ("mission.rtf", ">=", 10, "350 s for one route at 100 particles"),
     ("delivery.success_rate", ">=", 0.95, ""),
     ("delivery.median_mission_s", None, None, ""),

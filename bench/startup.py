@@ -16,7 +16,9 @@ fills the OS file cache and numba's cache, the second (``first_tick_s``,
 the goal's figure) is the warm machine a user has after one run.
 ``renderer_s`` is what the renderer's first frame costs (lavapipe compiles
 its pipelines); ``reparto run`` no longer pays it before the first tick but
-at the mission's first camera frame.
+at the mission's first camera frame. ``first_tick_warmed_renderer_s`` is a
+third start in the same run the way it was before (the renderer warmed
+while the world is built), for the ratio.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ class Phases(TickObserver):
     def on_tick(self, record, telemetry, blackboard):
         t.setdefault("tick", time.monotonic())
 
-outcome = mission_run.run(log=sys.argv[2], observers=[Phases()], time_limit_s=0.05, warm_renderer=False)
+outcome = mission_run.run(log=sys.argv[2], observers=[Phases()], time_limit_s=0.05,
+                          warm_renderer=sys.argv[3] == "warm")
 renderer_s = mission_run.make_backend(warm_renderer=False).warm_up_renderer()  # the run closed its world
 print(json.dumps({"t": t, "renderer_s": renderer_s, "status": outcome.status}))
 """
@@ -57,10 +60,10 @@ print(json.dumps({"t": t, "renderer_s": renderer_s, "status": outcome.status}))
 PHASES = ("imports", "validation", "world", "tick")
 
 
-def one_start(tmp: str) -> dict:
+def one_start(tmp: str, renderer: str = "lazy") -> dict:
     """One fresh process; its phases in seconds."""
     t0 = time.monotonic()
-    res = subprocess.run([sys.executable, "-c", CHILD, str(MISSION), str(Path(tmp) / f"log{t0}.mcap")],
+    res = subprocess.run([sys.executable, "-c", CHILD, str(MISSION), str(Path(tmp) / f"log{t0}.mcap"), renderer],
                          capture_output=True, text=True, cwd=REPO, timeout=900)
     if res.returncode != 0:
         raise RuntimeError(res.stderr[-2000:])
@@ -78,8 +81,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cold = one_start(tmp)
         warm = one_start(tmp)
+        before = one_start(tmp, "warm")
     result = {f"startup.{k}": v for k, v in warm.items()}
     result["startup.cold_first_tick_s"] = cold["first_tick_s"]
+    result["startup.first_tick_warmed_renderer_s"] = before["first_tick_s"]
     print(json.dumps(result))
 
 
