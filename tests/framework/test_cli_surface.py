@@ -112,4 +112,6 @@ def test_report_json(capsys, log_file):
     assert doc["retries"] >= 1  # the synthetic mission's first align fails once
     assert {"log", "status", "reason", "run", "warnings", "chain", "skills", "localization_error", "errors"} <= set(doc)
     assert all(set(s) == {"node", "skill", "attempts", "failures", "time_s"} for s in doc["skills"])
-    assert not (log_file.parent / "report.html").exists()  # --json writes no file
+    from reparto.framework.log.paths import report_path_for
+
+    assert not report_path_for(log_file).exists() and not (log_file.parent / "report.html").exists()  # no file
