@@ -65,7 +65,8 @@ class RichProgress(TickObserver):
     def _draw(self, record, text: str) -> None:
         from rich.text import Text
 
-        line = Text(f"t={record.t_s:7.1f} s  tick {record.tick:6d}  ", style="bold")
+        line = Text()
+        line.append(f"t={record.t_s:7.1f} s  tick {record.tick:6d}  ", style="bold")
         line.append(printable(text))  # a skill's feedback must not move the cursor
         line.no_wrap, line.overflow = True, "ellipsis"
         self.live.update(line, refresh=True)

@@ -76,39 +76,47 @@ def _replay(args: argparse.Namespace, log) -> int:
         else:
             print(render_timeline(items, syms), file=out)
         return 0
-    last = log.last_tick()
-    if last is None:
-        raise InputError(Diagnostic(args.log, 1, 1, "log holds no ticks (truncated before the first chunk?)"))
     if args.tick is not None:
         tick = log.tick(args.tick)
     elif args.at is not None:
-        tick = _tick_at(log, args.at, log.tick(last))
+        tick = _tick_at(log, args.at)
     else:
+        last = log.last_tick()
+        if last is None:
+            raise InputError(Diagnostic(args.log, 1, 1, "log holds no ticks (truncated before the first chunk?)"))
         tick = log.tick(last)
     nodes = log.structure_at(tick.t_s)
     if args.json:
-        print(json.dumps(tick_json(nodes, tick, None if args.no_blackboard else log.blackboard_at(tick.t_s)),
-                         indent=2, default=json_value), file=out)
-        return 0
-    print(printable(f"tick {tick.tick} at {tick.t_s:.3f} s: root {tick.root_status}"), file=out)
-    print(render_tree(nodes, tick, syms), file=out)
-    for m in tick.messages:
-        print(printable(f"[{m.level}] {m.source}: {m.text}", multiline=True), file=out)
-    if not args.no_blackboard:
-        print("\nblackboard:", file=out)
-        print(render_blackboard(log.blackboard_at(tick.t_s)), file=out)
+        text = json.dumps(tick_json(nodes, tick, None if args.no_blackboard else log.blackboard_at(tick.t_s)),
+                          indent=2, default=json_value)
+    else:
+        lines = [printable(f"tick {tick.tick} at {tick.t_s:.3f} s: root {tick.root_status}"),
+                 render_tree(nodes, tick, syms)]
+        lines += [printable(f"[{m.level}] {m.source}: {m.text}", multiline=True) for m in tick.messages]
+        if not args.no_blackboard:
+            lines += ["\nblackboard:", render_blackboard(log.blackboard_at(tick.t_s))]
+        text = "\n".join(lines)
+    if args.at is not None:  # after reading the tick: damage in it is reported first
+        _check_at_in_log(log, args.at, tick)
+    print(text, file=out)
     return 0
 
 
-def _tick_at(log, at_s: float, last):
+def _tick_at(log, at_s: float):
     """The tick shown by ``--at``: the last one at or before ``at_s``; a
-    moment outside the log is an error, not its last (or first) tick."""
+    moment outside the log is an error, not its last (or first) tick. (In a
+    damaged log, which warns, where it ends is not known for sure: the
+    nearest tick read is shown, with the warnings.)"""
     if at_s < 0:
         raise UsageError(f"--at {at_s:g} s is before the mission's start (0 s)")
-    if at_s > last.t_s:
-        raise UsageError(f"--at {at_s:g} s is after the log's end",
-                         f"its last tick, {last.tick}, is at {last.t_s:.3f} s")
     return log.tick_at(at_s)
+
+
+def _check_at_in_log(log, at_s: float, tick) -> None:
+    """``--at`` after the log's last tick is an error, not that tick."""
+    if at_s > tick.t_s and not log.warnings and tick.tick == log.last_tick():
+        raise UsageError(f"--at {at_s:g} s is after the log's end",
+                         f"its last tick, {tick.tick}, is at {tick.t_s:.3f} s")
 
 
 def tick_json(nodes, tick, blackboard) -> dict:
