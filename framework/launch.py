@@ -141,6 +141,17 @@ def log_world(scene, backend) -> dict[str, Any]:
     return {"scene": scene, "robot_urdf": getattr(backend, "robot_urdf", None)}
 
 
+def preload_skills(mission: Mission, registry: Registry) -> None:
+    """Each skill of the mission imports what its ticks need (:meth:`Skill.preload`)."""
+    from .mission import expand
+
+    root, _errors = expand(mission)
+    for name in sorted({node.type for node in root.walk()} if root is not None else ()):
+        cls = registry.get(name)
+        if cls is not None:
+            cls.preload()
+
+
 def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None = None,
             start: "str | Pose2D | None" = None, scene: str | None = None,
             world: dict[str, Any] | None = None, registry: Registry | None = None) -> MissionRun:
@@ -149,6 +160,7 @@ def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None
     ``x,y,yaw`` or a Pose2D) and ``world`` (options of the simulated world)
     override the mission's ``world:``; ``scene`` its ``scene:``."""
     mission, scene_model = load_checked(path, registry, overrides, scene=scene)
+    preload_skills(mission, registry or installed())
     if not mission.scene:
         raise InputError(Diagnostic(mission.path, 1, 1, "a run needs a mission with a 'scene'"))
     if scene_model is None:  # validated without the simulator installed

@@ -293,6 +293,16 @@ class Skill(py_trees.behaviour.Behaviour):
         except Exception as exc:  # noqa: BLE001 - a skill bug must not kill the mission
             self._record_error("on_start", exc)
 
+    @classmethod
+    def preload(cls) -> None:
+        """Import what this skill's ticks need (compiled kernels, models).
+
+        Called once before a run (:func:`reparto.framework.launch.prepare`),
+        never by validation or tree tests: a skill that imports its heavy
+        modules where it uses them overrides this, so ``reparto validate``
+        does not load them and a run does not pay them in its first tick.
+        The default does nothing."""
+
     def resolve_params(self) -> SimpleNamespace:
         """Declared defaults, overridden by the node's parameters with
         ``${...}`` read from the blackboard now; values that came from the

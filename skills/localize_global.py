@@ -15,6 +15,7 @@ and writes ``robot_pose_est``, ``robot_pose_cov``, ``particles`` and
 
 from __future__ import annotations
 
+import importlib
 import math
 from typing import TYPE_CHECKING
 
@@ -178,6 +179,10 @@ class LocalizeGlobal(Skill):
         "particles": Port(np.ndarray, "N x 3 particles (x, y, yaw)"),
         "localized": Port(bool, "the estimate has converged (and is not lost)"),
     }
+
+    @classmethod
+    def preload(cls) -> None:
+        importlib.import_module(".lib.mcl", __package__)  # numba and the kernels' cache, before the first tick
 
     def on_start(self) -> None:
         from .lib import mcl

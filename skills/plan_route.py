@@ -12,6 +12,7 @@ blackboard list is the truth (a mission that clears it clears the grid).
 
 from __future__ import annotations
 
+import importlib
 import math
 from typing import TYPE_CHECKING
 
@@ -53,6 +54,10 @@ class PlanRoute(Skill):
 
     def setup_skill(self) -> None:
         self.planner: GridPlanner | None = None
+
+    @classmethod
+    def preload(cls) -> None:
+        importlib.import_module(".lib.grid_planner", __package__)  # numba, before the first tick
 
     def _planner(self) -> GridPlanner:
         if getattr(self, "planner", None) is None:

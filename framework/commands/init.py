@@ -150,7 +150,7 @@ def run(args) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
     scene = load_scene(root / "scenes" / f"{SCENE}.yaml")
-    save_map(build_map(scene), scene.map_path)
+    save_map(build_map(scene), scene.map_path, built_from=scene.name)
     print(f"{root}: a Reparto project ({', '.join(sorted({rel.split('/')[0] for rel in files} | {'maps'}))})")
     print(f"  cd {root} && reparto validate missions/*.yaml && pytest -q")
     return 0
