@@ -101,7 +101,7 @@ def test_tree_test_examples_pass(where, text, monkeypatch):
 @pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("yaml") if re.search(r"^mission:", t, re.M)])
 def test_mission_examples_validate(where, text, monkeypatch):
     monkeypatch.chdir(REPO)
-    mission = parse_mission(text, where)
+    mission = parse_mission(text, str(REPO / "missions" / "docs_example.yaml"))  # as if beside the shipped ones
     registry = Registry(dict(installed().skills) | doc_skills())
     errors = check_mission(mission, registry)
     if text.startswith("# file: "):  # written to show errors; its output is checked below
