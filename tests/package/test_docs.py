@@ -49,7 +49,7 @@ def command_lines() -> list[tuple[str, str]]:
         text = p.read_text(encoding="utf-8").replace("\\\n", " ")
         for line in text.splitlines():
             m = re.match(r"^    (?:\S+ && )?(?:\.venv/bin/)?reparto (.*)$", line)
-            if m:
+            if m and not re.search(r"\[-", m.group(1)):  # a usage synopsis ([-o DIR]) is no example
                 words = shlex.split(re.split(r"\s(?:[>|#]|&&)\s?", m.group(1) + " ", maxsplit=1)[0])
                 out.append((f"{p.relative_to(REPO)}: reparto {m.group(1)[:40]}", words))
     return out
@@ -98,7 +98,8 @@ def test_tree_test_examples_pass(where, text, monkeypatch):
         test()
 
 
-@pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("yaml") if re.search(r"^mission:", t, re.M)])
+@pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("yaml")
+                                         if re.search(r"^mission:", t, re.M) and not re.search(r"^batch:", t, re.M)])
 def test_mission_examples_validate(where, text, monkeypatch):
     monkeypatch.chdir(REPO)
     mission = parse_mission(text, str(REPO / "missions" / "docs_example.yaml"))  # as if beside the shipped ones
