@@ -54,8 +54,13 @@ def _stream(args):
 
 
 def _open_browser(url: str) -> None:
+    """The default browser, when this machine has a desktop: without one,
+    Python's webbrowser would start a text browser in this very terminal."""
+    import os
     import webbrowser
 
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return
     try:
         webbrowser.open(url)
     except Exception:  # noqa: BLE001 - no browser is fine: the URL is printed
@@ -63,15 +68,23 @@ def _open_browser(url: str) -> None:
 
 
 def wait_for_ctrl_c(server) -> None:
+    """Serve until SIGINT (Ctrl-C) or SIGTERM, then stop the server cleanly
+    (set here: a shell starts background jobs with SIGINT ignored)."""
+    import signal
+
+    def stop(_signum, _frame):
+        raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while True:
+        while server._thread.is_alive():
             server._thread.join(3600)
-            if not server._thread.is_alive():
-                return
     except KeyboardInterrupt:
         pass
     finally:
         server.stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 class LiveView:

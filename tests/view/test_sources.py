@@ -176,3 +176,29 @@ def test_view_on_a_port_in_use_is_one_line_naming_it_and_exit_2(recorded_and_liv
 def test_run_rejects_a_bad_speed_before_building_the_world(capsys):
     assert main(["run", "missions/navigate.yaml", "--speed", "fast", "--no-log"]) == 2
     assert capsys.readouterr().err.strip() == "--speed:1:1: error: expected a positive number or 'max', got 'fast'"
+
+
+def test_reparto_view_prints_its_url_serves_the_log_and_stops_on_ctrl_c(recorded_and_live):
+    import re
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = recorded_and_live[0]
+    exe = Path(sys.executable).with_name("reparto")
+    proc = subprocess.Popen([str(exe), "view", str(path), "--port", "0", "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = proc.stdout.readline()
+        m = re.fullmatch(r"viewer: (http://127\.0\.0\.1:\d+/)\n", line)
+        assert m, line
+        meta = json.load(urllib.request.urlopen(m.group(1) + "api/meta", timeout=30))
+        assert meta["mission"] == "synthetic" and meta["source"] == "log"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 0 and "Traceback" not in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()

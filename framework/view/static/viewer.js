@@ -240,6 +240,19 @@ function drawTree() {
     const e = view.svgEdges.get(id);
     if (e) e.setAttribute("class", `edge ${v && (v.status === "FAILURE" || v.status === "RUNNING") ? v.status : ""}`);
   }
+  keepActiveInView();
+}
+
+function keepActiveInView() {  // the deepest running or failed node stays on screen, unless the user scrolled
+  if (performance.now() - (view.userScrolled || -1e9) < 5000) return;
+  const active = view.state.nodes.find((v) => v.status === "RUNNING" || v.status === "FAILURE");
+  let id = active ? active.id : null;
+  while (id !== null && !view.layout.has(id)) id = view.nodes.get(id).parent;  // inside a collapsed group
+  if (id === null) return;
+  const p = view.layout.get(id), box = $("tree-scroll");
+  const x = px(p), y = py(p);
+  if (x < box.scrollLeft || x + NODE_W > box.scrollLeft + box.clientWidth) box.scrollLeft = x + NODE_W / 2 - box.clientWidth / 2;
+  if (y < box.scrollTop || y + NODE_H + 14 > box.scrollTop + box.clientHeight) box.scrollTop = y - box.clientHeight / 2;
 }
 
 // ----------------------------------------------------------- node details
@@ -530,6 +543,9 @@ function play() {
 function pause() { view.playing = false; $("play").textContent = "\u25B6"; }
 
 function initControls() {
+  for (const ev of ["wheel", "mousedown", "touchstart", "keydown"]) {
+    $("tree-scroll").addEventListener(ev, () => { view.userScrolled = performance.now(); }, { passive: true });
+  }
   $("play").addEventListener("click", () => { stopFollow(); view.playing ? pause() : play(); });
   $("step-back").addEventListener("click", () => step(-1));
   $("step-forward").addEventListener("click", () => step(1));
