@@ -13,6 +13,7 @@ mid-run gets the history so far, and the same page works on either.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections import deque
@@ -38,6 +39,41 @@ OBJECTS_EVERY = 5
 """Ticks between looks at where the parcels are (they move only when carried)."""
 PARTICLES_PERIOD_S = 0.5
 """Mission time between kept particle clouds (as the log: at most 2 Hz)."""
+
+
+def _big(value: Any) -> bool:
+    return (isinstance(value, np.ndarray) and value.nbytes > 1024) or \
+        (isinstance(value, (list, tuple)) and len(value) > 64)
+
+
+class _Big(NamedTuple):
+    """A large value written at tick ``index`` (a localizer writes
+    thousands of particles every tick), kept as its shape only: an hour of
+    ticks in memory must not hold an hour of particle clouds, and
+    summarising each on the tick's thread would cost the mission time. The
+    newest write of each key is kept whole (:attr:`LiveFeed.latest`)."""
+
+    index: int
+    value_type: str
+    shape: tuple
+
+    def line(self) -> str:
+        return f"{self.value_type}{self.shape}" if self.value_type == "ndarray" else f"{self.value_type} of {self.shape[0]}"
+
+
+def _slim(values: dict[str, Any], index: int, latest: dict[str, tuple[int, Any]]) -> dict[str, Any]:
+    out = {}
+    for k, v in values.items():
+        if _big(v):
+            last = latest.get(k)
+            if last is None or last[1] is not v:
+                latest[k] = (index, v)
+                last = latest[k]
+            out[k] = _Big(last[0], "ndarray", tuple(v.shape)) if isinstance(v, np.ndarray) \
+                else _Big(last[0], type(v).__name__, (len(v),))
+        else:
+            out[k] = v
+    return out
 
 
 class _World(NamedTuple):
@@ -67,6 +103,8 @@ class LiveFeed(TickObserver):
         self.frames: deque = deque(maxlen=CAMERA_FRAMES)
         self.timeline: model.Timeline | None = None
         self.outcome: dict[str, Any] | None = None
+        self.latest: dict[str, tuple[int, Any]] = {}
+        """Key -> (tick index, value) of the newest large value written."""
         self._last_notify = 0.0
         self._objects: tuple = ((), None)
         self._scan = None
@@ -82,7 +120,7 @@ class LiveFeed(TickObserver):
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
         index = len(self.records)
         if index % SNAPSHOT_EVERY == 0:
-            self.snapshots[index] = dict(blackboard.items())
+            self.snapshots[index] = _slim(dict(blackboard.items()), index, self.latest)
         objects = self._objects[1]
         if index % OBJECTS_EVERY == 0 and telemetry is not None and telemetry.object_poses_true:
             key = tuple((k, round(float(T[0][3]), 3), round(float(T[1][3]), 3))
@@ -93,7 +131,8 @@ class LiveFeed(TickObserver):
         particles = blackboard.get("particles")
         seen, kept_t, kept = self._particles
         if particles is not seen and record.t_s - kept_t >= PARTICLES_PERIOD_S - 1e-9:
-            kept = model.points(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
+            pts = model.points(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
+            kept = np.array(pts) if pts else None  # an array: a tenth of a list's memory
             self._particles = (particles, record.t_s, kept)
         if telemetry is not None and telemetry.scan is not None:
             self._scan = telemetry.scan  # the last scan, as the log's reader finds it
@@ -103,6 +142,8 @@ class LiveFeed(TickObserver):
             blackboard.get("map_obstacles"), objects))
         if telemetry is not None and telemetry.new_frames:
             self.frames.extend(telemetry.new_frames)
+        if record.blackboard and any(_big(v) for v in record.blackboard.values()):
+            record = dataclasses.replace(record, blackboard=_slim(record.blackboard, index, self.latest))
         with self._lock:
             self.records.append(record)
             self.timeline.add(record)
@@ -193,7 +234,7 @@ class LiveSource:
         out.update(blackboard=self._blackboard(bb), world={
             "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
             "truth": model.pose(w.truth),
-            "particles": w.particles,
+            "particles": w.particles.tolist() if w.particles is not None else None,
             "scan": model.scan_json(scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m),
                                     scan.T_base_laser) if scan is not None else None,
             "route": model.points(w.route, model.MAX_ROUTE_POINTS),
@@ -207,6 +248,12 @@ class LiveSource:
         formatted once per object written (a write binds a new object)."""
         out = {}
         for key, value in sorted(bb.items()):
+            if isinstance(value, _Big):  # whole only if it is still the newest write of its key
+                last = self.feed.latest.get(key)
+                if last is None or last[0] != value.index:
+                    out[key] = value.line()
+                    continue
+                value = last[1]
             hit = self._shown.get(key)
             if hit is None or hit[0] is not value:
                 hit = (value, model.blackboard_json({key: value}, logged=False)[key])

@@ -59,8 +59,14 @@ def test_a_log_and_a_live_run_give_the_page_the_same_states(recorded_and_live):
     assert (log.first_tick, log.last_tick) == (0, len(records) - 1)
     for tick in (0, 7, 61, 100, 555, len(records) - 1):
         a, b = log.state(tick), live.state(tick)
-        for key in ("tick", "t_s", "root_status", "nodes", "writes", "blackboard", "camera_t"):
+        for key in ("tick", "t_s", "root_status", "nodes", "writes", "camera_t"):
             assert a[key] == b[key], (tick, key)
+        assert a["blackboard"].keys() == b["blackboard"].keys()
+        for key, line in a["blackboard"].items():  # live: a large value no longer newest is its shape only
+            assert line == b["blackboard"][key] or (line.startswith(b["blackboard"][key]) and
+                                                    b["blackboard"][key].startswith(("ndarray(", "list of"))), key
+        if tick == len(records) - 1:
+            assert a["blackboard"] == b["blackboard"]
         wa, wb = a["world"], b["world"]
         assert wa["est"] == wb["est"] and wa["truth"] == wb["truth"] and wa["objects"] == wb["objects"]
         assert (wa["scan"] is None) == (wb["scan"] is None)
