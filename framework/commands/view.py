@@ -43,6 +43,9 @@ def start_server(source, args):
         raise InputError(Diagnostic("--port", 1, 1, f"cannot listen on {args.host}:{args.port}: {reason}",
                                     "pick another with --port N (0: any free port)")) from None
     print(f"viewer: {url}", flush=True, file=_stream(args))
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"viewer: warning: listening on {args.host}: whoever can reach it can read this run "
+              "(mission, map, camera frames)", file=sys.stderr)
     if not args.no_browser:
         _open_browser(url)
     return server
