@@ -1,7 +1,7 @@
 """Benchmark of ``reparto view``: opening a one-hour log, seeking in it, and
 the cost of a live view on a mission.
 
-Prints one JSON object: {"view": {...}}.
+Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
 
 * ``open_s_1h``: a one-hour log (72 000 ticks at 20 Hz, a synthetic
   delivery written through the real recorder, with camera frames) served by
@@ -17,6 +17,9 @@ Prints one JSON object: {"view": {...}}.
   --view --speed max`` with a page following it, against the same run
   without ``--view``, mission wall time; ``PAIRS`` alternating rounds, the
   fastest of each kind (noise on a shared machine only adds time).
+  ``live_overhead_fraction_no_page``: the same with no page open (the
+  feed and the server alone; the difference is the browser's drawing,
+  which shares the machine's cores with the mission).
 """
 
 from __future__ import annotations
@@ -105,7 +108,7 @@ def bench_log(browser, log: str) -> dict:
             "seek_ms_p50": round(times[len(times) // 2], 1), "seeks": len(times), "log_ticks_1h": last - first + 1}
 
 
-def mission_wall_s(browser, view: bool, log: str) -> float:
+def mission_wall_s(browser, view: bool, log: str, page_open: bool = True) -> float:
     cmd = [REPARTO, "run", str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet"]
     if view:
         cmd += ["--view", "--speed", "max", "--port", "0", "--no-browser"]
@@ -115,8 +118,9 @@ def mission_wall_s(browser, view: bool, log: str) -> float:
     try:
         if view:
             url = wait_for_url(proc)
-            page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.goto(url)  # the page follows the mission as it starts
+            if page_open:
+                page = browser.new_page(viewport={"width": 1400, "height": 900})
+                page.goto(url)  # the page follows the mission as it starts
             for line in proc.stdout:  # type: ignore[union-attr]
                 out += line
                 if "(Ctrl-C to stop)" in line:
@@ -135,27 +139,31 @@ def mission_wall_s(browser, view: bool, log: str) -> float:
     return float(m.group(1))
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
     from playwright.sync_api import sync_playwright
 
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        log = os.path.join(tmp, "hour.mcap")
-        t0 = time.perf_counter()
-        one_hour_log(log)
-        out["make_1h_log_s"] = round(time.perf_counter() - t0, 1)
-        out.update(bench_log(browser, log))
-        runs: dict[str, list[float]] = {"plain": [], "view": []}
+        if "--live-only" not in argv:
+            log = os.path.join(tmp, "hour.mcap")
+            t0 = time.perf_counter()
+            one_hour_log(log)
+            out["make_1h_log_s"] = round(time.perf_counter() - t0, 1)
+            out.update(bench_log(browser, log))
+        runs: dict[str, list[float]] = {"plain": [], "view": [], "view_no_page": []}
         for i in range(PAIRS):
-            for kind in ("plain", "view") if i % 2 == 0 else ("view", "plain"):
-                runs[kind].append(mission_wall_s(browser, kind == "view", os.path.join(tmp, f"{kind}{i}.mcap")))
+            kinds = ["plain", "view", "view_no_page"]
+            for kind in kinds if i % 2 == 0 else kinds[::-1]:
+                runs[kind].append(mission_wall_s(browser, kind != "plain", os.path.join(tmp, f"{kind}{i}.mcap"),
+                                                 page_open=kind == "view"))
         browser.close()
-    plain, view = min(runs["plain"]), min(runs["view"])
-    out.update(live_overhead_fraction=round((view - plain) / plain, 4), live_wall_s=runs["view"],
-               plain_wall_s=runs["plain"])
+    plain, view, no_page = min(runs["plain"]), min(runs["view"]), min(runs["view_no_page"])
+    out.update(live_overhead_fraction=round((view - plain) / plain, 4),
+               live_overhead_fraction_no_page=round((no_page - plain) / plain, 4),
+               live_wall_s=runs["view"], live_no_page_wall_s=runs["view_no_page"], plain_wall_s=runs["plain"])
     print(json.dumps({"view": out}))
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
