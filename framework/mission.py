@@ -22,7 +22,7 @@ from .errors import Diagnostic, InputError
 from .nodes import ALIASES, CONTROL_NODES, SUBTREE_FIELDS
 from .resources import is_mission_name, shipped_mission, shipped_missions
 from .skill import REF_PATTERN
-from .yamlsrc import Loc, YList, YMap, parse_yaml, read_text
+from .yamlsrc import Loc, YList, YMap, number_hint, parse_yaml, read_text
 
 TOP_LEVEL = {
     "mission": "the mission's name (required)",
@@ -38,6 +38,11 @@ TOP_LEVEL = {
 LIBRARY_KEYS = {"description", "subtrees", "include"}
 """What an included file may hold: it brings subtrees, not a mission."""
 RUN_SETTINGS = {"tick_hz": (float, 1.0, 1000.0), "time_limit_s": (float, 0.1, 86400.0)}
+DEFAULT_TICK_HZ = 20.0
+DEFAULT_TIME_LIMIT_S = 900.0
+MAX_TREE_DEPTH = 32
+"""Deepest mission tree, in nodes from the root to a leaf, after subtrees are
+expanded (the shipped missions reach 7)."""
 
 
 @dataclass
@@ -96,6 +101,7 @@ class Mission:
     included: dict[str, str] = field(default_factory=dict)
     """Every file brought in by ``include`` (directly or not): path -> text,
     recorded with the run so that it can be reproduced."""
+    run_locs: dict[str, Loc] = field(default_factory=dict)
 
     def where(self, loc: Loc) -> str:
         return f"{self.path}:{loc.line}:{loc.col}"
@@ -226,6 +232,16 @@ def _describe(value: Any) -> str:
 
 def parse_mission(text: str, path: str = "<string>") -> Mission:
     """Parse mission text; raise :class:`InputError` with every shape error."""
+    mission, errors = read_mission(text, path)
+    if errors:
+        raise InputError(errors)
+    return mission
+
+
+def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagnostic]]:
+    """Parse mission text into what could be read and the shape errors found
+    (nodes with a shape error are left out), so that a validator can report
+    the file's other errors too. Unreadable YAML still raises."""
     doc = parse_yaml(text, path)
     p = _Parser(path)
     if not isinstance(doc, YMap):
@@ -276,9 +292,7 @@ def parse_mission(text: str, path: str = "<string>") -> Mission:
         _parse_subtree(str(sname), sdef, subtrees, mission, p)
     own = Path(path).resolve() if not path.startswith("<") else None
     _parse_includes(doc, path, (own,) if own else (), mission, p)
-    if p.errors:
-        raise InputError(p.errors)
-    return mission
+    return mission, p.errors
 
 
 def _parse_run(doc: YMap, mission: Mission, p: _Parser) -> None:
@@ -292,9 +306,10 @@ def _parse_run(doc: YMap, mission: Mission, p: _Parser) -> None:
             continue
         _, lo, hi = RUN_SETTINGS[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
-            p.error(run.loc_of(key), f"'{key}' must be a number in [{lo}, {hi}], got {value!r}")
+            p.error(run.loc_of(key), f"'{key}' must be a number in [{lo}, {hi}], got {value!r}", number_hint(value))
             continue
         mission.run[key] = float(value)
+        mission.run_locs[key] = run.loc_of(key)
 
 
 def _parse_subtree(name: str, sdef: Any, subtrees: YMap, mission: Mission, p: _Parser) -> None:
@@ -426,7 +441,15 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
     def err(node: MissionNode, loc: Loc, msg: str, hint: str | None = None):
         errors.append(Diagnostic(node.path or mission.path, loc.line, loc.col, msg, hint))
 
-    def visit(node: MissionNode, args: dict, chain: tuple[str, ...]) -> MissionNode | None:
+    too_deep: list[bool] = []
+
+    def visit(node: MissionNode, args: dict, chain: tuple[str, ...], depth: int = 1) -> MissionNode | None:
+        if depth > MAX_TREE_DEPTH:
+            if not too_deep:
+                too_deep.append(True)
+                err(node, node.loc, f"the tree is nested more than {MAX_TREE_DEPTH} nodes deep"
+                    + (f" (via subtrees {' -> '.join(chain)})" if chain else ""), "the limit of a mission tree")
+            return None
         if node.type == "subtree":
             name = node.subtree
             sdef = mission.subtrees.get(name)
@@ -447,7 +470,7 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
                 err(node, loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
             if missing:
                 return None
-            body = visit(sdef.tree, call_args, chain + (name,))
+            body = visit(sdef.tree, call_args, chain + (name,), depth + 1)
             if body is None:
                 return None
             label = node.name or " ".join([name] + [f"{k}={v}" for k, v in call_args.items()])
@@ -456,7 +479,7 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
         out = MissionNode(node.type, node.loc, substitute(node.fields, args), dict(node.field_locs), [],
                           call_chain=chain, path=node.path)
         for child in node.children:
-            built = visit(child, args, chain)
+            built = visit(child, args, chain, depth + 1)
             if built:
                 out.children.append(built)
         return out

@@ -27,15 +27,13 @@ from py_trees.common import Status
 from .behaviours import MissionClock
 from .builder import BuiltTree, SkillFactory, build
 from .errors import LogWriteError
-from .mission import Mission
+from .mission import DEFAULT_TICK_HZ, DEFAULT_TIME_LIMIT_S, Mission
 from .observer import ObserverError, TickObserver
 from .registry import Registry, installed
 from .skill import Skill
 from .ticks import LogMessage, NodeTick, TickRecord
 from .world import WorldBackend
 
-DEFAULT_TICK_HZ = 20.0
-DEFAULT_TIME_LIMIT_S = 900.0
 
 EXIT_CODES = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": 1, "ERROR": 3}
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
+from .planar import convex_overlap, rect_corners
 from .resources import maps_dir, scenes_dir
 from .world import Pose2D, SiteInfo, TableInfo
 from .yamlsrc import Loc, YList, YMap, load_yaml
@@ -32,6 +33,12 @@ TABLE_TOP_THICKNESS_M = 0.03
 TABLE_PEDESTAL_INSET_M = 0.04
 ROBOT_FRONT_M = 0.29
 """Base centre to front bumper of the youBot, for approach poses."""
+ROBOT_FOOTPRINT_XY_M = (0.58, 0.38)
+"""The youBot base's footprint, length x width (as ``sim.youbot.FOOTPRINT_XY_M``;
+a test keeps them equal), for the checks of the poses a scene names."""
+MAX_FLOOR_M = 100.0
+"""Longest floor side: at the map's 0.05 m per cell a floor of at most
+100 x 100 m makes a map of at most 2020 x 2020 cells (4.1 M)."""
 DEFAULT_APPROACH_GAP_M = 0.03
 DEFAULT_PARCEL_DEPTH_M = 0.06
 
@@ -53,12 +60,9 @@ class Box:
     def top_z_m(self) -> float:
         return self.base_z_m + self.size_xyz_m[2]
 
-    def corners_xy(self) -> list[tuple[float, float]]:
-        """Footprint corners in the world frame, counter-clockwise."""
-        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        hx, hy = self.size_xyz_m[0] / 2, self.size_xyz_m[1] / 2
-        cx, cy = self.center_xy_m
-        return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+    def corners_xy(self):
+        """Footprint corners (4 x 2) in the world frame, counter-clockwise."""
+        return rect_corners(self.center_xy_m, self.size_xyz_m[:2], self.yaw_rad)
 
 
 @dataclass(frozen=True)
@@ -134,6 +138,10 @@ class Scene:
     map_path: Path
     marker_length_m: float
     parcel_size_m: float
+    map_source: str = ""
+    """The scene file whose ``map:`` names the map (or the scene itself)."""
+    map_loc: tuple[int, int] = (1, 1)
+    """Line and column of that ``map:`` value."""
 
     @property
     def marker_ids(self) -> set[int]:
@@ -144,6 +152,32 @@ class Scene:
         out = list(self.walls) + list(self.furniture)
         for table in self.tables.values():
             out.extend(table.boxes())
+        return out
+
+    def pose_problem(self, pose: Pose2D, *, obstacles: bool = True,
+                     footprint_xy_m: tuple[float, float] = ROBOT_FOOTPRINT_XY_M) -> str | None:
+        """Why the robot cannot stand at ``pose`` (off the floor, or its
+        footprint overlaps a wall, furniture, a table or, with ``obstacles``,
+        an obstacle), or None. Answered from the geometry, no simulator."""
+        fx, fy = self.floor_size_xy_m
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+            return "is not a finite pose"
+        if not (0.0 <= pose.x <= fx and 0.0 <= pose.y <= fy):
+            return f"is off the floor (x 0..{fx:g} m, y 0..{fy:g} m)"
+        robot = rect_corners((pose.x, pose.y), footprint_xy_m, pose.yaw)
+        for name, box in self.named_boxes(obstacles):
+            if convex_overlap(robot, box.corners_xy()):
+                return f"puts the robot's footprint inside {name}"
+        return None
+
+    def named_boxes(self, obstacles: bool = True) -> list[tuple[str, Box]]:
+        """Every box of the scene with a name for people: ``wall 3``,
+        ``furniture 'sofa'``, ``table 'table_A'``, ``obstacle 'crate'``."""
+        out = [(f"wall {b.name.removeprefix('wall_')}", b) for b in self.walls]
+        out += [(f"furniture '{b.name}'", b) for b in self.furniture]
+        out += [(f"table '{t.name}'", t.boxes()[0]) for t in self.tables.values()]
+        if obstacles:
+            out += [(f"obstacle '{b.name}'", b) for b in self.obstacles]
         return out
 
     def table_infos(self) -> dict[str, TableInfo]:
@@ -336,6 +370,10 @@ def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str,
     doc = load_yaml(path)
     if not isinstance(doc, YMap):
         raise InputError(Diagnostic(str(path), 1, 1, "a scene must be a mapping"))
+    if "mission" in doc or "tree" in doc:
+        loc = doc.key_loc("mission" if "mission" in doc else "tree")
+        raise InputError(Diagnostic(str(path), loc.line, loc.col, "this is a mission file, not a scene",
+                                    "a scene has 'scene: NAME' and the site's geometry (docs/scenes.md)"))
     for key in doc:
         if key not in SCENE_KEYS:
             loc = doc.key_loc(key)
@@ -375,6 +413,8 @@ def load_scene(path: str | Path) -> Scene:
         return ck
 
     checkers: list[_Checker] = []
+    where: dict[tuple, tuple[_Checker, Loc]] = {}
+    """What the geometry checks may complain about -> (its checker, its position)."""
 
     def get(key: str):
         return sections[key][0] if key in sections else None
@@ -394,7 +434,12 @@ def load_scene(path: str | Path) -> Scene:
         fm = ck.mapping(get("floor"), loc("floor"), "floor")
         if fm is not None:
             ck.keys(fm, {"size"}, {"size"}, "floor")
-            floor = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0) or floor
+            size = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0)
+            if size is not None and max(size) > MAX_FLOOR_M:
+                ck.err(fm.loc_of("size"), f"floor size {list(size)} is larger than {MAX_FLOOR_M:g} m a side",
+                       "the limit of a scene (its map would be too large)")
+            elif size is not None:
+                floor = size
 
     ck = checker("walls")
     walls, wall_h = _walls(ck, get("walls"), loc("walls")) if "walls" in sections else ([], 0.8)
@@ -427,6 +472,7 @@ def load_scene(path: str | Path) -> Scene:
             t = _table(ck, tname, traw, tm.loc_of(tname))
             if t is not None:
                 tables[tname] = t
+                where[("table", tname)] = (ck, tm.loc_of(tname))
 
     ck = checker("locations")
     locations: dict[str, Pose2D] = {}
@@ -442,6 +488,7 @@ def load_scene(path: str | Path) -> Scene:
             p = ck.pose(lraw, lm.loc_of(lname), f"location '{lname}'")
             if p is not None:
                 locations[lname] = p
+                where[("location", lname)] = (ck, lm.loc_of(lname))
     if "home" not in locations and not ck.diags:
         ck.err(loc("locations"), "locations must define 'home'")
     for tname, t in tables.items():
@@ -508,6 +555,8 @@ def load_scene(path: str | Path) -> Scene:
             continue
         if ev.kind == "add_obstacle":
             obstacle_names.add(ev.obstacle.name)
+        if ev.kind == "kidnap":
+            where[("kidnap", ev.pose)] = (ck, item.loc_of("kidnap"))
         if ev.kind == "remove_obstacle" and ev.name not in obstacle_names:
             ck.err(item.loc_of("remove_obstacle"), f"remove_obstacle: no obstacle named '{ev.name}'",
                    "known: " + ", ".join(sorted(obstacle_names)) if obstacle_names else "the scene has no obstacles")
@@ -523,11 +572,56 @@ def load_scene(path: str | Path) -> Scene:
         else:
             ck.err(loc("map"), "map must be a path to a map YAML (relative to the scene file)")
 
+    scene = Scene(name=name, path=path, description=description, floor_size_xy_m=floor, wall_height_m=wall_h,
+                  walls=walls, furniture=furniture, obstacles=obstacles, tables=tables, parcels=parcels,
+                  locations=locations, events=events, map_path=map_path.resolve(), marker_length_m=marker_len,
+                  parcel_size_m=parcel_size, map_source=str(origin.get("map", path)),
+                  map_loc=(loc("map").line, loc("map").col))
+    if not any(c.diags for c in checkers):
+        _check_geometry(scene, where)
     for c in checkers:
         diags.extend(c.diags)
     if diags:
         raise InputError(diags)
-    return Scene(name=name, path=path, description=description, floor_size_xy_m=floor, wall_height_m=wall_h,
-                 walls=walls, furniture=furniture, obstacles=obstacles, tables=tables, parcels=parcels,
-                 locations=locations, events=events, map_path=map_path.resolve(), marker_length_m=marker_len,
-                 parcel_size_m=parcel_size)
+    return scene
+
+
+def _check_geometry(scene: Scene, where: dict[tuple, tuple[_Checker, Loc]]) -> None:
+    """Things the robot could never do in this scene, reported where they
+    are written: tables overlapping each other, a wall or furniture; a named
+    pose (a location, a table's approach pose, a kidnap target) off the floor
+    or with the robot's footprint inside something (``home`` also clear of
+    the obstacles, since the robot starts there)."""
+    fixed = [(n, b) for n, b in scene.named_boxes(obstacles=False) if not n.startswith("table ")]
+    seen: list[Table] = []
+    for key, (ck, loc) in where.items():
+        kind, name = key
+        if kind != "table":
+            continue
+        table = scene.tables[name]
+        top = table.boxes()[0].corners_xy()
+        for other in seen:
+            if convex_overlap(top, other.boxes()[0].corners_xy()):
+                ck.err(loc, f"table '{name}' overlaps table '{other.name}'")
+        for what, box in fixed:
+            if convex_overlap(top, box.corners_xy()):
+                ck.err(loc, f"table '{name}' overlaps {what}")
+        seen.append(table)
+        problem = scene.pose_problem(table.approach, obstacles=False)
+        if problem:
+            ck.err(loc, f"the approach pose of table '{name}' ({_pose_text(table.approach)}) {problem}",
+                   "move the table or change approach_from / approach_gap_m")
+    for key, (ck, loc) in where.items():
+        kind, name = key
+        if kind == "location":
+            problem = scene.pose_problem(scene.locations[name], obstacles=name == "home")
+            if problem:
+                ck.err(loc, f"location '{name}' {problem}")
+        elif kind == "kidnap":
+            problem = scene.pose_problem(name)
+            if problem:
+                ck.err(loc, f"the kidnap target {_pose_text(name)} {problem}")
+
+
+def _pose_text(pose: Pose2D) -> str:
+    return f"[{pose.x:g}, {pose.y:g}, {math.degrees(pose.yaw):g}]"

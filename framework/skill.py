@@ -52,9 +52,10 @@ import py_trees
 from py_trees.common import Access, Status
 
 from .world import World
+from .yamlsrc import number_hint
 
-__all__ = ["Skill", "Param", "Port", "Status", "REQUIRED", "resolve_references", "find_references", "REF_PATTERN",
-           "KEY_PATTERN"]
+__all__ = ["Skill", "Param", "Port", "POSE_FIELDS", "Status", "REQUIRED", "resolve_references", "find_references",
+           "malformed_references", "REF_PATTERN", "KEY_PATTERN"]
 
 
 class _Required:
@@ -80,7 +81,10 @@ class Param:
 
     ``type`` is one of int, float, str, bool, list, dict, or a tuple of them
     (a float parameter also accepts an integer). ``min``/``max`` bound
-    numbers; ``choices`` restricts to a set of values.
+    numbers; ``choices`` restricts to a set of values. A list may declare
+    ``items`` (a Param every element must pass) and ``length`` (exact); a
+    mapping may declare ``fields`` (name -> Param: no other keys, the
+    required ones present), e.g. a pose ``{x, y, yaw}``.
     """
 
     type: type | tuple
@@ -93,6 +97,9 @@ class Param:
     refers: str | None = None
     """What a string value names in the scene, checked by the validator:
     ``location`` (a named pose), ``table`` or ``marker`` (a marker id)."""
+    items: "Param | None" = None
+    length: int | None = None
+    fields: "dict[str, Param] | None" = None
 
     @property
     def required(self) -> bool:
@@ -112,7 +119,9 @@ class Param:
         if not ok and float in types and isinstance(value, int) and not isinstance(value, bool):
             ok = True
         if not ok:
-            return f"expected {self.type_name()}, got {_TYPE_NAMES.get(type(value), type(value).__name__)} {value!r}"
+            got = f"expected {self.type_name()}, got {_TYPE_NAMES.get(type(value), type(value).__name__)} {value!r}"
+            hint = number_hint(value) if (int in types or float in types) else None
+            return got + (f" ({hint})" if hint else "")
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             if isinstance(value, float) and not math.isfinite(value):
                 return f"must be finite, got {value!r}"
@@ -122,13 +131,48 @@ class Param:
                 return f"must be <= {self.max}, got {value!r}"
         if self.choices is not None and value not in self.choices:
             return f"must be one of {', '.join(map(repr, self.choices))}, got {value!r}"
+        if isinstance(value, list):
+            return self._check_items(value)
+        if isinstance(value, dict) and self.fields is not None:
+            return self._check_fields(value)
+        return None
+
+    def _check_items(self, value: list) -> str | None:
+        if self.length is not None and len(value) != self.length:
+            return f"expected a list of {self.length} values, got {len(value)}"
+        if self.items is not None:
+            for i, item in enumerate(value):
+                problem = self.items.check(item)
+                if problem:
+                    return f"item {i}: {problem}"
+        return None
+
+    def _check_fields(self, value: dict) -> str | None:
+        names = ", ".join(k + ("" if p.required else "?") for k, p in self.fields.items())
+        for key, item in value.items():
+            if key not in self.fields:
+                return f"unknown field '{key}' (expected {{{names}}})"
+            problem = self.fields[key].check(item)
+            if problem:
+                return f"field '{key}': {problem}"
+        for key, p in self.fields.items():
+            if p.required and key not in value:
+                return f"missing field '{key}' (expected {{{names}}})"
         return None
 
     def coerce(self, value: Any) -> Any:
         """Convert an accepted value to the declared type (int -> float)."""
         if float in self.types and int not in self.types and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
+        if isinstance(value, list) and self.items is not None:
+            return [self.items.coerce(v) for v in value]
+        if isinstance(value, dict) and self.fields is not None:
+            return {k: self.fields[k].coerce(v) if k in self.fields else v for k, v in value.items()}
         return value
+
+
+POSE_FIELDS = {"x": Param(float, unit="m"), "y": Param(float, unit="m"), "yaw": Param(float, 0.0, unit="rad")}
+"""The fields of a planar pose written as a mapping, ``{x, y, yaw}``."""
 
 
 @dataclass(frozen=True)
@@ -167,6 +211,23 @@ def find_references(value: Any) -> set[str]:
     if isinstance(value, dict):
         return set().union(*map(find_references, value.values())) if value else set()
     return set()
+
+
+def malformed_references(value: Any) -> list[str]:
+    """Every ``${...}`` in ``value``'s strings that is not a reference
+    (``${}``, ``${1abc}``, an unclosed ``${a``), which would otherwise stay
+    literal text silently."""
+    if isinstance(value, str):
+        rest = REF_PATTERN.sub("", value)
+        return [m.group(0) for m in _DOLLAR_BRACE.finditer(rest)]
+    if isinstance(value, (list, tuple)):
+        return [bad for v in value for bad in malformed_references(v)]
+    if isinstance(value, dict):
+        return [bad for v in value.values() for bad in malformed_references(v)]
+    return []
+
+
+_DOLLAR_BRACE = re.compile(r"\$\{[^}]*\}?")
 
 
 class Skill(py_trees.behaviour.Behaviour):

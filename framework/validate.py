@@ -18,17 +18,19 @@ raises one :class:`InputError` with all of them.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
-from .mission import Mission, MissionNode, expand, load_mission, port_loc_key, suggest
+from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, load_mission, port_loc_key, read_mission, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
 from .resources import scenes_dir
-from .skill import KEY_PATTERN, REF_PATTERN, Param, Skill, find_references
-from .yamlsrc import Loc
+from .skill import KEY_PATTERN, REF_PATTERN, Param, Skill, find_references, malformed_references
+from .world import Pose2D
+from .yamlsrc import Loc, read_text
 
 
 def scene_search_path(mission_path: str | None) -> list[Path]:
@@ -50,13 +52,28 @@ def find_scene(name: str, mission_path: str | None) -> Path | None:
         base = Path(mission_path).resolve().parent if mission_path and not mission_path.startswith("<") else Path.cwd()
         for candidate in (base / name, Path(name)):
             if candidate.is_file():
-                return candidate
+                return candidate  # a path the user wrote: load_scene says if it is no scene
         return None
     for d in scene_search_path(mission_path):
         candidate = d / f"{name}.yaml"
-        if candidate.is_file():
+        if candidate.is_file() and is_scene_file(candidate):
             return candidate
     return None
+
+
+_SCENE_KEY = re.compile(r"^scene\s*:", re.M)
+_MISSION_KEY = re.compile(r"^(mission|tree)\s*:", re.M)
+
+
+def is_scene_file(path: Path) -> bool:
+    """Whether a YAML file found by name is a scene (a top-level ``scene:``
+    and no ``mission:``/``tree:``), so that ``scene: deliver_parcel`` never
+    loads the mission of that name beside it."""
+    try:
+        text = read_text(path)
+    except InputError:
+        return False
+    return bool(_SCENE_KEY.search(text)) and not _MISSION_KEY.search(text)
 
 
 @dataclass
@@ -85,11 +102,16 @@ def load_scene_for(mission: Mission):
         loc = mission.scene_loc
         raise InputError(Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'",
                                     _scene_hint(mission)))
-    return load_scene(path)
+    scene = load_scene(path)
+    if not scene.map_path.is_file():
+        line, col = scene.map_loc
+        raise InputError(Diagnostic(scene.map_source, line, col, f"scene '{scene.name}' has no map file {scene.map_path}",
+                                    f"build it: reparto map build {path}"))
+    return scene
 
 
 def _scene_hint(mission: Mission) -> str | None:
-    names = {p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml")}
+    names = {p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml") if is_scene_file(p)}
     return suggest(mission.scene, names) or (f"known scenes: {', '.join(sorted(names))}" if names else None)
 
 
@@ -217,6 +239,11 @@ def _check_ref(name: str, loc: Loc, ctx: _Context) -> bool:
 
 
 def _check_value(key: str, value: Any, param: Param, loc: Loc, what: str, ctx: _Context) -> None:
+    bad = malformed_references(value)
+    if bad:
+        ctx.err(loc, f"{what} parameter '{key}': malformed reference {bad[0]!r}",
+                "a reference is ${name}: a letter or '_', then letters, digits, '_', '.', '/'")
+        return
     refs = find_references(value)
     static = all([_check_ref(r, loc, ctx) for r in sorted(refs)])
     if refs and not static:
@@ -253,21 +280,56 @@ def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, vi
 
 
 def _check_world(ctx: _Context) -> None:
+    """The ``world:`` options against their declaration (type, range),
+    the start pose against the scene, and the tick rate against the physics
+    rate (the world's clock must advance exactly one tick per tick)."""
     try:
-        from .sim import BACKEND_OPTIONS
+        from .sim.options import DEFAULT_PHYSICS_HZ, WORLD_OPTIONS, substeps_per_tick
     except ImportError:  # no simulator installed: options are the backend's business
-        BACKEND_OPTIONS = None
+        return
     world = ctx.mission.world
-    if BACKEND_OPTIONS is not None:
-        known = set(BACKEND_OPTIONS) | {"start"}
-        for key in world:
-            if key not in known:
-                loc = world.key_loc(key) if hasattr(world, "key_loc") else ctx.mission.world_loc
-                ctx.err(loc, f"unknown world option '{key}'", suggest(str(key), known) or f"options: {', '.join(sorted(known))}")
-    start = world.get("start")
-    if isinstance(start, str) and start != "random" and ctx.scene is not None and start not in ctx.scene.locations:
-        ctx.err(ctx.mission.world_loc, f"world start '{start}' is not a location of scene '{ctx.scene.name}'",
-                suggest(start, ctx.scene.locations) or "use a location name, 'random' or {x, y, yaw}")
+    for key, value in world.items():
+        param = WORLD_OPTIONS.get(key)
+        key_loc, loc = _world_locs(world, key, ctx.mission.world_loc)
+        if param is None:
+            ctx.err(key_loc, f"unknown world option '{key}'",
+                    suggest(str(key), WORLD_OPTIONS) or f"options: {', '.join(sorted(WORLD_OPTIONS))}")
+            continue
+        problem = param.check(value)
+        if problem:
+            ctx.err(loc, f"world option '{key}': {problem}")
+        elif key == "start":
+            _check_start(value, loc, ctx)
+    physics_hz = world.get("physics_hz", DEFAULT_PHYSICS_HZ)
+    tick_hz = ctx.mission.run.get("tick_hz", DEFAULT_TICK_HZ)
+    if isinstance(physics_hz, (int, float)) and not isinstance(physics_hz, bool) and physics_hz > 0 \
+            and substeps_per_tick(physics_hz, tick_hz) is None:
+        loc = ctx.mission.run_locs.get("tick_hz") or _world_locs(world, "physics_hz", ctx.mission.world_loc)[1]
+        divisors = [f"{physics_hz / n:g}" for n in range(1, 41) if physics_hz / n == int(physics_hz / n)][:6]
+        ctx.err(loc, f"tick_hz {tick_hz:g} does not divide physics_hz {physics_hz:g}: the world's clock would "
+                "drift from mission time", f"use a tick rate such as {', '.join(divisors)}" if divisors else None)
+
+
+def _world_locs(world, key: str, default: Loc) -> tuple[Loc, Loc]:
+    if hasattr(world, "key_loc"):
+        return world.key_loc(key), world.loc_of(key)
+    return default, default
+
+
+def _check_start(value: Any, loc: Loc, ctx: _Context) -> None:
+    scene = ctx.scene
+    if scene is None:
+        return
+    if isinstance(value, str):
+        if value != "random" and value not in scene.locations:
+            ctx.err(loc, f"world start '{value}' is not a location of scene '{scene.name}'",
+                    suggest(value, scene.locations) or "use a location name, 'random' or {x, y, yaw}")
+        return
+    pose = Pose2D(float(value["x"]), float(value["y"]), float(value.get("yaw", 0.0)))
+    problem = scene.pose_problem(pose)
+    if problem:
+        ctx.err(loc, f"world start {{x: {pose.x:g}, y: {pose.y:g}, yaw: {pose.yaw:g}}} {problem} "
+                f"(scene '{scene.name}')")
 
 
 def load_and_check(path: str | Path, registry: Registry | None = None, overrides: dict | None = None,
@@ -283,10 +345,9 @@ def load_checked(path: str | Path, registry: Registry | None = None, overrides: 
     against (None without one), so a run loads its scene once. ``scene``
     replaces the mission's ``scene:`` (a name or a path, found as the
     mission's own is)."""
-    mission = load_mission(path)
+    mission, errors = read_mission(read_text(path), str(path))
     if scene is not None:
         mission = mission.with_scene(scene)
-    errors: list[Diagnostic] = []
     if overrides:
         unknown = [k for k in overrides if k not in mission.blackboard]
         errors += [Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",

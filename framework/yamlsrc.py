@@ -9,7 +9,11 @@ composer and converts the node graph itself, which lets it
 * reject every explicit tag outside the YAML core schema (``!!python/...``
   is reported, never constructed),
 * bound alias expansion (a "billion laughs" document is an error, not an
-  out-of-memory), and reject recursive aliases.
+  out-of-memory), and reject recursive aliases,
+* bound what it reads before parsing: only regular files (a FIFO or
+  ``/dev/zero`` is refused, never waited on), at most :data:`MAX_FILE_BYTES`,
+  nested at most :data:`MAX_DEPTH` levels (deeper input is an error at its
+  line, never a ``RecursionError``).
 """
 
 from __future__ import annotations
@@ -18,12 +22,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import os
+import re
+import stat
+
 import yaml
 
 from .errors import Diagnostic, InputError
 
 MAX_NODES = 200_000
 """Most YAML nodes one document may expand to (aliases counted each time)."""
+MAX_FILE_BYTES = 1_000_000
+"""Largest input file (mission, scene, map YAML) read, in bytes: the shipped
+missions are under 5 kB; a bigger file is refused before it is parsed."""
+MAX_DEPTH = 150
+"""Deepest nesting of YAML mappings and sequences in one document (a mission
+tree level takes about three)."""
 
 _CORE = "tag:yaml.org,2002:"
 _SCALAR_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null")}
@@ -64,6 +78,29 @@ class YList(list):
 def loc_of(value: Any, default: Loc) -> Loc:
     """The position of a mapping/sequence value, else ``default``."""
     return getattr(value, "loc", default)
+
+
+class _DepthError(Exception):
+    def __init__(self, mark):
+        self.mark = mark
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader whose (recursive) composer stops at
+    :data:`MAX_DEPTH` levels instead of overflowing the Python stack."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _DepthError(self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def _short(tag: str) -> str:
@@ -117,6 +154,8 @@ class _Converter:
                 if not isinstance(key_node, yaml.ScalarNode):
                     self.fail(key_node, "mapping keys must be plain scalars")
                 key = self.convert(key_node)
+                if not isinstance(key, str):  # `1:` and `true:` are names, not 1 == True
+                    key = key_node.value
                 if key in out:
                     first = out.key_locs[key]
                     self.fail(key_node, f"duplicate key '{key}'", f"first defined at line {first.line}")
@@ -128,17 +167,63 @@ class _Converter:
             self.stack.discard(id(node))
 
 
-def read_text(path: str | Path) -> str:
-    """Read a UTF-8 text file or raise a one-line :class:`InputError`."""
+_YAML12_FLOAT = re.compile(r"[-+]?(\d[\d_]*(\.\d*)?|\.\d+)[eE][-+]?\d+")
+
+
+def _plain_tag(text: str) -> str:
+    """The tag PyYAML gives ``text`` written as a plain scalar."""
+    return yaml.resolver.Resolver().resolve(yaml.ScalarNode, text, (True, False))
+
+
+def number_hint(value: Any) -> str | None:
+    """A hint for a string that YAML 1.2 would read as a number but PyYAML's
+    YAML 1.1 reads as text (``1e9``, ``1.0e30``), else None."""
+    if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()) \
+            and _plain_tag(value.strip()) != _CORE + "float":
+        mantissa, _, exp = value.strip().lower().partition("e")
+        sign = "" if exp[:1] in "+-" else "+"
+        fixed = (mantissa if "." in mantissa else mantissa + ".0") + "e" + sign + exp
+        return f"YAML 1.1 reads {value!r} as text: write {fixed} (a dot and a signed exponent)"
+    return None
+
+
+def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or a one-line
+    :class:`InputError`. Opened non-blocking and checked with ``fstat``, so a
+    FIFO, a device (``/dev/zero``) or a directory is refused at once."""
     p = str(path)
     try:
-        data = Path(path).read_bytes()
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise InputError(Diagnostic(p, 1, 1, "no such file")) from None
     except IsADirectoryError:
         raise InputError(Diagnostic(p, 1, 1, "is a directory, not a file")) from None
     except OSError as exc:
-        raise InputError(Diagnostic(p, 1, 1, f"cannot read file: {exc.strerror}")) from None
+        raise InputError(Diagnostic(p, 1, 1, f"cannot read {what}: {exc.strerror}")) from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        if stat.S_ISDIR(mode):
+            raise InputError(Diagnostic(p, 1, 1, "is a directory, not a file"))
+        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) \
+            else "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+        raise InputError(Diagnostic(p, 1, 1, f"is {kind}, expected a regular {what}"))
+    with os.fdopen(fd, "rb") as f:
+        try:
+            data = f.read(limit + 1)
+        except OSError as exc:
+            raise InputError(Diagnostic(p, 1, 1, f"cannot read {what}: {exc.strerror}")) from None
+    if len(data) > limit:
+        raise InputError(Diagnostic(p, 1, 1, f"{what} is larger than {limit:,} bytes",
+                                    "the limit of a mission, scene or map file"))
+    return data
+
+
+def read_text(path: str | Path) -> str:
+    """Read a UTF-8 text file (see :func:`read_bytes`) or raise a one-line
+    :class:`InputError`."""
+    p = str(path)
+    data = read_bytes(path)
     if b"\x00" in data:
         raise InputError(Diagnostic(p, 1, 1, "binary file, expected YAML text"))
     try:
@@ -152,8 +237,17 @@ def parse_yaml(text: str, path: str = "<string>") -> Any:
     """Parse one YAML document safely into :class:`YMap`/:class:`YList`/scalars."""
     if not text.strip():
         raise InputError(Diagnostic(path, 1, 1, "empty file"))
+    if len(text) > MAX_FILE_BYTES:
+        raise InputError(Diagnostic(path, 1, 1, f"text is larger than {MAX_FILE_BYTES:,} characters"))
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        loader = _Loader(text)
+        try:
+            node = loader.get_single_node()
+        finally:
+            loader.dispose()
+    except _DepthError as exc:
+        raise InputError(Diagnostic(path, exc.mark.line + 1, exc.mark.column + 1,
+                                    f"nested more than {MAX_DEPTH} levels deep")) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

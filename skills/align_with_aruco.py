@@ -88,7 +88,8 @@ class AlignWithAruco(ScriptedSkill):
         "speed_m_s": Param(float, 0.12, "base speed during a step", min=0.01, max=0.5, unit="m/s"),
         "yaw_rate_rad_s": Param(float, 0.35, "base turn rate during a step", min=0.01, max=1.5, unit="rad/s"),
         "settle_s": Param(float, 0.3, "wait after stopping before a capture", min=0.0, max=3.0, unit="s"),
-        "look_q_rad": Param(list, list(LOOK_Q_RAD), "arm look pose (5 joint values)", unit="rad"),
+        "look_q_rad": Param(list, list(LOOK_Q_RAD), "arm look pose (5 joint values)", unit="rad",
+                            items=Param(float), length=5),
         "time_limit_s": Param(float, 90.0, "give up after this long", min=1.0, unit="s"),
     }
     reads = {"robot_pose_est": Port(Pose2D, "base pose estimate in the world", optional=True)}

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from reparto.framework.skill import Param, Port, Skill, Status
+from reparto.framework.skill import POSE_FIELDS, Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
 if TYPE_CHECKING:
@@ -154,7 +154,8 @@ class LocalizeGlobal(Skill):
         "particles": Param(int, 2000, "particles while tracking (and in local mode)", min=50, max=200000),
         "particles_global": Param(int, 20000, "particles while the cloud is spread (global mode)", min=100, max=500000),
         "beams": Param(int, 60, "laser beams used per update (evenly spaced)", min=4, max=2000),
-        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}", refers="location"),
+        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}", refers="location",
+                              fields=POSE_FIELDS),
         "initial_std_m": Param(float, 0.3, "local mode: std of the initial cloud", min=0.0, unit="m"),
         "initial_std_yaw_rad": Param(float, 0.3, "local mode: yaw std of the initial cloud", min=0.0, unit="rad"),
         "alpha_trans": Param(float, 0.05, "motion noise: translation std per metre", min=0.0),
@@ -168,7 +169,7 @@ class LocalizeGlobal(Skill):
         "speed_m_s": Param(float, 0.25, "wander speed", min=0.0, max=1.0, unit="m/s"),
         "yaw_rate_rad_s": Param(float, 0.6, "turn rate while exploring", min=0.05, max=3.0, unit="rad/s"),
         "track": Param(bool, True, "after convergence, keep estimating every tick (pose_estimator service)"),
-        "seed": Param(int, 0, "random seed of the filter"),
+        "seed": Param(int, 0, "random seed of the filter", min=0, max=2**32 - 1),
     }
     reads = {
         "map_obstacles": Port(None, "K x 2 world points of obstacles the map lacks (follow_path): beams ending on them fit", optional=True),

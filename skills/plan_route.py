@@ -16,7 +16,7 @@ import importlib
 import math
 from typing import TYPE_CHECKING
 
-from reparto.framework.skill import Param, Port, Skill, Status
+from reparto.framework.skill import POSE_FIELDS, Param, Port, Skill, Status
 from reparto.framework.world import Pose2D
 
 from .localize_global import resolve_pose
@@ -35,7 +35,8 @@ class PlanRoute(Skill):
 
     name = "plan_route"
     params = {
-        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}", refers="location"),
+        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}", refers="location",
+                      fields=POSE_FIELDS),
         "margin_m": Param(float, 0.05, "clearance kept beyond the footprint radius", min=0.0, max=1.0, unit="m"),
         "radius_m": Param(float, 0.0, "robot radius for inflation; 0: circumscribed radius of the footprint", min=0.0, max=2.0, unit="m"),
         "narrow_passages": Param(bool, True, "allow passages narrower than the footprint's circle but wider than its width (the base faces along the route there)"),

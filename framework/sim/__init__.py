@@ -13,24 +13,15 @@ from ..errors import Diagnostic, InputError
 from ..world import Pose2D
 from .laser import LaserConfig
 from .odometry import OdometryNoise
+from .options import WORLD_OPTIONS, DriveGains, check_options
 
-BACKEND_OPTIONS = {
-    "laser_beams": "number of laser beams over 240 deg (default 240)",
-    "laser_rate_hz": "laser scan rate, Hz (default 10)",
-    "laser_noise_std_m": "Gaussian range noise std, m (default 0.01)",
-    "laser_range_max_m": "maximum range, m (default 5.6)",
-    "odom_slip_std": "relative std of each wheel's rotation per odometry update (default 0.02)",
-    "odom_radius_bias_std": "relative std of each wheel's radius error, drawn once (default 0.003)",
-    "physics_hz": "PhysX substep rate, Hz (default 200)",
-    "camera_size": "wrist camera [width, height] in pixels (default [640, 480])",
-    "gains": "DriveGains of the joint drives (Python API only)",
-}
-"""Options of :func:`make_backend`, for validators and docs."""
+BACKEND_OPTIONS = {k: p.doc + (f" [{p.unit}]" if p.unit else "") for k, p in WORLD_OPTIONS.items() if k != "start"}
+"""Options of :func:`make_backend` and their meaning (typed in :data:`WORLD_OPTIONS`)."""
 
 if TYPE_CHECKING:
-    from .backend import DriveGains, SimBackend, SimTruth
+    from .backend import SimBackend, SimTruth
 
-_BACKEND_NAMES = ("DriveGains", "SimBackend", "SimTruth")
+_BACKEND_NAMES = ("SimBackend", "SimTruth")
 
 
 def __getattr__(name: str):
@@ -41,7 +32,7 @@ def __getattr__(name: str):
         return getattr(backend, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-__all__ = ["BACKEND_OPTIONS", "make_backend", "SimBackend", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
+__all__ = ["BACKEND_OPTIONS", "WORLD_OPTIONS", "make_backend", "SimBackend", "SimTruth", "LaserConfig", "OdometryNoise", "DriveGains"]
 
 
 def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) -> SimBackend:
@@ -51,17 +42,19 @@ def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) ->
     drawn from ``seed``). Options: ``laser_beams``, ``laser_rate_hz``,
     ``laser_noise_std_m``, ``laser_range_max_m``, ``odom_slip_std``,
     ``odom_radius_bias_std``, ``physics_hz``, ``camera_size`` (w, h),
-    ``gains`` (DriveGains).
+    ``gains`` (DriveGains or a mapping of its fields); each is checked
+    against :data:`WORLD_OPTIONS` (an :class:`InputError` when wrong).
     """
     from ..scene import Scene, load_scene
     from .backend import SimBackend
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    unknown = set(options) - set(BACKEND_OPTIONS)
-    if unknown:
-        raise InputError(Diagnostic(str(scene.path), 1, 1, f"unknown world option(s): {', '.join(sorted(unknown))}",
-                                    "known: " + ", ".join(BACKEND_OPTIONS)))
+    problems = check_options({k: v for k, v in options.items() if not (k == "gains" and isinstance(v, DriveGains))})
+    if problems:
+        raise InputError([Diagnostic(str(scene.path), 1, 1, f"world option '{k}': {why}",
+                                     "known: " + ", ".join(BACKEND_OPTIONS) if why.startswith("unknown") else None)
+                          for k, why in problems])
     d = LaserConfig()
     laser = LaserConfig(beams=int(options.get("laser_beams", d.beams)), fov_rad=d.fov_rad,
                         range_min_m=d.range_min_m, range_max_m=float(options.get("laser_range_max_m", d.range_max_m)),
@@ -74,6 +67,7 @@ def make_backend(scene, seed: int, start: "str | Pose2D" = "home", **options) ->
     if "camera_size" in options:
         kw["camera_size"] = tuple(options["camera_size"])
     if "gains" in options:
-        kw["gains"] = options["gains"]
+        g = options["gains"]
+        kw["gains"] = g if isinstance(g, DriveGains) else DriveGains(**{k: float(v) for k, v in g.items()})
     return SimBackend(scene, seed, start, laser=laser, odometry_noise=odom,
                       physics_hz=float(options.get("physics_hz", 200.0)), **kw)

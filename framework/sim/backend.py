@@ -33,27 +33,12 @@ from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
 from .mecanum import twist_from_wheel_speeds
 from .odometry import OdometryNoise, WheelOdometry
+from .options import DriveGains, substeps_per_tick
 from ..resources import urdf_path
 from .port import RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
 
 ROBOT_GROUP_BIT = 1 << 5
 """Collision-group bit (word 2) shared by all robot shapes: no self-collision."""
-
-
-@dataclass(frozen=True)
-class DriveGains:
-    """PD gains of the PhysX joint drives (SI: N/m, N s/m, N m/rad ...)."""
-
-    base_damping: float = 2.0e4
-    base_force_limit: float = 2.0e3
-    yaw_damping: float = 2.0e3
-    yaw_force_limit: float = 5.0e2
-    arm_stiffness: float = 400.0
-    arm_damping: float = 40.0
-    arm_force_limit: float = 30.0
-    finger_stiffness: float = 400.0
-    finger_damping: float = 10.0
-    finger_force_limit: float = 8.0
 
 
 class _Robot:
@@ -332,8 +317,10 @@ class SimBackend:
 
     def step(self, dt_s: float) -> None:
         """Advance ``dt_s`` seconds of sim time (whole physics substeps)."""
+        n = substeps_per_tick(self.physics_hz, 1.0 / dt_s) if dt_s > 0 else None
+        if n is None:
+            raise ValueError(f"a step of {dt_s} s is not a whole number of {self.physics_hz:g} Hz physics substeps")
         self._take_commands()
-        n = max(1, int(round(dt_s * self.physics_hz)))
         h = 1.0 / self.physics_hz
         base_idx = self._robot.base_idx[2]
         for _ in range(n):
