@@ -55,12 +55,21 @@ def parse_start(value: Any, mission: Mission, *, from_argument: bool) -> "Pose2D
 
 def resolve_start(start: "Pose2D | str", scene, mission: Mission, *, from_argument: bool) -> "Pose2D | str":
     """The one check of a start against the scene: a location name becomes
-    its pose; ``random`` stays (drawn by the backend from the seed)."""
-    if isinstance(start, Pose2D) or start == "random":
+    its pose; ``random`` stays (drawn by the backend from the seed); a pose
+    must be on the floor with the robot's footprint clear of walls,
+    furniture, tables and obstacles (:meth:`Scene.pose_problem`, no simulator)."""
+    loc = mission.world.loc_of("start") if hasattr(mission.world, "loc_of") else mission.world_loc
+    where = ("--start", 1, 1) if from_argument else (mission.path, loc.line, loc.col)
+    if isinstance(start, Pose2D):
+        problem = scene.pose_problem(start)
+        if problem:
+            raise InputError(Diagnostic(*where, f"start {start.x:g},{start.y:g},{start.yaw:g} {problem} "
+                                                f"(scene '{scene.name}')"))
+        return start
+    if start == "random":
         return start
     if isinstance(start, str) and start in scene.locations:
         return scene.locations[start]
-    where = ("--start", 1, 1) if from_argument else (mission.path, mission.world_loc.line, mission.world_loc.col)
     raise InputError(Diagnostic(*where, f"unknown start {start!r}",
                                 f"a location of scene '{scene.name}' ({', '.join(sorted(scene.locations))}), "
                                 "'random', or x,y,yaw"))

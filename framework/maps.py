@@ -31,6 +31,9 @@ LASER_HEIGHT_M = 0.04
 """Height of the youBot laser's beam plane above the floor (see sim.youbot)."""
 
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
+MAX_MAP_CELLS = 5_000_000
+"""Most cells :func:`build_map` rasterizes (a 100 m floor at 0.05 m has 4.1 M):
+a finer resolution over a large floor is refused, not allocated."""
 
 
 def rasterize_boxes(boxes: list[Box], shape: tuple[int, int], origin: Pose2D, resolution_m: float,
@@ -57,6 +60,9 @@ def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
     fx, fy = scene.floor_size_xy_m
     origin = Pose2D(-MARGIN_M, -MARGIN_M, 0.0)
     shape = (int(round((fy + 2 * MARGIN_M) / resolution_m)), int(round((fx + 2 * MARGIN_M) / resolution_m)))
+    if shape[0] * shape[1] > MAX_MAP_CELLS:
+        raise InputError(Diagnostic(str(scene.path), 1, 1, f"a map of {shape[1]} x {shape[0]} cells at {resolution_m:g} m "
+                                    f"is more than {MAX_MAP_CELLS:,} cells", "use a coarser --resolution"))
     occ = rasterize_boxes(scene.static_boxes(), shape, origin, resolution_m)
     seed = scene.locations["home"]
     r, c = (int(v) for v in OccupancyMap(occ, resolution_m, origin).world_to_cell(seed.x, seed.y))

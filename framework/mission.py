@@ -22,7 +22,7 @@ from .errors import Diagnostic, InputError
 from .nodes import ALIASES, CONTROL_NODES, SUBTREE_FIELDS
 from .resources import is_mission_name, shipped_mission, shipped_missions
 from .skill import REF_PATTERN
-from .yamlsrc import Loc, YList, YMap, number_hint, parse_yaml, read_text
+from .yamlsrc import Loc, YList, YMap, loc_of, number_hint, parse_yaml, read_text
 
 TOP_LEVEL = {
     "mission": "the mission's name (required)",
@@ -245,7 +245,8 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
     doc = parse_yaml(text, path)
     p = _Parser(path)
     if not isinstance(doc, YMap):
-        raise InputError(Diagnostic(path, 1, 1, f"a mission file must be a mapping, got {_describe(doc)}"))
+        loc = loc_of(doc, Loc(1, 1))
+        raise InputError(Diagnostic(path, loc.line, loc.col, f"a mission file must be a mapping, got {_describe(doc)}"))
     for key in doc:
         if key not in TOP_LEVEL:
             p.error(doc.key_loc(key), f"unknown top-level key '{key}'", suggest(str(key), TOP_LEVEL))

@@ -16,6 +16,7 @@ obstacle at a given sim time).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from .errors import Diagnostic, InputError
 from .planar import convex_overlap, rect_corners
 from .resources import maps_dir, scenes_dir
 from .world import Pose2D, SiteInfo, TableInfo
-from .yamlsrc import Loc, YList, YMap, load_yaml
+from .yamlsrc import Loc, YList, YMap, load_yaml, loc_of
 
 SIDES = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": (-1.0, 0.0)}
 """Table sides: the outward normal of each edge."""
@@ -359,7 +360,7 @@ def _resolve_base(path: Path, ref: str) -> Path:
         cand = cand.with_suffix(".yaml")
     if cand.is_absolute():
         return cand
-    local = path.parent / cand
+    local = Path(os.path.normpath(path.parent / cand))
     shipped = scenes_dir() / cand
     return shipped if not local.exists() and "/" not in ref and shipped.exists() else local
 
@@ -369,7 +370,8 @@ def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str,
     file it came from."""
     doc = load_yaml(path)
     if not isinstance(doc, YMap):
-        raise InputError(Diagnostic(str(path), 1, 1, "a scene must be a mapping"))
+        loc = loc_of(doc, Loc(1, 1))
+        raise InputError(Diagnostic(str(path), loc.line, loc.col, "a scene must be a mapping"))
     if "mission" in doc or "tree" in doc:
         loc = doc.key_loc("mission" if "mission" in doc else "tree")
         raise InputError(Diagnostic(str(path), loc.line, loc.col, "this is a mission file, not a scene",
@@ -437,7 +439,7 @@ def load_scene(path: str | Path) -> Scene:
             size = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0)
             if size is not None and max(size) > MAX_FLOOR_M:
                 ck.err(fm.loc_of("size"), f"floor size {list(size)} is larger than {MAX_FLOOR_M:g} m a side",
-                       "the limit of a scene (its map would be too large)")
+                       "the limit of a scene, whose map would be too large")
             elif size is not None:
                 floor = size
 
@@ -461,6 +463,9 @@ def load_scene(path: str | Path) -> Scene:
 
     furniture = boxes("furniture", (0.55, 0.58, 0.62))
     obstacles = boxes("obstacles", (0.2, 0.55, 0.3))
+    if isinstance(get("obstacles"), list) and len(obstacles) == len(get("obstacles")):
+        for i, box in enumerate(obstacles):
+            where[("obstacle", box.name)] = (checkers[-1], get("obstacles").loc_of(i))
 
     ck = checker("tables")
     tables: dict[str, Table] = {}
@@ -614,9 +619,14 @@ def _check_geometry(scene: Scene, where: dict[tuple, tuple[_Checker, Loc]]) -> N
     for key, (ck, loc) in where.items():
         kind, name = key
         if kind == "location":
-            problem = scene.pose_problem(scene.locations[name], obstacles=name == "home")
+            problem = scene.pose_problem(scene.locations[name], obstacles=False)
             if problem:
                 ck.err(loc, f"location '{name}' {problem}")
+        elif kind == "obstacle" and "home" in scene.locations:
+            home = scene.locations["home"]
+            box = next(b for b in scene.obstacles if b.name == name)
+            if convex_overlap(rect_corners((home.x, home.y), ROBOT_FOOTPRINT_XY_M, home.yaw), box.corners_xy()):
+                ck.err(loc, f"obstacle '{name}' stands where the robot starts, on location 'home' ({_pose_text(home)})")
         elif kind == "kidnap":
             problem = scene.pose_problem(name)
             if problem:

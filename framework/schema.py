@@ -19,16 +19,10 @@ _REF = {"type": "string", "pattern": r"\$\{[A-Za-z_][A-Za-z0-9_./]*\}"}
 
 def param_schema(param: Param) -> dict[str, Any]:
     """One parameter; any parameter may also be a ``${name}`` reference."""
-    types = sorted({_JSON_TYPES[t] for t in param.types if t in _JSON_TYPES})
-    own: dict[str, Any] = {"type": types[0] if len(types) == 1 else types}
-    if param.min is not None:
-        own["minimum"] = param.min
-    if param.max is not None:
-        own["maximum"] = param.max
-    if param.choices is not None:
-        own["enum"] = list(param.choices)
-    desc = param.doc + (f" [{param.unit}]" if param.unit else "")
-    out: dict[str, Any] = {"anyOf": [own, _REF]} if "string" not in types or param.choices else own
+    own = _value_schema(param)
+    desc = own.pop("description", "")
+    strings = str in param.types
+    out: dict[str, Any] = {"anyOf": [own, _REF]} if not strings or param.choices else own
     if desc:
         out["description"] = desc
     if param.default is not REQUIRED and param.default is not None:
@@ -44,6 +38,54 @@ def ports_schema(cls: type[Skill]) -> dict[str, Any]:
             "properties": {port: {"type": "string", "pattern": "^" + KEY_PATTERN.pattern + "$",
                                   **({"description": decl.doc} if decl.doc else {})}
                            for port, decl in declared.items()}}
+
+
+def _value_schema(param: Param) -> dict[str, Any]:
+    """A parameter's value alone (no ``${...}`` alternative): list items,
+    mapping fields and world options."""
+    types = sorted({_JSON_TYPES[t] for t in param.types if t in _JSON_TYPES})
+    out: dict[str, Any] = {"type": types[0] if len(types) == 1 else types}
+    if param.min is not None:
+        out["minimum"] = param.min
+    if param.max is not None:
+        out["maximum"] = param.max
+    if param.choices is not None:
+        out["enum"] = list(param.choices)
+    if param.items is not None:
+        out["items"] = _value_schema(param.items)
+    if param.length is not None:
+        out["minItems"] = out["maxItems"] = param.length
+    if param.fields is not None:
+        out = _with_fields(out, param.fields)
+    desc = param.doc + (f" [{param.unit}]" if param.unit else "")
+    if desc:
+        out["description"] = desc
+    return out
+
+
+def _with_fields(own: dict[str, Any], fields: dict[str, Param]) -> dict[str, Any]:
+    """``own`` whose mapping alternative has exactly ``fields``."""
+    obj = {"type": "object", "properties": {k: _value_schema(p) for k, p in fields.items()},
+           "additionalProperties": False}
+    required = [k for k, p in fields.items() if p.required]
+    if required:
+        obj["required"] = required
+    others = [t for t in (own["type"] if isinstance(own["type"], list) else [own["type"]]) if t != "object"]
+    if not others:
+        return {**own, **obj}
+    rest = {k: v for k, v in own.items() if k != "type"}
+    return {"anyOf": [{"type": others[0] if len(others) == 1 else others, **rest}, obj]}
+
+
+def world_schema() -> dict[str, Any]:
+    """The ``world:`` section from the simulator's typed options (any
+    mapping when the simulator is not installed)."""
+    try:
+        from .sim.options import WORLD_OPTIONS
+    except ImportError:
+        return {"type": "object", "description": TOP_LEVEL["world"]}
+    return {"type": "object", "description": TOP_LEVEL["world"], "additionalProperties": False,
+            "properties": {k: _value_schema(p) for k, p in WORLD_OPTIONS.items()}}
 
 
 def _body(params: dict[str, Param], extra: dict[str, Any] | None = None, doc: str = "") -> dict[str, Any]:
@@ -111,7 +153,7 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
             "run": {"type": "object", "additionalProperties": False,
                     "properties": {k: {"type": "number", "minimum": lo, "maximum": hi}
                                    for k, (_, lo, hi) in RUN_SETTINGS.items()}},
-            "world": {"type": "object", "description": TOP_LEVEL["world"]},
+            "world": world_schema(),
             "include": {"type": "array", "items": {"type": "string"}, "description": TOP_LEVEL["include"]},
         },
         "$defs": {"node": {"oneOf": variants}},

@@ -95,13 +95,20 @@ class _Context:
 def load_scene_for(mission: Mission):
     """Load the mission's scene; raise :class:`InputError` located at the
     ``scene:`` line if it cannot be found (its own errors point into it)."""
-    from .scene import load_scene  # the scene format lives with the world
-
     path = find_scene(mission.scene, mission.path)
     if path is None:
         loc = mission.scene_loc
         raise InputError(Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'",
                                     _scene_hint(mission)))
+    return load_scene_checked(path)
+
+
+def load_scene_checked(path: str | Path):
+    """Load a scene a mission will run in: its format and geometry
+    (:func:`~reparto.framework.scene.load_scene`) and its map file exists,
+    so that ``run`` does not fail after start-up for want of it."""
+    from .scene import load_scene
+
     scene = load_scene(path)
     if not scene.map_path.is_file():
         line, col = scene.map_loc

@@ -183,7 +183,7 @@ def number_hint(value: Any) -> str | None:
         mantissa, _, exp = value.strip().lower().partition("e")
         sign = "" if exp[:1] in "+-" else "+"
         fixed = (mantissa if "." in mantissa else mantissa + ".0") + "e" + sign + exp
-        return f"YAML 1.1 reads {value!r} as text: write {fixed} (a dot and a signed exponent)"
+        return f"YAML 1.1 reads {value!r} as text: write {fixed}, with a dot and a signed exponent"
     return None
 
 

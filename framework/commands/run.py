@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import arguments
 from ..errors import Diagnostic, InputError
 from ..mission import Mission
 from ..observer import TickObserver
@@ -52,10 +53,10 @@ def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run a mission against the simulated robot",
                        description="Validate and run a mission; exit 0 if it succeeds, 1 if it fails.")
     p.add_argument("mission", metavar="MISSION", help="mission YAML file, or the name of a shipped mission")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
+    p.add_argument("--seed", type=arguments.seed, default=0, help="random seed of the run (default 0)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a blackboard parameter (repeatable); VALUE is YAML")
-    p.add_argument("--start", help="start pose: a location name, 'random', or x,y,yaw (overrides the mission)")
+    p.add_argument("--start", type=arguments.start, help="start pose: a location name, 'random', or x,y,yaw (overrides the mission)")
     p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<time>-<mission>/log.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
     p.add_argument("--force", action="store_true", help="overwrite an existing Reparto log at --log")
@@ -66,7 +67,7 @@ def add_parser(sub) -> None:
     p.add_argument("--view", action="store_true", help="show the run live in the browser (docs/viewer.md); "
                    "the page stays up on the written log until Ctrl-C")
     add_server_arguments(p)
-    p.add_argument("--time-limit", type=float, metavar="SECONDS", help="mission time limit (overrides the mission)")
+    p.add_argument("--time-limit", type=arguments.time_limit, metavar="SECONDS", help="mission time limit (overrides the mission)")
     p.add_argument("--foxglove", nargs="?", type=int, const=FOXGLOVE_PORT, metavar="PORT",
                    help="serve the log's channels live over the Foxglove WebSocket protocol while running, "
                         f"on PORT (default {FOXGLOVE_PORT}; 0 picks a free one) at --host")

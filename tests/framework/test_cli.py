@@ -104,3 +104,20 @@ def test_skills_json_lists_parameters(plugin_path):
     data = json.loads(res.stdout)
     assert data["beep"]["params"]["count"] == {"type": "integer", "default": 2, "required": False, "min": 1, "max": 5,
                                                "choices": None, "unit": "", "doc": "beeps", "refers": None}
+
+
+def test_cli_numbers_and_start_poses_are_input_errors_before_start_up(tmp_path):
+    mission = REPO / "missions" / "navigate.yaml"
+    # one case per check; tests/framework/test_arguments.py has the others
+    for args, text in ((["--seed", "-1"], "argument --seed: the seed must be in 0..4294967295"),
+                       (["--time-limit", "nan"], "argument --time-limit: the time limit must be"),
+                       (["--start", "0.05,4,0"], "--start:1:1: error: start 0.05,4,0 puts the robot's footprint inside wall 3")):
+        res = reparto("run", mission, "--no-log", *args)
+        assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    res = reparto("validate", fifo, "/dev/zero", HERE / "bad_missions" / "deep_nesting.yaml")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "is a FIFO" in res.stderr and "is a device" in res.stderr and "nested more than" in res.stderr
+    res = reparto("show", HERE / "bad_missions" / "deep_subtrees.yaml")
+    assert res.returncode == 2 and "nested more than 32 nodes deep" in res.stderr

@@ -8,9 +8,11 @@ from pathlib import Path
 import pytest
 
 from reparto.framework.errors import InputError
-from reparto.framework.validate import load_and_check
+from reparto.framework.registry import Registry, installed
+from reparto.framework.validate import load_and_check, load_scene_checked
 
 BAD = Path(__file__).parent / "bad_missions"
+BAD_SCENES = Path(__file__).parent / "bad_scenes"
 SCENE_CASES = {"unknown_scene.yaml", "unknown_location.yaml", "unknown_marker.yaml"}
 
 
@@ -18,22 +20,51 @@ def expectations(path: Path) -> list[str]:
     return [m.group(1).strip() for m in re.finditer(r"^# expect: (.*)$", path.read_text(), re.M)]
 
 
-@pytest.mark.parametrize("path", sorted(BAD.glob("*.yaml")), ids=lambda p: p.stem)
-def test_bad_mission_is_reported_where_it_is_wrong(path: Path, registry, monkeypatch):
-    monkeypatch.chdir(Path(__file__).parents[2])  # scenes/ of the repository
-    with pytest.raises(InputError) as info:
-        load_and_check(path, registry)
-    lines = [str(d) for d in info.value.diagnostics]
+@pytest.fixture
+def all_skills(registry) -> Registry:
+    """The test skills and the built-in ones (some corpus cases use both)."""
+    out = registry.copy()
+    builtin = installed()
+    for name in builtin.names():
+        out.register(builtin.get(name))
+    return out
+
+
+def assert_expected(path: Path, diagnostics) -> None:
+    lines = [str(d) for d in diagnostics]
     for expected in expectations(path):
         loc, _, text = expected.partition(" ") if re.match(r"\d+:\d+ ", expected) else ("", "", expected)
         prefix = f"{path}:{loc}: error: " if loc else ""
         assert any(line.startswith(prefix) and text in line for line in lines), (expected, lines)
 
 
+@pytest.mark.parametrize("path", sorted(BAD.glob("*.yaml")), ids=lambda p: p.stem)
+def test_bad_mission_is_reported_where_it_is_wrong(path: Path, all_skills, monkeypatch):
+    monkeypatch.chdir(Path(__file__).parents[2])  # scenes/ of the repository
+    with pytest.raises(InputError) as info:
+        load_and_check(path, all_skills)
+    assert_expected(path, info.value.diagnostics)
+
+
+@pytest.mark.parametrize("path", sorted(BAD_SCENES.glob("*.yaml")), ids=lambda p: p.stem)
+def test_bad_scene_is_reported_where_it_is_wrong(path: Path):
+    with pytest.raises(InputError) as info:
+        load_scene_checked(path)
+    assert_expected(path, info.value.diagnostics)
+
+
+def test_shape_errors_do_not_hide_the_other_errors(registry):
+    with pytest.raises(InputError) as info:
+        load_and_check(BAD / "shape_error_hides_nothing.yaml", registry)
+    assert len(info.value.diagnostics) == 4
+
+
 def test_corpus_covers_every_expectation():
     files = list(BAD.glob("*.yaml"))
     assert len(files) >= 25
     assert all(expectations(p) for p in files)
+    scenes = list(BAD_SCENES.glob("*.yaml"))
+    assert len(scenes) >= 10 and all(expectations(p) for p in scenes)
 
 
 def test_python_tag_never_executes(registry, tmp_path):

@@ -68,3 +68,14 @@ def test_map_build_command_writes_the_pair(tmp_path, capsys):
     assert map_cmd.run(args) == 0
     assert (tmp_path / "o.png").exists() and "210x170 cells" in capsys.readouterr().out
     np.testing.assert_array_equal(load_map(tmp_path / "o.yaml").occupied, build_map(load_scene(OFFICE)).occupied)
+
+
+def test_map_cells_are_capped():
+    import pytest
+
+    from reparto.framework.errors import InputError
+    from reparto.framework.maps import MAX_MAP_CELLS
+
+    scene = load_scene(Path(__file__).resolve().parents[2] / "scenes" / "office.yaml")
+    with pytest.raises(InputError, match=f"more than {MAX_MAP_CELLS:,} cells"):
+        build_map(scene, resolution_m=0.004)

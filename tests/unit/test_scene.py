@@ -142,3 +142,24 @@ def test_committed_robot_and_marker_assets_are_the_generators_output():
         d = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50))
         _, ids, _ = d.detectMarkers(img)
         assert ids is not None and ids.ravel().tolist() == [mid]
+
+
+def test_robot_footprint_matches_the_robot_model():
+    from reparto.framework.scene import ROBOT_FOOTPRINT_XY_M
+    from reparto.framework.sim.youbot import FOOTPRINT_XY_M
+
+    assert ROBOT_FOOTPRINT_XY_M == FOOTPRINT_XY_M
+
+
+def test_pose_problem_answers_from_the_geometry():
+    from reparto.framework.world import Pose2D
+
+    s = load_scene(ROOT / "scenes" / "office_blocked.yaml")
+    assert s.pose_problem(s.locations["home"]) is None
+    for name in s.tables:
+        assert s.pose_problem(s.locations[name], obstacles=False) is None
+    assert "off the floor" in s.pose_problem(Pose2D(-1.0, 4.0, 0.0))
+    assert "not a finite pose" in s.pose_problem(Pose2D(math.nan, 4.0, 0.0))
+    assert "wall" in s.pose_problem(Pose2D(5.0, 3.42, 0.0))
+    assert "obstacle 'crate'" in s.pose_problem(Pose2D(5.0, 3.9, 0.0))
+    assert s.pose_problem(Pose2D(5.0, 3.9, 0.0), obstacles=False) is None

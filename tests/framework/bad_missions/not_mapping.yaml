@@ -1,3 +1,3 @@
-# expect: 1:1 a mission file must be a mapping
+# expect: 2:1 a mission file must be a mapping
 - sequence
 - retry
