@@ -113,8 +113,11 @@ class Param:
         return " or ".join(_TYPE_NAMES.get(t, t.__name__) for t in self.types)
 
     def check(self, value: Any) -> str | None:
-        """Return why ``value`` is invalid for this parameter, or None."""
+        """Return why ``value`` is invalid for this parameter, or None (a
+        tuple passes for a list, as Python callers write them)."""
         types = self.types
+        if list in types and isinstance(value, tuple):
+            value = list(value)
         ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in types)
         if not ok and float in types and isinstance(value, int) and not isinstance(value, bool):
             ok = True
