@@ -407,13 +407,22 @@ def load_mission(path: str | Path) -> Mission:
     A bare name that is no file here (``deliver_parcel``) is a shipped
     mission: ``reparto run deliver_parcel`` works from any folder.
     """
+    mission, errors = read_mission_file(path)
+    if errors:
+        raise InputError(errors)
+    return mission
+
+
+def read_mission_file(path: str | Path) -> tuple[Mission, list[Diagnostic]]:
+    """:func:`read_mission` of a file (or a shipped mission's name, as
+    :func:`load_mission`): what could be read, and the shape errors."""
     if not Path(path).exists():
         shipped = shipped_mission(str(path))
         if shipped is None and is_mission_name(str(path)):
             raise InputError(Diagnostic(str(path), 1, 1, "no such file or shipped mission",
                                         "shipped: " + ", ".join(shipped_missions())))
         path = shipped or path
-    return parse_mission(read_text(path), str(path))
+    return read_mission(read_text(path), str(path))
 
 
 # --- subtree expansion ---------------------------------------------------

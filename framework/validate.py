@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
-from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, load_mission, port_loc_key, read_mission, suggest
+from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, load_mission, port_loc_key, read_mission_file, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
 from .resources import scenes_dir
@@ -352,7 +352,7 @@ def load_checked(path: str | Path, registry: Registry | None = None, overrides: 
     against (None without one), so a run loads its scene once. ``scene``
     replaces the mission's ``scene:`` (a name or a path, found as the
     mission's own is)."""
-    mission, errors = read_mission(read_text(path), str(path))
+    mission, errors = read_mission_file(path)
     if scene is not None:
         mission = mission.with_scene(scene)
     if overrides:
