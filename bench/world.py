@@ -99,8 +99,9 @@ def main() -> None:
     b.close()
 
     # the loop at the default rates and its variants, interleaved, three rounds:
-    # each variant's ratio is the median of its rounds over the median default
-    variants = {"default": {}, **{f"physics_{hz}hz": {"physics_hz": hz} for hz in (100, 250, 500)},
+    # each variant's ratio is the median of its rounds over the median default;
+    # physics rates are whole multiples of the 20 Hz step (the backend refuses others)
+    variants = {"default": {}, **{f"physics_{hz}hz": {"physics_hz": hz} for hz in (100, 400, 500)},
                 "laser_40hz": {"laser_rate_hz": 40.0}}
     samples: dict[str, list[float]] = {k: [] for k in variants}
     for _ in range(3):
