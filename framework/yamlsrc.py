@@ -32,9 +32,10 @@ from .errors import Diagnostic, InputError
 
 MAX_NODES = 200_000
 """Most YAML nodes one document may expand to (aliases counted each time)."""
-MAX_FILE_BYTES = 1_000_000
+MAX_FILE_BYTES = 256_000
 """Largest input file (mission, scene, map YAML) read, in bytes: the shipped
-missions are under 5 kB; a bigger file is refused before it is parsed."""
+missions are under 3 kB; a bigger file is refused before it is parsed (PyYAML
+composes some 20-60 kB a second here, so the cap also bounds the time)."""
 MAX_DEPTH = 150
 """Deepest nesting of YAML mappings and sequences in one document (a mission
 tree level takes about three)."""
