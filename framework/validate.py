@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
-from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, load_mission, port_loc_key, read_mission_file, suggest
+from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, port_loc_key, read_mission_file, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
 from .resources import scenes_dir
