@@ -25,6 +25,7 @@ import importlib
 import os
 import pkgutil
 import select
+import signal
 import sys
 import traceback
 
@@ -116,5 +117,14 @@ def _stdout_broken() -> bool:
     return broken
 
 
+def program() -> int:
+    """The ``reparto`` program: :func:`main`, then a Ctrl-C that arrives once
+    the outcome is printed (during the simulator's teardown) is ignored, so it
+    cannot turn the reported exit code into death by SIGINT."""
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(program())
