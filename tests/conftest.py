@@ -1,0 +1,15 @@
+"""Suite-wide set-up.
+
+A job started in the background by a non-interactive shell (``cmd &``, as a
+CI runner may start ``make test``) inherits SIGINT *ignored*, and an ignored
+signal stays ignored across ``exec``: then the tests that press Ctrl-C on a
+child process (``reparto run``, ``reparto batch``, a recorder script) would
+send a signal nobody receives. A handler, unlike an ignore, is reset to the
+default on ``exec``, so installing Python's own handler here gives every
+child the SIGINT a terminal would.
+"""
+
+import signal
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
