@@ -49,6 +49,19 @@ def _measured(ranges_m: np.ndarray, max_range_m: float) -> np.ndarray:
 
 # --------------------------------------------------------------------------- plain Python, done well
 
+
+def _dda_axis(g: float, cell: int, direction: float, res: float) -> tuple[int, float, float]:
+    """One axis of the grid traversal: the cell step (+1, -1 or 0), the ray
+    length (metres) to the first cell border on this axis, and the length
+    between borders. ``g`` is the ray's origin in cells, ``direction`` the
+    axis component of its unit vector."""
+    if direction > 0.0:
+        return 1, (cell + 1 - g) * res / direction, res / direction
+    if direction < 0.0:
+        return -1, (cell - g) * res / direction, -res / direction
+    return 0, math.inf, math.inf
+
+
 def cast_dda(grid: list, ox: float, oy: float, res: float, x: float, y: float, c: float, s: float,
              max_range_m: float) -> float:
     """Distance (m) along the ray from ``(x, y)`` in direction ``(c, s)`` to
@@ -59,19 +72,8 @@ def cast_dda(grid: list, ox: float, oy: float, res: float, x: float, y: float, c
     col, row = math.floor(gx), math.floor(gy)
     if row < 0 or row >= rows or col < 0 or col >= cols or grid[row][col]:
         return 0.0
-    inf = math.inf
-    if c > 0.0:
-        step_c, t_x, dt_x = 1, (col + 1 - gx) * res / c, res / c
-    elif c < 0.0:
-        step_c, t_x, dt_x = -1, (col - gx) * res / c, -res / c
-    else:
-        step_c, t_x, dt_x = 0, inf, inf
-    if s > 0.0:
-        step_r, t_y, dt_y = 1, (row + 1 - gy) * res / s, res / s
-    elif s < 0.0:
-        step_r, t_y, dt_y = -1, (row - gy) * res / s, -res / s
-    else:
-        step_r, t_y, dt_y = 0, inf, inf
+    step_c, t_x, dt_x = _dda_axis(gx, col, c, res)
+    step_r, t_y, dt_y = _dda_axis(gy, row, s, res)
     while True:
         if t_x < t_y:
             t, col, t_x = t_x, col + step_c, t_x + dt_x
