@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reparto.framework.world import OccupancyMap
 
 
@@ -62,8 +61,9 @@ def _dda_axis(g: float, cell: int, direction: float, res: float) -> tuple[int, f
     return 0, math.inf, math.inf
 
 
-def cast_dda(grid: list, ox: float, oy: float, res: float, x: float, y: float, c: float, s: float,
-             max_range_m: float) -> float:
+def cast_dda(
+    grid: list, ox: float, oy: float, res: float, x: float, y: float, c: float, s: float, max_range_m: float
+) -> float:
     """Distance (m) along the ray from ``(x, y)`` in direction ``(c, s)`` to
     the first occupied or off-map cell, visiting each cell once; ``max_range_m``
     when nothing is hit. ``grid[row][col]`` truthy where occupied."""
@@ -85,8 +85,16 @@ def cast_dda(grid: list, ox: float, oy: float, res: float, x: float, y: float, c
             return t
 
 
-def plain_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray, angles_rad: np.ndarray,
-                 max_range_m: float, sigma_m: float, delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def plain_update(
+    occ: OccupancyMap,
+    particles: np.ndarray,
+    ranges_m: np.ndarray,
+    angles_rad: np.ndarray,
+    max_range_m: float,
+    sigma_m: float,
+    delta: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """One filter step, per particle and per beam in plain Python (see the module docstring)."""
     grid = occ.occupied.tolist()
     ox, oy, res = occ.origin.x, occ.origin.y, occ.resolution_m
@@ -107,8 +115,10 @@ def plain_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray,
 
 # --------------------------------------------------------------------------- numpy, vectorised
 
-def expected_ranges_numpy(occ: OccupancyMap, poses: np.ndarray, angles_rad: np.ndarray,
-                          max_range_m: float) -> np.ndarray:
+
+def expected_ranges_numpy(
+    occ: OccupancyMap, poses: np.ndarray, angles_rad: np.ndarray, max_range_m: float
+) -> np.ndarray:
     """Ranges (N x B, metres, ``max_range_m`` for no return) from each pose
     along each beam: ray marching at a quarter cell, every ray at once, each
     step only over the rays that have not hit anything yet."""
@@ -135,8 +145,16 @@ def expected_ranges_numpy(occ: OccupancyMap, poses: np.ndarray, angles_rad: np.n
     return out.reshape(len(poses), len(angles))
 
 
-def vectorized_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray, angles_rad: np.ndarray,
-                      max_range_m: float, sigma_m: float, delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def vectorized_update(
+    occ: OccupancyMap,
+    particles: np.ndarray,
+    ranges_m: np.ndarray,
+    angles_rad: np.ndarray,
+    max_range_m: float,
+    sigma_m: float,
+    delta: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """One filter step with the ray casting vectorised (see the module docstring)."""
     moved = _move(particles, delta, rng.normal(0.0, 0.01, (len(particles), 3)))
     e = expected_ranges_numpy(occ, moved, angles_rad, max_range_m)
@@ -146,8 +164,17 @@ def vectorized_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.nda
 
 # --------------------------------------------------------------------------- the old one, labelled
 
-def naive_update(occ: OccupancyMap, particles: np.ndarray, ranges_m: np.ndarray, angles_rad: np.ndarray,
-                 max_range_m: float, sigma_m: float, delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+
+def naive_update(
+    occ: OccupancyMap,
+    particles: np.ndarray,
+    ranges_m: np.ndarray,
+    angles_rad: np.ndarray,
+    max_range_m: float,
+    sigma_m: float,
+    delta: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """The project's first baseline, unchanged (see the module docstring):
     a Python loop per particle, quarter-cell ray marching that reads the
     numpy grid one element at a time."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 
 def spread(samples: Iterable[float], higher_is_better: bool, digits: int = 4) -> dict:
@@ -21,8 +21,13 @@ def spread(samples: Iterable[float], higher_is_better: bool, digits: int = 4) ->
     if not xs:
         raise ValueError("no samples")
     r = lambda x: float(f"{x:.{digits}g}")  # noqa: E731
-    return {"median": r(statistics.median(xs)), "min": r(min(xs)), "max": r(max(xs)), "n": len(xs),
-            "fastest": r(max(xs) if higher_is_better else min(xs))}
+    return {
+        "median": r(statistics.median(xs)),
+        "min": r(min(xs)),
+        "max": r(max(xs)),
+        "n": len(xs),
+        "fastest": r(max(xs) if higher_is_better else min(xs)),
+    }
 
 
 def figure(out: dict, key: str, samples: Iterable[float], higher_is_better: bool, digits: int = 4) -> float:

@@ -35,20 +35,40 @@ def sequential_cli(tmp: Path) -> tuple[float, list[str]]:
     t0 = time.perf_counter()
     statuses = []
     for seed in range(SEEDS):
-        res = subprocess.run(REPARTO + ["run", str(MISSION), "--seed", str(seed), "--log", str(tmp / f"cli{seed}.mcap"),
-                                        "--no-report", "--json"], capture_output=True, text=True, cwd=REPO)
+        res = subprocess.run(
+            REPARTO
+            + [
+                "run",
+                str(MISSION),
+                "--seed",
+                str(seed),
+                "--log",
+                str(tmp / f"cli{seed}.mcap"),
+                "--no-report",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+        )
         statuses.append(json.loads(res.stdout)["status"] if res.returncode in (0, 1) else f"exit {res.returncode}")
     return time.perf_counter() - t0, statuses
 
 
 def batch(tmp: Path) -> tuple[float, dict, list[dict]]:
     spec = tmp / "bench.yaml"
-    spec.write_text(f"batch: bench\nmission: {MISSION}\nseeds: 0..{SEEDS - 1}\nkeep_logs: all\n"
-                    "expect:\n  delivered: [{parcel: \"${parcel}\", table: \"${dropoff}\"}]\n")
+    spec.write_text(
+        f"batch: bench\nmission: {MISSION}\nseeds: 0..{SEEDS - 1}\nkeep_logs: all\n"
+        'expect:\n  delivered: [{parcel: "${parcel}", table: "${dropoff}"}]\n'
+    )
     out = tmp / "batch"
     t0 = time.perf_counter()
-    res = subprocess.run(REPARTO + ["batch", str(spec), "-o", str(out), "--workers", "2", "--quiet"],
-                         capture_output=True, text=True, cwd=REPO)
+    res = subprocess.run(
+        REPARTO + ["batch", str(spec), "-o", str(out), "--workers", "2", "--quiet"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
     wall = time.perf_counter() - t0
     if res.returncode not in (0, 1):
         raise SystemExit(f"reparto batch failed ({res.returncode}): {res.stderr[-2000:]}")
@@ -62,17 +82,28 @@ def main() -> None:
         seq_s, seq_status = sequential_cli(tmp)
         batch_s, summary, rows = batch(tmp)
     overhead = [r["wall_s"] - r["tick_wall_s"] for r in rows if r["status"] not in ("CRASHED", "HUNG")]
-    print(json.dumps({"batch": {
-        "speedup_vs_sequential_cli": round(seq_s / batch_s, 2),
-        "sequential_cli_wall_s": round(seq_s, 1), "batch_wall_s": round(batch_s, 1), "runs": SEEDS, "workers": 2,
-        "per_run_overhead_s": round(statistics.median(overhead), 3) if overhead else None,
-        "per_run_overhead_s_range": [round(min(overhead), 3), round(max(overhead), 3)] if overhead else None,
-        "warm_up_s": summary.get("warm_up_s"),
-        "worker_max_rss_mb": round(max(r.get("worker_max_rss_mb", 0.0) for r in rows), 0) if rows else None,
-        "batch_successes": summary["overall"]["successes"],
-        "sequential_successes": seq_status.count("SUCCESS"),
-        "batch_statuses": summary["statuses"],
-    }}))
+    print(
+        json.dumps(
+            {
+                "batch": {
+                    "speedup_vs_sequential_cli": round(seq_s / batch_s, 2),
+                    "sequential_cli_wall_s": round(seq_s, 1),
+                    "batch_wall_s": round(batch_s, 1),
+                    "runs": SEEDS,
+                    "workers": 2,
+                    "per_run_overhead_s": round(statistics.median(overhead), 3) if overhead else None,
+                    "per_run_overhead_s_range": [round(min(overhead), 3), round(max(overhead), 3)]
+                    if overhead
+                    else None,
+                    "warm_up_s": summary.get("warm_up_s"),
+                    "worker_max_rss_mb": round(max(r.get("worker_max_rss_mb", 0.0) for r in rows), 0) if rows else None,
+                    "batch_successes": summary["overall"]["successes"],
+                    "sequential_successes": seq_status.count("SUCCESS"),
+                    "batch_statuses": summary["statuses"],
+                }
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

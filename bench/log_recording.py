@@ -34,15 +34,13 @@ side in one run:
 
 from __future__ import annotations
 
+import json  # noqa: E402
 import os
 import sys
-
-import json  # noqa: E402
 import tempfile
 import time
 
 import numpy as np  # noqa: E402
-
 from reparto.framework.log import LogReader, McapRecorder
 from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
 
@@ -125,7 +123,6 @@ def encoder_cost(n: int = 2000) -> dict:
     """A 240-beam scan, ten transforms and a pose, encoded ``n`` times by
     each protobuf implementation (alternated, the faster of two rounds)."""
     import foxglove.messages as sdk
-
     from reparto.framework.log import foxglove as fx
     from reparto.framework.world import LaserScan, Pose2D
 
@@ -136,25 +133,42 @@ def encoder_cost(n: int = 2000) -> dict:
 
     def with_protobuf():
         fx.laser_scan(scan).SerializeToString()
-        fx.frame_transforms([fx.frame_transform(1.0, "base_link", f"link_{i}", T) for i, T in enumerate(Ts)]).SerializeToString()
+        fx.frame_transforms(
+            [fx.frame_transform(1.0, "base_link", f"link_{i}", T) for i, T in enumerate(Ts)]
+        ).SerializeToString()
         fx.pose_in_frame(1.0, pose).SerializeToString()
 
     def with_sdk():
         ts = sdk.Timestamp(sec=1, nsec=0)
-        sdk.LaserScan(timestamp=ts, frame_id="laser_link",
-                      pose=sdk.Pose(position=sdk.Vector3(x=0, y=0, z=0), orientation=sdk.Quaternion(x=0, y=0, z=0, w=1)),
-                      start_angle=scan.angle_min_rad, end_angle=scan.angle_min_rad + scan.angle_increment_rad * 239,
-                      ranges=scan.ranges_m.tolist()).encode()
+        sdk.LaserScan(
+            timestamp=ts,
+            frame_id="laser_link",
+            pose=sdk.Pose(position=sdk.Vector3(x=0, y=0, z=0), orientation=sdk.Quaternion(x=0, y=0, z=0, w=1)),
+            start_angle=scan.angle_min_rad,
+            end_angle=scan.angle_min_rad + scan.angle_increment_rad * 239,
+            ranges=scan.ranges_m.tolist(),
+        ).encode()
         tfs = []
         for i, T in enumerate(Ts):
             x, y, z, w = fx.matrix_quaternion(T[:3, :3])
-            tfs.append(sdk.FrameTransform(timestamp=ts, parent_frame_id="base_link", child_frame_id=f"link_{i}",
-                                          translation=sdk.Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-                                          rotation=sdk.Quaternion(x=x, y=y, z=z, w=w)))
+            tfs.append(
+                sdk.FrameTransform(
+                    timestamp=ts,
+                    parent_frame_id="base_link",
+                    child_frame_id=f"link_{i}",
+                    translation=sdk.Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+                    rotation=sdk.Quaternion(x=x, y=y, z=z, w=w),
+                )
+            )
         sdk.FrameTransforms(transforms=tfs).encode()
         q = fx.yaw_quaternion(pose.yaw)
-        sdk.PoseInFrame(timestamp=ts, frame_id="world", pose=sdk.Pose(
-            position=sdk.Vector3(x=pose.x, y=pose.y, z=0.0), orientation=sdk.Quaternion(x=0, y=0, z=q.z, w=q.w))).encode()
+        sdk.PoseInFrame(
+            timestamp=ts,
+            frame_id="world",
+            pose=sdk.Pose(
+                position=sdk.Vector3(x=pose.x, y=pose.y, z=0.0), orientation=sdk.Quaternion(x=0, y=0, z=q.z, w=q.w)
+            ),
+        ).encode()
 
     out: dict = {}
     for _round in range(2):

@@ -34,7 +34,6 @@ from pathlib import Path
 import numpy as np
 import py_trees
 from py_trees.common import Status
-
 from reparto.framework.scene import load_scene
 from reparto.framework.sim import SimBackend
 from reparto.framework.world import Pose2D
@@ -49,6 +48,7 @@ from reparto.skills.plan_route import PlanRoute
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "office.yaml"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _stats import figure  # noqa: E402
+
 DT_S = 0.05
 
 
@@ -73,7 +73,9 @@ class Harness:
             if skill.status != Status.RUNNING:
                 break
             self.b.step(DT_S)
-        return skill.status == Status.SUCCESS, skill.failure_reason or ("" if skill.status == Status.SUCCESS else "ticks")
+        return skill.status == Status.SUCCESS, skill.failure_reason or (
+            "" if skill.status == Status.SUCCESS else "ticks"
+        )
 
 
 def parcel_in_base(b) -> np.ndarray:
@@ -84,12 +86,20 @@ def trial(scene, seed: int, physics_hz: float) -> dict:
     rng = np.random.default_rng(seed)
     py_trees.blackboard.Blackboard.clear()
     site = scene.site_info()
-    off = Pose2D(float(rng.uniform(-0.15, 0.0)), float(rng.uniform(-0.15, 0.15)), math.radians(float(rng.uniform(-10, 10))))
+    off = Pose2D(
+        float(rng.uniform(-0.15, 0.0)), float(rng.uniform(-0.15, 0.15)), math.radians(float(rng.uniform(-10, 10)))
+    )
     b = SimBackend(scene, seed, site.tables["table_A"].approach.compose(off), physics_hz=physics_hz)
     h = Harness(b)
     info = b.world.robot()
-    out = {"seed": seed, "offset": [round(off.x, 3), round(off.y, 3), round(math.degrees(off.yaw), 1)],
-           "align": False, "pick": False, "place": False, "place_error_m": None}
+    out = {
+        "seed": seed,
+        "offset": [round(off.x, 3), round(off.y, 3), round(math.degrees(off.yaw), 1)],
+        "align": False,
+        "pick": False,
+        "place": False,
+        "place_error_m": None,
+    }
     t0 = time.perf_counter()
     ok, why = h.run(LocalizeGlobal, mode="local", initial_pose="table_A", initial_std_m=0.1, initial_std_yaw_rad=0.2)
     if not ok:
@@ -106,8 +116,10 @@ def trial(scene, seed: int, physics_hz: float) -> dict:
     ok, why = h.run(Pick, marker_id=7)
     rel = parcel_in_base(b)
     plat = info.T_base_platform
-    on_platform = (np.all(np.abs(rel[:2, 3] - plat[:2, 3]) < np.asarray(info.extras["platform_size_xy_m"]) / 2)
-                   and abs(rel[2, 3] - plat[2, 3] - scene.parcel_size_m / 2) < 0.004)
+    on_platform = (
+        np.all(np.abs(rel[:2, 3] - plat[:2, 3]) < np.asarray(info.extras["platform_size_xy_m"]) / 2)
+        and abs(rel[2, 3] - plat[2, 3] - scene.parcel_size_m / 2) < 0.004
+    )
     out["pick"] = bool(ok and on_platform)
     if not out["pick"]:
         out["reason"] = f"pick:{why or 'not_on_platform'}"
@@ -121,7 +133,9 @@ def trial(scene, seed: int, physics_hz: float) -> dict:
     P = b.truth.object_poses()["parcel_7"]
     table = site.tables["table_C"]
     on_top = abs(P[2, 3] - table.top_height_m - scene.parcel_size_m / 2) < 0.004
-    in_region = bool(np.all(np.abs(P[:2, 3] - np.asarray(table.place_center_xy_m)) <= np.asarray(table.place_size_xy_m) / 2))
+    in_region = bool(
+        np.all(np.abs(P[:2, 3] - np.asarray(table.place_center_xy_m)) <= np.asarray(table.place_size_xy_m) / 2)
+    )
     if ok:
         out["place_error_m"] = float(np.linalg.norm(P[:2, 3] - np.asarray(table.place_center_xy_m)))
     if ok and not on_top:
@@ -150,8 +164,11 @@ def vision(scene, frames, K_by_shape) -> dict:
         d = det.find(rgb, 7, K, scene.marker_length_m)
         times.append((time.perf_counter() - t0) * 1000.0)
         found += d is not None
-    out = {"detect_ms_p95": round(float(np.percentile(times, 95)), 2) if times else None,
-           "frames": len(frames), "marker_found_rate": round(found / max(len(frames), 1), 3)}
+    out = {
+        "detect_ms_p95": round(float(np.percentile(times, 95)), 2) if times else None,
+        "frames": len(frames),
+        "marker_found_rate": round(found / max(len(frames), 1), 3),
+    }
     if times:
         figure(out, "detect_ms", times, higher_is_better=False)
     for w, hgt in ((640, 480), (320, 240)):
@@ -199,18 +216,33 @@ def main() -> None:
     align_err = np.array([r["align_error_m"] for r in results if "align_error_m" in r])
     sim_s, wall_s = sum(r["sim_s"] for r in results), sum(r["wall_s"] for r in results)
     out = {
-        "manipulation": {"backend": "sapien", "trials": n, "physics_hz": args.physics_hz, "failures": fails,
-                         "trial_sim_s_mean": round(sim_s / n, 1), "trial_wall_s_mean": round(wall_s / n, 2),
-                         "real_time_factor_overall": round(sim_s / wall_s, 1)},
-        "align": {"success_rate": n_align / n,
-                  "true_error_m_max": [round(float(v), 4) for v in np.abs(align_err).max(axis=0)] if len(align_err) else None},
+        "manipulation": {
+            "backend": "sapien",
+            "trials": n,
+            "physics_hz": args.physics_hz,
+            "failures": fails,
+            "trial_sim_s_mean": round(sim_s / n, 1),
+            "trial_wall_s_mean": round(wall_s / n, 2),
+            "real_time_factor_overall": round(sim_s / wall_s, 1),
+        },
+        "align": {
+            "success_rate": n_align / n,
+            "true_error_m_max": [round(float(v), 4) for v in np.abs(align_err).max(axis=0)] if len(align_err) else None,
+        },
         "pick": {"success_rate": n_pick / max(n_align, 1), "success_rate_end_to_end": n_pick / n},
-        "place": {"success_rate": n_place / max(n_pick, 1), "error_m": float(np.mean(errs)) if errs else None,
-                  "error_m_max": float(np.max(errs)) if errs else None},
+        "place": {
+            "success_rate": n_place / max(n_pick, 1),
+            "error_m": float(np.mean(errs)) if errs else None,
+            "error_m_max": float(np.max(errs)) if errs else None,
+        },
         "vision": vision(scene, frames, K_by_shape),
     }
-    figure(out["manipulation"], "real_time_factor", [r["sim_s"] / r["wall_s"] for r in results if r["wall_s"] > 0],
-           higher_is_better=True)
+    figure(
+        out["manipulation"],
+        "real_time_factor",
+        [r["sim_s"] / r["wall_s"] for r in results if r["wall_s"] > 0],
+        higher_is_better=True,
+    )
     out["manipulation"]["bench_wall_s"] = round(time.perf_counter() - t_all, 1)
     print(json.dumps(out))
 

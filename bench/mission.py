@@ -75,17 +75,26 @@ def run_one(seed: int, log: bool | str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         if log:
             cls = McapRecorder if log == "thread" else ProcessRecorder
-            recorder = cls(str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site(),
-                           **log_world(scene, inner))
+            recorder = cls(
+                str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site(), **log_world(scene, inner)
+            )
         cpu0, child0 = time.process_time(), _children_cpu_s()
         outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
         cpu_s, writer_cpu_s = time.process_time() - cpu0, _children_cpu_s() - child0
     bb = mission.blackboard
     ok = outcome.status == "SUCCESS" and delivered(backend.final_objects, scene, bb["parcel"], bb["dropoff"])
-    return {"seed": seed, "log": log, "status": outcome.status, "delivered": ok,
-            "sim_s": outcome.sim_time_s, "wall_s": outcome.wall_time_s, "renderer_warm_up_s": startup_renderer_s,
-            "cpu_s": cpu_s, "writer_cpu_s": writer_cpu_s,
-            "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain]}
+    return {
+        "seed": seed,
+        "log": log,
+        "status": outcome.status,
+        "delivered": ok,
+        "sim_s": outcome.sim_time_s,
+        "wall_s": outcome.wall_time_s,
+        "renderer_warm_up_s": startup_renderer_s,
+        "cpu_s": cpu_s,
+        "writer_cpu_s": writer_cpu_s,
+        "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain],
+    }
 
 
 def _children_cpu_s() -> float:
@@ -115,6 +124,7 @@ def _fresh(ctx, fn, *args):
 def main(argv: list[str] | None = None) -> None:
     global SEEDS, PAIRS
     import argparse
+
     ap = argparse.ArgumentParser(description="Whole missions: real-time factor and delivery success rate.")
     ap.add_argument("--seeds", type=int, default=SEEDS, help=f"delivery trials (default {SEEDS})")
     ap.add_argument("--rounds", type=int, default=PAIRS, help=f"speed rounds of each kind (default {PAIRS})")
@@ -142,10 +152,12 @@ def main(argv: list[str] | None = None) -> None:
     log_out: dict = {}
     # overhead: of the median walls; its spread from the rounds' own pairs
     log_out["overhead_fraction"] = round(statistics.median(wall["process"]) / statistics.median(wall["none"]) - 1.0, 3)
-    log_out["overhead_fraction_spread"] = spread([w / n - 1.0 for w, n in zip(wall["process"], wall["none"])],
-                                                 higher_is_better=False, digits=3)
+    log_out["overhead_fraction_spread"] = spread(
+        [w / n - 1.0 for w, n in zip(wall["process"], wall["none"])], higher_is_better=False, digits=3
+    )
     log_out["overhead_fraction_in_process_thread"] = round(
-        statistics.median(wall["thread"]) / statistics.median(wall["none"]) - 1.0, 3)
+        statistics.median(wall["thread"]) / statistics.median(wall["none"]) - 1.0, 3
+    )
     log_out["overhead_walls_s"] = {k: [round(w, 3) for w in ws] for k, ws in wall.items()}
     # CPU time is steadier than wall time on a shared machine: the mission
     # process's CPU with the log over without (what the tick pays), and the
@@ -155,19 +167,39 @@ def main(argv: list[str] | None = None) -> None:
     log_out["writer_cpu_fraction"] = round(statistics.median(r["writer_cpu_s"] for r in runs["process"]) / cpu_none, 3)
     trials = delivery_batch()
     ok = [t for t in trials if t["success"]]
-    failures = [{"seed": t["seed"], "status": t["status"], "leaf": t["leaf"], "reason": t["reason"][:120],
-                 "failed": t["failed"]} for t in trials if not t["success"]]
-    print(json.dumps({
-        "mission": {**mission_out, "rounds": PAIRS,
-                    "sim_s_seed0": round(seed0["sim_s"], 2), "seed0_status": seed0["status"],
-                    "renderer_warm_up_s": round(statistics.median(r["renderer_warm_up_s"] for r in runs["process"]), 2)},
-        "log": log_out,
-        "delivery": {"success_rate": round(len(ok) / len(trials), 3), "trials": len(trials),
-                     "success_wilson95": [round(v, 3) for v in wilson_interval(len(ok), len(trials))],
-                     "median_mission_s": round(statistics.median(t["sim_time_s"] for t in ok), 1) if ok else None,
-                     "failures": failures},
-        "mission_bench": {"wall_s": round(time.perf_counter() - t0, 1)},
-    }))
+    failures = [
+        {
+            "seed": t["seed"],
+            "status": t["status"],
+            "leaf": t["leaf"],
+            "reason": t["reason"][:120],
+            "failed": t["failed"],
+        }
+        for t in trials
+        if not t["success"]
+    ]
+    print(
+        json.dumps(
+            {
+                "mission": {
+                    **mission_out,
+                    "rounds": PAIRS,
+                    "sim_s_seed0": round(seed0["sim_s"], 2),
+                    "seed0_status": seed0["status"],
+                    "renderer_warm_up_s": round(statistics.median(r["renderer_warm_up_s"] for r in runs["process"]), 2),
+                },
+                "log": log_out,
+                "delivery": {
+                    "success_rate": round(len(ok) / len(trials), 3),
+                    "trials": len(trials),
+                    "success_wilson95": [round(v, 3) for v in wilson_interval(len(ok), len(trials))],
+                    "median_mission_s": round(statistics.median(t["sim_time_s"] for t in ok), 1) if ok else None,
+                    "failures": failures,
+                },
+                "mission_bench": {"wall_s": round(time.perf_counter() - t0, 1)},
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -23,8 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from reparto.framework.world import BodyTwist, LaserScan, Odometry, Pose2D, SiteInfo, RobotInfo, wrap_angle
+from reparto.framework.world import BodyTwist, LaserScan, Odometry, Pose2D, RobotInfo, SiteInfo, wrap_angle
 from reparto.skills.lib import grid_planner as gp
 from reparto.skills.lib import mcl
 
@@ -50,9 +49,17 @@ class MapWorld:
     ``robot.extras['T_base_laser_xyz_m']``.
     """
 
-    def __init__(self, site: SiteInfo, robot: RobotInfo, start: Pose2D, seed: int = 0,
-                 extra_occupied: np.ndarray | None = None, slip: float = 0.02,
-                 hidden_occupied: np.ndarray | None = None, block_on_contact: bool = False):
+    def __init__(
+        self,
+        site: SiteInfo,
+        robot: RobotInfo,
+        start: Pose2D,
+        seed: int = 0,
+        extra_occupied: np.ndarray | None = None,
+        slip: float = 0.02,
+        hidden_occupied: np.ndarray | None = None,
+        block_on_contact: bool = False,
+    ):
         self._site, self._robot = site, robot
         self.world, self.truth = self, self
         self.rng = np.random.default_rng(seed)
@@ -63,6 +70,7 @@ class MapWorld:
         self.slip = slip
         self.physical = site.map.occupied | (extra_occupied if extra_occupied is not None else False)
         from reparto.framework.world import OccupancyMap
+
         self.physical_map = OccupancyMap(self.physical, site.map.resolution_m, site.map.origin)
         self.solid = self.physical | (hidden_occupied if hidden_occupied is not None else False)
         self.block_on_contact = block_on_contact
@@ -75,26 +83,41 @@ class MapWorld:
         self._make_scan()
 
     # World
-    def time_s(self) -> float: return self.t
-    def site(self) -> SiteInfo: return self._site
-    def robot(self) -> RobotInfo: return self._robot
+    def time_s(self) -> float:
+        return self.t
+
+    def site(self) -> SiteInfo:
+        return self._site
+
+    def robot(self) -> RobotInfo:
+        return self._robot
 
     def set_base_twist(self, twist: BodyTwist) -> None:
         r = self._robot
         v = math.hypot(twist.vx, twist.vy)
         k = min(1.0, r.max_speed_m_s / v) if v > 0 else 1.0
-        self.cmd = BodyTwist(twist.vx * k, twist.vy * k, float(np.clip(twist.wz, -r.max_yaw_rate_rad_s, r.max_yaw_rate_rad_s)))
+        self.cmd = BodyTwist(
+            twist.vx * k, twist.vy * k, float(np.clip(twist.wz, -r.max_yaw_rate_rad_s, r.max_yaw_rate_rad_s))
+        )
 
     def set_wheel_speeds(self, wheel_rad_s) -> None:
         raise NotImplementedError("MapWorld takes body twists only")
 
-    def odometry(self) -> Odometry: return Odometry(self.t, self.odom_pose, self.cmd)
-    def laser_scan(self) -> LaserScan: return self._scan
+    def odometry(self) -> Odometry:
+        return Odometry(self.t, self.odom_pose, self.cmd)
+
+    def laser_scan(self) -> LaserScan:
+        return self._scan
 
     # GroundTruth
-    def robot_pose(self) -> Pose2D: return self.pose
-    def object_poses(self): return {}
-    def in_collision(self) -> bool: return self.collided
+    def robot_pose(self) -> Pose2D:
+        return self.pose
+
+    def object_poses(self):
+        return {}
+
+    def in_collision(self) -> bool:
+        return self.collided
 
     # backend
     def step(self, dt_s: float) -> None:
@@ -105,8 +128,11 @@ class MapWorld:
         if self.block_on_contact and self.footprint_hits():
             self.pose = before
             self.collided = True
-        noisy = Pose2D(d.x * (1 + self.slip * self.rng.standard_normal()), d.y * (1 + self.slip * self.rng.standard_normal()),
-                       d.yaw * (1 + self.slip * self.rng.standard_normal()))
+        noisy = Pose2D(
+            d.x * (1 + self.slip * self.rng.standard_normal()),
+            d.y * (1 + self.slip * self.rng.standard_normal()),
+            d.yaw * (1 + self.slip * self.rng.standard_normal()),
+        )
         self.odom_pose = self.odom_pose.compose(noisy)
         self.t += dt_s
         self.collided |= self.footprint_hits()
@@ -130,13 +156,16 @@ class MapWorld:
         lp = self.pose.compose(self.T_base_laser)
         r = mcl.simulate_scan(self.physical_map, lp, self.angles, 5.6)
         r = r + self.rng.normal(0.0, 0.01, len(r))
-        self._scan = LaserScan(self.t, float(self.angles[0]), float(self.angles[1] - self.angles[0]), 0.02, 5.6, r, self.T_base_laser)
+        self._scan = LaserScan(
+            self.t, float(self.angles[0]), float(self.angles[1] - self.angles[0]), 0.02, 5.6, r, self.T_base_laser
+        )
         self._scan_t = self.t
 
 
 def office():
     from reparto.framework.scene import load_scene
     from reparto.framework.sim.youbot import robot_info
+
     return load_scene(ROOT / "scenes" / "office.yaml").site_info(), robot_info()
 
 
@@ -149,6 +178,7 @@ def random_free_pose(site: SiteInfo, rng, clearance_m: float = 0.45) -> Pose2D:
 def run_mission(text: str, backend, seed: int = 0, time_limit_s: float = 200.0):
     from reparto.framework.mission import parse_mission
     from reparto.framework.runner import Runner
+
     mission = parse_mission(text)
     runner = Runner(mission, backend=backend, seed=seed, time_limit_s=time_limit_s)
     outcome = runner.run()
@@ -189,6 +219,7 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
                 for _ in range(block):
                     pf.predict(np.array([0.01, 0.0, 0.005]))
                     pf.correct(bx, by, force_resample=True)
+
             rates = [block / t for t in time_calls(updates, 10, warmup=0)]
             key = f"update_hz_{n}x60" if impl == "numba" else f"numpy_update_hz_{n}x60"
             figure(out, key, rates, higher_is_better=True)
@@ -197,8 +228,11 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     parts.init_local(truth, 0.3, 0.3, n=1000)
     p0 = parts.particles.copy()
     z, a, delta = r[sel][:60], angles[sel][:60], np.array([0.01, 0.0, 0.005])
-    repeats = {"plain": (1, 1) if quick else (5, 1), "numpy": (2, 1) if quick else (7, 1),
-               "naive_repo": (1, 0) if quick else (3, 0)}  # (timed, warm-up); the naive one has nothing to warm
+    repeats = {
+        "plain": (1, 1) if quick else (5, 1),
+        "numpy": (2, 1) if quick else (7, 1),
+        "naive_repo": (1, 0) if quick else (3, 0),
+    }  # (timed, warm-up); the naive one has nothing to warm
     for name, fn in (("plain", plain_update), ("numpy", vectorized_update), ("naive_repo", naive_update)):
         timed, warm = repeats[name]
         times = time_calls(lambda: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm)
@@ -214,8 +248,10 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
 def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
     planner = gp.GridPlanner(site.map, 0.5 * math.hypot(*robot.footprint_xy_m) + 0.05)
     start, goal = site.tables["table_C"].approach, site.tables["table_D"].approach
-    pairs = [(site.tables[a].approach, site.tables[b].approach) for a, b in
-             (("table_C", "table_D"), ("table_A", "table_B"), ("table_B", "table_C"))]
+    pairs = [
+        (site.tables[a].approach, site.tables[b].approach)
+        for a, b in (("table_C", "table_D"), ("table_A", "table_B"), ("table_B", "table_C"))
+    ]
     res = planner.plan(start, goal)
     s_rc, g_rc = planner._snap(planner.cell_of(start.x, start.y)), planner._snap(planner.cell_of(goal.x, goal.y))
     times = []
@@ -238,6 +274,7 @@ def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
         _, cost = gp.astar(planner.blocked, s_rc, g_rc)
         a_times.append(time.perf_counter() - t0)
     from _stats import figure
+
     out: dict = {}
     figure(out, "ms_office", [1e3 * t for t in times], higher_is_better=False)
     figure(out, "astar_ms_office_C_to_D", [1e3 * t for t in a_times], higher_is_better=False)
@@ -259,6 +296,7 @@ def bench_first_hop(site: SiteInfo, robot: RobotInfo, n: int, seed: int = 0) -> 
     accepts a start (the estimate is never a cell centre), goals a table's
     approach pose or a random free pose, yaws uniform."""
     from reparto.skills.plan_route import planner_for
+
     planner = planner_for(site.map, robot.footprint_xy_m)
     res = site.map.resolution_m
     rng = np.random.default_rng(seed)
@@ -287,8 +325,12 @@ def bench_first_hop(site: SiteInfo, robot: RobotInfo, n: int, seed: int = 0) -> 
                 backwards += abs(turn) > math.pi / 2
         y, z = route[-2], route[-1]
         last += math.hypot(z.x - y.x, z.y - y.y) < res
-    return {"first_hop_fraction": first / planned, "first_hop_backwards_fraction": backwards / planned,
-            "last_hop_fraction": last / planned, "first_hop_plans": planned}
+    return {
+        "first_hop_fraction": first / planned,
+        "first_hop_backwards_fraction": backwards / planned,
+        "last_hop_fraction": last / planned,
+        "first_hop_plans": planned,
+    }
 
 
 LOCALIZE = """
@@ -325,14 +367,21 @@ def bench_global(site, robot, trials: int, particles: int, particles_global: int
             ok += 1
             times.append(w.t)
             travel.append(math.hypot(w.pose.x - start.x, w.pose.y - start.y))
-    return {"global_success_rate": ok / trials, "global_trials": trials, "global_particles": particles_global,
-            "global_particles_tracking": particles, "global_median_time_s": round(float(np.median(times)), 2) if times else None,
-            "global_median_displacement_m": round(float(np.median(travel)), 3) if travel else None,
-            "global_collisions": collisions, "laser": "simulated on the map grid (MapWorld), not PhysX"}
+    return {
+        "global_success_rate": ok / trials,
+        "global_trials": trials,
+        "global_particles": particles_global,
+        "global_particles_tracking": particles,
+        "global_median_time_s": round(float(np.median(times)), 2) if times else None,
+        "global_median_displacement_m": round(float(np.median(travel)), 3) if travel else None,
+        "global_collisions": collisions,
+        "laser": "simulated on the map grid (MapWorld), not PhysX",
+    }
 
 
 def py_trees_get(key):
     import py_trees
+
     return py_trees.blackboard.Blackboard.storage.get("/" + key)
 
 
@@ -367,8 +416,12 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
         probe = TrackingProbe(w)
         outcome, _ = run_mission(NAVIGATE % (start.x, start.y, start.yaw, g.x, g.y, g.yaw), probe, seed=i)
         t = w.pose
-        ok = (outcome.status == "SUCCESS" and math.hypot(t.x - g.x, t.y - g.y) < 0.05
-              and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3) and not w.collided)
+        ok = (
+            outcome.status == "SUCCESS"
+            and math.hypot(t.x - g.x, t.y - g.y) < 0.05
+            and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3)
+            and not w.collided
+        )
         arrived += ok
         collisions += w.collided
         if not ok:
@@ -376,8 +429,14 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
         if probe.errors:
             errs.extend(probe.errors)
             maxes.append(max(probe.errors))
-    return {"arrived": arrived, "trials": n, "collisions": collisions, "errors": errs, "max": maxes, "failures": failures[:5]}
-
+    return {
+        "arrived": arrived,
+        "trials": n,
+        "collisions": collisions,
+        "errors": errs,
+        "max": maxes,
+        "failures": failures[:5],
+    }
 
 
 # --------------------------------------------------------------------------
@@ -387,6 +446,7 @@ def bench_routes(site, robot, n: int, seed: int) -> dict:
 def footprint_corners(pose: Pose2D, footprint_xy_m) -> np.ndarray:
     """The base's footprint rectangle in the world, ``4 x 2``, counter-clockwise."""
     from reparto.framework.batch.grade import rectangle_corners
+
     return rectangle_corners(pose, footprint_xy_m)
 
 
@@ -395,6 +455,7 @@ def rectangle_clearance_m(rect: np.ndarray, boxes: np.ndarray) -> float:
     any of ``boxes`` (``M x 4 x 2``); 0 where they overlap (the batch
     grader's polygon clearance)."""
     from reparto.framework.batch.grade import polygon_clearances_m
+
     return float(polygon_clearances_m(rect, boxes).min()) if len(boxes) else math.inf
 
 
@@ -403,6 +464,7 @@ def base_level_boxes(scene) -> np.ndarray:
     box the base could touch: those starting below the base's platform
     (a table top above it is not in the way, its pedestal is)."""
     from reparto.framework.sim import youbot as yb
+
     top = yb.PLATFORM_TOP_Z_M
     boxes = [b for b in list(scene.static_boxes()) + list(scene.obstacles) if b.base_z_m < top]
     boxes += [ev.obstacle for ev in scene.events if ev.kind == "add_obstacle" and ev.obstacle.base_z_m < top]
@@ -442,6 +504,7 @@ class SapienProbe:
 def _sapien_global_trial(i: int) -> dict:
     from reparto.framework.scene import load_scene
     from reparto.framework.sim import make_backend
+
     scene = load_scene(ROOT / "scenes" / "office.yaml")
     probe = SapienProbe(make_backend(scene, seed=10_000 + i, start="random"))
     start = probe.truth.robot_pose()
@@ -449,15 +512,26 @@ def _sapien_global_trial(i: int) -> dict:
     outcome, _ = run_mission(LOCALIZE % (2000, 20000, i), probe, seed=i, time_limit_s=61.0)
     wall = time.perf_counter() - t0
     est, t = py_trees_get("robot_pose_est"), probe.final
-    good = (outcome.status == "SUCCESS" and est is not None and math.hypot(est.x - t.x, est.y - t.y) < 0.10
-            and abs(wrap_angle(est.yaw - t.yaw)) < math.radians(5))
-    return {"ok": bool(good), "sim_s": outcome.sim_time_s, "wall_s": wall, "collided": probe.collided,
-            "travel_m": math.hypot(t.x - start.x, t.y - start.y), "status": f"{outcome.status}: {outcome.reason}"[:100]}
+    good = (
+        outcome.status == "SUCCESS"
+        and est is not None
+        and math.hypot(est.x - t.x, est.y - t.y) < 0.10
+        and abs(wrap_angle(est.yaw - t.yaw)) < math.radians(5)
+    )
+    return {
+        "ok": bool(good),
+        "sim_s": outcome.sim_time_s,
+        "wall_s": wall,
+        "collided": probe.collided,
+        "travel_m": math.hypot(t.x - start.x, t.y - start.y),
+        "status": f"{outcome.status}: {outcome.reason}"[:100],
+    }
 
 
 def _sapien_route_trial(i: int) -> dict:
     from reparto.framework.scene import load_scene
     from reparto.framework.sim import make_backend
+
     scene = load_scene(ROOT / "scenes" / "office.yaml")
     site = scene.site_info()
     # the goal's own stream: seeded like the backend's, its first draw was
@@ -472,23 +546,36 @@ def _sapien_route_trial(i: int) -> dict:
     wall = time.perf_counter() - t0
     t = probe.final
     est = py_trees_get("robot_pose_est")
-    ok = (outcome.status == "SUCCESS" and math.hypot(t.x - g.x, t.y - g.y) < 0.05
-          and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3) and not probe.collided)
+    ok = (
+        outcome.status == "SUCCESS"
+        and math.hypot(t.x - g.x, t.y - g.y) < 0.05
+        and abs(wrap_angle(t.yaw - g.yaw)) < math.radians(3)
+        and not probe.collided
+    )
     c, sn = math.cos(g.yaw), math.sin(g.yaw)
-    return {"ok": bool(ok), "sim_s": outcome.sim_time_s, "wall_s": wall, "collided": probe.collided,
-            "min_clearance_m": probe.min_clearance_m,
-            "arrival_along_m": c * (t.x - g.x) + sn * (t.y - g.y) if outcome.status == "SUCCESS" else None,
-            "arrival_across_m": -sn * (t.x - g.x) + c * (t.y - g.y) if outcome.status == "SUCCESS" else None,
-            "estimate_along_m": c * (est.x - t.x) + sn * (est.y - t.y) if outcome.status == "SUCCESS" and est is not None else None,
-            "err_mean": float(np.mean(probe.errors)) if probe.errors else None,
-            "err_max": float(np.max(probe.errors)) if probe.errors else None,
-            "status": f"{outcome.status}: {outcome.reason}"[:100]}
+    return {
+        "ok": bool(ok),
+        "sim_s": outcome.sim_time_s,
+        "wall_s": wall,
+        "collided": probe.collided,
+        "min_clearance_m": probe.min_clearance_m,
+        "arrival_along_m": c * (t.x - g.x) + sn * (t.y - g.y) if outcome.status == "SUCCESS" else None,
+        "arrival_across_m": -sn * (t.x - g.x) + c * (t.y - g.y) if outcome.status == "SUCCESS" else None,
+        "estimate_along_m": c * (est.x - t.x) + sn * (est.y - t.y)
+        if outcome.status == "SUCCESS" and est is not None
+        else None,
+        "err_mean": float(np.mean(probe.errors)) if probe.errors else None,
+        "err_max": float(np.max(probe.errors)) if probe.errors else None,
+        "status": f"{outcome.status}: {outcome.reason}"[:100],
+    }
 
 
 def _sapien_mission(args) -> dict:
+    import tempfile
+
     from reparto.framework.launch import prepare
     from reparto.framework.log import McapRecorder
-    import tempfile
+
     name, seed = args
     run = prepare(ROOT / "missions" / name, seed=seed)
     mission, scene = run.mission, run.scene
@@ -498,8 +585,12 @@ def _sapien_mission(args) -> dict:
         o = run.run(backend=probe, observers=[rec])
     goal = scene.site_info().tables[mission.blackboard["goal"]].approach
     t = probe.final
-    arrived = (o.status == "SUCCESS" and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05
-               and abs(wrap_angle(t.yaw - goal.yaw)) < math.radians(3) and not probe.collided)
+    arrived = (
+        o.status == "SUCCESS"
+        and math.hypot(t.x - goal.x, t.y - goal.y) < 0.05
+        and abs(wrap_angle(t.yaw - goal.yaw)) < math.radians(3)
+        and not probe.collided
+    )
     return {"mission": name, "seed": seed, "ok": bool(arrived), "sim_s": o.sim_time_s, "wall_s": o.wall_time_s}
 
 
@@ -508,8 +599,11 @@ def _median_spread(values, digits: int = 4) -> dict:
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
     if len(v) == 0:
         return {"median": None, "p10": None, "p90": None}
-    return {"median": round(float(np.median(v)), digits), "p10": round(float(np.percentile(v, 10)), digits),
-            "p90": round(float(np.percentile(v, 90)), digits)}
+    return {
+        "median": round(float(np.median(v)), digits),
+        "p10": round(float(np.percentile(v, 10)), digits),
+        "p90": round(float(np.percentile(v, 90)), digits),
+    }
 
 
 CONTACT_M = 1e-3
@@ -542,6 +636,7 @@ def sapien_routes(n: int) -> list[dict]:
     """``n`` SAPIEN route trials, two at a time in fresh worker processes."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(_sapien_route_trial, range(n)))
 
@@ -551,6 +646,7 @@ def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
     processes; ``*_sapien`` keys so they are never confused with MapWorld's."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+
     t0 = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
@@ -568,9 +664,12 @@ def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
     nav = [m for m in missions if m["mission"] == "navigate.yaml"]
     return {
         "localization": {
-            "global_success_rate_sapien": round(len(ok_g) / len(glob), 3), "global_trials_sapien": len(glob),
+            "global_success_rate_sapien": round(len(ok_g) / len(glob), 3),
+            "global_trials_sapien": len(glob),
             "global_median_time_s_sapien": round(float(np.median([g["sim_s"] for g in ok_g])), 2) if ok_g else None,
-            "global_median_displacement_m_sapien": round(float(np.median([g["travel_m"] for g in ok_g])), 3) if ok_g else None,
+            "global_median_displacement_m_sapien": round(float(np.median([g["travel_m"] for g in ok_g])), 3)
+            if ok_g
+            else None,
             "global_collisions_sapien": sum(g["collided"] for g in glob),
             "global_failures_sapien": [g["status"] for g in glob if not g["ok"]][:5],
             "track_err_mean_m_sapien": round(float(np.mean(errs_mean)), 4) if errs_mean else None,
@@ -578,25 +677,35 @@ def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
         },
         "navigation": {
             "arrival_success_rate_sapien": round(sum(r["ok"] for r in routes) / len(routes), 3),
-            "arrival_trials_sapien": len(routes), "collisions_sapien": sum(r["collided"] for r in routes),
+            "arrival_trials_sapien": len(routes),
+            "collisions_sapien": sum(r["collided"] for r in routes),
             "failures_sample_sapien": [r["status"] for r in routes if not r["ok"]][:5],
             "navigate_rtf_sapien": round(sum(m["sim_s"] for m in nav) / sum(m["wall_s"] for m in nav), 1),
             "navigate_rtf_min_sapien": round(min(m["sim_s"] / m["wall_s"] for m in nav), 1),
-            "navigate_seeds_sapien": len(nav), "navigate_success_sapien": sum(m["ok"] for m in nav),
+            "navigate_seeds_sapien": len(nav),
+            "navigate_success_sapien": sum(m["ok"] for m in nav),
             "blocked_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_blocked.yaml"),
             "kidnapped_mission_ok_sapien": next(m["ok"] for m in missions if m["mission"] == "navigate_kidnapped.yaml"),
-            "missions_rtf_sapien": {f"{m['mission']}:{m['seed']}": round(m["sim_s"] / m["wall_s"], 1) for m in missions},
+            "missions_rtf_sapien": {
+                f"{m['mission']}:{m['seed']}": round(m["sim_s"] / m["wall_s"], 1) for m in missions
+            },
             **route_grades(routes),
         },
         "_sapien_wall_s": round(time.perf_counter() - t0, 1),
     }
 
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few repetitions and trials (smoke run)")
     ap.add_argument("--no-sapien", action="store_true", help="skip the SAPIEN trials")
-    ap.add_argument("--routes", type=int, default=None, metavar="N",
-                    help="SAPIEN routes (arrival and collision-free figures; default 100, --quick 6)")
+    ap.add_argument(
+        "--routes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="SAPIEN routes (arrival and collision-free figures; default 100, --quick 6)",
+    )
     ap.add_argument("--only-routes", action="store_true", help="only the first-hop figure and the SAPIEN routes")
     args = ap.parse_args(argv)
     if args.routes is not None and args.routes < 1:
@@ -625,10 +734,14 @@ def main(argv=None) -> int:
     result["localization"]["track_err_max_m"] = round(float(np.max(track["errors"])), 4) if track["errors"] else None
     result["localization"]["track_routes"] = track["trials"]
     nav = bench_routes(site, robot, 10 if args.quick else 50, seed=11)
-    result["navigation"] = {"arrival_success_rate": nav["arrived"] / nav["trials"], "arrival_trials": nav["trials"],
-                            "collisions": nav["collisions"], "failures_sample": nav["failures"],
-                            "world": "MapWorld (kinematic base, laser ray-cast on the map)",
-                            "wall_s": round(time.perf_counter() - t0, 1)}
+    result["navigation"] = {
+        "arrival_success_rate": nav["arrived"] / nav["trials"],
+        "arrival_trials": nav["trials"],
+        "collisions": nav["collisions"],
+        "failures_sample": nav["failures"],
+        "world": "MapWorld (kinematic base, laser ray-cast on the map)",
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
     result["navigation"].update(bench_first_hop(site, robot, 1000))
     if not args.no_sapien:
         sap = bench_sapien(6 if args.quick else 100, n_routes, 2 if args.quick else 5)

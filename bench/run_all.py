@@ -113,22 +113,33 @@ def machine() -> dict:
         mem_gb = round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)
     except (ValueError, OSError, AttributeError):
         pass
-    return {"cores": os.cpu_count(), "cpu_model": model or platform.processor(), "memory_gb": mem_gb,
-            "platform": platform.platform(), "python": platform.python_version()}
+    return {
+        "cores": os.cpu_count(),
+        "cpu_model": model or platform.processor(),
+        "memory_gb": mem_gb,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+    }
 
 
 def commit() -> dict:
     def git(*args):
         res = subprocess.run(["git", *args], cwd=HERE.parent, capture_output=True, text=True)
         return res.stdout.strip() if res.returncode == 0 else ""
-    return {"commit": git("rev-parse", "HEAD") or "unknown",
-            "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+
+    return {
+        "commit": git("rev-parse", "HEAD") or "unknown",
+        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+    }
 
 
 def run_script(path: Path, args: list[str] = ()) -> tuple[dict | None, dict]:
     """(figures or None, meta) of one benchmark script run with ``args``."""
-    meta = {"started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "load_avg_start": [round(x, 2) for x in os.getloadavg()], **commit()}
+    meta = {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "load_avg_start": [round(x, 2) for x in os.getloadavg()],
+        **commit(),
+    }
     if args:
         meta["args"] = list(args)
     t0 = time.perf_counter()
@@ -156,8 +167,13 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description="Run the benchmarks and merge their figures into a dated results file.")
     ap.add_argument("scripts", nargs="*", help="benchmark names (bench/NAME.py); default: all")
     ap.add_argument("--out", type=Path, help="results file (default: bench/results/<today UTC>.json)")
-    ap.add_argument("--args", action="append", default=[], metavar="NAME=ARGS",
-                    help="arguments for one script, e.g. 'manipulation=--trials 10' (recorded with its figures)")
+    ap.add_argument(
+        "--args",
+        action="append",
+        default=[],
+        metavar="NAME=ARGS",
+        help="arguments for one script, e.g. 'manipulation=--trials 10' (recorded with its figures)",
+    )
     args = ap.parse_args(argv)
     script_args: dict[str, list[str]] = {}
     for item in args.args:
@@ -176,8 +192,10 @@ def main(argv: list[str]) -> int:
     base = out
     if not out.exists() and args.scripts and args.out is None and dated_files():
         base = dated_files()[-1]  # a subset on a new day: the other scripts' figures come from the newest file
-        print(f"bench: starting from {base.name} (the figures of the scripts not run stay as measured then)",
-              file=sys.stderr)
+        print(
+            f"bench: starting from {base.name} (the figures of the scripts not run stay as measured then)",
+            file=sys.stderr,
+        )
     results: dict = {}
     if base.exists():
         try:
@@ -187,8 +205,9 @@ def main(argv: list[str]) -> int:
         if not isinstance(results, dict):
             return fail(f"{base}: cannot merge into it: not a JSON object")
     meta = results.setdefault("_meta", {})
-    meta.update({"date": out.stem if out.stem[:4].isdigit() else time.strftime("%Y-%m-%d", time.gmtime()),
-                 "machine": machine()})
+    meta.update(
+        {"date": out.stem if out.stem[:4].isdigit() else time.strftime("%Y-%m-%d", time.gmtime()), "machine": machine()}
+    )
     scripts_meta = meta.setdefault("scripts", {})
     errors = results.pop("errors", {})
     for name in args.scripts or list(known):

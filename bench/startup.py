@@ -63,8 +63,13 @@ PHASES = ("imports", "validation", "world", "tick")
 def one_start(tmp: str, renderer: str = "lazy") -> dict:
     """One fresh process; its phases in seconds."""
     t0 = time.monotonic()
-    res = subprocess.run([sys.executable, "-c", CHILD, str(MISSION), str(Path(tmp) / f"log{t0}.mcap"), renderer],
-                         capture_output=True, text=True, cwd=REPO, timeout=900)
+    res = subprocess.run(
+        [sys.executable, "-c", CHILD, str(MISSION), str(Path(tmp) / f"log{t0}.mcap"), renderer],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=900,
+    )
     if res.returncode != 0:
         raise RuntimeError(res.stderr[-2000:])
     out = json.loads(res.stdout.strip().splitlines()[-1])

@@ -94,8 +94,9 @@ def bare_copy(node: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviou
 
 def run_reparto(mission, registry) -> tuple[float, int]:
     mocks = {name: counting_skill(registry.get(name)) for name in registry.names()}
-    runner = Runner(mission, registry, None, skill_factory=lambda cls, n, p: mocks[cls.name](n, None, p),
-                    time_limit_s=1e6)
+    runner = Runner(
+        mission, registry, None, skill_factory=lambda cls, n, p: mocks[cls.name](n, None, p), time_limit_s=1e6
+    )
     t0 = time.perf_counter()
     outcome = runner.run()
     assert outcome.status == "SUCCESS", outcome
@@ -133,9 +134,11 @@ def main() -> None:
     us_ours = figure(out, "us_per_tick", [t * 1e6 for t in ours], higher_is_better=False)
     us_bare = figure(out, "us_per_tick_bare_py_trees", [t * 1e6 for t in bare], higher_is_better=False)
     out["overhead_ratio_vs_bare_py_trees"] = round(us_ours / us_bare, 3)
-    out["overhead_ratio_vs_bare_py_trees_spread"] = spread([o / b for o, b in zip(ours, bare)], higher_is_better=False,
-                                                           digits=3)
+    out["overhead_ratio_vs_bare_py_trees_spread"] = spread(
+        [o / b for o, b in zip(ours, bare)], higher_is_better=False, digits=3
+    )
     print(json.dumps({"tick": {**out, "ticks_per_run": ticks, "rounds": ROUNDS}}))
+
 
 if __name__ == "__main__":
     main()

@@ -38,8 +38,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 REPARTO = str(Path(sys.executable).with_name("reparto"))
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 SEEKS = 60
 PAIRS = 2
 MISSION = ROOT / "missions" / "deliver_parcel.yaml"
@@ -75,8 +82,12 @@ def stop(proc: subprocess.Popen) -> str:
 
 def bench_log(browser, log: str) -> dict:
     t0 = time.perf_counter()
-    proc = subprocess.Popen([REPARTO, "view", log, "--port", "0", "--no-browser"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [REPARTO, "view", log, "--port", "0", "--no-browser"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         url = wait_for_url(proc)
         ready_s = time.perf_counter() - t0
@@ -89,7 +100,8 @@ def bench_log(browser, log: str) -> dict:
         first, last = (int(v) for v in page.evaluate("[view.meta.first_tick, view.meta.last_tick]"))
         rng = random.Random(0)
         ticks = [rng.randint(first, last) for _ in range(SEEKS)]
-        times = page.evaluate("""async (ticks) => {
+        times = page.evaluate(
+            """async (ticks) => {
             const out = [];
             for (const t of ticks) {
                 const t0 = performance.now();
@@ -98,14 +110,21 @@ def bench_log(browser, log: str) -> dict:
                 out.push(performance.now() - t0);
             }
             return out;
-        }""", ticks)
+        }""",
+            ticks,
+        )
         page.close()
     finally:
         stop(proc)
     times.sort()
-    return {"open_s_1h": round(open_s, 3), "server_ready_s_1h": round(ready_s, 2),
-            "seek_ms_p95": round(times[int(0.95 * (len(times) - 1))], 1),
-            "seek_ms_p50": round(times[len(times) // 2], 1), "seeks": len(times), "log_ticks_1h": last - first + 1}
+    return {
+        "open_s_1h": round(open_s, 3),
+        "server_ready_s_1h": round(ready_s, 2),
+        "seek_ms_p95": round(times[int(0.95 * (len(times) - 1))], 1),
+        "seek_ms_p50": round(times[len(times) // 2], 1),
+        "seeks": len(times),
+        "log_ticks_1h": last - first + 1,
+    }
 
 
 def mission_wall_s(browser, view: bool, log: str, page_open: bool = True) -> float:
@@ -155,13 +174,20 @@ def main(argv: list[str]) -> None:
         for i in range(PAIRS):
             kinds = ["plain", "view", "view_no_page"]
             for kind in kinds if i % 2 == 0 else kinds[::-1]:
-                runs[kind].append(mission_wall_s(browser, kind != "plain", os.path.join(tmp, f"{kind}{i}.mcap"),
-                                                 page_open=kind == "view"))
+                runs[kind].append(
+                    mission_wall_s(
+                        browser, kind != "plain", os.path.join(tmp, f"{kind}{i}.mcap"), page_open=kind == "view"
+                    )
+                )
         browser.close()
     plain, view, no_page = min(runs["plain"]), min(runs["view"]), min(runs["view_no_page"])
-    out.update(live_overhead_fraction=round((view - plain) / plain, 4),
-               live_overhead_fraction_no_page=round((no_page - plain) / plain, 4),
-               live_wall_s=runs["view"], live_no_page_wall_s=runs["view_no_page"], plain_wall_s=runs["plain"])
+    out.update(
+        live_overhead_fraction=round((view - plain) / plain, 4),
+        live_overhead_fraction_no_page=round((no_page - plain) / plain, 4),
+        live_wall_s=runs["view"],
+        live_no_page_wall_s=runs["view_no_page"],
+        plain_wall_s=runs["plain"],
+    )
     print(json.dumps({"view": out}))
 
 

@@ -32,10 +32,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 DT_S = 0.05
 
+from _stats import figure  # noqa: E402
 from reparto.framework.scene import load_scene  # noqa: E402
 from reparto.framework.sim import make_backend  # noqa: E402
 from reparto.framework.world import BodyTwist  # noqa: E402
-from _stats import figure  # noqa: E402
 
 
 def rtf(scene, seconds: float = 20.0, **options) -> float:
@@ -57,9 +57,15 @@ def rtf(scene, seconds: float = 20.0, **options) -> float:
 def config_of(b) -> dict:
     """The world's actual settings, read from the backend that was measured."""
     laser = b._laser.cfg
-    return {"physics_hz": b.physics_hz, "laser_hz": laser.rate_hz, "laser_beams": laser.beams,
-            "laser_range_max_m": laser.range_max_m, "laser_noise_std_m": laser.noise_std_m,
-            "camera_size": list(b._camera_size), "control_dt_s": DT_S}
+    return {
+        "physics_hz": b.physics_hz,
+        "laser_hz": laser.rate_hz,
+        "laser_beams": laser.beams,
+        "laser_range_max_m": laser.range_max_m,
+        "laser_noise_std_m": laser.noise_std_m,
+        "camera_size": list(b._camera_size),
+        "control_dt_s": DT_S,
+    }
 
 
 def main() -> None:
@@ -101,8 +107,11 @@ def main() -> None:
     # the loop at the default rates and its variants, interleaved, three rounds:
     # each variant's ratio is the median of its rounds over the median default;
     # physics rates are whole multiples of the 20 Hz step (the backend refuses others)
-    variants = {"default": {}, **{f"physics_{hz}hz": {"physics_hz": hz} for hz in (100, 400, 500)},
-                "laser_40hz": {"laser_rate_hz": 40.0}}
+    variants = {
+        "default": {},
+        **{f"physics_{hz}hz": {"physics_hz": hz} for hz in (100, 400, 500)},
+        "laser_40hz": {"laser_rate_hz": 40.0},
+    }
     samples: dict[str, list[float]] = {k: [] for k in variants}
     for _ in range(3):
         for name, options in variants.items():

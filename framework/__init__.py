@@ -7,8 +7,14 @@
   the path ``reparto batch`` takes.
 """
 
-_PUBLIC = {"run_mission": "launch", "prepare": "launch", "MissionRun": "launch", "Outcome": "runner",
-           "run_batch": "batch.engine", "load_batch": "batch.spec"}
+_PUBLIC = {
+    "run_mission": "launch",
+    "prepare": "launch",
+    "MissionRun": "launch",
+    "Outcome": "runner",
+    "run_batch": "batch.engine",
+    "load_batch": "batch.spec",
+}
 
 __all__ = sorted(_PUBLIC)
 

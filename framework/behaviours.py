@@ -9,7 +9,8 @@ time (possibly many times faster than real time), so ``timeout`` and
 from __future__ import annotations
 
 import operator
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import py_trees
 from py_trees.common import Access, Status
@@ -19,8 +20,12 @@ from .skill import find_references, resolve_references
 Clock = Callable[[], float]
 
 _OPS: dict[str, Callable[[Any, Any], bool]] = {
-    "==": operator.eq, "!=": operator.ne, "<": operator.lt,
-    "<=": operator.le, ">": operator.gt, ">=": operator.ge,
+    "==": operator.eq,
+    "!=": operator.ne,
+    "<": operator.lt,
+    "<=": operator.le,
+    ">": operator.gt,
+    ">=": operator.ge,
 }
 
 

@@ -9,8 +9,9 @@ log and for replay.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import py_trees
@@ -56,8 +57,11 @@ def _composite(node: MissionNode, name: str, children: list) -> py_trees.behavio
         return composites.Sequence(name, memory=opt("memory"), children=children)
     if node.type == "selector":
         return composites.Selector(name, memory=opt("memory"), children=children)
-    policy = (ParallelPolicy.SuccessOnAll(synchronise=opt("synchronise")) if opt("policy") == "success_on_all"
-              else ParallelPolicy.SuccessOnOne())
+    policy = (
+        ParallelPolicy.SuccessOnAll(synchronise=opt("synchronise"))
+        if opt("policy") == "success_on_all"
+        else ParallelPolicy.SuccessOnOne()
+    )
     return composites.Parallel(name, policy=policy, children=children)
 
 
@@ -97,8 +101,14 @@ def _leaf(node: MissionNode, name: str, clock) -> py_trees.behaviour.Behaviour:
     raise AssertionError(node.type)
 
 
-def build(mission: Mission, registry: Registry, world: World | None, clock: Callable[[], float],
-          seed: int = 0, skill_factory: SkillFactory | None = None) -> BuiltTree:
+def build(
+    mission: Mission,
+    registry: Registry,
+    world: World | None,
+    clock: Callable[[], float],
+    seed: int = 0,
+    skill_factory: SkillFactory | None = None,
+) -> BuiltTree:
     """Build the py_trees tree of a validated mission."""
     root_node, errors = expand(mission)
     if errors or root_node is None:
@@ -137,8 +147,7 @@ def build(mission: Mission, registry: Registry, world: World | None, clock: Call
                 behaviour.services = services
                 behaviour.rng = np.random.default_rng([seed, node_id])
         source = f"{node.path or mission.path}:{node.loc.line}:{node.loc.col}"
-        nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source,
-                                 ports)
+        nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source, ports)
         made[node_id] = behaviour
         return node_id
 

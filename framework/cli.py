@@ -97,8 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - the last line of defence
         if os.environ.get("REPARTO_DEBUG"):
             traceback.print_exc()
-        print(printable(f"{prog}: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)"),
-              file=sys.stderr)
+        print(
+            printable(f"{prog}: internal error: {type(exc).__name__}: {exc} (REPARTO_DEBUG=1 shows the traceback)"),
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 

@@ -40,11 +40,14 @@ def main() -> int:
     if ok:
         print("renderer: ok")
         return 0
-    print(f"renderer: SAPIEN cannot render here ({why}).\n"
-          "  On Debian 12 install a newer Mesa from backports: add the bookworm-backports suite of\n"
-          "  the Debian archive (or mirror) in your apt sources ('sh tools/apt-backports.sh' in a\n"
-          "  Reparto checkout does it), then\n"
-          "    apt-get update && apt-get install -y -t bookworm-backports mesa-vulkan-drivers", file=sys.stderr)
+    print(
+        f"renderer: SAPIEN cannot render here ({why}).\n"
+        "  On Debian 12 install a newer Mesa from backports: add the bookworm-backports suite of\n"
+        "  the Debian archive (or mirror) in your apt sources ('sh tools/apt-backports.sh' in a\n"
+        "  Reparto checkout does it), then\n"
+        "    apt-get update && apt-get install -y -t bookworm-backports mesa-vulkan-drivers",
+        file=sys.stderr,
+    )
     return 1
 
 

@@ -17,21 +17,22 @@ bad input apart from a failed run.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .errors import Diagnostic, InputError
 from .mission import Mission
-from .registry import Registry, installed
 from .observer import TickObserver
+from .registry import Registry, installed
 from .runner import Outcome, Runner
 from .validate import load_checked
 from .world import Pose2D
 
 
-def parse_start(value: Any, mission: Mission, *, from_argument: bool) -> "Pose2D | str":
+def parse_start(value: Any, mission: Mission, *, from_argument: bool) -> Pose2D | str:
     """A start pose from ``--start`` text, a Pose2D, or the mission's
     ``world: start`` (a location name, ``random``, ``x,y,yaw`` or
     ``{x, y, yaw}``); not yet checked against the scene."""
@@ -42,18 +43,21 @@ def parse_start(value: Any, mission: Mission, *, from_argument: bool) -> "Pose2D
             return Pose2D(float(value["x"]), float(value["y"]), float(value.get("yaw", 0.0)))
         except (KeyError, TypeError, ValueError):
             loc = mission.world_loc
-            raise InputError(Diagnostic(mission.path, loc.line, loc.col,
-                                        "world start must be {x, y, yaw} in metres/radians")) from None
+            raise InputError(
+                Diagnostic(mission.path, loc.line, loc.col, "world start must be {x, y, yaw} in metres/radians")
+            ) from None
     if isinstance(value, str) and value.count(",") == 2:
         try:
             return Pose2D(*map(float, value.split(",")))
         except ValueError:
-            where = ("--start", 1, 1) if from_argument else (mission.path, mission.world_loc.line, mission.world_loc.col)
+            where = (
+                ("--start", 1, 1) if from_argument else (mission.path, mission.world_loc.line, mission.world_loc.col)
+            )
             raise InputError(Diagnostic(*where, f"expected x,y,yaw numbers, got {value!r}")) from None
     return value
 
 
-def resolve_start(start: "Pose2D | str", scene, mission: Mission, *, from_argument: bool) -> "Pose2D | str":
+def resolve_start(start: Pose2D | str, scene, mission: Mission, *, from_argument: bool) -> Pose2D | str:
     """The one check of a start against the scene: a location name becomes
     its pose; ``random`` stays (drawn by the backend from the seed); a pose
     must be on the floor with the robot's footprint clear of walls,
@@ -63,16 +67,21 @@ def resolve_start(start: "Pose2D | str", scene, mission: Mission, *, from_argume
     if isinstance(start, Pose2D):
         problem = scene.pose_problem(start)
         if problem:
-            raise InputError(Diagnostic(*where, f"start {start.x:g},{start.y:g},{start.yaw:g} {problem} "
-                                                f"(scene '{scene.name}')"))
+            raise InputError(
+                Diagnostic(*where, f"start {start.x:g},{start.y:g},{start.yaw:g} {problem} (scene '{scene.name}')")
+            )
         return start
     if start == "random":
         return start
     if isinstance(start, str) and start in scene.locations:
         return scene.locations[start]
-    raise InputError(Diagnostic(*where, f"unknown start {start!r}",
-                                f"a location of scene '{scene.name}' ({', '.join(sorted(scene.locations))}), "
-                                "'random', or x,y,yaw"))
+    raise InputError(
+        Diagnostic(
+            *where,
+            f"unknown start {start!r}",
+            f"a location of scene '{scene.name}' ({', '.join(sorted(scene.locations))}), 'random', or x,y,yaw",
+        )
+    )
 
 
 @dataclass
@@ -83,7 +92,7 @@ class MissionRun:
     mission: Mission
     scene: Any
     seed: int = 0
-    start: "Pose2D | str" = "home"
+    start: Pose2D | str = "home"
     start_name: str = "home"
     """The start as given (a location name, ``random``, or ``x,y,yaw``), for logs and tables."""
     world_options: dict[str, Any] = field(default_factory=dict)
@@ -112,17 +121,33 @@ class MissionRun:
             except Exception:  # noqa: BLE001
                 versions[dist] = "unknown"
         m = self.mission
-        return {"mission_name": m.name, "mission_path": m.path, "mission_text": m.text,
-                "mission_included": json.dumps(m.included),
-                "scene": str(self.scene.path), "seed": str(self.seed), "start": self.start_name,
-                "world": json.dumps(self.world_options, default=str),
-                "overrides": json.dumps(dict(m.blackboard.items()), default=str),
-                "command_line": command_line, "versions": json.dumps(versions),
-                "wall_clock_start_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+        return {
+            "mission_name": m.name,
+            "mission_path": m.path,
+            "mission_text": m.text,
+            "mission_included": json.dumps(m.included),
+            "scene": str(self.scene.path),
+            "seed": str(self.seed),
+            "start": self.start_name,
+            "world": json.dumps(self.world_options, default=str),
+            "overrides": json.dumps(dict(m.blackboard.items()), default=str),
+            "command_line": command_line,
+            "versions": json.dumps(versions),
+            "wall_clock_start_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
 
-    def run(self, *, backend=None, log: str | Path | None = None, observers: Sequence[TickObserver] = (),
-            command_line: str = "", time_limit_s: float | None = None, realtime: bool | float = False,
-            handle_signals: bool = False, warm_renderer: bool = True) -> Outcome:
+    def run(
+        self,
+        *,
+        backend=None,
+        log: str | Path | None = None,
+        observers: Sequence[TickObserver] = (),
+        command_line: str = "",
+        time_limit_s: float | None = None,
+        realtime: bool | float = False,
+        handle_signals: bool = False,
+        warm_renderer: bool = True,
+    ) -> Outcome:
         """Tick the mission to its end and return its outcome; the runner
         stays in ``self.runner``. ``backend`` defaults to
         :meth:`make_backend`; ``log`` writes an MCAP log there (a
@@ -136,10 +161,21 @@ class MissionRun:
             from .log import ProcessRecorder
 
             Path(log).parent.mkdir(parents=True, exist_ok=True)
-            watchers.insert(0, ProcessRecorder(str(log), self.metadata(command_line), site=backend.world.site(),
-                                               **log_world(self.scene, backend)))
-        self.runner = runner = Runner(self.mission, self.registry or installed(), backend, seed=self.seed,
-                                      time_limit_s=time_limit_s, observers=watchers, realtime=realtime)
+            watchers.insert(
+                0,
+                ProcessRecorder(
+                    str(log), self.metadata(command_line), site=backend.world.site(), **log_world(self.scene, backend)
+                ),
+            )
+        self.runner = runner = Runner(
+            self.mission,
+            self.registry or installed(),
+            backend,
+            seed=self.seed,
+            time_limit_s=time_limit_s,
+            observers=watchers,
+            realtime=realtime,
+        )
         return runner.run(handle_signals=handle_signals)
 
 
@@ -161,9 +197,16 @@ def preload_skills(mission: Mission, registry: Registry) -> None:
             cls.preload()
 
 
-def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None = None,
-            start: "str | Pose2D | None" = None, scene: str | None = None,
-            world: dict[str, Any] | None = None, registry: Registry | None = None) -> MissionRun:
+def prepare(
+    path: str | Path,
+    *,
+    seed: int = 0,
+    overrides: dict[str, Any] | None = None,
+    start: str | Pose2D | None = None,
+    scene: str | None = None,
+    world: dict[str, Any] | None = None,
+    registry: Registry | None = None,
+) -> MissionRun:
     """Load, override and validate a mission for one run; raise
     :class:`InputError` with every problem. ``start`` (a location, ``random``,
     ``x,y,yaw`` or a Pose2D) and ``world`` (options of the simulated world)
@@ -178,16 +221,28 @@ def prepare(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None
     parsed = parse_start(given, mission, from_argument=start is not None)
     resolved = resolve_start(parsed, scene_model, mission, from_argument=start is not None)
     options = {k: v for k, v in mission.world.items() if k != "start"} | dict(world or {})
-    name = given if isinstance(given, str) else (f"{parsed.x:g},{parsed.y:g},{parsed.yaw:g}"
-                                                 if isinstance(parsed, Pose2D) else str(given))
+    name = (
+        given
+        if isinstance(given, str)
+        else (f"{parsed.x:g},{parsed.y:g},{parsed.yaw:g}" if isinstance(parsed, Pose2D) else str(given))
+    )
     return MissionRun(mission, scene_model, int(seed), resolved, name, options, registry)
 
 
-def run_mission(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | None = None,
-                start: "str | Pose2D | None" = None, scene: str | None = None,
-                world: dict[str, Any] | None = None, log: str | Path | None = None,
-                time_limit_s: float | None = None, observers: Sequence[TickObserver] = (),
-                realtime: bool | float = False, handle_signals: bool = False) -> Outcome:
+def run_mission(
+    path: str | Path,
+    *,
+    seed: int = 0,
+    overrides: dict[str, Any] | None = None,
+    start: str | Pose2D | None = None,
+    scene: str | None = None,
+    world: dict[str, Any] | None = None,
+    log: str | Path | None = None,
+    time_limit_s: float | None = None,
+    observers: Sequence[TickObserver] = (),
+    realtime: bool | float = False,
+    handle_signals: bool = False,
+) -> Outcome:
     """Run one mission against the simulated robot and return its
     :class:`~reparto.framework.runner.Outcome` (the same tick stream as
     ``reparto run PATH --seed SEED --set K=V ... --start START``).
@@ -195,5 +250,6 @@ def run_mission(path: str | Path, *, seed: int = 0, overrides: dict[str, Any] | 
     Bad input raises :class:`InputError` before anything runs; ``log`` writes
     the MCAP log there (no report)."""
     run = prepare(path, seed=seed, overrides=overrides, start=start, scene=scene, world=world)
-    return run.run(log=log, time_limit_s=time_limit_s, observers=observers, realtime=realtime,
-                   handle_signals=handle_signals)
+    return run.run(
+        log=log, time_limit_s=time_limit_s, observers=observers, realtime=realtime, handle_signals=handle_signals
+    )

@@ -36,8 +36,9 @@ MAX_MAP_CELLS = 5_000_000
 a finer resolution over a large floor is refused, not allocated."""
 
 
-def rasterize_boxes(boxes: list[Box], shape: tuple[int, int], origin: Pose2D, resolution_m: float,
-                    height_m: float = LASER_HEIGHT_M) -> np.ndarray:
+def rasterize_boxes(
+    boxes: list[Box], shape: tuple[int, int], origin: Pose2D, resolution_m: float, height_m: float = LASER_HEIGHT_M
+) -> np.ndarray:
     """Boolean grid (row 0 = lowest y): cells whose centre is inside a box
     footprint, for boxes that cut the plane ``z = height_m``."""
     rows, cols = shape
@@ -61,8 +62,15 @@ def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
     origin = Pose2D(-MARGIN_M, -MARGIN_M, 0.0)
     shape = (int(round((fy + 2 * MARGIN_M) / resolution_m)), int(round((fx + 2 * MARGIN_M) / resolution_m)))
     if shape[0] * shape[1] > MAX_MAP_CELLS:
-        raise InputError(Diagnostic(str(scene.path), 1, 1, f"a map of {shape[1]} x {shape[0]} cells at {resolution_m:g} m "
-                                    f"is more than {MAX_MAP_CELLS:,} cells", "use a coarser --resolution"))
+        raise InputError(
+            Diagnostic(
+                str(scene.path),
+                1,
+                1,
+                f"a map of {shape[1]} x {shape[0]} cells at {resolution_m:g} m is more than {MAX_MAP_CELLS:,} cells",
+                "use a coarser --resolution",
+            )
+        )
     occ = rasterize_boxes(scene.static_boxes(), shape, origin, resolution_m)
     seed = scene.locations["home"]
     r, c = (int(v) for v in OccupancyMap(occ, resolution_m, origin).world_to_cell(seed.x, seed.y))
@@ -71,7 +79,7 @@ def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
     reach = np.where(occ, 1, 0).astype(np.uint8)
     mask = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
     cv2.floodFill(reach, mask, (c, r), 2, flags=4)
-    unknown = (reach == 0)
+    unknown = reach == 0
     return OccupancyMap(occupied=occ, resolution_m=resolution_m, origin=origin, unknown=unknown)
 
 
@@ -93,9 +101,15 @@ def save_map(m: OccupancyMap, yaml_path: str | Path, built_from: str | None = No
     yaml_path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(png_path), map_image(m), [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError(f"cannot write {png_path}")
-    meta = {"image": png_path.name, "mode": "trinary", "resolution": float(m.resolution_m),
-            "origin": [float(m.origin.x), float(m.origin.y), float(m.origin.yaw)],
-            "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}
+    meta = {
+        "image": png_path.name,
+        "mode": "trinary",
+        "resolution": float(m.resolution_m),
+        "origin": [float(m.origin.x), float(m.origin.y), float(m.origin.yaw)],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+    }
     if built_from is not None:
         meta["built_from"] = built_from
     yaml_path.write_text(yaml.safe_dump(meta, sort_keys=False))
@@ -130,8 +144,12 @@ def load_map(yaml_path: str | Path) -> OccupancyMap:
     prob = np.flipud(prob)
     occupied = prob > occ_t
     unknown = ~occupied & ~(prob < free_t)
-    return OccupancyMap(occupied=occupied.copy(), resolution_m=float(res),
-                        origin=Pose2D(float(origin[0]), float(origin[1]), float(origin[2])), unknown=unknown.copy())
+    return OccupancyMap(
+        occupied=occupied.copy(),
+        resolution_m=float(res),
+        origin=Pose2D(float(origin[0]), float(origin[1]), float(origin[2])),
+        unknown=unknown.copy(),
+    )
 
 
 def map_path_for(scene: Scene) -> Path:

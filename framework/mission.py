@@ -55,7 +55,7 @@ class MissionNode:
     loc: Loc
     fields: dict[str, Any] = field(default_factory=dict)
     field_locs: dict[str, Loc] = field(default_factory=dict)
-    children: list["MissionNode"] = field(default_factory=list)
+    children: list[MissionNode] = field(default_factory=list)
     subtree: str | None = None
     with_args: dict[str, Any] = field(default_factory=dict)
     call_chain: tuple[str, ...] = ()
@@ -106,13 +106,13 @@ class Mission:
     def where(self, loc: Loc) -> str:
         return f"{self.path}:{loc.line}:{loc.col}"
 
-    def with_overrides(self, overrides: dict[str, Any]) -> "Mission":
+    def with_overrides(self, overrides: dict[str, Any]) -> Mission:
         """A copy whose blackboard has ``--set`` values applied."""
         copy = Mission(**{k: getattr(self, k) for k in self.__dataclass_fields__})
         copy.blackboard = {**self.blackboard, **overrides}
         return copy
 
-    def with_scene(self, scene: str) -> "Mission":
+    def with_scene(self, scene: str) -> Mission:
         """A copy that runs in ``scene`` (a name or a path) instead of its own."""
         copy = Mission(**{k: getattr(self, k) for k in self.__dataclass_fields__})
         copy.scene = scene
@@ -149,10 +149,13 @@ class _Parser:
             return self.subtree_ref(value)
         if len(value) != 1:
             keys = ", ".join(map(str, value)) or "nothing"
-            self.error(value.loc, f"a node is a one-key mapping, this one has {len(value)} keys ({keys})",
-                       "indent the options under the node type")
+            self.error(
+                value.loc,
+                f"a node is a one-key mapping, this one has {len(value)} keys ({keys})",
+                "indent the options under the node type",
+            )
             return None
-        (key, body), = value.items()
+        ((key, body),) = value.items()
         key_loc, body_loc = value.key_loc(key), value.loc_of(key)
         if not isinstance(key, str):
             self.error(key_loc, f"node type must be a name, got {key!r}")
@@ -179,8 +182,9 @@ class _Parser:
         if child_field == "children":
             children = body.get("children")
             if children is None:
-                self.error(body.loc if "children" not in body else body.loc_of("children"),
-                           f"'{key}' needs a 'children' list")
+                self.error(
+                    body.loc if "children" not in body else body.loc_of("children"), f"'{key}' needs a 'children' list"
+                )
             elif not isinstance(children, YList):
                 self.error(body.loc_of("children"), f"'children' must be a list of nodes, got {_describe(children)}")
             else:
@@ -202,8 +206,11 @@ class _Parser:
     def subtree_ref(self, value: YMap) -> MissionNode | None:
         for key in value:
             if key not in SUBTREE_FIELDS:
-                self.error(value.key_loc(key), f"unknown field '{key}' in a subtree reference",
-                           suggest(str(key), SUBTREE_FIELDS) or "a subtree reference takes subtree, with, name")
+                self.error(
+                    value.key_loc(key),
+                    f"unknown field '{key}' in a subtree reference",
+                    suggest(str(key), SUBTREE_FIELDS) or "a subtree reference takes subtree, with, name",
+                )
         name = value["subtree"]
         if not isinstance(name, str):
             self.error(value.loc_of("subtree"), f"subtree name must be a string, got {_describe(name)}")
@@ -320,7 +327,9 @@ def _parse_subtree(name: str, sdef: Any, subtrees: YMap, mission: Mission, p: _P
         return
     for key in sdef:
         if key not in ("params", "tree", "description"):
-            p.error(sdef.key_loc(key), f"unknown field '{key}' in subtree '{name}'", suggest(str(key), ("params", "tree")))
+            p.error(
+                sdef.key_loc(key), f"unknown field '{key}' in subtree '{name}'", suggest(str(key), ("params", "tree"))
+            )
     params = sdef.get("params", []) or []
     if not isinstance(params, list) or not all(isinstance(x, str) and x.isidentifier() for x in params):
         p.error(sdef.loc_of("params"), "'params' must be a list of parameter names")
@@ -354,7 +363,7 @@ def _parse_includes(doc: YMap, path: str, stack: tuple[Path, ...], mission: Miss
         shown = os.path.normpath(os.path.join(base, rel))
         target = Path(shown).resolve()
         if target in stack:
-            chain = [str(s) for s in stack[stack.index(target):]] + [str(target)]
+            chain = [str(s) for s in stack[stack.index(target) :]] + [str(target)]
             p.error(loc, f"include cycle: {' -> '.join(os.path.relpath(c) for c in chain)}")
             continue
         if shown in mission.included:
@@ -372,8 +381,15 @@ def _parse_includes(doc: YMap, path: str, stack: tuple[Path, ...], mission: Miss
         _parse_library(lib, shown, stack + (target,), mission, p, loc, rel)
 
 
-def _parse_library(doc: Any, path: str, stack: tuple[Path, ...], mission: Mission, including: _Parser,
-                   include_loc: Loc, as_written: str) -> None:
+def _parse_library(
+    doc: Any,
+    path: str,
+    stack: tuple[Path, ...],
+    mission: Mission,
+    including: _Parser,
+    include_loc: Loc,
+    as_written: str,
+) -> None:
     """One included file: its own includes, then its subtrees; its errors
     point into it, a clashing name at the line that included it."""
     p = _Parser(path, own=False)
@@ -383,8 +399,11 @@ def _parse_library(doc: Any, path: str, stack: tuple[Path, ...], mission: Missio
         return
     for key in doc:
         if key not in LIBRARY_KEYS:
-            p.error(doc.key_loc(key), f"'{key}' in an included file: it holds only {', '.join(sorted(LIBRARY_KEYS))}",
-                    suggest(str(key), LIBRARY_KEYS))
+            p.error(
+                doc.key_loc(key),
+                f"'{key}' in an included file: it holds only {', '.join(sorted(LIBRARY_KEYS))}",
+                suggest(str(key), LIBRARY_KEYS),
+            )
     _parse_includes(doc, path, stack, mission, p)
     subtrees = doc.get("subtrees", {}) or {}
     if not isinstance(subtrees, dict):
@@ -394,8 +413,9 @@ def _parse_library(doc: Any, path: str, stack: tuple[Path, ...], mission: Missio
         first = mission.subtrees.get(str(name))
         if first is not None:
             where = f"{first.path or mission.path}:{first.loc.line}:{first.loc.col}"
-            including.error(include_loc, f"subtree '{name}' of '{as_written}' is already defined (at {where})",
-                            "rename one of them")
+            including.error(
+                include_loc, f"subtree '{name}' of '{as_written}' is already defined (at {where})", "rename one of them"
+            )
             continue
         _parse_subtree(str(name), subtrees[name], subtrees, mission, p)
     including.errors.extend(p.errors)
@@ -419,13 +439,17 @@ def read_mission_file(path: str | Path) -> tuple[Mission, list[Diagnostic]]:
     if not Path(path).exists():
         shipped = shipped_mission(str(path))
         if shipped is None and is_mission_name(str(path)):
-            raise InputError(Diagnostic(str(path), 1, 1, "no such file or shipped mission",
-                                        "shipped: " + ", ".join(shipped_missions())))
+            raise InputError(
+                Diagnostic(
+                    str(path), 1, 1, "no such file or shipped mission", "shipped: " + ", ".join(shipped_missions())
+                )
+            )
         path = shipped or path
     return read_mission(read_text(path), str(path))
 
 
 # --- subtree expansion ---------------------------------------------------
+
 
 def substitute(value: Any, args: dict[str, Any]) -> Any:
     """Replace ``${param}`` of a subtree's declared params by the call's
@@ -457,8 +481,13 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
         if depth > MAX_TREE_DEPTH:
             if not too_deep:
                 too_deep.append(True)
-                err(node, node.loc, f"the tree is nested more than {MAX_TREE_DEPTH} nodes deep"
-                    + (f" (via subtrees {' -> '.join(chain)})" if chain else ""), "the limit of a mission tree")
+                err(
+                    node,
+                    node.loc,
+                    f"the tree is nested more than {MAX_TREE_DEPTH} nodes deep"
+                    + (f" (via subtrees {' -> '.join(chain)})" if chain else ""),
+                    "the limit of a mission tree",
+                )
             return None
         if node.type == "subtree":
             name = node.subtree
@@ -473,8 +502,12 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
             call_args = {k: substitute(v, args) for k, v in node.with_args.items()}
             for k in call_args:
                 if k not in sdef.params:
-                    err(node, node.field_locs.get(k, loc), f"subtree '{name}' has no parameter '{k}'",
-                        suggest(k, sdef.params) or f"its params: {', '.join(sdef.params) or 'none'}")
+                    err(
+                        node,
+                        node.field_locs.get(k, loc),
+                        f"subtree '{name}' has no parameter '{k}'",
+                        suggest(k, sdef.params) or f"its params: {', '.join(sdef.params) or 'none'}",
+                    )
             missing = [k for k in sdef.params if k not in call_args]
             for k in missing:
                 err(node, loc, f"subtree '{name}' needs parameter '{k}' (give it under 'with')")
@@ -486,8 +519,15 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
             label = node.name or " ".join([name] + [f"{k}={v}" for k, v in call_args.items()])
             wrapper = MissionNode("subtree", node.loc, {"name": label}, {}, [body], name, call_args, chain, node.path)
             return wrapper
-        out = MissionNode(node.type, node.loc, substitute(node.fields, args), dict(node.field_locs), [],
-                          call_chain=chain, path=node.path)
+        out = MissionNode(
+            node.type,
+            node.loc,
+            substitute(node.fields, args),
+            dict(node.field_locs),
+            [],
+            call_chain=chain,
+            path=node.path,
+        )
         for child in node.children:
             built = visit(child, args, chain, depth + 1)
             if built:

@@ -16,15 +16,14 @@ bound ``__self__`` leads from a skill to the simulator or to
 from __future__ import annotations
 
 import inspect
-from typing import Callable
+from collections.abc import Callable
 
 from .world import World
 
 
 def world_methods() -> tuple[str, ...]:
     """The method names the :class:`~.world.World` protocol declares, in order."""
-    return tuple(name for name, value in vars(World).items()
-                 if not name.startswith("_") and inspect.isfunction(value))
+    return tuple(name for name, value in vars(World).items() if not name.startswith("_") and inspect.isfunction(value))
 
 
 WORLD_METHODS = world_methods()
@@ -42,9 +41,11 @@ class NarrowWorld:
         missing = [n for n in WORLD_METHODS if n not in methods]
         extra = sorted(set(methods) - set(WORLD_METHODS))
         if missing or extra:
-            raise TypeError(f"a World needs exactly {', '.join(WORLD_METHODS)}"
-                            + (f"; missing {', '.join(missing)}" if missing else "")
-                            + (f"; not in the interface: {', '.join(extra)}" if extra else ""))
+            raise TypeError(
+                f"a World needs exactly {', '.join(WORLD_METHODS)}"
+                + (f"; missing {', '.join(missing)}" if missing else "")
+                + (f"; not in the interface: {', '.join(extra)}" if extra else "")
+            )
         for name in WORLD_METHODS:
             if not callable(methods[name]):
                 raise TypeError(f"World.{name} must be callable, got {type(methods[name]).__name__}")

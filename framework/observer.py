@@ -30,7 +30,8 @@ exception escape as a traceback; it returns the ``ERROR`` outcome.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .runner import Outcome

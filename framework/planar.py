@@ -41,8 +41,9 @@ def convex_overlap(a: np.ndarray, b: np.ndarray, touch_m: float = TOUCH_M) -> bo
     return True
 
 
-def point_in_rect(point_xy_m: tuple[float, float], center_xy_m: tuple[float, float], size_xy_m: tuple[float, float],
-                  yaw_rad: float) -> bool:
+def point_in_rect(
+    point_xy_m: tuple[float, float], center_xy_m: tuple[float, float], size_xy_m: tuple[float, float], yaw_rad: float
+) -> bool:
     """Whether a point lies inside (or on the edge of) a rectangle."""
     c, s = math.cos(yaw_rad), math.sin(yaw_rad)
     dx, dy = point_xy_m[0] - center_xy_m[0], point_xy_m[1] - center_xy_m[1]

@@ -38,8 +38,9 @@ class RichProgress(TickObserver):
         from rich.live import Live
 
         self.console = console if console is not None else Console(stderr=True)
-        self.live = Live(console=self.console, auto_refresh=False, transient=False,
-                         redirect_stdout=False, redirect_stderr=False)
+        self.live = Live(
+            console=self.console, auto_refresh=False, transient=False, redirect_stdout=False, redirect_stderr=False
+        )
         self.names: dict[int, str] = {}
         self.last_draw = float("-inf")
         self.last_record = None

@@ -22,15 +22,20 @@ import numbers
 import sys
 import types
 from collections import deque
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 _LEAVES = (str, bytes, bytearray, numbers.Number, type(None), types.CodeType, types.BuiltinFunctionType)
 
 
-def find_path(root: object, forbidden: Callable[[object], bool], *, own_code: tuple[str, ...] = ("reparto",),
-              max_objects: int = 200_000) -> str | None:
+def find_path(
+    root: object,
+    forbidden: Callable[[object], bool],
+    *,
+    own_code: tuple[str, ...] = ("reparto",),
+    max_objects: int = 200_000,
+) -> str | None:
     """The first chain of references from ``root`` to an object for which
     ``forbidden(obj)`` is true, as text (``root.odometry.__self__._b``),
     or None when there is none. Breadth first, so the chain is a shortest one.

@@ -62,13 +62,13 @@ class Registry:
     def names(self) -> list[str]:
         return sorted(self.skills)
 
-    def copy(self) -> "Registry":
+    def copy(self) -> Registry:
         other = Registry(dict(self.skills))
         other.broken = dict(self.broken)
         return other
 
     @classmethod
-    def discover(cls) -> "Registry":
+    def discover(cls) -> Registry:
         """Every installed skill (entry point group ``reparto.skills``)."""
         reg = cls()
         for ep in entry_points(group=GROUP):

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import signal
 import time
+from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import py_trees
 from py_trees.common import Status
@@ -33,7 +34,6 @@ from .registry import Registry, installed
 from .skill import Skill
 from .ticks import LogMessage, NodeTick, TickRecord
 from .world import WorldBackend
-
 
 EXIT_CODES = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": 1, "ERROR": 3}
 
@@ -56,9 +56,14 @@ class Outcome:
         return EXIT_CODES[self.status]
 
     def as_dict(self) -> dict[str, Any]:
-        return {"status": self.status, "reason": self.reason, "ticks": self.ticks,
-                "sim_time_s": round(self.sim_time_s, 6), "wall_time_s": round(self.wall_time_s, 3),
-                "failure_chain": self.failure_chain}
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "ticks": self.ticks,
+            "sim_time_s": round(self.sim_time_s, 6),
+            "wall_time_s": round(self.wall_time_s, 3),
+            "failure_chain": self.failure_chain,
+        }
 
 
 class Runner:
@@ -69,10 +74,19 @@ class Runner:
     wall clock (True), or to a multiple of it (a number: 2.0 runs at twice
     real time); False runs as fast as it can."""
 
-    def __init__(self, mission: Mission, registry: Registry | None = None, backend: WorldBackend | None = None,
-                 *, seed: int = 0, tick_hz: float | None = None, time_limit_s: float | None = None,
-                 observers: Sequence[TickObserver] = (), skill_factory: SkillFactory | None = None,
-                 realtime: bool | float = False):
+    def __init__(
+        self,
+        mission: Mission,
+        registry: Registry | None = None,
+        backend: WorldBackend | None = None,
+        *,
+        seed: int = 0,
+        tick_hz: float | None = None,
+        time_limit_s: float | None = None,
+        observers: Sequence[TickObserver] = (),
+        skill_factory: SkillFactory | None = None,
+        realtime: bool | float = False,
+    ):
         self.mission = mission
         self.registry = registry or installed()
         self.backend = backend
@@ -192,8 +206,9 @@ class Runner:
                 if ahead > 0:
                     time.sleep(ahead)
 
-    def _record(self, tree: BuiltTree, visited: list, running_before: set[int], storage: dict,
-                last_values: dict) -> TickRecord:
+    def _record(
+        self, tree: BuiltTree, visited: list, running_before: set[int], storage: dict, last_values: dict
+    ) -> TickRecord:
         """The tick's visited nodes in the order they finished their tick,
         then the nodes preempted this tick (running before, not visited)."""
         nodes = [NodeTick(b.reparto_id, b.status._value_, b.feedback_message) for b in visited]
@@ -332,6 +347,7 @@ def _raising_skill(exc: BaseException) -> str | None:
 def _signals(runner: Runner):
     """SIGINT/SIGTERM ask the runner to stop cleanly after this tick; a
     second one, while that tick still runs, ends it there (SecondSignal)."""
+
     def handler(signum, _frame):
         name = signal.Signals(signum).name
         if runner._stop_reason is None:

@@ -155,8 +155,9 @@ class Scene:
             out.extend(table.boxes())
         return out
 
-    def pose_problem(self, pose: Pose2D, *, obstacles: bool = True,
-                     footprint_xy_m: tuple[float, float] = ROBOT_FOOTPRINT_XY_M) -> str | None:
+    def pose_problem(
+        self, pose: Pose2D, *, obstacles: bool = True, footprint_xy_m: tuple[float, float] = ROBOT_FOOTPRINT_XY_M
+    ) -> str | None:
         """Why the robot cannot stand at ``pose`` (off the floor, or its
         footprint overlaps a wall, furniture, a table or, with ``obstacles``,
         an obstacle), or None. Answered from the geometry, no simulator."""
@@ -200,8 +201,21 @@ class Scene:
 
 # --------------------------------------------------------------------------- loading
 
-SCENE_KEYS = {"scene", "description", "extends", "map", "floor", "walls", "furniture", "obstacles", "tables",
-              "locations", "parcels", "markers", "events"}
+SCENE_KEYS = {
+    "scene",
+    "description",
+    "extends",
+    "map",
+    "floor",
+    "walls",
+    "furniture",
+    "obstacles",
+    "tables",
+    "locations",
+    "parcels",
+    "markers",
+    "events",
+}
 
 
 class _Checker:
@@ -296,8 +310,16 @@ def _walls(ck: _Checker, raw, loc: Loc) -> tuple[list[Box], float]:
         if length < 1e-6:
             ck.err(segs.loc_of(i), f"wall segment {i} has zero length")
             continue
-        out.append(Box(f"wall_{i}", ((x0 + x1) / 2, (y0 + y1) / 2), (length + thick, thick, height),
-                       math.atan2(y1 - y0, x1 - x0), 0.0, (0.88, 0.87, 0.84)))
+        out.append(
+            Box(
+                f"wall_{i}",
+                ((x0 + x1) / 2, (y0 + y1) / 2),
+                (length + thick, thick, height),
+                math.atan2(y1 - y0, x1 - x0),
+                0.0,
+                (0.88, 0.87, 0.84),
+            )
+        )
     return out, height
 
 
@@ -306,12 +328,26 @@ def _table(ck: _Checker, name: str, raw, loc: Loc) -> Table | None:
     m = ck.mapping(raw, loc, what)
     if m is None:
         return None
-    ck.keys(m, {"center", "size", "height_m", "approach_from", "approach_gap_m", "place_size"},
-            {"center", "size", "height_m", "approach_from"}, what)
+    ck.keys(
+        m,
+        {"center", "size", "height_m", "approach_from", "approach_gap_m", "place_size"},
+        {"center", "size", "height_m", "approach_from"},
+        what,
+    )
     center = ck.vector(m.get("center"), m.loc_of("center"), 2, f"{what} center") if "center" in m else None
     size = ck.vector(m.get("size"), m.loc_of("size"), 2, f"{what} size", lo=0.2) if "size" in m else None
-    height = ck.number(m.get("height_m"), m.loc_of("height_m"), f"{what} height_m", lo=0.08, hi=0.5) if "height_m" in m else None
-    gap = ck.number(m.get("approach_gap_m", DEFAULT_APPROACH_GAP_M), m.loc_of("approach_gap_m"), f"{what} approach_gap_m", lo=0.0, hi=2.0)
+    height = (
+        ck.number(m.get("height_m"), m.loc_of("height_m"), f"{what} height_m", lo=0.08, hi=0.5)
+        if "height_m" in m
+        else None
+    )
+    gap = ck.number(
+        m.get("approach_gap_m", DEFAULT_APPROACH_GAP_M),
+        m.loc_of("approach_gap_m"),
+        f"{what} approach_gap_m",
+        lo=0.0,
+        hi=2.0,
+    )
     side = m.get("approach_from")
     if side is not None and side not in SIDES:
         ck.err(m.loc_of("approach_from"), f"{what} approach_from must be one of {', '.join(SIDES)}, got {side!r}")
@@ -374,13 +410,27 @@ def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str,
         raise InputError(Diagnostic(str(path), loc.line, loc.col, "a scene must be a mapping"))
     if "mission" in doc or "tree" in doc:
         loc = doc.key_loc("mission" if "mission" in doc else "tree")
-        raise InputError(Diagnostic(str(path), loc.line, loc.col, "this is a mission file, not a scene",
-                                    "a scene has 'scene: NAME' and the site's geometry (docs/scenes.md)"))
+        raise InputError(
+            Diagnostic(
+                str(path),
+                loc.line,
+                loc.col,
+                "this is a mission file, not a scene",
+                "a scene has 'scene: NAME' and the site's geometry (docs/scenes.md)",
+            )
+        )
     for key in doc:
         if key not in SCENE_KEYS:
             loc = doc.key_loc(key)
-            raise InputError(Diagnostic(str(path), loc.line, loc.col, f"unknown scene key '{key}'",
-                                        "allowed: " + ", ".join(sorted(SCENE_KEYS))))
+            raise InputError(
+                Diagnostic(
+                    str(path),
+                    loc.line,
+                    loc.col,
+                    f"unknown scene key '{key}'",
+                    "allowed: " + ", ".join(sorted(SCENE_KEYS)),
+                )
+            )
     sections: dict[str, Any] = {}
     origin: dict[str, Path] = {}
     if "extends" in doc:
@@ -438,8 +488,11 @@ def load_scene(path: str | Path) -> Scene:
             ck.keys(fm, {"size"}, {"size"}, "floor")
             size = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0)
             if size is not None and max(size) > MAX_FLOOR_M:
-                ck.err(fm.loc_of("size"), f"floor size {list(size)} is larger than {MAX_FLOOR_M:g} m a side",
-                       "the limit of a scene, whose map would be too large")
+                ck.err(
+                    fm.loc_of("size"),
+                    f"floor size {list(size)} is larger than {MAX_FLOOR_M:g} m a side",
+                    "the limit of a scene, whose map would be too large",
+                )
             elif size is not None:
                 floor = size
 
@@ -487,8 +540,11 @@ def load_scene(path: str | Path) -> Scene:
             if ck.name(lname, lm.key_loc(lname), "location name") is None:
                 continue
             if lname in tables:
-                ck.err(lm.key_loc(lname), f"location '{lname}' clashes with the table of that name",
-                       "a table's approach pose is already a location")
+                ck.err(
+                    lm.key_loc(lname),
+                    f"location '{lname}' clashes with the table of that name",
+                    "a table's approach pose is already a location",
+                )
                 continue
             p = ck.pose(lraw, lm.loc_of(lname), f"location '{lname}'")
             if p is not None:
@@ -505,9 +561,26 @@ def load_scene(path: str | Path) -> Scene:
         mm = ck.mapping(get("markers"), loc("markers"), "markers")
         if mm is not None:
             ck.keys(mm, {"marker_length_m", "parcel_size_m", "parcel_mass_kg"}, set(), "markers")
-            parcel_size = ck.number(mm.get("parcel_size_m", parcel_size), mm.loc_of("parcel_size_m"), "parcel_size_m", 0.02, 0.07) or parcel_size
-            marker_len = ck.number(mm.get("marker_length_m", marker_len), mm.loc_of("marker_length_m"), "marker_length_m", 0.01, parcel_size) or marker_len
-            parcel_mass = ck.number(mm.get("parcel_mass_kg", parcel_mass), mm.loc_of("parcel_mass_kg"), "parcel_mass_kg", 0.005, 0.5) or parcel_mass
+            parcel_size = (
+                ck.number(mm.get("parcel_size_m", parcel_size), mm.loc_of("parcel_size_m"), "parcel_size_m", 0.02, 0.07)
+                or parcel_size
+            )
+            marker_len = (
+                ck.number(
+                    mm.get("marker_length_m", marker_len),
+                    mm.loc_of("marker_length_m"),
+                    "marker_length_m",
+                    0.01,
+                    parcel_size,
+                )
+                or marker_len
+            )
+            parcel_mass = (
+                ck.number(
+                    mm.get("parcel_mass_kg", parcel_mass), mm.loc_of("parcel_mass_kg"), "parcel_mass_kg", 0.005, 0.5
+                )
+                or parcel_mass
+            )
 
     ck = checker("parcels")
     parcels: dict[int, Parcel] = {}
@@ -529,8 +602,11 @@ def load_scene(path: str | Path) -> Scene:
             continue
         tname = m.get("table")
         if tname not in tables:
-            ck.err(m.loc_of("table"), f"parcel {pid}: unknown table {tname!r}",
-                   "known: " + ", ".join(sorted(tables)) if tables else None)
+            ck.err(
+                m.loc_of("table"),
+                f"parcel {pid}: unknown table {tname!r}",
+                "known: " + ", ".join(sorted(tables)) if tables else None,
+            )
             continue
         off = ck.vector(m.get("offset", [0.0, 0.0]), m.loc_of("offset"), 2, f"parcel {pid} offset")
         yaw = ck.number(m.get("yaw_deg", 0.0), m.loc_of("yaw_deg"), f"parcel {pid} yaw_deg")
@@ -545,7 +621,9 @@ def load_scene(path: str | Path) -> Scene:
         if abs(x - t.center_xy_m[0]) > hx or abs(y - t.center_xy_m[1]) > hy:
             ck.err(m.loc_of("offset"), f"parcel {pid} offset puts it off the top of {tname}")
             continue
-        parcels[pid] = Parcel(pid, tname, (x, y, t.height_m + parcel_size / 2), math.radians(yaw), parcel_size, parcel_mass)
+        parcels[pid] = Parcel(
+            pid, tname, (x, y, t.height_m + parcel_size / 2), math.radians(yaw), parcel_size, parcel_mass
+        )
 
     ck = checker("events")
     events: list[SceneEvent] = []
@@ -563,8 +641,11 @@ def load_scene(path: str | Path) -> Scene:
         if ev.kind == "kidnap":
             where[("kidnap", ev.pose)] = (ck, item.loc_of("kidnap"))
         if ev.kind == "remove_obstacle" and ev.name not in obstacle_names:
-            ck.err(item.loc_of("remove_obstacle"), f"remove_obstacle: no obstacle named '{ev.name}'",
-                   "known: " + ", ".join(sorted(obstacle_names)) if obstacle_names else "the scene has no obstacles")
+            ck.err(
+                item.loc_of("remove_obstacle"),
+                f"remove_obstacle: no obstacle named '{ev.name}'",
+                "known: " + ", ".join(sorted(obstacle_names)) if obstacle_names else "the scene has no obstacles",
+            )
             continue
         events.append(ev)
     events.sort(key=lambda e: e.at_s)
@@ -577,11 +658,25 @@ def load_scene(path: str | Path) -> Scene:
         else:
             ck.err(loc("map"), "map must be a path to a map YAML (relative to the scene file)")
 
-    scene = Scene(name=name, path=path, description=description, floor_size_xy_m=floor, wall_height_m=wall_h,
-                  walls=walls, furniture=furniture, obstacles=obstacles, tables=tables, parcels=parcels,
-                  locations=locations, events=events, map_path=map_path.resolve(), marker_length_m=marker_len,
-                  parcel_size_m=parcel_size, map_source=str(origin.get("map", path)),
-                  map_loc=(loc("map").line, loc("map").col))
+    scene = Scene(
+        name=name,
+        path=path,
+        description=description,
+        floor_size_xy_m=floor,
+        wall_height_m=wall_h,
+        walls=walls,
+        furniture=furniture,
+        obstacles=obstacles,
+        tables=tables,
+        parcels=parcels,
+        locations=locations,
+        events=events,
+        map_path=map_path.resolve(),
+        marker_length_m=marker_len,
+        parcel_size_m=parcel_size,
+        map_source=str(origin.get("map", path)),
+        map_loc=(loc("map").line, loc("map").col),
+    )
     if not any(c.diags for c in checkers):
         _check_geometry(scene, where)
     for c in checkers:
@@ -614,8 +709,11 @@ def _check_geometry(scene: Scene, where: dict[tuple, tuple[_Checker, Loc]]) -> N
         seen.append(table)
         problem = scene.pose_problem(table.approach, obstacles=False)
         if problem:
-            ck.err(loc, f"the approach pose of table '{name}' ({_pose_text(table.approach)}) {problem}",
-                   "move the table or change approach_from / approach_gap_m")
+            ck.err(
+                loc,
+                f"the approach pose of table '{name}' ({_pose_text(table.approach)}) {problem}",
+                "move the table or change approach_from / approach_gap_m",
+            )
     for key, (ck, loc) in where.items():
         kind, name = key
         if kind == "location":

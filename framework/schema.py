@@ -33,11 +33,19 @@ def param_schema(param: Param) -> dict[str, Any]:
 def ports_schema(cls: type[Skill]) -> dict[str, Any]:
     """A skill node's ``ports:``: each declared port -> a blackboard key name."""
     declared = {**cls.reads, **cls.writes}
-    return {"type": "object", "additionalProperties": False,
-            "description": "store ports under other blackboard keys (port: key)",
-            "properties": {port: {"type": "string", "pattern": "^" + KEY_PATTERN.pattern + "$",
-                                  **({"description": decl.doc} if decl.doc else {})}
-                           for port, decl in declared.items()}}
+    return {
+        "type": "object",
+        "additionalProperties": False,
+        "description": "store ports under other blackboard keys (port: key)",
+        "properties": {
+            port: {
+                "type": "string",
+                "pattern": "^" + KEY_PATTERN.pattern + "$",
+                **({"description": decl.doc} if decl.doc else {}),
+            }
+            for port, decl in declared.items()
+        },
+    }
 
 
 def _value_schema(param: Param) -> dict[str, Any]:
@@ -65,8 +73,11 @@ def _value_schema(param: Param) -> dict[str, Any]:
 
 def _with_fields(own: dict[str, Any], fields: dict[str, Param]) -> dict[str, Any]:
     """``own`` whose mapping alternative has exactly ``fields``."""
-    obj = {"type": "object", "properties": {k: _value_schema(p) for k, p in fields.items()},
-           "additionalProperties": False}
+    obj = {
+        "type": "object",
+        "properties": {k: _value_schema(p) for k, p in fields.items()},
+        "additionalProperties": False,
+    }
     required = [k for k, p in fields.items() if p.required]
     if required:
         obj["required"] = required
@@ -84,8 +95,12 @@ def world_schema() -> dict[str, Any]:
         from .sim.options import WORLD_OPTIONS
     except ImportError:
         return {"type": "object", "description": TOP_LEVEL["world"]}
-    return {"type": "object", "description": TOP_LEVEL["world"], "additionalProperties": False,
-            "properties": {k: _value_schema(p) for k, p in WORLD_OPTIONS.items()}}
+    return {
+        "type": "object",
+        "description": TOP_LEVEL["world"],
+        "additionalProperties": False,
+        "properties": {k: _value_schema(p) for k, p in WORLD_OPTIONS.items()},
+    }
 
 
 def _body(params: dict[str, Param], extra: dict[str, Any] | None = None, doc: str = "") -> dict[str, Any]:
@@ -110,9 +125,20 @@ def skill_summary(cls: type[Skill]) -> dict[str, Any]:
     """Parameters and ports of a skill, as plain data."""
     return {
         "doc": (cls.__doc__ or "").strip(),
-        "params": {k: {"type": p.type_name(), "default": None if p.required else p.default, "required": p.required,
-                       "min": p.min, "max": p.max, "choices": p.choices, "unit": p.unit, "doc": p.doc,
-                       "refers": p.refers} for k, p in cls.params.items()},
+        "params": {
+            k: {
+                "type": p.type_name(),
+                "default": None if p.required else p.default,
+                "required": p.required,
+                "min": p.min,
+                "max": p.max,
+                "choices": p.choices,
+                "unit": p.unit,
+                "doc": p.doc,
+                "refers": p.refers,
+            }
+            for k, p in cls.params.items()
+        },
         "reads": {k: v.doc for k, v in cls.reads.items()},
         "writes": {k: v.doc for k, v in cls.writes.items()},
     }
@@ -123,17 +149,27 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
     node_ref = {"$ref": "#/$defs/node"}
     variants = []
     for key, spec in CONTROL_NODES.items():
-        extra = {"children": {"type": "array", "items": node_ref, "minItems": 1}} if spec.kind == "composite" else (
-            {"child": node_ref} if spec.kind == "decorator" else {})
+        extra = (
+            {"children": {"type": "array", "items": node_ref, "minItems": 1}}
+            if spec.kind == "composite"
+            else ({"child": node_ref} if spec.kind == "decorator" else {})
+        )
         for name in [key] + [a for a, target in ALIASES.items() if target == key]:
             variants.append(_node(name, _body(spec.fields, extra, spec.doc)))
     for name in registry.names():
         cls = registry.get(name)
         params = {"name": Param(str, default=None, doc="display name of the node")} | cls.params
-        variants.append(_node(name, _body(params, {"ports": ports_schema(cls)}, (cls.__doc__ or "").strip().split("\n")[0])))
-    variants.append({"type": "object", "required": ["subtree"], "additionalProperties": False,
-                     "properties": {"subtree": {"type": "string"}, "with": {"type": "object"},
-                                    "name": {"type": "string"}}})
+        variants.append(
+            _node(name, _body(params, {"ports": ports_schema(cls)}, (cls.__doc__ or "").strip().split("\n")[0]))
+        )
+    variants.append(
+        {
+            "type": "object",
+            "required": ["subtree"],
+            "additionalProperties": False,
+            "properties": {"subtree": {"type": "string"}, "with": {"type": "object"}, "name": {"type": "string"}},
+        }
+    )
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "Reparto mission",
@@ -146,13 +182,26 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
             "scene": {"type": "string", "description": TOP_LEVEL["scene"]},
             "blackboard": {"type": "object", "description": TOP_LEVEL["blackboard"]},
             "tree": node_ref,
-            "subtrees": {"type": "object", "additionalProperties": {
-                "type": "object", "required": ["tree"], "additionalProperties": False,
-                "properties": {"params": {"type": "array", "items": {"type": "string"}}, "tree": node_ref,
-                               "description": {"type": "string"}}}},
-            "run": {"type": "object", "additionalProperties": False,
-                    "properties": {k: {"type": "number", "minimum": lo, "maximum": hi}
-                                   for k, (_, lo, hi) in RUN_SETTINGS.items()}},
+            "subtrees": {
+                "type": "object",
+                "additionalProperties": {
+                    "type": "object",
+                    "required": ["tree"],
+                    "additionalProperties": False,
+                    "properties": {
+                        "params": {"type": "array", "items": {"type": "string"}},
+                        "tree": node_ref,
+                        "description": {"type": "string"},
+                    },
+                },
+            },
+            "run": {
+                "type": "object",
+                "additionalProperties": False,
+                "properties": {
+                    k: {"type": "number", "minimum": lo, "maximum": hi} for k, (_, lo, hi) in RUN_SETTINGS.items()
+                },
+            },
             "world": world_schema(),
             "include": {"type": "array", "items": {"type": "string"}, "description": TOP_LEVEL["include"]},
         },
@@ -162,14 +211,20 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
 
 # ------------------------------------------------------------------ scenes
 
+
 def _vec(n: int, minimum: float | None = None, doc: str = "") -> dict[str, Any]:
     item: dict[str, Any] = {"type": "number"} | ({"minimum": minimum} if minimum is not None else {})
     return {"type": "array", "items": item, "minItems": n, "maxItems": n, "description": doc}
 
 
 def _strict(properties: dict[str, Any], required: tuple[str, ...] = (), doc: str = "") -> dict[str, Any]:
-    return {"type": "object", "additionalProperties": False, "required": list(required),
-            "properties": properties, "description": doc}
+    return {
+        "type": "object",
+        "additionalProperties": False,
+        "required": list(required),
+        "properties": properties,
+        "description": doc,
+    }
 
 
 def scene_schema() -> dict[str, Any]:
@@ -183,41 +238,79 @@ def scene_schema() -> dict[str, Any]:
 
     name = {"type": "string", "pattern": "^[A-Za-z0-9_]+$"}
     pose = _vec(3, doc="[x_m, y_m, yaw_deg] in the world frame")
-    box = _strict({"name": name, "center": _vec(2, doc="[x_m, y_m] of the box's centre"),
-                   "size": _vec(3, 0.01, "[x_m, y_m, z_m]"), "yaw_deg": {"type": "number"},
-                   "color": _vec(3, 0.0, "RGB, 0..1")}, ("center", "size"))
-    table = _strict({"center": _vec(2, doc="[x_m, y_m]"), "size": _vec(2, 0.2, "[x_m, y_m] of the top"),
-                     "height_m": {"type": "number", "minimum": 0.08, "maximum": 0.5},
-                     "approach_from": {"enum": sorted(SIDES)},
-                     "approach_gap_m": {"type": "number", "minimum": 0.0, "maximum": 2.0},
-                     "place_size": _vec(2, 0.02, "[x_m, y_m] of the place zone")},
-                    ("center", "size", "height_m", "approach_from"))
+    box = _strict(
+        {
+            "name": name,
+            "center": _vec(2, doc="[x_m, y_m] of the box's centre"),
+            "size": _vec(3, 0.01, "[x_m, y_m, z_m]"),
+            "yaw_deg": {"type": "number"},
+            "color": _vec(3, 0.0, "RGB, 0..1"),
+        },
+        ("center", "size"),
+    )
+    table = _strict(
+        {
+            "center": _vec(2, doc="[x_m, y_m]"),
+            "size": _vec(2, 0.2, "[x_m, y_m] of the top"),
+            "height_m": {"type": "number", "minimum": 0.08, "maximum": 0.5},
+            "approach_from": {"enum": sorted(SIDES)},
+            "approach_gap_m": {"type": "number", "minimum": 0.0, "maximum": 2.0},
+            "place_size": _vec(2, 0.02, "[x_m, y_m] of the place zone"),
+        },
+        ("center", "size", "height_m", "approach_from"),
+    )
     event_kinds = {"kidnap": pose, "add_obstacle": box, "remove_obstacle": name}
-    event = {"oneOf": [_strict({"at_s": {"type": "number", "minimum": 0.0}, kind: event_kinds[kind]}, ("at_s", kind))
-                       for kind in EVENT_KINDS]}
+    event = {
+        "oneOf": [
+            _strict({"at_s": {"type": "number", "minimum": 0.0}, kind: event_kinds[kind]}, ("at_s", kind))
+            for kind in EVENT_KINDS
+        ]
+    }
     properties = {
         "scene": name | {"description": "the scene's name (missions refer to it)"},
         "description": {"type": "string"},
         "extends": {"type": "string", "description": "a scene name or path this one changes"},
         "map": {"type": "string", "description": "map YAML, relative to this file"},
         "floor": _strict({"size": _vec(2, 1.0, "[x_m, y_m]")}, ("size",)),
-        "walls": _strict({"height_m": {"type": "number", "minimum": 0.1, "maximum": 5.0},
-                          "thickness_m": {"type": "number", "minimum": 0.02, "maximum": 1.0},
-                          "segments": {"type": "array", "items": _vec(4, doc="[x0, y0, x1, y1] in m")}},
-                         ("segments",)),
+        "walls": _strict(
+            {
+                "height_m": {"type": "number", "minimum": 0.1, "maximum": 5.0},
+                "thickness_m": {"type": "number", "minimum": 0.02, "maximum": 1.0},
+                "segments": {"type": "array", "items": _vec(4, doc="[x0, y0, x1, y1] in m")},
+            },
+            ("segments",),
+        ),
         "furniture": {"type": "array", "items": box, "description": "static boxes (in the map)"},
         "obstacles": {"type": "array", "items": box, "description": "boxes the map does not know"},
         "tables": {"type": "object", "propertyNames": name, "additionalProperties": table},
         "locations": {"type": "object", "propertyNames": name, "additionalProperties": pose},
-        "markers": _strict({"marker_length_m": {"type": "number", "minimum": 0.01},
-                            "parcel_size_m": {"type": "number", "minimum": 0.02, "maximum": 0.07},
-                            "parcel_mass_kg": {"type": "number", "minimum": 0.005, "maximum": 0.5}}),
-        "parcels": {"type": "array", "items": _strict(
-            {"id": {"type": "integer", "minimum": 0, "maximum": 49, "description": "ArUco DICT_4X4_50 id"},
-             "table": name, "offset": _vec(2, doc="[x_m, y_m] from the table's centre"),
-             "yaw_deg": {"type": "number"}}, ("id", "table"))},
+        "markers": _strict(
+            {
+                "marker_length_m": {"type": "number", "minimum": 0.01},
+                "parcel_size_m": {"type": "number", "minimum": 0.02, "maximum": 0.07},
+                "parcel_mass_kg": {"type": "number", "minimum": 0.005, "maximum": 0.5},
+            }
+        ),
+        "parcels": {
+            "type": "array",
+            "items": _strict(
+                {
+                    "id": {"type": "integer", "minimum": 0, "maximum": 49, "description": "ArUco DICT_4X4_50 id"},
+                    "table": name,
+                    "offset": _vec(2, doc="[x_m, y_m] from the table's centre"),
+                    "yaw_deg": {"type": "number"},
+                },
+                ("id", "table"),
+            ),
+        },
         "events": {"type": "array", "items": event},
     }
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "Reparto scene",
-            "type": "object", "additionalProperties": False, "properties": properties,
-            "if": {"not": {"required": ["extends"]}}, "then": {"required": ["scene"]}}
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "Reparto scene",
+        "type": "object",
+        "additionalProperties": False,
+        "properties": properties,
+        "if": {"not": {"required": ["extends"]}},
+        "then": {"required": ["scene"]},
+    }

@@ -54,8 +54,19 @@ from py_trees.common import Access, Status
 from .world import World
 from .yamlsrc import number_hint
 
-__all__ = ["Skill", "Param", "Port", "POSE_FIELDS", "Status", "REQUIRED", "resolve_references", "find_references",
-           "malformed_references", "REF_PATTERN", "KEY_PATTERN"]
+__all__ = [
+    "Skill",
+    "Param",
+    "Port",
+    "POSE_FIELDS",
+    "Status",
+    "REQUIRED",
+    "resolve_references",
+    "find_references",
+    "malformed_references",
+    "REF_PATTERN",
+    "KEY_PATTERN",
+]
 
 
 class _Required:
@@ -97,9 +108,9 @@ class Param:
     refers: str | None = None
     """What a string value names in the scene, checked by the validator:
     ``location`` (a named pose), ``table`` or ``marker`` (a marker id)."""
-    items: "Param | None" = None
+    items: Param | None = None
     length: int | None = None
-    fields: "dict[str, Param] | None" = None
+    fields: dict[str, Param] | None = None
 
     @property
     def required(self) -> bool:
@@ -243,8 +254,9 @@ class Skill(py_trees.behaviour.Behaviour):
     reads: ClassVar[dict[str, Port]] = {}
     writes: ClassVar[dict[str, Port]] = {}
 
-    def __init__(self, node_name: str, world: World | None, params: dict[str, Any],
-                 ports: dict[str, str] | None = None):
+    def __init__(
+        self, node_name: str, world: World | None, params: dict[str, Any], ports: dict[str, str] | None = None
+    ):
         self.skill_name = type(self).name
         super().__init__(name=node_name)
         self.world = world

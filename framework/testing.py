@@ -21,13 +21,15 @@ keys. With the pytest plugin (installed with reparto) the same runner is the
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import pytest
 from py_trees.common import Status
 
+from .errors import InputError
 from .mission import Mission, parse_mission
 from .observer import TickObserver
 from .registry import Registry, installed
@@ -35,7 +37,6 @@ from .runner import Outcome, Runner
 from .skill import Port, Skill
 from .ticks import NodeInfo, TickRecord
 from .validate import check_mission, load_and_check
-from .errors import InputError
 
 Script = list
 
@@ -153,10 +154,18 @@ class _TickList(TickObserver):
         self.ticks.append(record)
 
 
-def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = None, *,
-             default: str | None = "SUCCESS", blackboard: dict[str, Any] | None = None,
-             registry: Registry | None = None, extra_skills: Iterable[type[Skill]] = (),
-             seed: int = 0, max_ticks: int = 10_000, tick_hz: float = 20.0) -> Trace:
+def run_tree(
+    mission: str | Path | Mission,
+    mocks: dict[str, Script] | None = None,
+    *,
+    default: str | None = "SUCCESS",
+    blackboard: dict[str, Any] | None = None,
+    registry: Registry | None = None,
+    extra_skills: Iterable[type[Skill]] = (),
+    seed: int = 0,
+    max_ticks: int = 10_000,
+    tick_hz: float = 20.0,
+) -> Trace:
     """Run ``mission`` with no world; skills in ``mocks`` follow their
     scripts, the other skills either all return ``default`` at once (a
     status name) or, with ``default=None``, run for real (they then get no
@@ -186,9 +195,16 @@ def run_tree(mission: str | Path | Mission, mocks: dict[str, Script] | None = No
     starts: list = []
     mocked = {name: mock_skill(reg.get(name), script, starts) for name, script in scripts.items()}
     ticks = _TickList()
-    runner = Runner(m, reg, None, seed=seed, tick_hz=tick_hz, time_limit_s=max_ticks / tick_hz,
-                    observers=[ticks],
-                    skill_factory=lambda cls, node, params: mocked.get(cls.name, cls)(node, None, params))
+    runner = Runner(
+        m,
+        reg,
+        None,
+        seed=seed,
+        tick_hz=tick_hz,
+        time_limit_s=max_ticks / tick_hz,
+        observers=[ticks],
+        skill_factory=lambda cls, node, params: mocked.get(cls.name, cls)(node, None, params),
+    )
     outcome = runner.run()
     return Trace(outcome, ticks.ticks, runner.tree.nodes if runner.tree else [], m, starts)
 

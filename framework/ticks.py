@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .world import JointStates, LaserScan, CameraFrame, Odometry, Pose2D
+from .world import CameraFrame, JointStates, LaserScan, Odometry, Pose2D
 
 STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
 

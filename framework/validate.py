@@ -98,8 +98,9 @@ def load_scene_for(mission: Mission):
     path = find_scene(mission.scene, mission.path)
     if path is None:
         loc = mission.scene_loc
-        raise InputError(Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'",
-                                    _scene_hint(mission)))
+        raise InputError(
+            Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'", _scene_hint(mission))
+        )
     return load_scene_checked(path)
 
 
@@ -112,13 +113,22 @@ def load_scene_checked(path: str | Path):
     scene = load_scene(path)
     if not scene.map_path.is_file():
         line, col = scene.map_loc
-        raise InputError(Diagnostic(scene.map_source, line, col, f"scene '{scene.name}' has no map file {scene.map_path}",
-                                    f"build it: reparto map build {path}"))
+        raise InputError(
+            Diagnostic(
+                scene.map_source,
+                line,
+                col,
+                f"scene '{scene.name}' has no map file {scene.map_path}",
+                f"build it: reparto map build {path}",
+            )
+        )
     return scene
 
 
 def _scene_hint(mission: Mission) -> str | None:
-    names = {p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml") if is_scene_file(p)}
+    names = {
+        p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml") if is_scene_file(p)
+    }
     return suggest(mission.scene, names) or (f"known scenes: {', '.join(sorted(names))}" if names else None)
 
 
@@ -179,15 +189,22 @@ def _check_ports(node: MissionNode, cls: type[Skill], ctx: _Context) -> None:
     given = node.fields.get("ports")
     declared = {**cls.reads, **cls.writes}
     if given is not None and not isinstance(given, dict):
-        ctx.err(node.field_locs.get("ports", node.loc), f"{what}: 'ports' must be a mapping of port: blackboard key,"
-                f" got {type(given).__name__} {given!r}")
-    for port, key in (given.items() if isinstance(given, dict) else ()):
+        ctx.err(
+            node.field_locs.get("ports", node.loc),
+            f"{what}: 'ports' must be a mapping of port: blackboard key, got {type(given).__name__} {given!r}",
+        )
+    for port, key in given.items() if isinstance(given, dict) else ():
         if port not in declared:
-            ctx.err(node.field_locs.get(port_loc_key(port), node.loc), f"{what} has no port '{port}'",
-                    suggest(str(port), declared) or f"its ports: {', '.join(sorted(declared)) or 'none'}")
+            ctx.err(
+                node.field_locs.get(port_loc_key(port), node.loc),
+                f"{what} has no port '{port}'",
+                suggest(str(port), declared) or f"its ports: {', '.join(sorted(declared)) or 'none'}",
+            )
         elif not isinstance(key, str) or not KEY_PATTERN.fullmatch(key):
-            ctx.err(node.field_locs.get(port_loc_key(port, value=True), node.loc),
-                    f"{what} port '{port}': a port maps to a blackboard key name such as 'route_out', got {key!r}")
+            ctx.err(
+                node.field_locs.get(port_loc_key(port, value=True), node.loc),
+                f"{what} port '{port}': a port maps to a blackboard key name such as 'route_out', got {key!r}",
+            )
     ports = mapped_ports(node, cls)
     for port, decl in cls.reads.items():
         key = ports[port]
@@ -197,8 +214,11 @@ def _check_ports(node: MissionNode, cls: type[Skill], ctx: _Context) -> None:
         loc = node.field_locs.get(port_loc_key(port, value=True), node.loc) if remapped else node.loc
         via = f" (its port '{port}')" if remapped else ""
         known = set(ctx.mission.blackboard) | ctx.runtime_keys
-        ctx.err(loc, f"{what} reads '{key}'{via} but nothing in the mission writes it",
-                suggest(key, known) or "add a node that writes it, or map the port with 'ports:'")
+        ctx.err(
+            loc,
+            f"{what} reads '{key}'{via} but nothing in the mission writes it",
+            suggest(key, known) or "add a node that writes it, or map the port with 'ports:'",
+        )
 
 
 def _check_node(node: MissionNode, ctx: _Context) -> None:
@@ -220,8 +240,11 @@ def _check_node(node: MissionNode, ctx: _Context) -> None:
         if key == "ports" and spec is None:
             continue
         if key not in params:
-            ctx.err(loc, f"{what} has no parameter '{key}'",
-                    suggest(str(key), params) or f"it takes: {', '.join(k for k in params if k != 'name') or 'none'}")
+            ctx.err(
+                loc,
+                f"{what} has no parameter '{key}'",
+                suggest(str(key), params) or f"it takes: {', '.join(k for k in params if k != 'name') or 'none'}",
+            )
             continue
         _check_value(key, value, params[key], loc, what, ctx)
     for key, param in params.items():
@@ -240,16 +263,22 @@ def _check_ref(name: str, loc: Loc, ctx: _Context) -> bool:
         return True
     if name not in ctx.runtime_keys:
         known = set(bb) | ctx.runtime_keys
-        ctx.err(loc, f"undefined blackboard value '${{{name}}}'",
-                suggest(name, known) or "define it under 'blackboard:' or pass --set")
+        ctx.err(
+            loc,
+            f"undefined blackboard value '${{{name}}}'",
+            suggest(name, known) or "define it under 'blackboard:' or pass --set",
+        )
     return False
 
 
 def _check_value(key: str, value: Any, param: Param, loc: Loc, what: str, ctx: _Context) -> None:
     bad = malformed_references(value)
     if bad:
-        ctx.err(loc, f"{what} parameter '{key}': malformed reference {bad[0]!r}",
-                "a reference is ${name}: a letter or '_', then letters, digits, '_', '.', '/'")
+        ctx.err(
+            loc,
+            f"{what} parameter '{key}': malformed reference {bad[0]!r}",
+            "a reference is ${name}: a letter or '_', then letters, digits, '_', '.', '/'",
+        )
         return
     refs = find_references(value)
     static = all([_check_ref(r, loc, ctx) for r in sorted(refs)])
@@ -257,8 +286,11 @@ def _check_value(key: str, value: Any, param: Param, loc: Loc, what: str, ctx: _
         return  # known only at run time; the skill re-checks when it starts
     if isinstance(value, str) and refs:
         m = REF_PATTERN.fullmatch(value)
-        value = ctx.mission.blackboard[m.group(1)] if m else REF_PATTERN.sub(
-            lambda mm: str(ctx.mission.blackboard[mm.group(1)]), value)
+        value = (
+            ctx.mission.blackboard[m.group(1)]
+            if m
+            else REF_PATTERN.sub(lambda mm: str(ctx.mission.blackboard[mm.group(1)]), value)
+        )
     if value is None and param.default is None:
         return
     problem = param.check(value)
@@ -282,8 +314,11 @@ def _check_scene_name(key: str, value: Any, refers: str, loc: Loc, what: str, vi
         return
     if value not in known:
         options = sorted(map(str, known))
-        ctx.err(loc, f"{what} parameter '{key}': scene '{scene.name}' has no {refers} {value!r}{via}",
-                suggest(str(value), options) or f"it has: {', '.join(options)}")
+        ctx.err(
+            loc,
+            f"{what} parameter '{key}': scene '{scene.name}' has no {refers} {value!r}{via}",
+            suggest(str(value), options) or f"it has: {', '.join(options)}",
+        )
 
 
 def _check_world(ctx: _Context) -> None:
@@ -299,8 +334,11 @@ def _check_world(ctx: _Context) -> None:
         param = WORLD_OPTIONS.get(key)
         key_loc, loc = _world_locs(world, key, ctx.mission.world_loc)
         if param is None:
-            ctx.err(key_loc, f"unknown world option '{key}'",
-                    suggest(str(key), WORLD_OPTIONS) or f"options: {', '.join(sorted(WORLD_OPTIONS))}")
+            ctx.err(
+                key_loc,
+                f"unknown world option '{key}'",
+                suggest(str(key), WORLD_OPTIONS) or f"options: {', '.join(sorted(WORLD_OPTIONS))}",
+            )
             continue
         problem = param.check(value)
         if problem:
@@ -309,12 +347,20 @@ def _check_world(ctx: _Context) -> None:
             _check_start(value, loc, ctx)
     physics_hz = world.get("physics_hz", DEFAULT_PHYSICS_HZ)
     tick_hz = ctx.mission.run.get("tick_hz", DEFAULT_TICK_HZ)
-    if isinstance(physics_hz, (int, float)) and not isinstance(physics_hz, bool) and physics_hz > 0 \
-            and substeps_per_tick(physics_hz, tick_hz) is None:
+    if (
+        isinstance(physics_hz, (int, float))
+        and not isinstance(physics_hz, bool)
+        and physics_hz > 0
+        and substeps_per_tick(physics_hz, tick_hz) is None
+    ):
         loc = ctx.mission.run_locs.get("tick_hz") or _world_locs(world, "physics_hz", ctx.mission.world_loc)[1]
         divisors = [f"{physics_hz / n:g}" for n in range(1, 41) if physics_hz / n == int(physics_hz / n)][:6]
-        ctx.err(loc, f"tick_hz {tick_hz:g} does not divide physics_hz {physics_hz:g}: the world's clock would "
-                "drift from mission time", f"use a tick rate such as {', '.join(divisors)}" if divisors else None)
+        ctx.err(
+            loc,
+            f"tick_hz {tick_hz:g} does not divide physics_hz {physics_hz:g}: the world's clock would "
+            "drift from mission time",
+            f"use a tick rate such as {', '.join(divisors)}" if divisors else None,
+        )
 
 
 def _world_locs(world, key: str, default: Loc) -> tuple[Loc, Loc]:
@@ -329,25 +375,36 @@ def _check_start(value: Any, loc: Loc, ctx: _Context) -> None:
         return
     if isinstance(value, str):
         if value != "random" and value not in scene.locations:
-            ctx.err(loc, f"world start '{value}' is not a location of scene '{scene.name}'",
-                    suggest(value, scene.locations) or "use a location name, 'random' or {x, y, yaw}")
+            ctx.err(
+                loc,
+                f"world start '{value}' is not a location of scene '{scene.name}'",
+                suggest(value, scene.locations) or "use a location name, 'random' or {x, y, yaw}",
+            )
         return
     pose = Pose2D(float(value["x"]), float(value["y"]), float(value.get("yaw", 0.0)))
     problem = scene.pose_problem(pose)
     if problem:
-        ctx.err(loc, f"world start {{x: {pose.x:g}, y: {pose.y:g}, yaw: {pose.yaw:g}}} {problem} "
-                f"(scene '{scene.name}')")
+        ctx.err(
+            loc, f"world start {{x: {pose.x:g}, y: {pose.y:g}, yaw: {pose.yaw:g}}} {problem} (scene '{scene.name}')"
+        )
 
 
-def load_and_check(path: str | Path, registry: Registry | None = None, overrides: dict | None = None,
-                   *, check_scene: bool = True) -> Mission:
+def load_and_check(
+    path: str | Path, registry: Registry | None = None, overrides: dict | None = None, *, check_scene: bool = True
+) -> Mission:
     """Load a mission, apply ``--set`` overrides, validate; raise
     :class:`InputError` with every problem, or return the mission."""
     return load_checked(path, registry, overrides, check_scene=check_scene)[0]
 
 
-def load_checked(path: str | Path, registry: Registry | None = None, overrides: dict | None = None,
-                 *, check_scene: bool = True, scene: str | None = None):
+def load_checked(
+    path: str | Path,
+    registry: Registry | None = None,
+    overrides: dict | None = None,
+    *,
+    check_scene: bool = True,
+    scene: str | None = None,
+):
     """:func:`load_and_check`, also returning the scene it validated
     against (None without one), so a run loads its scene once. ``scene``
     replaces the mission's ``scene:`` (a name or a path, found as the
@@ -357,8 +414,16 @@ def load_checked(path: str | Path, registry: Registry | None = None, overrides: 
         mission = mission.with_scene(scene)
     if overrides:
         unknown = [k for k in overrides if k not in mission.blackboard]
-        errors += [Diagnostic("--set", 1, 1, f"'{k}' is not a blackboard key of mission '{mission.name}'",
-                              suggest(k, mission.blackboard)) for k in unknown]
+        errors += [
+            Diagnostic(
+                "--set",
+                1,
+                1,
+                f"'{k}' is not a blackboard key of mission '{mission.name}'",
+                suggest(k, mission.blackboard),
+            )
+            for k in unknown
+        ]
         mission = mission.with_overrides({k: v for k, v in overrides.items() if k not in unknown})
     ctx = _check(mission, registry, check_scene)
     errors += ctx.errors

@@ -45,7 +45,7 @@ class Pose2D:
         T[:3, 3] = [self.x, self.y, z_m]
         return T
 
-    def compose(self, other: "Pose2D") -> "Pose2D":
+    def compose(self, other: Pose2D) -> Pose2D:
         """``self (+) other``: ``other`` expressed in ``self``'s frame, mapped out."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose2D(
@@ -54,7 +54,7 @@ class Pose2D:
             wrap_angle(self.yaw + other.yaw),
         )
 
-    def inverse(self) -> "Pose2D":
+    def inverse(self) -> Pose2D:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose2D(-c * self.x - s * self.y, s * self.x - c * self.y, wrap_angle(-self.yaw))
 

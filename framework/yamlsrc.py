@@ -18,13 +18,12 @@ composer and converts the node graph itself, which lets it
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
-
 import os
 import re
 import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -105,7 +104,7 @@ class _Loader(yaml.SafeLoader):
 
 
 def _short(tag: str) -> str:
-    return "!!" + tag[len(_CORE):] if tag.startswith(_CORE) else tag
+    return "!!" + tag[len(_CORE) :] if tag.startswith(_CORE) else tag
 
 
 def _loc(mark) -> Loc:
@@ -179,8 +178,11 @@ def _plain_tag(text: str) -> str:
 def number_hint(value: Any) -> str | None:
     """A hint for a string that YAML 1.2 would read as a number but PyYAML's
     YAML 1.1 reads as text (``1e9``, ``1.0e30``), else None."""
-    if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()) \
-            and _plain_tag(value.strip()) != _CORE + "float":
+    if (
+        isinstance(value, str)
+        and _YAML12_FLOAT.fullmatch(value.strip())
+        and _plain_tag(value.strip()) != _CORE + "float"
+    ):
         mantissa, _, exp = value.strip().lower().partition("e")
         sign = "" if exp[:1] in "+-" else "+"
         fixed = (mantissa if "." in mantissa else mantissa + ".0") + "e" + sign + exp
@@ -206,8 +208,15 @@ def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file"
         os.close(fd)
         if stat.S_ISDIR(mode):
             raise InputError(Diagnostic(p, 1, 1, "is a directory, not a file"))
-        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) \
-            else "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+        kind = (
+            "a FIFO"
+            if stat.S_ISFIFO(mode)
+            else "a device"
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+            else "a socket"
+            if stat.S_ISSOCK(mode)
+            else "not a regular file"
+        )
         raise InputError(Diagnostic(p, 1, 1, f"is {kind}, expected a regular {what}"))
     with os.fdopen(fd, "rb") as f:
         try:
@@ -215,8 +224,9 @@ def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file"
         except OSError as exc:
             raise InputError(Diagnostic(p, 1, 1, f"cannot read {what}: {exc.strerror}")) from None
     if len(data) > limit:
-        raise InputError(Diagnostic(p, 1, 1, f"{what} is larger than {limit:,} bytes",
-                                    "the limit of a mission, scene or map file"))
+        raise InputError(
+            Diagnostic(p, 1, 1, f"{what} is larger than {limit:,} bytes", "the limit of a mission, scene or map file")
+        )
     return data
 
 
@@ -247,8 +257,9 @@ def parse_yaml(text: str, path: str = "<string>") -> Any:
         finally:
             loader.dispose()
     except _DepthError as exc:
-        raise InputError(Diagnostic(path, exc.mark.line + 1, exc.mark.column + 1,
-                                    f"nested more than {MAX_DEPTH} levels deep")) from None
+        raise InputError(
+            Diagnostic(path, exc.mark.line + 1, exc.mark.column + 1, f"nested more than {MAX_DEPTH} levels deep")
+        ) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

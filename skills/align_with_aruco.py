@@ -18,13 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
 from .lib import arm_kinematics as ak
-from .lib.fiducials import MarkerDetector
 from .lib.arm_motion import ArmMotion, ScriptedSkill, square_yaw, yaw_of
+from .lib.fiducials import MarkerDetector
 
 __all__ = ["AlignWithAruco", "LOOK_Q_RAD", "search_views", "parcel_from_marker", "base_step_to"]
 
@@ -79,7 +78,9 @@ class AlignWithAruco(ScriptedSkill):
     name = "align_with_aruco"
     params = {
         "marker_id": Param(int, doc="ArUco id (DICT_4X4_50) of the parcel", min=0, max=49, refers="marker"),
-        "reach_m": Param(float, 0.22, "wanted distance of the parcel centre ahead of the arm base", min=0.1, max=0.3, unit="m"),
+        "reach_m": Param(
+            float, 0.22, "wanted distance of the parcel centre ahead of the arm base", min=0.1, max=0.3, unit="m"
+        ),
         "lateral_tol_m": Param(float, 0.01, "allowed sideways error", min=0.001, max=0.1, unit="m"),
         "range_tol_m": Param(float, 0.015, "allowed error along the robot's heading", min=0.001, max=0.1, unit="m"),
         "yaw_tol_deg": Param(float, 2.0, "allowed parcel yaw (modulo 90 deg)", min=0.1, max=45.0, unit="deg"),
@@ -88,8 +89,9 @@ class AlignWithAruco(ScriptedSkill):
         "speed_m_s": Param(float, 0.12, "base speed during a step", min=0.01, max=0.5, unit="m/s"),
         "yaw_rate_rad_s": Param(float, 0.35, "base turn rate during a step", min=0.01, max=1.5, unit="rad/s"),
         "settle_s": Param(float, 0.3, "wait after stopping before a capture", min=0.0, max=3.0, unit="s"),
-        "look_q_rad": Param(list, list(LOOK_Q_RAD), "arm look pose (5 joint values)", unit="rad",
-                            items=Param(float), length=5),
+        "look_q_rad": Param(
+            list, list(LOOK_Q_RAD), "arm look pose (5 joint values)", unit="rad", items=Param(float), length=5
+        ),
         "time_limit_s": Param(float, 90.0, "give up after this long", min=1.0, unit="s"),
     }
     reads = {"robot_pose_est": Port(Pose2D, "base pose estimate in the world", optional=True)}
@@ -129,7 +131,9 @@ class AlignWithAruco(ScriptedSkill):
             self._publish(T_base_parcel)
             parcel = Pose2D(float(T_base_parcel[0, 3]), float(T_base_parcel[1, 3]), square_yaw(yaw_of(T_base_parcel)))
             ex, ey, eyaw = parcel.x - goal.x, parcel.y - goal.y, parcel.yaw
-            self.feedback_message = f"error x {ex * 100:+.1f} cm, y {ey * 100:+.1f} cm, yaw {math.degrees(eyaw):+.1f} deg"
+            self.feedback_message = (
+                f"error x {ex * 100:+.1f} cm, y {ey * 100:+.1f} cm, yaw {math.degrees(eyaw):+.1f} deg"
+            )
             if abs(ey) <= self.p.lateral_tol_m and abs(ex) <= self.p.range_tol_m and abs(eyaw) <= yaw_tol:
                 return Status.SUCCESS
             steps += 1
@@ -146,7 +150,9 @@ class AlignWithAruco(ScriptedSkill):
         """Move the base by ``step`` (base frame), closed on odometry."""
         world = self.world
         target = world.odometry().pose.compose(step)
-        t_end = world.time_s() + 2.0 + math.hypot(step.x, step.y) / self.p.speed_m_s + abs(step.yaw) / self.p.yaw_rate_rad_s
+        t_end = (
+            world.time_s() + 2.0 + math.hypot(step.x, step.y) / self.p.speed_m_s + abs(step.yaw) / self.p.yaw_rate_rad_s
+        )
         while world.time_s() < t_end:
             e = world.odometry().pose.inverse().compose(target)
             if math.hypot(e.x, e.y) < 0.002 and abs(e.yaw) < math.radians(0.2):
@@ -165,5 +171,3 @@ class AlignWithAruco(ScriptedSkill):
         self.bb_set("parcel_pose_base", T_base_parcel)
         est = self.bb_get("robot_pose_est")
         self.bb_set("parcel_pose_est", None if est is None else est.matrix() @ T_base_parcel)
-
-

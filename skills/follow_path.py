@@ -23,7 +23,6 @@ import math
 
 import cv2
 import numpy as np
-
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
@@ -42,15 +41,47 @@ class FollowPath(Skill):
         "goal_tol_m": Param(float, 0.02, "arrival tolerance on the estimate, position", min=0.001, max=1.0, unit="m"),
         "goal_tol_deg": Param(float, 1.0, "arrival tolerance on the estimate, heading", min=0.05, max=45.0, unit="deg"),
         "lookahead_m": Param(float, 0.15, "carrot distance along the route", min=0.05, max=3.0, unit="m"),
-        "watch_m": Param(float, 0.5, "obstacle watch beyond the stopping distance and the body front", min=0.0, max=5.0, unit="m"),
-        "unmapped_dist_m": Param(float, 0.15, "a laser point this far from any mapped obstacle is new", min=0.02, max=2.0, unit="m"),
-        "side_margin_m": Param(float, 0.05, "a new point counts when within half the footprint width plus this of the route (keep it under plan_route's narrow_margin_m, or a route squeezed past an obstacle is blocked by it again)", min=0.0, max=1.0, unit="m"),
+        "watch_m": Param(
+            float, 0.5, "obstacle watch beyond the stopping distance and the body front", min=0.0, max=5.0, unit="m"
+        ),
+        "unmapped_dist_m": Param(
+            float, 0.15, "a laser point this far from any mapped obstacle is new", min=0.02, max=2.0, unit="m"
+        ),
+        "side_margin_m": Param(
+            float,
+            0.05,
+            "a new point counts when within half the footprint width plus this of the route (keep it under plan_route's narrow_margin_m, or a route squeezed past an obstacle is blocked by it again)",
+            min=0.0,
+            max=1.0,
+            unit="m",
+        ),
         "min_points": Param(int, 3, "new points on the route needed to call it blocked", min=1, max=100),
         "timeout_s": Param(float, 120.0, "give up after this long", min=0.1, unit="s"),
-        "turn_in_place_rad": Param(float, 0.6, "turn in place (no translation) while the heading error exceeds this; full speed under half of it; a route vertex turning more is a stop (0: off)", min=0.0, max=3.2, unit="rad"),
-        "contact_margin_m": Param(float, 0.01, "laser points this close to the footprint, on the side the base moves toward, are a collision", min=0.0, max=0.2, unit="m"),
+        "turn_in_place_rad": Param(
+            float,
+            0.6,
+            "turn in place (no translation) while the heading error exceeds this; full speed under half of it; a route vertex turning more is a stop (0: off)",
+            min=0.0,
+            max=3.2,
+            unit="rad",
+        ),
+        "contact_margin_m": Param(
+            float,
+            0.01,
+            "laser points this close to the footprint, on the side the base moves toward, are a collision",
+            min=0.0,
+            max=0.2,
+            unit="m",
+        ),
         "contact_points": Param(int, 3, "points needed to call it a collision", min=1, max=100),
-        "stall_window_s": Param(float, 1.0, "stall check: compare scans this far apart with the odometry's motion between them (0: off)", min=0.0, max=10.0, unit="s"),
+        "stall_window_s": Param(
+            float,
+            1.0,
+            "stall check: compare scans this far apart with the odometry's motion between them (0: off)",
+            min=0.0,
+            max=10.0,
+            unit="s",
+        ),
     }
     reads = {
         "route": Port(list, "list of Pose2D from plan_route"),
@@ -69,17 +100,25 @@ class FollowPath(Skill):
     def _map_distance(self) -> np.ndarray:
         if getattr(self, "_dist", None) is None:
             m = self.world.site().map
-            self._dist = cv2.distanceTransform((~m.occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * m.resolution_m
+            self._dist = (
+                cv2.distanceTransform((~m.occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+                * m.resolution_m
+            )
         return self._dist
 
     def on_start(self) -> None:
         route = self.bb_get("route")
         self.tracker = None
         if route:
-            cfg = pt.TrackerConfig(max_speed_m_s=self.p.max_speed_m_s, max_accel_m_s2=self.p.max_accel_m_s2,
-                                   max_yaw_rate_rad_s=self.p.max_yaw_rate_rad_s, lookahead_m=self.p.lookahead_m,
-                                   goal_tol_m=self.p.goal_tol_m, goal_tol_yaw_rad=math.radians(self.p.goal_tol_deg),
-                                   turn_in_place_rad=self.p.turn_in_place_rad)
+            cfg = pt.TrackerConfig(
+                max_speed_m_s=self.p.max_speed_m_s,
+                max_accel_m_s2=self.p.max_accel_m_s2,
+                max_yaw_rate_rad_s=self.p.max_yaw_rate_rad_s,
+                lookahead_m=self.p.lookahead_m,
+                goal_tol_m=self.p.goal_tol_m,
+                goal_tol_yaw_rad=math.radians(self.p.goal_tol_deg),
+                turn_in_place_rad=self.p.turn_in_place_rad,
+            )
             self.tracker = pt.PathTracker(list(route), cfg)
         self.t0 = self.world.time_s()
         self.t_prev = self.t0
@@ -88,7 +127,9 @@ class FollowPath(Skill):
         self.footprint_xy_m = tuple(robot.footprint_xy_m)
         self.front_m = 0.5 * robot.footprint_xy_m[0]
         self.half_width_m = 0.5 * robot.footprint_xy_m[1]
-        self.stall = mw.StallWatch(mw.StallConfig(window_s=self.p.stall_window_s)) if self.p.stall_window_s > 0 else None
+        self.stall = (
+            mw.StallWatch(mw.StallConfig(window_s=self.p.stall_window_s)) if self.p.stall_window_s > 0 else None
+        )
         self.twist = BodyTwist()
 
     def _new_scan(self):
@@ -108,18 +149,25 @@ class FollowPath(Skill):
             inside = inside[inside @ np.array([tw.vx, tw.vy]) > 0.0]
         if len(inside) >= self.p.contact_points:
             c = inside.mean(axis=0)
-            return "collision", f"{len(inside)} laser points inside the footprint, around ({c[0]:.2f}, {c[1]:.2f}) m in the base frame"
+            return (
+                "collision",
+                f"{len(inside)} laser points inside the footprint, around ({c[0]:.2f}, {c[1]:.2f}) m in the base frame",
+            )
         if self.stall is not None and self.stall.update(scan.stamp_s, self.world.odometry().pose, pts):
             chk = self.stall.last
             moved = math.hypot(chk.odom_motion.x, chk.odom_motion.y)
-            return "stalled", (f"the scans show {chk.fraction:.0%} of the {moved:.2f} m / {math.degrees(chk.odom_motion.yaw):.0f} deg "
-                               f"the odometry moved in {self.p.stall_window_s:.1f} s")
+            return "stalled", (
+                f"the scans show {chk.fraction:.0%} of the {moved:.2f} m / {math.degrees(chk.odom_motion.yaw):.0f} deg "
+                f"the odometry moved in {self.p.stall_window_s:.1f} s"
+            )
         return None
 
     def _blocked(self, pose: Pose2D, scan) -> np.ndarray | None:
         if scan is None:
             return None
-        pts = pt.scan_points_world(pose, scan.ranges_m, scan.angles_rad, scan.T_base_laser, scan.range_min_m, scan.range_max_m)
+        pts = pt.scan_points_world(
+            pose, scan.ranges_m, scan.angles_rad, scan.T_base_laser, scan.range_min_m, scan.range_max_m
+        )
         if len(pts) == 0:
             return None
         new = pts[pt.unmapped(pts, self.world.site().map, self._map_distance(), self.p.unmapped_dist_m)]
@@ -131,7 +179,9 @@ class FollowPath(Skill):
             return None
         speed = float(np.hypot(*self.tracker.v_world))
         ahead = pt.stopping_distance_m(speed, self.p.max_accel_m_s2) + self.front_m + self.p.watch_m
-        on_route = pt.points_on_route_ahead(new, self.tracker.pts, self.tracker.s, ahead, self.half_width_m + self.p.side_margin_m)
+        on_route = pt.points_on_route_ahead(
+            new, self.tracker.pts, self.tracker.s, ahead, self.half_width_m + self.p.side_margin_m
+        )
         if int(on_route.sum()) >= self.p.min_points:
             return new[on_route]
         return None
@@ -158,10 +208,16 @@ class FollowPath(Skill):
         if blocked is not None:
             self.world.set_base_twist(BodyTwist())
             known = self.bb_get("map_obstacles")
-            merged = blocked if known is None or len(known) == 0 else np.vstack([np.asarray(known, dtype=float).reshape(-1, 2), blocked])
+            merged = (
+                blocked
+                if known is None or len(known) == 0
+                else np.vstack([np.asarray(known, dtype=float).reshape(-1, 2), blocked])
+            )
             self.bb_set("map_obstacles", merged)
             c = blocked.mean(axis=0)
-            return self.fail("path_blocked", f"{len(blocked)} unmapped laser points on the route near ({c[0]:.2f}, {c[1]:.2f})")
+            return self.fail(
+                "path_blocked", f"{len(blocked)} unmapped laser points on the route near ({c[0]:.2f}, {c[1]:.2f})"
+            )
         dt = max(1e-3, now - self.t_prev) if now > self.t_prev else 0.05
         self.t_prev = now
         twist = self.tracker.command(pose, dt)

@@ -20,7 +20,6 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-
 from reparto.framework.skill import POSE_FIELDS, Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
@@ -46,8 +45,15 @@ def resolve_pose(site, value) -> Pose2D | None:
     return None
 
 
-def wander_twist(ranges: np.ndarray, angles: np.ndarray, T_base_laser: Pose2D, speed_m_s: float,
-                 yaw_rate_rad_s: float, front_m: float = 0.29, half_width_m: float = 0.19) -> BodyTwist:
+def wander_twist(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    T_base_laser: Pose2D,
+    speed_m_s: float,
+    yaw_rate_rad_s: float,
+    front_m: float = 0.29,
+    half_width_m: float = 0.19,
+) -> BodyTwist:
     """Drive forward toward the most open direction the laser sees, slowing
     with the free distance straight ahead of the body; turn in place when
     the way ahead is closed. Pure function of one scan."""
@@ -86,8 +92,15 @@ class PoseEstimator:
     a row, the sign of a kidnapping that leaves a tight but wrong cloud.
     """
 
-    def __init__(self, world, pf: mcl.ParticleFilter, beams: int, lost_fit: float = 0.5,
-                 lost_scans: int = 5, fit_tol_m: float = 0.1):
+    def __init__(
+        self,
+        world,
+        pf: mcl.ParticleFilter,
+        beams: int,
+        lost_fit: float = 0.5,
+        lost_scans: int = 5,
+        fit_tol_m: float = 0.1,
+    ):
         self.world = world
         self.pf = pf
         self.beams = beams
@@ -118,8 +131,9 @@ class PoseEstimator:
         self.last_scan_stamp = scan.stamp_s
         self.last_scan = scan
         sel = mcl.select_beams(len(scan.ranges_m), self.beams)
-        bx, by = mcl.scan_endpoints_base(scan.ranges_m[sel], scan.angles_rad[sel], scan.T_base_laser,
-                                         scan.range_min_m, scan.range_max_m)
+        bx, by = mcl.scan_endpoints_base(
+            scan.ranges_m[sel], scan.angles_rad[sel], scan.T_base_laser, scan.range_min_m, scan.range_max_m
+        )
         self.pf.correct(bx, by)
         est, _ = self.pf.estimate()
         self.T_world_odom = est.compose(odom.inverse())
@@ -150,12 +164,18 @@ class LocalizeGlobal(Skill):
 
     name = "localize_global"
     params = {
-        "mode": Param(str, "global", "global: particles over all free space, the robot moves; local: around initial_pose", choices=("global", "local")),
+        "mode": Param(
+            str,
+            "global",
+            "global: particles over all free space, the robot moves; local: around initial_pose",
+            choices=("global", "local"),
+        ),
         "particles": Param(int, 2000, "particles while tracking (and in local mode)", min=50, max=200000),
         "particles_global": Param(int, 20000, "particles while the cloud is spread (global mode)", min=100, max=500000),
         "beams": Param(int, 60, "laser beams used per update (evenly spaced)", min=4, max=2000),
-        "initial_pose": Param((str, dict), "home", "local mode: a site location or {x, y, yaw}", refers="location",
-                              fields=POSE_FIELDS),
+        "initial_pose": Param(
+            (str, dict), "home", "local mode: a site location or {x, y, yaw}", refers="location", fields=POSE_FIELDS
+        ),
         "initial_std_m": Param(float, 0.3, "local mode: std of the initial cloud", min=0.0, unit="m"),
         "initial_std_yaw_rad": Param(float, 0.3, "local mode: yaw std of the initial cloud", min=0.0, unit="rad"),
         "alpha_trans": Param(float, 0.05, "motion noise: translation std per metre", min=0.0),
@@ -163,8 +183,16 @@ class LocalizeGlobal(Skill):
         "conv_xy_m": Param(float, 0.05, "converged when the position std is below this", min=0.001, unit="m"),
         "conv_yaw_rad": Param(float, 0.05, "... and the yaw std below this", min=0.001, unit="rad"),
         "timeout_s": Param(float, 60.0, "give up after this much time", min=0.1, unit="s"),
-        "min_scan_fit": Param(float, 0.8, "converged only if this fraction of the beams ends within 10 cm of the map at the estimate", min=0.0, max=1.0),
-        "lost_scan_fit": Param(float, 0.5, "tracking: lost after 5 scans in a row with fewer beams fitting than this", min=0.0, max=1.0),
+        "min_scan_fit": Param(
+            float,
+            0.8,
+            "converged only if this fraction of the beams ends within 10 cm of the map at the estimate",
+            min=0.0,
+            max=1.0,
+        ),
+        "lost_scan_fit": Param(
+            float, 0.5, "tracking: lost after 5 scans in a row with fewer beams fitting than this", min=0.0, max=1.0
+        ),
         "explore": Param(bool, True, "global mode: turn and wander while localizing"),
         "speed_m_s": Param(float, 0.25, "wander speed", min=0.0, max=1.0, unit="m/s"),
         "yaw_rate_rad_s": Param(float, 0.6, "turn rate while exploring", min=0.05, max=3.0, unit="rad/s"),
@@ -172,7 +200,9 @@ class LocalizeGlobal(Skill):
         "seed": Param(int, 0, "random seed of the filter", min=0, max=2**32 - 1),
     }
     reads = {
-        "map_obstacles": Port(None, "K x 2 world points of obstacles the map lacks (follow_path): beams ending on them fit", optional=True),
+        "map_obstacles": Port(
+            None, "K x 2 world points of obstacles the map lacks (follow_path): beams ending on them fit", optional=True
+        ),
     }
     writes = {
         "robot_pose_est": Port(Pose2D, "estimated base pose in the world frame"),
@@ -189,9 +219,14 @@ class LocalizeGlobal(Skill):
         from .lib import mcl
 
         site = self.world.site()
-        cfg = mcl.MCLConfig(particles=self.p.particles, alpha_trans=self.p.alpha_trans, alpha_rot=self.p.alpha_rot,
-                            conv_xy_m=self.p.conv_xy_m, conv_yaw_rad=self.p.conv_yaw_rad,
-                            particles_spread=self.p.particles_global if self.p.mode == "global" else 0)
+        cfg = mcl.MCLConfig(
+            particles=self.p.particles,
+            alpha_trans=self.p.alpha_trans,
+            alpha_rot=self.p.alpha_rot,
+            conv_xy_m=self.p.conv_xy_m,
+            conv_yaw_rad=self.p.conv_yaw_rad,
+            particles_spread=self.p.particles_global if self.p.mode == "global" else 0,
+        )
         pf = mcl.ParticleFilter(site.map, cfg, seed=self.p.seed)
         self.start_error = None
         if self.p.mode == "global":
@@ -226,8 +261,9 @@ class LocalizeGlobal(Skill):
             self.world.set_base_twist(BodyTwist(0.0, 0.0, self.p.yaw_rate_rad_s))
             return
         scan = self.est.last_scan or self.world.laser_scan()
-        self.world.set_base_twist(wander_twist(scan.ranges_m, scan.angles_rad, scan.T_base_laser,
-                                               self.p.speed_m_s, self.p.yaw_rate_rad_s))
+        self.world.set_base_twist(
+            wander_twist(scan.ranges_m, scan.angles_rad, scan.T_base_laser, self.p.speed_m_s, self.p.yaw_rate_rad_s)
+        )
 
     def on_tick(self) -> Status:
         if self.start_error:
@@ -244,11 +280,15 @@ class LocalizeGlobal(Skill):
                 self.est.bad_fits = 0
         self._publish(converged)
         sxy, syaw = self.est.pf.spread()
-        self.feedback_message = f"spread {sxy:.3f} m / {math.degrees(syaw):.1f} deg, {len(self.est.pf.particles)} particles"
+        self.feedback_message = (
+            f"spread {sxy:.3f} m / {math.degrees(syaw):.1f} deg, {len(self.est.pf.particles)} particles"
+        )
         if converged:
             self.world.set_base_twist(BodyTwist())
             pose = self.est.pose()
-            self.log(f"localized at ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.1f} deg) after {self.world.time_s() - self.t0:.1f} s")
+            self.log(
+                f"localized at ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.1f} deg) after {self.world.time_s() - self.t0:.1f} s"
+            )
             if self.p.track:
                 self.start_service("pose_estimator", self._track)
             return Status.SUCCESS
@@ -266,8 +306,11 @@ class LocalizeGlobal(Skill):
         if self.est.step():
             self._lost = self.est.lost()
             if self._lost and not was_lost:
-                self.log(f"pose estimate lost (scan fit {self.est.fit:.2f}, cluster weight "
-                         f"{self.est.pf.cluster_weight():.2f})", "WARN")
+                self.log(
+                    f"pose estimate lost (scan fit {self.est.fit:.2f}, cluster weight "
+                    f"{self.est.pf.cluster_weight():.2f})",
+                    "WARN",
+                )
         self._publish(not self._lost)
 
     def on_stop(self, new_status: Status) -> None:

@@ -18,13 +18,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist
 
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import (STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, platform_slot_base,
-                              square_yaw, yaw_of)
+from .lib.arm_motion import (
+    STOW_Q_RAD,
+    ArmMotion,
+    ScriptedSkill,
+    carry_pose,
+    grasp_ik,
+    platform_slot_base,
+    square_yaw,
+    yaw_of,
+)
 
 __all__ = ["Pick"]
 
@@ -37,10 +44,16 @@ class Pick(ScriptedSkill):
     name = "pick"
     params = {
         "marker_id": Param(int, doc="ArUco id of the parcel (for the carrying record)", min=0, max=49, refers="marker"),
-        "pregrasp_height_m": Param(float, 0.05, "height of the pre-grasp pose above the grasp", min=0.02, max=0.3, unit="m"),
+        "pregrasp_height_m": Param(
+            float, 0.05, "height of the pre-grasp pose above the grasp", min=0.02, max=0.3, unit="m"
+        ),
         "grasp_offset_m": Param(float, 0.005, "grasp point above the parcel centre", min=-0.03, max=0.03, unit="m"),
-        "open_margin_m": Param(float, 0.02, "opening beyond the parcel width before descending", min=0.005, max=0.05, unit="m"),
-        "min_grasp_fraction": Param(float, 0.6, "finger gap / parcel width under which the grasp counts as failed", min=0.1, max=0.95),
+        "open_margin_m": Param(
+            float, 0.02, "opening beyond the parcel width before descending", min=0.005, max=0.05, unit="m"
+        ),
+        "min_grasp_fraction": Param(
+            float, 0.6, "finger gap / parcel width under which the grasp counts as failed", min=0.1, max=0.95
+        ),
         "close_time_s": Param(float, 1.0, "time allowed for the fingers to close", min=0.2, max=5.0, unit="s"),
         "arm_speed_rad_s": Param(float, 1.2, "joint speed limit", min=0.1, max=3.0, unit="rad/s"),
         "time_limit_s": Param(float, 60.0, "give up after this long", min=1.0, unit="s"),
@@ -72,14 +85,19 @@ class Pick(ScriptedSkill):
         pre = grasp_ik(p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, model, q_near_rad=q_now)
         grasp = grasp_ik(p_grasp, yaw, model, q_near_rad=pre.q_rad if pre.ok else q_now)
         if not (pre.ok and grasp.ok):
-            return self.fail("unreachable", f"grasp at {np.round(p_grasp, 3).tolist()} m in the arm base frame: {pre.reason or grasp.reason}")
+            return self.fail(
+                "unreachable",
+                f"grasp at {np.round(p_grasp, 3).tolist()} m in the arm base frame: {pre.reason or grasp.reason}",
+            )
         descend = motion.line(pre.q_rad, p_grasp, yaw)
         if descend is None:
             return self.fail("unreachable", "descent line leaves the workspace")
 
         world.set_gripper_width(min(robot.gripper_max_width_m, size + self.p.open_margin_m))
         if not (yield from motion.move(pre.q_rad)):
-            return self.fail("unreachable", f"arm blocked on the way to pre-grasp ({motion.last_error_rad:.2f} rad off)")
+            return self.fail(
+                "unreachable", f"arm blocked on the way to pre-grasp ({motion.last_error_rad:.2f} rad off)"
+            )
         if not (yield from motion.move(*descend)):
             return self.fail("grasp_failed", "arm blocked while descending")
         world.set_gripper_width(0.0)
@@ -104,7 +122,9 @@ class Pick(ScriptedSkill):
         if not (lift.ok and over.ok and down.ok and carry_a.ok and carry_b.ok):
             why = next(r.reason for r in (lift, over, down, carry_a, carry_b) if not r.ok)
             return self.fail("unreachable", f"platform slot {np.round(p_slot, 3).tolist()}: {why}")
-        yield from motion.move(*(motion.line(grasp.q_rad, p_grasp + [0, 0, self.p.pregrasp_height_m], yaw) or [lift.q_rad]))
+        yield from motion.move(
+            *(motion.line(grasp.q_rad, p_grasp + [0, 0, self.p.pregrasp_height_m], yaw) or [lift.q_rad])
+        )
         gap = world.joint_states().gripper_width_m
         if gap < self.p.min_grasp_fraction * size:
             return self.fail("dropped", f"finger gap {gap * 1000:.0f} mm after lifting")

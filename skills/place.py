@@ -16,14 +16,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
 from .align_with_aruco import LOOK_Q_RAD, parcel_from_marker
 from .lib import arm_kinematics as ak
-from .lib.fiducials import MarkerDetector
 from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.fiducials import MarkerDetector
 
 __all__ = ["Place", "drop_point_in_region", "choose_drop_point"]
 
@@ -52,8 +51,12 @@ class Place(ScriptedSkill):
     params = {
         "target": Param(str, doc="table to put the parcel on (a table of the scene)", refers="table"),
         "reach_m": Param(float, 0.22, "preferred drop distance ahead of the arm base", min=0.1, max=0.3, unit="m"),
-        "max_reach_error_m": Param(float, 0.06, "how far the region may lie from the preferred reach", min=0.0, max=0.3, unit="m"),
-        "verify_tol_m": Param(float, 0.03, "how close to the drop point the marker must be seen", min=0.005, max=0.2, unit="m"),
+        "max_reach_error_m": Param(
+            float, 0.06, "how far the region may lie from the preferred reach", min=0.0, max=0.3, unit="m"
+        ),
+        "verify_tol_m": Param(
+            float, 0.03, "how close to the drop point the marker must be seen", min=0.005, max=0.2, unit="m"
+        ),
         "verify": Param(bool, True, "check the result with the camera"),
         "arm_speed_rad_s": Param(float, 1.2, "joint speed limit", min=0.1, max=3.0, unit="rad/s"),
         "time_limit_s": Param(float, 60.0, "give up after this long", min=1.0, unit="s"),
@@ -81,7 +84,9 @@ class Place(ScriptedSkill):
             return self.fail("not_carrying", "nothing on the platform (carrying is None)")
         table = site.tables.get(self.p.target)
         if table is None:
-            return self.fail("unknown_table", f"{self.p.target!r} is not a table of the scene ({', '.join(sorted(site.tables))})")
+            return self.fail(
+                "unknown_table", f"{self.p.target!r} is not a table of the scene ({', '.join(sorted(site.tables))})"
+            )
         est = self.bb_get("robot_pose_est")
         if est is None:
             return self.fail("no_pose_estimate", "robot_pose_est is unset; localize first")
@@ -93,21 +98,32 @@ class Place(ScriptedSkill):
         T_world_base = est.matrix()
         # Drop point: the region's centre if the arm reaches it comfortably, else the region point nearest its reach.
         pref_world = T_world_base @ robot.T_base_armbase @ np.array([self.p.reach_m, 0.0, 0.0, 1.0])
-        drop_xy = choose_drop_point(table.place_center_xy_m, table.place_size_xy_m, size / 2 + 0.01, pref_world[:2],
-                                    self.p.max_reach_error_m)
+        drop_xy = choose_drop_point(
+            table.place_center_xy_m, table.place_size_xy_m, size / 2 + 0.01, pref_world[:2], self.p.max_reach_error_m
+        )
         miss = float(np.linalg.norm(drop_xy - pref_world[:2]))
         if miss > self.p.max_reach_error_m:
-            return self.fail("unreachable", f"{self.p.target}'s place region is {miss:.2f} m from the arm's reach; park nearer")
+            return self.fail(
+                "unreachable", f"{self.p.target}'s place region is {miss:.2f} m from the arm's reach; park nearer"
+            )
         base_z = float(T_world_base[2, 3])
-        p_drop = (T_Ab @ np.linalg.inv(T_world_base) @ np.array([drop_xy[0], drop_xy[1], table.top_height_m - base_z, 1.0]))[:3]
+        p_drop = (
+            T_Ab @ np.linalg.inv(T_world_base) @ np.array([drop_xy[0], drop_xy[1], table.top_height_m - base_z, 1.0])
+        )[:3]
         p_drop[2] += size / 2 + 0.005 + 0.004  # grasp point 5 mm above centre, 4 mm clearance
         p_pick = (T_Ab @ np.asarray(T_on_platform, float))[:3, 3] + np.array([0.0, 0.0, 0.005])
-        pick_yaw = square_yaw(yaw_of(T_Ab @ T_on_platform) - math.atan2(p_pick[1], p_pick[0])) + math.atan2(p_pick[1], p_pick[0])
+        pick_yaw = square_yaw(yaw_of(T_Ab @ T_on_platform) - math.atan2(p_pick[1], p_pick[0])) + math.atan2(
+            p_pick[1], p_pick[0]
+        )
         drop_yaw = math.atan2(p_drop[1], p_drop[0])
 
         sols = {}
-        for key, p, yaw in (("over_pick", p_pick + [0, 0, 0.05], pick_yaw), ("pick", p_pick, pick_yaw),
-                            ("over_drop", p_drop + [0, 0, 0.03], drop_yaw), ("drop", p_drop, drop_yaw)):
+        for key, p, yaw in (
+            ("over_pick", p_pick + [0, 0, 0.05], pick_yaw),
+            ("pick", p_pick, pick_yaw),
+            ("over_drop", p_drop + [0, 0, 0.03], drop_yaw),
+            ("drop", p_drop, drop_yaw),
+        ):
             sols[key] = grasp_ik(p, yaw, model, q_near_rad=sols.get("over_" + key, ak.IKResult(False)).q_rad)
         sols["carry_a"] = carry_pose(model, math.atan2(p_pick[1], p_pick[0]), pick_yaw)
         sols["carry_b"] = carry_pose(model, math.atan2(p_drop[1], p_drop[0]), drop_yaw)
@@ -126,14 +142,18 @@ class Place(ScriptedSkill):
             world.set_gripper_width(open_w)
             yield from motion.move(sols["over_pick"].q_rad, sols["carry_a"].q_rad, STOW_Q_RAD)
             return self.fail("grasp_failed", f"fingers closed to {gap * 1000:.0f} mm on the platform")
-        yield from motion.move(*(motion.line(sols["pick"].q_rad, p_pick + [0, 0, 0.05], pick_yaw) or [sols["over_pick"].q_rad]))
+        yield from motion.move(
+            *(motion.line(sols["pick"].q_rad, p_pick + [0, 0, 0.05], pick_yaw) or [sols["over_pick"].q_rad])
+        )
         yield from motion.move(sols["carry_a"].q_rad, sols["carry_b"].q_rad, sols["over_drop"].q_rad)
         if world.joint_states().gripper_width_m < 0.6 * size:
             return self.fail("dropped", "finger gap closed while carrying to the table")
         yield from motion.move(*(motion.line(sols["over_drop"].q_rad, p_drop, drop_yaw) or [sols["drop"].q_rad]))
         world.set_gripper_width(open_w)
         yield from self.wait_s(0.6)
-        yield from motion.move(*(motion.line(sols["drop"].q_rad, p_drop + [0, 0, 0.03], drop_yaw) or [sols["over_drop"].q_rad]))
+        yield from motion.move(
+            *(motion.line(sols["drop"].q_rad, p_drop + [0, 0, 0.03], drop_yaw) or [sols["over_drop"].q_rad])
+        )
         self.bb_set("carrying", None)
 
         if self.p.verify:
@@ -144,7 +164,9 @@ class Place(ScriptedSkill):
             if det is None or det.T_camera_marker is None:
                 yield from motion.move(STOW_Q_RAD)
                 return self.fail("not_verified", f"marker {marker_id} not seen after placing")
-            T_base_parcel = parcel_from_marker(robot.T_base_armbase @ frame.T_armbase_camera @ det.T_camera_marker, size)
+            T_base_parcel = parcel_from_marker(
+                robot.T_base_armbase @ frame.T_armbase_camera @ det.T_camera_marker, size
+            )
             T_world_parcel = T_world_base @ T_base_parcel
             self.bb_set("parcel_pose_base", T_base_parcel)
             self.bb_set("parcel_pose_est", T_world_parcel)

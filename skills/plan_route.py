@@ -35,14 +35,37 @@ class PlanRoute(Skill):
 
     name = "plan_route"
     params = {
-        "goal": Param((str, dict), doc="a site location or table name, or {x, y, yaw}", refers="location",
-                      fields=POSE_FIELDS),
+        "goal": Param(
+            (str, dict), doc="a site location or table name, or {x, y, yaw}", refers="location", fields=POSE_FIELDS
+        ),
         "margin_m": Param(float, 0.05, "clearance kept beyond the footprint radius", min=0.0, max=1.0, unit="m"),
-        "radius_m": Param(float, 0.0, "robot radius for inflation; 0: circumscribed radius of the footprint", min=0.0, max=2.0, unit="m"),
-        "narrow_passages": Param(bool, True, "allow passages narrower than the footprint's circle but wider than its width (the base faces along the route there)"),
-        "narrow_margin_m": Param(float, 0.06, "narrow passages: clearance kept beyond half the footprint width", min=0.0, max=1.0, unit="m"),
-        "narrow_cost": Param(float, 10.0, "narrow passages: extra cost factor per metre driven in them", min=0.0, max=1000.0),
-        "contact_radius_m": Param(float, 0.0, "start/goal may be this close to obstacles (joined straight to the free space); 0: half the footprint width + 2 cm", min=0.0, max=2.0, unit="m"),
+        "radius_m": Param(
+            float,
+            0.0,
+            "robot radius for inflation; 0: circumscribed radius of the footprint",
+            min=0.0,
+            max=2.0,
+            unit="m",
+        ),
+        "narrow_passages": Param(
+            bool,
+            True,
+            "allow passages narrower than the footprint's circle but wider than its width (the base faces along the route there)",
+        ),
+        "narrow_margin_m": Param(
+            float, 0.06, "narrow passages: clearance kept beyond half the footprint width", min=0.0, max=1.0, unit="m"
+        ),
+        "narrow_cost": Param(
+            float, 10.0, "narrow passages: extra cost factor per metre driven in them", min=0.0, max=1000.0
+        ),
+        "contact_radius_m": Param(
+            float,
+            0.0,
+            "start/goal may be this close to obstacles (joined straight to the free space); 0: half the footprint width + 2 cm",
+            min=0.0,
+            max=2.0,
+            unit="m",
+        ),
     }
     reads = {
         "robot_pose_est": Port(Pose2D, "start of the route"),
@@ -97,6 +120,7 @@ def planner_for(occ, footprint_xy_m: tuple[float, float], p=None) -> GridPlanner
 
     if p is None:
         from types import SimpleNamespace
+
         p = SimpleNamespace(**{k: v.default for k, v in PlanRoute.params.items() if k != "goal"})
     r = (p.radius_m or footprint_radius_m(footprint_xy_m)) + p.margin_m
     contact = p.contact_radius_m or 0.5 * min(footprint_xy_m) + 0.02

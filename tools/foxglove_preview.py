@@ -20,16 +20,19 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
-
 from reparto.framework.log import LogReader  # noqa: E402
 from reparto.framework.log import foxglove as fx  # noqa: E402
 
 
 def quat_matrix(q) -> np.ndarray:
     x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def pose_matrix(translation, rotation) -> np.ndarray:
@@ -56,6 +59,7 @@ def frames_at(log: LogReader, ns: int) -> dict[str, np.ndarray]:
         Tp = resolve(p, depth + 1)
         out[f] = None if Tp is None else Tp @ T
         return out[f]
+
     for f in list(parent):
         resolve(f)
     return {k: v for k, v in out.items() if v is not None}
@@ -85,9 +89,18 @@ def main(argv=None) -> int:
         grey = np.where(cells == fx.MAP_OCCUPIED, 0.0, np.where(cells == fx.MAP_UNKNOWN, 0.8, 1.0))
         step = max(1, int(0.1 / res))
         sub = grey[::step, ::step]
-        ys, xs = np.mgrid[0:sub.shape[0], 0:sub.shape[1]] * res * step
-        ax.plot_surface(origin.x + xs, origin.y + ys, np.zeros_like(xs), facecolors=plt.cm.gray(sub),
-                        rstride=1, cstride=1, shade=False, linewidth=0, antialiased=False)
+        ys, xs = np.mgrid[0 : sub.shape[0], 0 : sub.shape[1]] * res * step
+        ax.plot_surface(
+            origin.x + xs,
+            origin.y + ys,
+            np.zeros_like(xs),
+            facecolors=plt.cm.gray(sub),
+            rstride=1,
+            cstride=1,
+            shade=False,
+            linewidth=0,
+            antialiased=False,
+        )
     entities: dict[str, object] = {}
     for topic in ("/scene", "/robot/model"):
         for _t, upd in log.decoded(topic, None, ns):
@@ -124,8 +137,11 @@ def main(argv=None) -> int:
     ax.set_box_aspect((11, 9, 3))
     ax.view_init(elev=50, azim=-60)
     ax.set_axis_off()
-    ax.set_title(f"Approximation of Foxglove's 3D panel at t = {args.at:g} s, drawn with matplotlib from the log's "
-                 "/map, /scene, /robot/model, /tf and /scan (not a Foxglove screenshot)", fontsize=9)
+    ax.set_title(
+        f"Approximation of Foxglove's 3D panel at t = {args.at:g} s, drawn with matplotlib from the log's "
+        "/map, /scene, /robot/model, /tf and /scan (not a Foxglove screenshot)",
+        fontsize=9,
+    )
     fig.savefig(args.output, bbox_inches="tight")
     print(args.output)
     log.close()

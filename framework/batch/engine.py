@@ -24,9 +24,10 @@ import logging
 import os
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..errors import Diagnostic, InputError
 from .spec import BatchSpec, RunSpec, load_batch
@@ -88,22 +89,39 @@ def connect(address: str | None, workers: int) -> None:
 
     if ray.is_initialized():
         return
-    quiet = {"include_dashboard": False, "logging_level": logging.WARNING, "log_to_driver": False,
-             "configure_logging": True}
+    quiet = {
+        "include_dashboard": False,
+        "logging_level": logging.WARNING,
+        "log_to_driver": False,
+        "configure_logging": True,
+    }
     try:
         if address:
             ray.init(address=address, **quiet)
         else:
             ray.init(num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES, **quiet)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise InputError(Diagnostic("--address", 1, 1, f"cannot join Ray cluster {address!r}: "
-                                    f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")) from None
+        raise InputError(
+            Diagnostic(
+                "--address",
+                1,
+                1,
+                f"cannot join Ray cluster {address!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+            )
+        ) from None
 
 
-def run_batch(batch: str | Path | BatchSpec, out_dir: str | Path, *, workers: int | None = None,
-              address: str | None = None, resume: bool = False,
-              on_row: Callable[[dict[str, Any], int, int, int], None] | None = None,
-              shutdown: bool = True, worker_class: type = RunWorker) -> BatchResult:
+def run_batch(
+    batch: str | Path | BatchSpec,
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    address: str | None = None,
+    resume: bool = False,
+    on_row: Callable[[dict[str, Any], int, int, int], None] | None = None,
+    shutdown: bool = True,
+    worker_class: type = RunWorker,
+) -> BatchResult:
     """Run every run of ``batch`` (a batch file or a loaded spec) on Ray,
     writing rows, tables, summary and report into ``out_dir``.
 
@@ -120,8 +138,15 @@ def run_batch(batch: str | Path | BatchSpec, out_dir: str | Path, *, workers: in
     version = project_version()
     existing = read_rows(out) if resume else []
     if not resume and (out / RESULT_FILE).exists():
-        raise InputError(Diagnostic(str(out), 1, 1, f"already holds a batch ({RESULT_FILE})",
-                                    "use --resume to continue it, or another -o DIR"))
+        raise InputError(
+            Diagnostic(
+                str(out),
+                1,
+                1,
+                f"already holds a batch ({RESULT_FILE})",
+                "use --resume to continue it, or another -o DIR",
+            )
+        )
     done_keys = {r["key"] for r in existing}
     todo = [s for s in spec.runs() if s.key(version) not in done_keys]
     result = BatchResult(spec, out, list(existing), skipped=len(spec.runs()) - len(todo))
@@ -165,8 +190,16 @@ class _Pool:
         self.warming[self.actors[i].warm_up.remote(self.warm_spec)] = i
 
 
-def _drive(spec: BatchSpec, todo: list[RunSpec], out: Path, version: str, n: int, result: BatchResult,
-           on_row, worker_class: type) -> None:
+def _drive(
+    spec: BatchSpec,
+    todo: list[RunSpec],
+    out: Path,
+    version: str,
+    n: int,
+    result: BatchResult,
+    on_row,
+    worker_class: type,
+) -> None:
     import ray
 
     pool = _Pool(n, out, version, todo[0].as_dict(), worker_class)
@@ -207,8 +240,9 @@ def _drive(spec: BatchSpec, todo: list[RunSpec], out: Path, version: str, n: int
                 if now - t_start > limit:
                     inflight.pop(ref)
                     pool.replace(i)
-                    finished.append((None, s, _broken(s, version, out, "HUNG",
-                                                   f"still running after {limit:g} s of wall time")))
+                    finished.append(
+                        (None, s, _broken(s, version, out, "HUNG", f"still running after {limit:g} s of wall time"))
+                    )
             for i, s, row in finished:
                 row = _with_spec(row, s)
                 rows_file.write(json.dumps(row, default=str) + "\n")
@@ -226,10 +260,16 @@ def _drive(spec: BatchSpec, todo: list[RunSpec], out: Path, version: str, n: int
 
 def _with_spec(row: dict[str, Any], s: RunSpec) -> dict[str, Any]:
     """The spec columns first, then the outcome, grades and timings."""
-    spec_cols = {"mission": Path(s.mission).name, "mission_path": s.mission, "scene": s.scene or "",
-                 "seed": s.seed, "overrides": json.dumps(dict(s.overrides), sort_keys=True),
-                 "world": json.dumps(dict(s.world), sort_keys=True), "variant": s.variant(),
-                 "command": "reparto run " + " ".join(s.cli_args())}
+    spec_cols = {
+        "mission": Path(s.mission).name,
+        "mission_path": s.mission,
+        "scene": s.scene or "",
+        "seed": s.seed,
+        "overrides": json.dumps(dict(s.overrides), sort_keys=True),
+        "world": json.dumps(dict(s.world), sort_keys=True),
+        "variant": s.variant(),
+        "command": "reparto run " + " ".join(s.cli_args()),
+    }
     return spec_cols | row
 
 
@@ -239,10 +279,26 @@ def _broken(s: RunSpec, version: str, out: Path, status: str, reason: str) -> di
     tail = ""
     if err.is_file():
         tail = err.read_bytes()[-4000:].decode("utf-8", "replace")
-    return {"run_id": run_id, "key": s.key(version), "node": "", "node_id": "", "pid": 0, "log": "",
-            "status": status, "reason": reason, "leaf": "", "leaf_kind": "", "leaf_reason": "",
-            "sim_time_s": 0.0, "tick_wall_s": 0.0, "ticks": 0, "success": False, "failed": status.lower(),
-            "stderr_tail": tail, "wall_s": 0.0}
+    return {
+        "run_id": run_id,
+        "key": s.key(version),
+        "node": "",
+        "node_id": "",
+        "pid": 0,
+        "log": "",
+        "status": status,
+        "reason": reason,
+        "leaf": "",
+        "leaf_kind": "",
+        "leaf_reason": "",
+        "sim_time_s": 0.0,
+        "tick_wall_s": 0.0,
+        "ticks": 0,
+        "success": False,
+        "failed": status.lower(),
+        "stderr_tail": tail,
+        "wall_s": 0.0,
+    }
 
 
 def _first_line(exc: BaseException) -> str:

@@ -93,7 +93,9 @@ class GradedBackend:
         stamp = due[-1] if due else -1.0
         if stamp != self._boxes_at:  # the scene's obstacles changed
             self._boxes_at = stamp
-            self._corners = np.array([b.corners_xy() for b in obstacle_boxes(self.scene, t_s, self._top_z_m)]).reshape(-1, 4, 2)
+            self._corners = np.array([b.corners_xy() for b in obstacle_boxes(self.scene, t_s, self._top_z_m)]).reshape(
+                -1, 4, 2
+            )
         base = rectangle_corners(self.truth.robot_pose(), self._footprint)
         clear = polygon_clearances_m(base, self._corners)
         if len(clear):
@@ -148,8 +150,10 @@ def grade(status: str, backend: GradedBackend, expect: dict[str, Any]) -> Grades
     scene = backend.scene
     delivered = None
     if expect.get("delivered"):
-        delivered = all(parcel_on_table(backend.final_objects, scene, int(d["parcel"]), str(d["table"]))
-                        for d in expect["delivered"])
+        delivered = all(
+            parcel_on_table(backend.final_objects, scene, int(d["parcel"]), str(d["table"]))
+            for d in expect["delivered"]
+        )
     arrived, err_m = None, None
     if expect.get("arrived"):
         goal = scene.locations.get(expect["arrived"])
@@ -158,8 +162,9 @@ def grade(status: str, backend: GradedBackend, expect: dict[str, Any]) -> Grades
             arrived = False
         else:
             err_m = math.hypot(pose.x - goal.x, pose.y - goal.y)
-            arrived = (err_m <= float(expect.get("arrive_tol_m", 0.05))
-                       and abs(wrap_angle(pose.yaw - goal.yaw)) <= math.radians(float(expect.get("arrive_tol_deg", 3.0))))
+            arrived = err_m <= float(expect.get("arrive_tol_m", 0.05)) and abs(
+                wrap_angle(pose.yaw - goal.yaw)
+            ) <= math.radians(float(expect.get("arrive_tol_deg", 3.0)))
     clearance = backend.min_clearance_m if math.isfinite(backend.min_clearance_m) else None
     limit = float(expect.get("min_clearance_m", 0.0))
     failed = ""

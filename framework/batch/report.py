@@ -67,16 +67,29 @@ def batch_report(summary: dict[str, Any], rows: list[dict[str, Any]], out_dir: s
     """The page, as HTML text; log links are relative to the batch directory."""
     e = html.escape
     o = summary["overall"]
-    head = (f"<h1>Batch {e(summary['batch'])}</h1><p><b>{o['successes']}/{o['runs']}</b> succeeded: "
-            f"{percent(o['success_rate'])} (Wilson 95 %: {percent(o['wilson95'][0])} - {percent(o['wilson95'][1])})"
-            + (f"; <b>interrupted</b> after {o['runs']} of {summary['planned_runs']} runs" if summary["interrupted"] else "")
-            + "</p>")
-    var_rows = "".join(f"<tr><td>{e(v)}</td><td>{r['runs']}</td><td>{percent(r['success_rate'])}</td>"
-                       f"<td>{percent(r['wilson95'][0])} - {percent(r['wilson95'][1])}</td></tr>"
-                       for v, r in summary["variants"].items())
-    causes = "".join(f"<tr><td>{e(c['node'])}</td><td>{e(c['reason'])}</td><td>{c['count']}</td>"
-                     f"<td>{e(', '.join(c['examples']))}</td></tr>" for c in summary["failure_causes"]) or \
-        "<tr><td colspan=4>none</td></tr>"
+    head = (
+        f"<h1>Batch {e(summary['batch'])}</h1><p><b>{o['successes']}/{o['runs']}</b> succeeded: "
+        f"{percent(o['success_rate'])} (Wilson 95 %: {percent(o['wilson95'][0])} - {percent(o['wilson95'][1])})"
+        + (
+            f"; <b>interrupted</b> after {o['runs']} of {summary['planned_runs']} runs"
+            if summary["interrupted"]
+            else ""
+        )
+        + "</p>"
+    )
+    var_rows = "".join(
+        f"<tr><td>{e(v)}</td><td>{r['runs']}</td><td>{percent(r['success_rate'])}</td>"
+        f"<td>{percent(r['wilson95'][0])} - {percent(r['wilson95'][1])}</td></tr>"
+        for v, r in summary["variants"].items()
+    )
+    causes = (
+        "".join(
+            f"<tr><td>{e(c['node'])}</td><td>{e(c['reason'])}</td><td>{c['count']}</td>"
+            f"<td>{e(', '.join(c['examples']))}</td></tr>"
+            for c in summary["failure_causes"]
+        )
+        or "<tr><td colspan=4>none</td></tr>"
+    )
     failing = []
     for r in rows:
         if r.get("success"):
@@ -87,12 +100,18 @@ def batch_report(summary: dict[str, Any], rows: list[dict[str, Any]], out_dir: s
         if log:
             cmds += [f"reparto replay {shlex.quote(log)}", f"reparto report {shlex.quote(log)} -o report.html"]
         link = f'<a href="{e(rel)}">{e(os.path.basename(log))}</a>' if log else "(no log kept)"
-        tail = f"<details><summary>stderr</summary><pre>{e(r['stderr_tail'])}</pre></details>" if r.get("stderr_tail") else ""
-        failing.append(f"<tr><td>{e(r['run_id'])}</td><td>{e(r.get('status', ''))}</td>"
-                       f"<td>{e(': '.join(x for x in (str(r.get('leaf') or ''), str(r.get('reason', ''))[:200]) if x))}</td><td>{link}</td>"
-                       f"<td><pre>{e(chr(10).join(cmds))}</pre>{tail}</td></tr>")
+        tail = (
+            f"<details><summary>stderr</summary><pre>{e(r['stderr_tail'])}</pre></details>"
+            if r.get("stderr_tail")
+            else ""
+        )
+        failing.append(
+            f"<tr><td>{e(r['run_id'])}</td><td>{e(r.get('status', ''))}</td>"
+            f"<td>{e(': '.join(x for x in (str(r.get('leaf') or ''), str(r.get('reason', ''))[:200]) if x))}</td><td>{link}</td>"
+            f"<td><pre>{e(chr(10).join(cmds))}</pre>{tail}</td></tr>"
+        )
     failing_html = "".join(failing) or "<tr><td colspan=5>none</td></tr>"
-    return f"""<!doctype html><html><head><meta charset="utf-8"><title>Batch {e(summary['batch'])}</title>
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>Batch {e(summary["batch"])}</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:1100px}}table{{border-collapse:collapse;margin:1em 0}}
 td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;vertical-align:top}}pre{{margin:0;font-size:12px}}
 img{{max-width:100%}}</style></head><body>

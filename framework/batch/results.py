@@ -21,10 +21,39 @@ import numpy as np
 Z_95 = 1.959963984540054
 """Two-sided 95 % normal quantile."""
 
-COLUMNS = ["run_id", "mission", "scene", "seed", "overrides", "world", "variant", "status", "reason", "success",
-           "failed", "leaf", "leaf_kind", "leaf_reason", "sim_time_s", "wall_s", "tick_wall_s", "ticks",
-           "delivered", "arrived", "final_error_m", "min_clearance_m", "contact", "log", "command", "node",
-           "node_id", "pid", "key", "mission_path", "stderr_tail"]
+COLUMNS = [
+    "run_id",
+    "mission",
+    "scene",
+    "seed",
+    "overrides",
+    "world",
+    "variant",
+    "status",
+    "reason",
+    "success",
+    "failed",
+    "leaf",
+    "leaf_kind",
+    "leaf_reason",
+    "sim_time_s",
+    "wall_s",
+    "tick_wall_s",
+    "ticks",
+    "delivered",
+    "arrived",
+    "final_error_m",
+    "min_clearance_m",
+    "contact",
+    "log",
+    "command",
+    "node",
+    "node_id",
+    "pid",
+    "key",
+    "mission_path",
+    "stderr_tail",
+]
 
 
 def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
@@ -43,8 +72,12 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
 def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ok = sum(1 for r in rows if r.get("success"))
     lo, hi = wilson_interval(ok, len(rows))
-    return {"runs": len(rows), "successes": ok, "success_rate": round(ok / len(rows), 4) if rows else None,
-            "wilson95": [round(lo, 4), round(hi, 4)]}
+    return {
+        "runs": len(rows),
+        "successes": ok,
+        "success_rate": round(ok / len(rows), 4) if rows else None,
+        "wilson95": [round(lo, 4), round(hi, 4)],
+    }
 
 
 def cause(row: dict[str, Any]) -> tuple[str, str]:
@@ -57,8 +90,9 @@ def cause(row: dict[str, Any]) -> tuple[str, str]:
     return row.get("leaf") or "?", (row.get("leaf_reason") or row.get("reason") or "")[:120]
 
 
-def summarize(rows: list[dict[str, Any]], name: str = "", interrupted: bool = False,
-              planned: int | None = None) -> dict[str, Any]:
+def summarize(
+    rows: list[dict[str, Any]], name: str = "", interrupted: bool = False, planned: int | None = None
+) -> dict[str, Any]:
     """The summary dict (what ``summary.json`` holds)."""
     variants: dict[str, list] = defaultdict(list)
     for r in rows:
@@ -73,12 +107,16 @@ def summarize(rows: list[dict[str, Any]], name: str = "", interrupted: bool = Fa
     for r in rows:
         statuses[r.get("status", "?")] += 1
     return {
-        "batch": name, "interrupted": interrupted, "planned_runs": planned if planned is not None else len(rows),
+        "batch": name,
+        "interrupted": interrupted,
+        "planned_runs": planned if planned is not None else len(rows),
         "overall": _rate(rows),
         "statuses": dict(sorted(statuses.items())),
         "variants": {v: _rate(rs) for v, rs in sorted(variants.items())},
-        "failure_causes": [{"node": node, "reason": reason, "count": len(ids), "examples": ids[:3]}
-                           for (node, reason), ids in sorted(causes.items(), key=lambda kv: (-len(kv[1]), kv[0]))],
+        "failure_causes": [
+            {"node": node, "reason": reason, "count": len(ids), "examples": ids[:3]}
+            for (node, reason), ids in sorted(causes.items(), key=lambda kv: (-len(kv[1]), kv[0]))
+        ],
         "mission_time_s_successes": quant,
     }
 
@@ -93,22 +131,29 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     if summary["interrupted"]:
         lines += [f"**Interrupted**: {o['runs']} of {summary['planned_runs']} runs done.", ""]
     lo, hi = o["wilson95"]
-    lines += [f"Success: **{o['successes']}/{o['runs']}** = {percent(o['success_rate'])} "
-              f"(Wilson 95 %: {percent(lo)} - {percent(hi)})", "",
-              "| variant | runs | success | Wilson 95 % |", "|---|---|---|---|"]
+    lines += [
+        f"Success: **{o['successes']}/{o['runs']}** = {percent(o['success_rate'])} "
+        f"(Wilson 95 %: {percent(lo)} - {percent(hi)})",
+        "",
+        "| variant | runs | success | Wilson 95 % |",
+        "|---|---|---|---|",
+    ]
     for v, r in summary["variants"].items():
-        lines.append(f"| {v} | {r['runs']} | {percent(r['success_rate'])} | {percent(r['wilson95'][0])} - {percent(r['wilson95'][1])} |")
+        lines.append(
+            f"| {v} | {r['runs']} | {percent(r['success_rate'])} | {percent(r['wilson95'][0])} - {percent(r['wilson95'][1])} |"
+        )
     lines += ["", "## Failure causes", ""]
     if summary["failure_causes"]:
         lines += ["| node | reason | runs | examples |", "|---|---|---|---|"]
-        lines += [f"| {c['node']} | {c['reason'].replace('|', '/')} | {c['count']} | {', '.join(c['examples'])} |"
-                  for c in summary["failure_causes"]]
+        lines += [
+            f"| {c['node']} | {c['reason'].replace('|', '/')} | {c['count']} | {', '.join(c['examples'])} |"
+            for c in summary["failure_causes"]
+        ]
     else:
         lines.append("none")
     q = summary["mission_time_s_successes"]
     if q:
-        lines += ["", "## Mission time of successful runs (s)", "",
-                  " ".join(f"{k}: {v}" for k, v in q.items())]
+        lines += ["", "## Mission time of successful runs (s)", "", " ".join(f"{k}: {v}" for k, v in q.items())]
     return "\n".join(lines) + "\n"
 
 

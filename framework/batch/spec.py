@@ -66,8 +66,14 @@ class RunSpec:
     time_limit_s: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        return {"mission": self.mission, "scene": self.scene, "seed": self.seed,
-                "overrides": dict(self.overrides), "world": dict(self.world), "time_limit_s": self.time_limit_s}
+        return {
+            "mission": self.mission,
+            "scene": self.scene,
+            "seed": self.seed,
+            "overrides": dict(self.overrides),
+            "world": dict(self.world),
+            "time_limit_s": self.time_limit_s,
+        }
 
     def variant(self) -> str:
         """Everything but the seed, as one readable string (the summary's grouping)."""
@@ -129,8 +135,16 @@ class BatchSpec:
             for set_values in itertools.product(*(self.grid_set[k] for k in set_keys)):
                 for world_values in itertools.product(*(self.grid_world[k] for k in world_keys)):
                     for seed in self.seeds:
-                        out.append(RunSpec(mission, scene, seed, tuple(zip(set_keys, set_values)),
-                                           tuple(zip(world_keys, world_values)), self.time_limit_s))
+                        out.append(
+                            RunSpec(
+                                mission,
+                                scene,
+                                seed,
+                                tuple(zip(set_keys, set_values)),
+                                tuple(zip(world_keys, world_values)),
+                                self.time_limit_s,
+                            )
+                        )
         return out
 
     def hang_timeout_for(self, mission_time_limit_s: float) -> float:
@@ -157,7 +171,9 @@ def load_batch(path: str | Path, *, check_missions: bool = True) -> BatchSpec:
         raise InputError(Diagnostic(str(path), 1, 1, "a batch file is a mapping (batch:, mission:, seeds:, ...)"))
     for key in doc:
         if key not in TOP_KEYS:
-            ck.err(doc.key_loc(key), f"unknown key '{key}'", suggest(str(key), TOP_KEYS) or f"keys: {', '.join(TOP_KEYS)}")
+            ck.err(
+                doc.key_loc(key), f"unknown key '{key}'", suggest(str(key), TOP_KEYS) or f"keys: {', '.join(TOP_KEYS)}"
+            )
     name = doc.get("batch")
     if not isinstance(name, str) or not name.strip():
         ck.err(doc.loc_of("batch") if "batch" in doc else doc.loc, "needs 'batch: NAME' (a non-empty string)")
@@ -174,8 +190,19 @@ def load_batch(path: str | Path, *, check_missions: bool = True) -> BatchSpec:
     if keep not in KEEP_LOGS:
         ck.err(doc.loc_of("keep_logs"), f"keep_logs must be one of {', '.join(KEEP_LOGS)}, got {keep!r}")
     expect = _expect(doc, ck)
-    spec = BatchSpec(name if isinstance(name, str) else "", str(path), missions, scenes, seeds, grid_set, grid_world,
-                     time_limit, hang, keep if keep in KEEP_LOGS else "failures", expect)
+    spec = BatchSpec(
+        name if isinstance(name, str) else "",
+        str(path),
+        missions,
+        scenes,
+        seeds,
+        grid_set,
+        grid_world,
+        time_limit,
+        hang,
+        keep if keep in KEEP_LOGS else "failures",
+        expect,
+    )
     if not ck.errors:
         n = len(missions) * len(scenes) * len(seeds)
         for values in list(grid_set.values()) + list(grid_world.values()):
@@ -269,8 +296,11 @@ def _grid(doc: YMap, key: str, ck: _Checker) -> dict[str, list[Any]]:
     out = {}
     for k, values in raw.items():
         if not isinstance(values, YList) or not values:
-            ck.err(raw.loc_of(k), f"{key} '{k}': expected a non-empty list of values, got {values!r}",
-                   f"write '{k}: [{json.dumps(values, default=str)}]' for one value")
+            ck.err(
+                raw.loc_of(k),
+                f"{key} '{k}': expected a non-empty list of values, got {values!r}",
+                f"write '{k}: [{json.dumps(values, default=str)}]' for one value",
+            )
             continue
         out[str(k)] = [_plain(v) for v in values]
     return out
@@ -298,8 +328,11 @@ def _check_world_keys(grid: dict[str, list[Any]], doc: YMap, ck: _Checker) -> No
             ck.err(loc, f"unknown world option '{k}'", suggest(k, known) or f"options: {', '.join(sorted(known))}")
         elif k == "start":
             for i, v in enumerate(values):
-                if isinstance(v, dict) and {"x", "y"} <= set(v) <= {"x", "y", "yaw"} and all(
-                        isinstance(x, (int, float)) and not isinstance(x, bool) for x in v.values()):
+                if (
+                    isinstance(v, dict)
+                    and {"x", "y"} <= set(v) <= {"x", "y", "yaw"}
+                    and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v.values())
+                ):
                     values[i] = f"{v['x']:g},{v['y']:g},{v.get('yaw', 0.0):g}"  # as --start takes it
                 elif not isinstance(v, str):
                     ck.err(loc, f"world start: a location name, 'random', 'x,y,yaw' or {{x, y, yaw}}, got {v!r}")
@@ -332,7 +365,11 @@ def _expect(doc: YMap, ck: _Checker) -> dict[str, Any]:
         return {}
     for k in raw:
         if k not in EXPECT_KEYS:
-            ck.err(raw.key_loc(k), f"unknown expect key '{k}'", suggest(str(k), EXPECT_KEYS) or f"keys: {', '.join(EXPECT_KEYS)}")
+            ck.err(
+                raw.key_loc(k),
+                f"unknown expect key '{k}'",
+                suggest(str(k), EXPECT_KEYS) or f"keys: {', '.join(EXPECT_KEYS)}",
+            )
     delivered = raw.get("delivered", [])
     if not isinstance(delivered, list):
         ck.err(raw.loc_of("delivered"), "expect delivered: a list of {parcel: ID, table: NAME}")
@@ -381,9 +418,15 @@ def check_runs(spec: BatchSpec, doc: YMap | None = None) -> None:
         for k in spec.grid_set:
             if k not in bb:
                 loc = doc["set"].key_loc(k) if doc is not None and "set" in doc else set_loc
-                errors.append(Diagnostic(spec.path, loc.line, loc.col,
-                                         f"set '{k}' is not a blackboard key of {Path(mission_path).name}",
-                                         suggest(k, bb)))
+                errors.append(
+                    Diagnostic(
+                        spec.path,
+                        loc.line,
+                        loc.col,
+                        f"set '{k}' is not a blackboard key of {Path(mission_path).name}",
+                        suggest(k, bb),
+                    )
+                )
     if errors:
         raise InputError(errors)
     starts = spec.grid_world.get("start", [None])
@@ -397,8 +440,13 @@ def check_runs(spec: BatchSpec, doc: YMap | None = None) -> None:
                 except InputError as exc:
                     for d in exc.diagnostics:
                         if d.path == "--start":  # the start came from this batch file
-                            d = Diagnostic(spec.path, start_loc.line, start_loc.col,
-                                           f"world start: {d.message} in {Path(mission_path).name}", d.hint)
+                            d = Diagnostic(
+                                spec.path,
+                                start_loc.line,
+                                start_loc.col,
+                                f"world start: {d.message} in {Path(mission_path).name}",
+                                d.hint,
+                            )
                         if d not in errors:
                             errors.append(d)
                 except ImportError:
@@ -422,24 +470,44 @@ def batch_schema() -> dict[str, Any]:
             "batch": {"type": "string", "minLength": 1, "description": TOP_KEYS["batch"]},
             "description": {"type": "string"},
             "mission": {"type": "string", "description": TOP_KEYS["mission"]},
-            "missions": {"type": "array", "items": {"type": "string"}, "minItems": 1, "description": TOP_KEYS["missions"]},
+            "missions": {
+                "type": "array",
+                "items": {"type": "string"},
+                "minItems": 1,
+                "description": TOP_KEYS["missions"],
+            },
             "scenes": {"type": "array", "items": {"type": "string"}, "minItems": 1, "description": TOP_KEYS["scenes"]},
-            "seeds": {"description": TOP_KEYS["seeds"], "oneOf": [
-                {"type": "string", "pattern": r"^\s*-?\d+\s*\.\.\s*-?\d+\s*$"},
-                {"type": "array", "items": {"type": "integer", "minimum": 0}, "minItems": 1}]},
+            "seeds": {
+                "description": TOP_KEYS["seeds"],
+                "oneOf": [
+                    {"type": "string", "pattern": r"^\s*-?\d+\s*\.\.\s*-?\d+\s*$"},
+                    {"type": "array", "items": {"type": "integer", "minimum": 0}, "minItems": 1},
+                ],
+            },
             "set": grid | {"description": TOP_KEYS["set"]},
             "world": grid | {"description": TOP_KEYS["world"]},
             "time_limit_s": number | {"description": TOP_KEYS["time_limit_s"]},
             "hang_timeout_s": number | {"description": TOP_KEYS["hang_timeout_s"]},
             "keep_logs": {"enum": list(KEEP_LOGS), "description": TOP_KEYS["keep_logs"]},
-            "expect": {"type": "object", "additionalProperties": False, "description": TOP_KEYS["expect"],
-                       "properties": {
-                           "delivered": {"type": "array", "items": {
-                               "type": "object", "required": ["parcel", "table"], "additionalProperties": False,
-                               "properties": {"parcel": {"type": ["integer", "string"]}, "table": {"type": "string"}}}},
-                           "arrived": {"type": "string"},
-                           "arrive_tol_m": {"type": "number", "minimum": 0},
-                           "arrive_tol_deg": {"type": "number", "minimum": 0},
-                           "min_clearance_m": {"type": "number", "minimum": 0}}},
+            "expect": {
+                "type": "object",
+                "additionalProperties": False,
+                "description": TOP_KEYS["expect"],
+                "properties": {
+                    "delivered": {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "required": ["parcel", "table"],
+                            "additionalProperties": False,
+                            "properties": {"parcel": {"type": ["integer", "string"]}, "table": {"type": "string"}},
+                        },
+                    },
+                    "arrived": {"type": "string"},
+                    "arrive_tol_m": {"type": "number", "minimum": 0},
+                    "arrive_tol_deg": {"type": "number", "minimum": 0},
+                    "min_clearance_m": {"type": "number", "minimum": 0},
+                },
+            },
         },
     }

@@ -61,8 +61,14 @@ class RunWorker:
 
         installed().names()
         s = RunSpec(**_spec_args(spec))
-        run = prepare(s.mission, seed=s.seed, overrides=dict(s.overrides) or None, scene=s.scene,
-                      start=dict(s.world).get("start"), world=_world_options(s))
+        run = prepare(
+            s.mission,
+            seed=s.seed,
+            overrides=dict(s.overrides) or None,
+            scene=s.scene,
+            start=dict(s.world).get("start"),
+            world=_world_options(s),
+        )
         run.make_backend(warm_renderer=True).close()
         self.warm_s = time.perf_counter() - t0
         return self.warm_s
@@ -94,13 +100,24 @@ class RunWorker:
         from .grade import GradedBackend, grade
 
         t0 = time.perf_counter()
-        row: dict[str, Any] = {"run_id": run_id, "key": s.key(self.version), "node": self.node,
-                               "node_id": ray.get_runtime_context().get_node_id() if ray.is_initialized() else "",
-                               "pid": os.getpid(), "log": ""}
+        row: dict[str, Any] = {
+            "run_id": run_id,
+            "key": s.key(self.version),
+            "node": self.node,
+            "node_id": ray.get_runtime_context().get_node_id() if ray.is_initialized() else "",
+            "pid": os.getpid(),
+            "log": "",
+        }
         log = log_path(self.out_dir, run_id) if keep_logs != "none" else None
         try:
-            run = prepare(s.mission, seed=s.seed, overrides=dict(s.overrides) or None, scene=s.scene,
-                          start=dict(s.world).get("start"), world=_world_options(s))
+            run = prepare(
+                s.mission,
+                seed=s.seed,
+                overrides=dict(s.overrides) or None,
+                scene=s.scene,
+                start=dict(s.world).get("start"),
+                world=_world_options(s),
+            )
             backend = GradedBackend(run.make_backend(warm_renderer=False), run.scene)
             observers = []
             if log is not None:  # in this process: no log-writer process to start per run (seconds here)
@@ -108,20 +125,37 @@ class RunWorker:
 
                 log.parent.mkdir(parents=True, exist_ok=True)
                 meta = run.metadata("reparto run " + " ".join(s.cli_args()))
-                observers.append(McapRecorder(str(log), meta, site=backend.world.site(),
-                                              **log_world(run.scene, backend.inner)))
+                observers.append(
+                    McapRecorder(str(log), meta, site=backend.world.site(), **log_world(run.scene, backend.inner))
+                )
             outcome = run.run(backend=backend, observers=observers, time_limit_s=s.time_limit_s)
             grades = grade(outcome.status, backend, resolve_refs(expect, run.mission.blackboard))
             chain = outcome.failure_chain
             leaf = chain[-1] if chain else {}
-            row |= {"status": outcome.status, "reason": outcome.reason, "leaf": leaf.get("name", ""),
-                    "leaf_kind": leaf.get("kind", ""), "leaf_reason": leaf.get("reason", ""),
-                    "sim_time_s": outcome.sim_time_s, "tick_wall_s": outcome.wall_time_s,
-                    "ticks": outcome.ticks} | grades.as_dict()
+            row |= {
+                "status": outcome.status,
+                "reason": outcome.reason,
+                "leaf": leaf.get("name", ""),
+                "leaf_kind": leaf.get("kind", ""),
+                "leaf_reason": leaf.get("reason", ""),
+                "sim_time_s": outcome.sim_time_s,
+                "tick_wall_s": outcome.wall_time_s,
+                "ticks": outcome.ticks,
+            } | grades.as_dict()
         except Exception as exc:  # noqa: BLE001 - a broken run is a row, the batch goes on
-            row |= {"status": "ERROR", "reason": f"{type(exc).__name__}: {exc}", "leaf": "", "leaf_kind": "",
-                    "leaf_reason": "", "sim_time_s": 0.0, "tick_wall_s": 0.0, "ticks": 0, "success": False,
-                    "failed": "outcome", "stderr_tail": traceback.format_exc()[-2000:]}
+            row |= {
+                "status": "ERROR",
+                "reason": f"{type(exc).__name__}: {exc}",
+                "leaf": "",
+                "leaf_kind": "",
+                "leaf_reason": "",
+                "sim_time_s": 0.0,
+                "tick_wall_s": 0.0,
+                "ticks": 0,
+                "success": False,
+                "failed": "outcome",
+                "stderr_tail": traceback.format_exc()[-2000:],
+            }
         if log is not None and log.exists():
             if keep_logs == "failures" and row.get("success"):
                 log.unlink()
@@ -133,9 +167,14 @@ class RunWorker:
 
 
 def _spec_args(spec: dict[str, Any]) -> dict[str, Any]:
-    return {"mission": spec["mission"], "scene": spec["scene"], "seed": int(spec["seed"]),
-            "overrides": tuple(spec["overrides"].items()), "world": tuple(spec["world"].items()),
-            "time_limit_s": spec["time_limit_s"]}
+    return {
+        "mission": spec["mission"],
+        "scene": spec["scene"],
+        "seed": int(spec["seed"]),
+        "overrides": tuple(spec["overrides"].items()),
+        "world": tuple(spec["world"].items()),
+        "time_limit_s": spec["time_limit_s"],
+    }
 
 
 def _world_options(s: RunSpec) -> dict[str, Any]:

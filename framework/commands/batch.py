@@ -9,10 +9,13 @@ from ..errors import Diagnostic, InputError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("batch", help="run a batch of missions over seeds, scenes and parameters (on Ray)",
-                       description="Run every run of a batch file on Ray, grade each by ground truth, and write "
-                                   "runs.parquet/csv, summary.json/md and report.html. Exit 0 if every run "
-                                   "succeeded, 1 if some failed, 2 on bad input, 130 when interrupted.")
+    p = sub.add_parser(
+        "batch",
+        help="run a batch of missions over seeds, scenes and parameters (on Ray)",
+        description="Run every run of a batch file on Ray, grade each by ground truth, and write "
+        "runs.parquet/csv, summary.json/md and report.html. Exit 0 if every run "
+        "succeeded, 1 if some failed, 2 on bad input, 130 when interrupted.",
+    )
     p.add_argument("batch", metavar="BATCH.yaml")
     p.add_argument("-o", "--output", metavar="DIR", help="output directory (default runs/batch-<name>)")
     p.add_argument("--workers", metavar="N", help="worker processes (default: the CPUs of the Ray instance)")
@@ -48,8 +51,14 @@ def run(args) -> int:
     progress = None if args.quiet or args.json or not sys.stderr.isatty() else _Progress(len(spec.runs()))
     try:
         with progress if progress is not None else _nothing():
-            result = run_batch(spec, out, workers=workers, address=args.address, resume=args.resume,
-                               on_row=progress.update if progress is not None else None)
+            result = run_batch(
+                spec,
+                out,
+                workers=workers,
+                address=args.address,
+                resume=args.resume,
+                on_row=progress.update if progress is not None else None,
+            )
     except KeyboardInterrupt:  # a second Ctrl-C while the outputs were written
         print("reparto: interrupted", file=sys.stderr)
         return 130
@@ -60,8 +69,11 @@ def run(args) -> int:
         o = summary["overall"]
         lo, hi = o["wilson95"]
         state = "interrupted" if result.interrupted else "done"
-        print(f"batch '{spec.name}': {state}, {o['successes']}/{o['runs']} succeeded = {percent(o['success_rate'])} "
-              f"(Wilson 95 % {percent(lo)} - {percent(hi)})" + (f"; {result.skipped} already done" if result.skipped else ""))
+        print(
+            f"batch '{spec.name}': {state}, {o['successes']}/{o['runs']} succeeded = {percent(o['success_rate'])} "
+            f"(Wilson 95 % {percent(lo)} - {percent(hi)})"
+            + (f"; {result.skipped} already done" if result.skipped else "")
+        )
         for c in summary["failure_causes"][:5]:
             print(f"  x {c['count']:4d}  {c['node']}: {c['reason']}  (e.g. {c['examples'][0]})")
         print(f"  results: {out}/runs.parquet, runs.csv, summary.md")
@@ -75,8 +87,14 @@ class _Progress:
     def __init__(self, total: int):
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-        self.bar = Progress(TextColumn("batch"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                            TextColumn("{task.fields[rate]}"), transient=False)
+        self.bar = Progress(
+            TextColumn("batch"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[rate]}"),
+            transient=False,
+        )
         self.task = self.bar.add_task("runs", total=total, rate="")
 
     def __enter__(self):

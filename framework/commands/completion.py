@@ -13,11 +13,14 @@ _PATH_OPTIONS = {"-o", "--output", "--log"}
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("completion", help="print the shell completion script (bash or zsh)",
-                       description="Print a completion script for bash or zsh, generated from reparto's own "
-                                   "argument parser by shtab. bash: reparto completion bash > "
-                                   "~/.local/share/bash-completion/completions/reparto; zsh: reparto completion "
-                                   "zsh > ~/.zfunc/_reparto (with ~/.zfunc in fpath). See docs/cli.md.")
+    p = sub.add_parser(
+        "completion",
+        help="print the shell completion script (bash or zsh)",
+        description="Print a completion script for bash or zsh, generated from reparto's own "
+        "argument parser by shtab. bash: reparto completion bash > "
+        "~/.local/share/bash-completion/completions/reparto; zsh: reparto completion "
+        "zsh > ~/.zfunc/_reparto (with ~/.zfunc in fpath). See docs/cli.md.",
+    )
     p.add_argument("shell", choices=("bash", "zsh"), help="the shell")
     p.set_defaults(func=run)
 
@@ -29,8 +32,11 @@ def _mark_paths(parser: argparse.ArgumentParser, file_complete) -> None:
         if isinstance(action, argparse._SubParsersAction):
             for sub in action.choices.values():
                 _mark_paths(sub, file_complete)
-        elif action.choices is None and action.nargs != 0 and (
-                not action.option_strings or _PATH_OPTIONS & set(action.option_strings)):
+        elif (
+            action.choices is None
+            and action.nargs != 0
+            and (not action.option_strings or _PATH_OPTIONS & set(action.option_strings))
+        ):
             action.complete = file_complete
 
 

@@ -100,11 +100,14 @@ def test_a_route_that_cannot_be_planned_fails_the_mission_after_three_tries():
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("init", help="scaffold a project: a mission, a scene variant with its map, a tree test",
-                       description="Create DIR with a mission (missions/), a variant of the office scene "
-                                   "(scenes/) with its occupancy map (maps/), a tree test (tests/, run with "
-                                   "pytest), the JSON Schemas for editors (schemas/) and a README. DIR must "
-                                   "not exist or be empty.")
+    p = sub.add_parser(
+        "init",
+        help="scaffold a project: a mission, a scene variant with its map, a tree test",
+        description="Create DIR with a mission (missions/), a variant of the office scene "
+        "(scenes/) with its occupancy map (maps/), a tree test (tests/, run with "
+        "pytest), the JSON Schemas for editors (schemas/) and a README. DIR must "
+        "not exist or be empty.",
+    )
     p.add_argument("dir", metavar="DIR", help="the project folder to create")
     p.set_defaults(func=run)
 
@@ -119,12 +122,14 @@ def scene_text() -> str:
     office = yaml.safe_load((scenes_dir() / "office.yaml").read_text(encoding="utf-8"))
     items = [*office["furniture"], CABINET]
     furniture = "\n".join("  - " + json.dumps(item).replace('"', "") for item in items)
-    return (f"# yaml-language-server: $schema=../schemas/scene.schema.json\n"
-            f"scene: {SCENE}\n"
-            f"description: The shipped office with a filing cabinet in room B, which the map knows.\n"
-            f"extends: office\n"
-            f"map: ../maps/{SCENE}.yaml\n"
-            f"furniture:\n{furniture}\n")
+    return (
+        f"# yaml-language-server: $schema=../schemas/scene.schema.json\n"
+        f"scene: {SCENE}\n"
+        f"description: The shipped office with a filing cabinet in room B, which the map knows.\n"
+        f"extends: office\n"
+        f"map: ../maps/{SCENE}.yaml\n"
+        f"furniture:\n{furniture}\n"
+    )
 
 
 def run(args) -> int:

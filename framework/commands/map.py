@@ -9,16 +9,26 @@ from ..terminal import printable
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("map", help="build occupancy maps from scenes",
-                              description="Occupancy maps (ROS map_server PNG + YAML) built from scene geometry.")
+    p = subparsers.add_parser(
+        "map",
+        help="build occupancy maps from scenes",
+        description="Occupancy maps (ROS map_server PNG + YAML) built from scene geometry.",
+    )
     sub = p.add_subparsers(dest="map_command", metavar="ACTION", required=True)
-    b = sub.add_parser("build", help="rasterize a scene's static geometry at laser height (0.05 m cells)",
-                       description="Rasterize the walls and furniture of a scene that reach the laser's "
-                                   "height into a ROS map_server map (PNG + YAML), as localization and "
-                                   "planning read it.")
+    b = sub.add_parser(
+        "build",
+        help="rasterize a scene's static geometry at laser height (0.05 m cells)",
+        description="Rasterize the walls and furniture of a scene that reach the laser's "
+        "height into a ROS map_server map (PNG + YAML), as localization and "
+        "planning read it.",
+    )
     b.add_argument("scene", help="scene YAML (e.g. scenes/office.yaml) or a scene name")
-    b.add_argument("-o", "--output", help="map YAML to write, with its PNG beside it (default: the scene's "
-                                          "'map:' if that map is this scene's, else SCENE_NAME.map.yaml beside the scene)")
+    b.add_argument(
+        "-o",
+        "--output",
+        help="map YAML to write, with its PNG beside it (default: the scene's "
+        "'map:' if that map is this scene's, else SCENE_NAME.map.yaml beside the scene)",
+    )
     b.add_argument("--resolution", type=float, default=0.05, help="cell size in metres (default 0.05)")
     b.set_defaults(func=run)
 
@@ -51,11 +61,23 @@ def default_target(scene) -> Path:
         return scene.map_path
     beside = Path(scene.path).with_name(f"{scene.name}.map.yaml")
     if map_is_ours(beside, scene.name):
-        print(printable(f"note: the scene's map {scene.map_path} is not scene '{scene.name}''s own; its map goes "
-                        f"beside the scene (point the scene's 'map:' at it to use it)"), file=sys.stderr)
+        print(
+            printable(
+                f"note: the scene's map {scene.map_path} is not scene '{scene.name}''s own; its map goes "
+                f"beside the scene (point the scene's 'map:' at it to use it)"
+            ),
+            file=sys.stderr,
+        )
         return beside
-    raise InputError(Diagnostic(str(beside), 1, 1, f"not overwriting: neither {scene.map_path} nor this file "
-                                f"is a map built from scene '{scene.name}'", "name the output with -o PATH"))
+    raise InputError(
+        Diagnostic(
+            str(beside),
+            1,
+            1,
+            f"not overwriting: neither {scene.map_path} nor this file is a map built from scene '{scene.name}'",
+            "name the output with -o PATH",
+        )
+    )
 
 
 def map_is_ours(yaml_path: Path, scene_name: str) -> bool:

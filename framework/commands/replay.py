@@ -14,10 +14,12 @@ from ..terminal import printable
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
-        "replay", help="show the tree of a recorded run at a moment, or its status timeline",
+        "replay",
+        help="show the tree of a recorded run at a moment, or its status timeline",
         description="Print the behaviour tree as it was at one tick of a log (status glyphs as py_trees' "
-                    "display, feedback, and the blackboard then), or every status transition. "
-                    "Without --at/--tick/--timeline: the last tick. Needs no simulator.")
+        "display, feedback, and the blackboard then), or every status transition. "
+        "Without --at/--tick/--timeline: the last tick. Needs no simulator.",
+    )
     p.add_argument("log", help="the run's log.mcap (or its run folder)")
     when = p.add_mutually_exclusive_group()
     when.add_argument("--at", type=finite_seconds, metavar="SECONDS", help="sim time since mission start")
@@ -67,12 +69,21 @@ def _replay(args: argparse.Namespace, log) -> int:
         if args.node:
             names = {n.name for n in nodes}
             if args.node not in names:
-                raise InputError(Diagnostic(args.log, 1, 1, f"no node named {args.node!r} in this log",
-                                            hint="nodes: " + ", ".join(sorted(names))))
+                raise InputError(
+                    Diagnostic(
+                        args.log,
+                        1,
+                        1,
+                        f"no node named {args.node!r} in this log",
+                        hint="nodes: " + ", ".join(sorted(names)),
+                    )
+                )
             items = [t for t in items if t.name == args.node]
         if args.json:
-            print(json.dumps({"log": str(args.log), "transitions": [dataclasses.asdict(t) for t in items]},
-                             indent=2), file=out)
+            print(
+                json.dumps({"log": str(args.log), "transitions": [dataclasses.asdict(t) for t in items]}, indent=2),
+                file=out,
+            )
         else:
             print(render_timeline(items, syms), file=out)
         return 0
@@ -87,11 +98,16 @@ def _replay(args: argparse.Namespace, log) -> int:
         tick = log.tick(last)
     nodes = log.structure_at(tick.t_s)
     if args.json:
-        text = json.dumps(tick_json(nodes, tick, None if args.no_blackboard else log.blackboard_at(tick.t_s)),
-                          indent=2, default=json_value)
+        text = json.dumps(
+            tick_json(nodes, tick, None if args.no_blackboard else log.blackboard_at(tick.t_s)),
+            indent=2,
+            default=json_value,
+        )
     else:
-        lines = [printable(f"tick {tick.tick} at {tick.t_s:.3f} s: root {tick.root_status}"),
-                 render_tree(nodes, tick, syms)]
+        lines = [
+            printable(f"tick {tick.tick} at {tick.t_s:.3f} s: root {tick.root_status}"),
+            render_tree(nodes, tick, syms),
+        ]
         lines += [printable(f"[{m.level}] {m.source}: {m.text}", multiline=True) for m in tick.messages]
         if not args.no_blackboard:
             lines += ["\nblackboard:", render_blackboard(log.blackboard_at(tick.t_s))]
@@ -115,8 +131,9 @@ def _tick_at(log, at_s: float):
 def _check_at_in_log(log, at_s: float, tick) -> None:
     """``--at`` after the log's last tick is an error, not that tick."""
     if at_s > tick.t_s and not log.warnings and tick.tick == log.last_tick():
-        raise UsageError(f"--at {at_s:g} s is after the log's end",
-                         f"its last tick, {tick.tick}, is at {tick.t_s:.3f} s")
+        raise UsageError(
+            f"--at {at_s:g} s is after the log's end", f"its last tick, {tick.tick}, is at {tick.t_s:.3f} s"
+        )
 
 
 def tick_json(nodes, tick, blackboard) -> dict:
@@ -124,10 +141,21 @@ def tick_json(nodes, tick, blackboard) -> dict:
     at that tick (``null`` when the tick did not visit it)."""
     visited = {v.id: v for v in tick.nodes}
     return {
-        "tick": tick.tick, "t_s": tick.t_s, "root_status": tick.root_status,
-        "nodes": [{"id": n.id, "name": n.name, "kind": n.kind, "skill": n.skill, "parent": n.parent,
-                   "status": visited[n.id].status if n.id in visited else None,
-                   "feedback": visited[n.id].feedback if n.id in visited else None} for n in nodes],
+        "tick": tick.tick,
+        "t_s": tick.t_s,
+        "root_status": tick.root_status,
+        "nodes": [
+            {
+                "id": n.id,
+                "name": n.name,
+                "kind": n.kind,
+                "skill": n.skill,
+                "parent": n.parent,
+                "status": visited[n.id].status if n.id in visited else None,
+                "feedback": visited[n.id].feedback if n.id in visited else None,
+            }
+            for n in nodes
+        ],
         "messages": [{"level": m.level, "source": m.source, "text": m.text} for m in tick.messages],
         "blackboard": blackboard,
     }

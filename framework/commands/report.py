@@ -11,15 +11,22 @@ from ..terminal import printable
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
-        "report", help="write the post-mortem of a recorded run (HTML page or Markdown)",
+        "report",
+        help="write the post-mortem of a recorded run (HTML page or Markdown)",
         description="Outcome, failure chain, per-skill timeline with retries, localization error, "
-                    "trajectory over the map and counts, from the log alone.")
+        "trajectory over the map and counts, from the log alone.",
+    )
     p.add_argument("log", help="the run's log.mcap (or its run folder)")
-    p.add_argument("-o", "--output", metavar="PATH",
-                   help="where to write (default: LOG.report.html beside the log for html, stdout for md)")
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="PATH",
+        help="where to write (default: LOG.report.html beside the log for html, stdout for md)",
+    )
     p.add_argument("--format", choices=("html", "md"), default="html", help="html (default) or md")
-    p.add_argument("--json", action="store_true",
-                   help="print the post-mortem's figures as JSON on stdout instead (docs/cli.md)")
+    p.add_argument(
+        "--json", action="store_true", help="print the post-mortem's figures as JSON on stdout instead (docs/cli.md)"
+    )
     p.set_defaults(func=run)
     return p
 

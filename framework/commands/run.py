@@ -50,27 +50,51 @@ class FirstTick(TickObserver):
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="run a mission against the simulated robot",
-                       description="Validate and run a mission; exit 0 if it succeeds, 1 if it fails.")
+    p = sub.add_parser(
+        "run",
+        help="run a mission against the simulated robot",
+        description="Validate and run a mission; exit 0 if it succeeds, 1 if it fails.",
+    )
     p.add_argument("mission", metavar="MISSION", help="mission YAML file, or the name of a shipped mission")
     p.add_argument("--seed", type=arguments.seed, default=0, help="random seed of the run (default 0)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a blackboard parameter (repeatable); VALUE is YAML")
-    p.add_argument("--start", type=arguments.start, help="start pose: a location name, 'random', or x,y,yaw (overrides the mission)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a blackboard parameter (repeatable); VALUE is YAML",
+    )
+    p.add_argument(
+        "--start",
+        type=arguments.start,
+        help="start pose: a location name, 'random', or x,y,yaw (overrides the mission)",
+    )
     p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<time>-<mission>/log.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
     p.add_argument("--force", action="store_true", help="overwrite an existing Reparto log at --log")
     p.add_argument("--no-report", action="store_true", help="do not write LOG.report.html next to the log")
     p.add_argument("--realtime", action="store_true", help="pace mission time to the wall clock (= --speed 1)")
-    p.add_argument("--speed", metavar="X", help="pace mission time at X times real time, or 'max' "
-                   "(default: max; with --view: 1)")
-    p.add_argument("--view", action="store_true", help="show the run live in the browser (docs/viewer.md); "
-                   "the page stays up on the written log until Ctrl-C")
+    p.add_argument(
+        "--speed", metavar="X", help="pace mission time at X times real time, or 'max' (default: max; with --view: 1)"
+    )
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="show the run live in the browser (docs/viewer.md); the page stays up on the written log until Ctrl-C",
+    )
     add_server_arguments(p)
-    p.add_argument("--time-limit", type=arguments.time_limit, metavar="SECONDS", help="mission time limit (overrides the mission)")
-    p.add_argument("--foxglove", nargs="?", type=int, const=FOXGLOVE_PORT, metavar="PORT",
-                   help="serve the log's channels live over the Foxglove WebSocket protocol while running, "
-                        f"on PORT (default {FOXGLOVE_PORT}; 0 picks a free one) at --host")
+    p.add_argument(
+        "--time-limit", type=arguments.time_limit, metavar="SECONDS", help="mission time limit (overrides the mission)"
+    )
+    p.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=FOXGLOVE_PORT,
+        metavar="PORT",
+        help="serve the log's channels live over the Foxglove WebSocket protocol while running, "
+        f"on PORT (default {FOXGLOVE_PORT}; 0 picks a free one) at --host",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--json", action="store_true", help="print the outcome as JSON")
     p.set_defaults(func=run)
@@ -117,13 +141,20 @@ def run(args) -> int:
         observers.append(view.feed)
     if args.foxglove is not None:
         observers.append(_live_feed(args, mission_run, backend))
-    outcome = mission_run.run(backend=backend, log=log_path, command_line=shlex.join(["reparto"] + sys.argv[1:]),
-                              time_limit_s=args.time_limit, observers=observers, realtime=speed or False,
-                              handle_signals=True)
+    outcome = mission_run.run(
+        backend=backend,
+        log=log_path,
+        command_line=shlex.join(["reparto"] + sys.argv[1:]),
+        time_limit_s=args.time_limit,
+        observers=observers,
+        realtime=speed or False,
+        handle_signals=True,
+    )
     report_path = _write_report(log_path) if log_path and not args.no_report else None
     startup_s = first_tick.age_s if first_tick.age_s is not None else process_age_s()
-    _print_outcome(outcome, mission, log_path, report_path, args.json, startup_s,
-                   getattr(backend, "first_frame_s", None))
+    _print_outcome(
+        outcome, mission, log_path, report_path, args.json, startup_s, getattr(backend, "first_frame_s", None)
+    )
     if view is not None:
         view.after_run(log_path)
     return outcome.exit_code
@@ -135,11 +166,16 @@ def _live_feed(args, mission_run, backend):
     from ..log.live import FoxgloveLive
 
     try:
-        live = FoxgloveLive(backend.world.site(), **log_world(mission_run.scene, backend), host=args.host,
-                            port=args.foxglove)
+        live = FoxgloveLive(
+            backend.world.site(), **log_world(mission_run.scene, backend), host=args.host, port=args.foxglove
+        )
     except Exception as exc:  # noqa: BLE001 - address in use, bad host: one line, exit 2
-        raise InputError(Diagnostic("--foxglove", 1, 1, f"cannot serve Foxglove on {args.host}:{args.foxglove}: {exc}")) from None
-    print(f"foxglove: live at {live.url} (Foxglove: Open connection -> Foxglove WebSocket)", file=sys.stderr, flush=True)
+        raise InputError(
+            Diagnostic("--foxglove", 1, 1, f"cannot serve Foxglove on {args.host}:{args.foxglove}: {exc}")
+        ) from None
+    print(
+        f"foxglove: live at {live.url} (Foxglove: Open connection -> Foxglove WebSocket)", file=sys.stderr, flush=True
+    )
     return live
 
 
@@ -164,20 +200,32 @@ def _write_report(log_path: Path) -> Path | None:
     return out
 
 
-def _print_outcome(outcome: Outcome, mission: Mission, log_path, report_path, as_json: bool,
-                   startup_s: float, first_frame_s: float | None = None) -> None:
+def _print_outcome(
+    outcome: Outcome,
+    mission: Mission,
+    log_path,
+    report_path,
+    as_json: bool,
+    startup_s: float,
+    first_frame_s: float | None = None,
+) -> None:
     """``startup_s``: process start to the first tick; ``first_frame_s``: the
     renderer's first frame, paid inside the mission's wall time."""
     if as_json:
-        d = outcome.as_dict() | {"log": str(log_path) if log_path else None, "startup_s": round(startup_s, 2),
-                                 "first_frame_s": None if first_frame_s is None else round(first_frame_s, 2),
-                                 "report": str(report_path) if report_path else None}
+        d = outcome.as_dict() | {
+            "log": str(log_path) if log_path else None,
+            "startup_s": round(startup_s, 2),
+            "first_frame_s": None if first_frame_s is None else round(first_frame_s, 2),
+            "report": str(report_path) if report_path else None,
+        }
         print(json.dumps(d, indent=2))
         return
     rtf = outcome.sim_time_s / outcome.wall_time_s if outcome.wall_time_s > 0 else float("inf")
     print(printable(f"mission '{mission.name}': {outcome.status}" + (f" ({outcome.reason})" if outcome.reason else "")))
-    print(f"  mission time {outcome.sim_time_s:.1f} s, wall time {outcome.wall_time_s:.1f} s "
-          f"({rtf:.1f}x real time), {outcome.ticks} ticks; start-up {startup_s:.1f} s")
+    print(
+        f"  mission time {outcome.sim_time_s:.1f} s, wall time {outcome.wall_time_s:.1f} s "
+        f"({rtf:.1f}x real time), {outcome.ticks} ticks; start-up {startup_s:.1f} s"
+    )
     if first_frame_s is not None:
         print(f"  the renderer's first frame took {first_frame_s:.1f} s of the wall time (pipelines compiled)")
     for depth, entry in enumerate(outcome.failure_chain):

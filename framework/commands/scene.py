@@ -9,12 +9,18 @@ from ..terminal import printable
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("scene", help="inspect scenes (render a snapshot)",
-                              description="Scenes: the simulated site the missions run in.")
+    p = subparsers.add_parser(
+        "scene",
+        help="inspect scenes (render a snapshot)",
+        description="Scenes: the simulated site the missions run in.",
+    )
     sub = p.add_subparsers(dest="scene_command", metavar="ACTION", required=True)
-    s = sub.add_parser("snapshot", help="render the scene with the robot to a PNG (headless, CPU is fine)",
-                       description="Build the scene in the simulator with the robot at a start pose and "
-                                   "render one picture from above or in perspective.")
+    s = sub.add_parser(
+        "snapshot",
+        help="render the scene with the robot to a PNG (headless, CPU is fine)",
+        description="Build the scene in the simulator with the robot at a start pose and "
+        "render one picture from above or in perspective.",
+    )
     s.add_argument("scene", help="scene YAML (e.g. scenes/office.yaml) or a scene name")
     s.add_argument("-o", "--output", required=True, help="PNG file to write")
     s.add_argument("--camera", choices=("top", "perspective"), default="top", help="view (default: top)")

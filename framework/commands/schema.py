@@ -9,10 +9,13 @@ from ..schema import mission_schema, scene_schema
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("schema", help="print the JSON Schema of missions (for editors / yaml-language-server)",
-                       description="The JSON Schema of the mission format with the installed skills and "
-                                   "their parameters, for editors (yaml-language-server); docs/mission.schema.json "
-                                   "is its committed copy. --scene: the schema of scene files.")
+    p = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of missions (for editors / yaml-language-server)",
+        description="The JSON Schema of the mission format with the installed skills and "
+        "their parameters, for editors (yaml-language-server); docs/mission.schema.json "
+        "is its committed copy. --scene: the schema of scene files.",
+    )
     p.add_argument("-o", "--output", help="write to a file instead of stdout")
     p.add_argument("--batch", action="store_true", help="the schema of batch files ('reparto batch') instead")
     p.add_argument("--scene", action="store_true", help="the schema of scene files instead of missions")

@@ -15,10 +15,13 @@ from ..validate import load_and_check
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("show", help="draw a mission's tree as ascii, Graphviz dot or PNG",
-                       description="Validate a mission and draw the tree it builds (subtrees expanded, each "
-                                   "node with its parameters), as py_trees' ascii, Graphviz dot or a PNG. "
-                                   "Runs nothing.")
+    p = sub.add_parser(
+        "show",
+        help="draw a mission's tree as ascii, Graphviz dot or PNG",
+        description="Validate a mission and draw the tree it builds (subtrees expanded, each "
+        "node with its parameters), as py_trees' ascii, Graphviz dot or a PNG. "
+        "Runs nothing.",
+    )
     p.add_argument("mission", metavar="MISSION", help="mission YAML file, or the name of a shipped mission")
     p.add_argument("--format", choices=("ascii", "dot", "png"), default="ascii", help="ascii (default), dot or png")
     p.add_argument("-o", "--output", help="output file (png: default MISSION_NAME.png)")
@@ -44,8 +47,9 @@ def run(args) -> int:
             print(text)
         return 0
     if shutil.which("dot") is None:
-        raise InputError(Diagnostic("--format", 1, 1, "png needs Graphviz's 'dot' program",
-                                    "install it: apt-get install graphviz"))
+        raise InputError(
+            Diagnostic("--format", 1, 1, "png needs Graphviz's 'dot' program", "install it: apt-get install graphviz")
+        )
     from ..log.paths import safe_stem
 
     out = args.output or f"{safe_stem(mission.name)}.png"

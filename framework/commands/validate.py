@@ -12,8 +12,11 @@ from ..validate import load_and_check
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("validate", help="check missions (all errors, file:line:col), run nothing",
-                       description="Validate mission files against the format, the installed skills and their scenes.")
+    p = sub.add_parser(
+        "validate",
+        help="check missions (all errors, file:line:col), run nothing",
+        description="Validate mission files against the format, the installed skills and their scenes.",
+    )
     p.add_argument("missions", nargs="+", metavar="MISSION", help="mission YAML files, or names of shipped missions")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     p.add_argument("--json", action="store_true", help="print one JSON object with every result (docs/cli.md)")
@@ -26,8 +29,9 @@ def run(args) -> int:
         try:
             mission = load_and_check(path)
         except InputError as exc:
-            results.append({"path": path, "ok": False, "mission": None,
-                            "errors": [dataclasses.asdict(d) for d in exc.diagnostics]})
+            results.append(
+                {"path": path, "ok": False, "mission": None, "errors": [dataclasses.asdict(d) for d in exc.diagnostics]}
+            )
             if not args.json:
                 for d in exc.diagnostics:
                     print(d, file=sys.stderr)

@@ -8,9 +8,11 @@ from ..errors import Diagnostic, InputError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("view", help="show a log in the browser: tree, blackboard, map, camera, timeline",
-                       description="Serve a page that shows a log at any tick (see docs/viewer.md). "
-                                   "Stop with Ctrl-C.")
+    p = sub.add_parser(
+        "view",
+        help="show a log in the browser: tree, blackboard, map, camera, timeline",
+        description="Serve a page that shows a log at any tick (see docs/viewer.md). Stop with Ctrl-C.",
+    )
     p.add_argument("log", metavar="LOG", help="a log.mcap (or the run folder holding one)")
     add_server_arguments(p)
     p.set_defaults(func=run)
@@ -20,11 +22,19 @@ def add_server_arguments(p) -> None:
     """--port, --host, --no-browser (shared with ``reparto run --view``)."""
     from ..view import DEFAULT_HOST, DEFAULT_PORT
 
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
-                   help=f"port to serve on (default {DEFAULT_PORT}; 0 picks a free one)")
-    p.add_argument("--host", default=DEFAULT_HOST,
-                   help=f"address to listen on (default {DEFAULT_HOST}, this machine only; "
-                        "another address exposes the log to the network)")
+    p.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        metavar="N",
+        help=f"port to serve on (default {DEFAULT_PORT}; 0 picks a free one)",
+    )
+    p.add_argument(
+        "--host",
+        default=DEFAULT_HOST,
+        help=f"address to listen on (default {DEFAULT_HOST}, this machine only; "
+        "another address exposes the log to the network)",
+    )
     p.add_argument("--no-browser", action="store_true", help="do not open a web browser")
 
 
@@ -40,12 +50,22 @@ def start_server(source, args):
         url = server.start()
     except OSError as exc:
         reason = "already in use" if getattr(exc, "errno", None) in (98, 48, 10048) else (exc.strerror or str(exc))
-        raise InputError(Diagnostic("--port", 1, 1, f"cannot listen on {args.host}:{args.port}: {reason}",
-                                    "pick another with --port N (0: any free port)")) from None
+        raise InputError(
+            Diagnostic(
+                "--port",
+                1,
+                1,
+                f"cannot listen on {args.host}:{args.port}: {reason}",
+                "pick another with --port N (0: any free port)",
+            )
+        ) from None
     print(f"viewer: {url}", flush=True, file=_stream(args))
     if args.host not in ("127.0.0.1", "localhost", "::1"):
-        print(f"viewer: warning: listening on {args.host}: whoever can reach it can read this run "
-              "(mission, map, camera frames)", file=sys.stderr)
+        print(
+            f"viewer: warning: listening on {args.host}: whoever can reach it can read this run "
+            "(mission, map, camera frames)",
+            file=sys.stderr,
+        )
     if not args.no_browser:
         _open_browser(url)
     return server

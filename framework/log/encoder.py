@@ -42,8 +42,9 @@ class TickEncoder:
     robot's URDF, drawn on ``/robot/model`` (both optional).
     """
 
-    def __init__(self, emit: Emit, site: SiteInfo | None = None, *, scene=None, robot_urdf=None,
-                 jpeg_quality: int = 85):
+    def __init__(
+        self, emit: Emit, site: SiteInfo | None = None, *, scene=None, robot_urdf=None, jpeg_quality: int = 85
+    ):
         self._add = emit
         self._site, self._scene, self._urdf = site, scene, robot_urdf
         self._jpeg_quality = jpeg_quality
@@ -75,23 +76,50 @@ class TickEncoder:
             self._add("/scene", 0, scene3d.parcel_entities(0.0, scene).SerializeToString(), 0)
         if robot_urdf is not None:
             self._add("/robot/model", 0, scene3d.urdf_entities(0.0, robot_urdf).SerializeToString(), 0)
-            self._add("/robot/model", 0, scene3d.urdf_entities(
-                0.0, robot_urdf, ns="robot_est", frame_prefix="est/", rgba_override=scene3d.EST_RGBA,
-                links=[fr.BASE]).SerializeToString(), 0)
+            self._add(
+                "/robot/model",
+                0,
+                scene3d.urdf_entities(
+                    0.0,
+                    robot_urdf,
+                    ns="robot_est",
+                    frame_prefix="est/",
+                    rgba_override=scene3d.EST_RGBA,
+                    links=[fr.BASE],
+                ).SerializeToString(),
+                0,
+            )
 
     def structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
-        body = {"t_s": float(t_s), "nodes": [
-            {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
-             "skill": n.skill, "params": to_json(dict(n.params)), "source": n.source, "ports": dict(n.ports)}
-            for n in nodes]}
+        body = {
+            "t_s": float(t_s),
+            "nodes": [
+                {
+                    "id": n.id,
+                    "name": n.name,
+                    "kind": n.kind,
+                    "parent": n.parent,
+                    "children": list(n.children),
+                    "skill": n.skill,
+                    "params": to_json(dict(n.params)),
+                    "source": n.source,
+                    "ports": dict(n.ports),
+                }
+                for n in nodes
+            ],
+        }
         self._add("/tree/structure", fx.time_ns(t_s), dumps(body), 0)
 
     def tick(self, lt: LoggedTick) -> None:
         lt = self._refine(lt)
         t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
         add = self._add
-        body = {"tick": lt.tick, "t_s": t, "root_status": lt.root_status,
-                "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes]}
+        body = {
+            "tick": lt.tick,
+            "t_s": t,
+            "root_status": lt.root_status,
+            "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes],
+        }
         add("/tree/ticks", ns, dumps(body), seq)
         if self._n_ticks % TICK_INDEX_EVERY == 0:
             self.tick_index.append((lt.tick, ns))
@@ -110,21 +138,33 @@ class TickEncoder:
         if lt.pose_true is not None:
             add("/robot/pose_true", ns, fx.pose_in_frame(t, lt.pose_true).SerializeToString(), seq)
         if lt.pose_error is not None:
-            add("/robot/pose_error", ns, dumps({"t_s": t, "position_m": lt.pose_error[0],
-                                                "heading_rad": lt.pose_error[1]}), seq)
+            add(
+                "/robot/pose_error",
+                ns,
+                dumps({"t_s": t, "position_m": lt.pose_error[0], "heading_rad": lt.pose_error[1]}),
+                seq,
+            )
         if lt.scan is not None:
             add("/scan", fx.time_ns(lt.scan.stamp_s), fx.laser_scan(lt.scan).SerializeToString(), seq)
         if lt.joints is not None:
             add("/joint_states", ns, fx.joint_states(lt.joints).SerializeToString(), seq)
         for f in lt.frames:
             fns = fx.time_ns(f.stamp_s)
-            add("/tf", fns, fx.frame_transforms([fx.frame_transform(f.stamp_s, fr.ARM_BASE, fr.CAMERA, f.T_armbase_camera)])
-                .SerializeToString(), seq)
+            add(
+                "/tf",
+                fns,
+                fx.frame_transforms(
+                    [fx.frame_transform(f.stamp_s, fr.ARM_BASE, fr.CAMERA, f.T_armbase_camera)]
+                ).SerializeToString(),
+                seq,
+            )
             add("/camera/wrist/calibration", fns, fx.camera_calibration(f).SerializeToString(), seq)
             add("/camera/wrist", fns, fx.compressed_image(f, self._jpeg_quality).SerializeToString(), seq)
         if lt.transforms:
-            tfs = [fx.frame_transform(t, p, c, T.matrix(self._laser_z) if c == fr.LASER and isinstance(T, Pose2D) else T)
-                   for p, c, T in lt.transforms]
+            tfs = [
+                fx.frame_transform(t, p, c, T.matrix(self._laser_z) if c == fr.LASER and isinstance(T, Pose2D) else T)
+                for p, c, T in lt.transforms
+            ]
             if self._fixed_tf and t - self._tf_key_t >= 1.0 - 1e-9:  # the URDF's fixed joints, once a second
                 self._tf_key_t = t
                 tfs += [fx.frame_transform(t, p, c, T) for p, c, T in self._fixed_tf]

@@ -92,13 +92,22 @@ def frame_transform(t_s: float, parent: str, child: str, T_parent_child: np.ndar
     """One transform: a 4x4 homogeneous matrix or a planar pose."""
     if isinstance(T_parent_child, Pose2D):
         p = T_parent_child
-        return FrameTransform(timestamp=stamp(t_s), parent_frame_id=parent, child_frame_id=child,
-                              translation=Vector3(x=p.x, y=p.y, z=0.0), rotation=yaw_quaternion(p.yaw))
+        return FrameTransform(
+            timestamp=stamp(t_s),
+            parent_frame_id=parent,
+            child_frame_id=child,
+            translation=Vector3(x=p.x, y=p.y, z=0.0),
+            rotation=yaw_quaternion(p.yaw),
+        )
     T = np.asarray(T_parent_child, dtype=float)
     x, y, z, w = matrix_quaternion(T[:3, :3])
-    return FrameTransform(timestamp=stamp(t_s), parent_frame_id=parent, child_frame_id=child,
-                          translation=Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-                          rotation=Quaternion(x=x, y=y, z=z, w=w))
+    return FrameTransform(
+        timestamp=stamp(t_s),
+        parent_frame_id=parent,
+        child_frame_id=child,
+        translation=Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+        rotation=Quaternion(x=x, y=y, z=z, w=w),
+    )
 
 
 def frame_transforms(transforms: Sequence[FrameTransform]) -> FrameTransforms:
@@ -154,11 +163,20 @@ def grid(t_s: float, m: OccupancyMap) -> Grid:
     grey = lut[cells]
     data = np.stack([grey, grey, grey, np.full_like(grey, 255), cells], axis=-1)
     u8 = PackedElementField.UINT8
-    fields = [PackedElementField(name=n, offset=i, type=u8) for i, n in enumerate(("red", "green", "blue", "alpha", "occupied"))]
+    fields = [
+        PackedElementField(name=n, offset=i, type=u8)
+        for i, n in enumerate(("red", "green", "blue", "alpha", "occupied"))
+    ]
     return Grid(
-        timestamp=stamp(t_s), frame_id=WORLD, pose=pose2d_pose(m.origin), column_count=cols,
-        cell_size=Vector2(x=m.resolution_m, y=m.resolution_m), row_stride=cols * 5, cell_stride=5,
-        fields=fields, data=np.ascontiguousarray(data).tobytes(),
+        timestamp=stamp(t_s),
+        frame_id=WORLD,
+        pose=pose2d_pose(m.origin),
+        column_count=cols,
+        cell_size=Vector2(x=m.resolution_m, y=m.resolution_m),
+        row_stride=cols * 5,
+        cell_stride=5,
+        fields=fields,
+        data=np.ascontiguousarray(data).tobytes(),
     )
 
 
@@ -167,7 +185,7 @@ def grid_cells(g: Grid) -> tuple[np.ndarray, float, Pose2D]:
     cols = g.column_count
     offset = next((f.offset for f in g.fields if f.name == "occupied"), 0)
     raw = np.frombuffer(g.data, dtype=np.uint8).reshape(-1, g.row_stride)
-    cells = raw[:, offset::g.cell_stride][:, :cols]
+    cells = raw[:, offset :: g.cell_stride][:, :cols]
     q = g.pose.orientation
     yaw = 2.0 * math.atan2(q.z, q.w)
     return np.ascontiguousarray(cells), g.cell_size.x, Pose2D(g.pose.position.x, g.pose.position.y, yaw)
@@ -177,23 +195,29 @@ def laser_scan(s: LaserScan, frame: str = fr.LASER) -> FgLaserScan:
     """A scan in its own frame; ``pose`` is the laser frame's origin (identity)."""
     n = len(s.ranges_m)
     return FgLaserScan(
-        timestamp=stamp(s.stamp_s), frame_id=frame, pose=Pose(orientation=Quaternion(w=1.0)),
-        start_angle=s.angle_min_rad, end_angle=s.angle_min_rad + s.angle_increment_rad * max(n - 1, 0),
+        timestamp=stamp(s.stamp_s),
+        frame_id=frame,
+        pose=Pose(orientation=Quaternion(w=1.0)),
+        start_angle=s.angle_min_rad,
+        end_angle=s.angle_min_rad + s.angle_increment_rad * max(n - 1, 0),
         ranges=np.asarray(s.ranges_m, dtype=float).tolist(),
     )
 
 
 def joint_states(j: JointStates) -> FgJointStates:
     pos, vel = np.asarray(j.positions, float).tolist(), np.asarray(j.velocities, float).tolist()
-    joints = [JointState(name=n, position=pos[i], velocity=vel[i] if i < len(vel) else 0.0) for i, n in enumerate(j.names)]
+    joints = [
+        JointState(name=n, position=pos[i], velocity=vel[i] if i < len(vel) else 0.0) for i, n in enumerate(j.names)
+    ]
     joints.append(JointState(name="gripper", position=float(j.gripper_width_m), velocity=0.0))
     return FgJointStates(timestamp=stamp(j.stamp_s), joints=joints)
 
 
 def compressed_image(f: CameraFrame, quality: int = 85, frame: str = fr.CAMERA) -> CompressedImage:
     """An RGB frame as JPEG (OpenCV encodes BGR, hence the channel swap)."""
-    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(np.asarray(f.rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR),
-                           [cv2.IMWRITE_JPEG_QUALITY, quality])
+    ok, buf = cv2.imencode(
+        ".jpg", cv2.cvtColor(np.asarray(f.rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality]
+    )
     if not ok:
         raise ValueError("JPEG encoding failed")
     return CompressedImage(timestamp=stamp(f.stamp_s), frame_id=frame, data=buf.tobytes(), format="jpeg")
@@ -205,9 +229,17 @@ def camera_calibration(f: CameraFrame, frame: str = fr.CAMERA) -> CameraCalibrat
     h, w = np.asarray(f.rgb).shape[:2]
     K = np.asarray(f.K, dtype=float).reshape(3, 3)
     P = np.hstack([K, np.zeros((3, 1))])
-    return CameraCalibration(timestamp=stamp(f.stamp_s), frame_id=frame, width=int(w), height=int(h),
-                             distortion_model="plumb_bob", D=[0.0] * 5, K=K.ravel().tolist(),
-                             R=np.eye(3).ravel().tolist(), P=P.ravel().tolist())
+    return CameraCalibration(
+        timestamp=stamp(f.stamp_s),
+        frame_id=frame,
+        width=int(w),
+        height=int(h),
+        distortion_model="plumb_bob",
+        D=[0.0] * 5,
+        K=K.ravel().tolist(),
+        R=np.eye(3).ravel().tolist(),
+        P=P.ravel().tolist(),
+    )
 
 
 def log(t_s: float, m: LogMessage) -> Log:

@@ -17,7 +17,8 @@ in the file.
 from __future__ import annotations
 
 import threading
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
@@ -48,18 +49,30 @@ class FoxgloveLive(TickObserver):
 
     name = "foxglove live feed"
 
-    def __init__(self, site: SiteInfo | None = None, *, scene=None, robot_urdf=None,
-                 host: str = "127.0.0.1", port: int = DEFAULT_PORT):
+    def __init__(
+        self,
+        site: SiteInfo | None = None,
+        *,
+        scene=None,
+        robot_urdf=None,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+    ):
         import foxglove
 
         self._context = foxglove.Context()
-        self._channels = {ch.topic: foxglove.Channel(ch.topic, schema=_schema(ch), message_encoding=ch.encoding,
-                                                     context=self._context) for ch in CHANNELS}
+        self._channels = {
+            ch.topic: foxglove.Channel(
+                ch.topic, schema=_schema(ch), message_encoding=ch.encoding, context=self._context
+            )
+            for ch in CHANNELS
+        }
         self._static: dict[str, list[tuple[int, bytes]]] = {t: [] for t in STATIC_TOPICS}
         self._resend: set[str] = set()
         self._lock = threading.Lock()
-        self._server = foxglove.start_server(name="reparto", host=host, port=port, context=self._context,
-                                             server_listener=_listener(self))
+        self._server = foxglove.start_server(
+            name="reparto", host=host, port=port, context=self._context, server_listener=_listener(self)
+        )
         self.host, self.port = host, self._server.port
         self._select = TickSelector()
         self._encoder = TickEncoder(self._publish, site, scene=scene, robot_urdf=robot_urdf)

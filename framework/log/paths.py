@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import re
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from mcap.records import Header
@@ -37,7 +37,7 @@ def safe_stem(name: str) -> str:
 def default_log_path(mission_name: str, runs_dir: str | os.PathLike = "runs") -> Path:
     """``runs/<UTC time>-<mission name>/log.mcap``, the name reduced to safe
     characters and cut, the folder new (``-2``, ``-3``... when taken)."""
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     name = safe_stem(mission_name)
     folder = Path(runs_dir) / f"{stamp}-{name}"
     n = 1
@@ -74,8 +74,10 @@ def check_log_path(path: str | os.PathLike, *, force: bool = False, arg: str = "
     try:
         encoded = os.fsencode(text)
     except UnicodeEncodeError:
-        raise bad("not a valid file name here (it holds a lone surrogate or a character "
-                  "the file system's encoding cannot write)") from None
+        raise bad(
+            "not a valid file name here (it holds a lone surrogate or a character "
+            "the file system's encoding cannot write)"
+        ) from None
     if not text or b"\0" in encoded:
         raise bad("not a valid file name")
     p = Path(text)

@@ -26,7 +26,8 @@ import os
 import pickle
 import signal
 import sys
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from ..errors import LogWriteError
 from ..observer import TickObserver
@@ -50,8 +51,10 @@ def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set
             out[key] = repr_value(value)
             if key not in warned:
                 warned.add(key)
-                text = (f"blackboard '{key}' ({type(value).__name__}) cannot be sent to the log writer "
-                        f"({type(exc).__name__}: {exc}); logged as its repr")
+                text = (
+                    f"blackboard '{key}' ({type(value).__name__}) cannot be sent to the log writer "
+                    f"({type(exc).__name__}: {exc}); logged as its repr"
+                )
                 notes.append(LogMessage("WARNING", "log", text))
                 print(f"reparto: warning: {text}", file=sys.stderr)
     return out
@@ -122,15 +125,18 @@ class ProcessRecorder(TickObserver):
     """:class:`McapRecorder`'s interface (a tick observer, or written
     directly); the work happens in a child process."""
 
-    def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any], site: SiteInfo | None = None,
-                 **options):
+    def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any], site: SiteInfo | None = None, **options):
         self.path = os.fspath(path)
         options.pop("threaded", None)
         self._select = TickSelector(**{k: options.pop(k) for k in _SELECT_OPTIONS if k in options})
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=True)
-        self._proc = ctx.Process(target=_serve, name="reparto-log-writer", daemon=False,
-                                 args=(child, self.path, dict(metadata), site, options))
+        self._proc = ctx.Process(
+            target=_serve,
+            name="reparto-log-writer",
+            daemon=False,
+            args=(child, self.path, dict(metadata), site, options),
+        )
         self._proc.start()
         child.close()
         # start-up (imports, opening the file) before the mission's first tick
@@ -138,8 +144,11 @@ class ProcessRecorder(TickObserver):
         if answer != "ready":
             self._conn.close()
             self._proc.join(timeout=10)
-            raise LogWriteError(answer[1] if isinstance(answer, tuple) and answer[0] == "error"
-                                else f"log: the log writer process did not start writing {self.path}")
+            raise LogWriteError(
+                answer[1]
+                if isinstance(answer, tuple) and answer[0] == "error"
+                else f"log: the log writer process did not start writing {self.path}"
+            )
         self.warnings_given: set[str] = set()
         self._closed = False
 
@@ -185,8 +194,13 @@ class ProcessRecorder(TickObserver):
             pass
         self._proc.join(timeout=5)
         code = self._proc.exitcode
-        how = f"was killed by {signal.Signals(-code).name}" if code is not None and code < 0 else \
-            f"exited with code {code}" if code is not None else "stopped answering"
+        how = (
+            f"was killed by {signal.Signals(-code).name}"
+            if code is not None and code < 0
+            else f"exited with code {code}"
+            if code is not None
+            else "stopped answering"
+        )
         return f"log: the log writer process {how} writing {self.path}"
 
     @property

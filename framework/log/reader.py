@@ -37,10 +37,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from google.protobuf.message import DecodeError
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
-from mcap.data_stream import ReadDataStream
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ..errors import Diagnostic, InputError
@@ -52,8 +52,14 @@ from .values import from_json, loads
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
-_LEVEL_NAMES = {fx.Log.DEBUG: "DEBUG", fx.Log.INFO: "INFO", fx.Log.WARNING: "WARNING", fx.Log.ERROR: "ERROR",
-                fx.Log.FATAL: "ERROR", fx.Log.UNKNOWN: "INFO"}
+_LEVEL_NAMES = {
+    fx.Log.DEBUG: "DEBUG",
+    fx.Log.INFO: "INFO",
+    fx.Log.WARNING: "WARNING",
+    fx.Log.ERROR: "ERROR",
+    fx.Log.FATAL: "ERROR",
+    fx.Log.UNKNOWN: "INFO",
+}
 
 
 _CHUNK_OPCODE = 0x06
@@ -136,8 +142,10 @@ class LogReader:
             raise _bad(self.path, "log holds no ticks (truncated before its first chunk was written)")
         if "/tree/ticks" not in topics or not self._library.startswith(LIBRARY):
             self.close()
-            raise _bad(self.path, f"not a Reparto log (written by {self._library or 'an unknown program'!r}, "
-                                  "no /tree/ticks channel)")
+            raise _bad(
+                self.path,
+                f"not a Reparto log (written by {self._library or 'an unknown program'!r}, no /tree/ticks channel)",
+            )
         self._size = size
         self._tick_index = self._read_tick_index()
         self._structures: list[tuple[int, list[NodeInfo]]] | None = None
@@ -149,8 +157,9 @@ class LogReader:
         try:
             entries = [(int(t), int(ns)) for t, ns in json.loads(idx["ticks_ns"])]
         except (*_DAMAGE, OverflowError):
-            self.warnings.append(f"{self.path}: warning: the tick index metadata is damaged; "
-                                 "ticks are found by reading from the start")
+            self.warnings.append(
+                f"{self.path}: warning: the tick index metadata is damaged; ticks are found by reading from the start"
+            )
             return []
         return sorted(entries)
 
@@ -164,8 +173,9 @@ class LogReader:
             self._f.seek(pos)
             good_until = pos
             try:
-                for r in StreamReader(self._f, skip_magic=skip_magic, validate_crcs=True,
-                                      record_size_limit=size).records:
+                for r in StreamReader(
+                    self._f, skip_magic=skip_magic, validate_crcs=True, record_size_limit=size
+                ).records:
                     if isinstance(r, Message):
                         found.append((r.channel_id, r.log_time, r.sequence, r.data))
                     elif isinstance(r, Channel):
@@ -182,11 +192,13 @@ class LogReader:
                     self.warnings.append(
                         f"{self.path}: warning: log has no summary and ends in a damaged record near byte "
                         f"{good_until} of {size} ({type(e).__name__}); read everything before it "
-                        f"(the writer was probably killed)")
+                        f"(the writer was probably killed)"
+                    )
                     break
                 self.warnings.append(
                     f"{self.path}: warning: damaged records in bytes {good_until}..{nxt} of {size} skipped "
-                    f"({type(e).__name__}); read everything around them")
+                    f"({type(e).__name__}); read everything around them"
+                )
                 pos, skip_magic = nxt, True
         if not self.warnings:
             self.warnings.append(f"{self.path}: warning: log has no summary or index; read sequentially")
@@ -236,8 +248,10 @@ class LogReader:
     def _fall_back_to_sequential(self, error: BaseException) -> None:
         """A chunk of an indexed log is damaged: read the whole file front to
         back, around the damage, from now on."""
-        self.warnings.append(f"{self.path}: warning: a chunk of the log is damaged ({type(error).__name__}: "
-                             f"{error}); reading the file sequentially around the damage")
+        self.warnings.append(
+            f"{self.path}: warning: a chunk of the log is damaged ({type(error).__name__}: "
+            f"{error}); reading the file sequentially around the damage"
+        )
         self._reader = None
         metadata = self._metadata
         self._read_sequentially(self._size)
@@ -247,7 +261,7 @@ class LogReader:
     def close(self) -> None:
         self._f.close()
 
-    def __enter__(self) -> "LogReader":
+    def __enter__(self) -> LogReader:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -258,15 +272,17 @@ class LogReader:
         """Whether the file was finalized (has a summary and index)."""
         return self._reader is not None
 
-    def raw(self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None,
-            reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
+    def raw(
+        self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None, reverse: bool = False
+    ) -> Iterator[tuple[str, int, int, bytes]]:
         """(topic, log time ns, sequence, data) of messages in [start_ns, end_ns], by time."""
         topics = [topics] if isinstance(topics, str) else list(topics)
         given: Counter = Counter()
         if self._reader is not None:
             try:
-                it = self._reader.iter_messages(topics=topics, starting_at=start_ns, ending_at=end_ns,
-                                                log_time_order=True, reverse=reverse)
+                it = self._reader.iter_messages(
+                    topics=topics, starting_at=start_ns, ending_at=end_ns, log_time_order=True, reverse=reverse
+                )
                 for _schema, ch, m in it:
                     given[(ch.topic, m.log_time, m.sequence)] += 1
                     yield ch.topic, m.log_time, m.sequence, m.data
@@ -288,7 +304,9 @@ class LogReader:
                     continue
                 yield m
 
-    def decoded(self, topic: str, start_ns: int | None = None, end_ns: int | None = None) -> Iterator[tuple[float, Any]]:
+    def decoded(
+        self, topic: str, start_ns: int | None = None, end_ns: int | None = None
+    ) -> Iterator[tuple[float, Any]]:
         """(t_s, message) of one channel: JSON as dicts, protobuf as Foxglove message objects."""
         ch = BY_TOPIC[topic]
         cls = _PROTO_CLASSES.get(ch.schema)
@@ -314,7 +332,9 @@ class LogReader:
         if self._structures is None:
             self._structures = [(ns, _nodes(loads(d))) for _t, ns, _s, d in self.raw("/tree/structure")]
             if not self._structures:
-                raise _bad(self.path, "log holds no tree structure (cut before its first chunk, or that chunk is damaged)")
+                raise _bad(
+                    self.path, "log holds no tree structure (cut before its first chunk, or that chunk is damaged)"
+                )
         return self._structures
 
     def structure_at(self, t_s: float | None = None) -> list[NodeInfo]:
@@ -411,10 +431,20 @@ def open_log(path: str | os.PathLike) -> LogReader:
 
 
 def _nodes(body: dict) -> list[NodeInfo]:
-    return [NodeInfo(id=n["id"], name=n["name"], kind=n["kind"], parent=n["parent"], children=tuple(n["children"]),
-                     skill=n.get("skill"), params=from_json(n.get("params", {})), source=n.get("source", ""),
-                     ports=_ports(n.get("ports")))
-            for n in body["nodes"]]
+    return [
+        NodeInfo(
+            id=n["id"],
+            name=n["name"],
+            kind=n["kind"],
+            parent=n["parent"],
+            children=tuple(n["children"]),
+            skill=n.get("skill"),
+            params=from_json(n.get("params", {})),
+            source=n.get("source", ""),
+            ports=_ports(n.get("ports")),
+        )
+        for n in body["nodes"]
+    ]
 
 
 def _ports(value) -> dict[str, str]:
@@ -426,9 +456,14 @@ def _ports(value) -> dict[str, str]:
 
 
 def _tick(body: dict, bb: dict, msgs: list) -> TickRecord:
-    return TickRecord(tick=body["tick"], t_s=body["t_s"], root_status=body["root_status"],
-                      nodes=tuple(NodeTick(n["id"], n["status"], n.get("feedback", "")) for n in body["nodes"]),
-                      blackboard=bb, messages=tuple(msgs))
+    return TickRecord(
+        tick=body["tick"],
+        t_s=body["t_s"],
+        root_status=body["root_status"],
+        nodes=tuple(NodeTick(n["id"], n["status"], n.get("feedback", "")) for n in body["nodes"]),
+        blackboard=bb,
+        messages=tuple(msgs),
+    )
 
 
 def _log_message(data: bytes) -> LogMessage:

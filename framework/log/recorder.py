@@ -45,8 +45,8 @@ from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import SiteInfo
 from . import foxglove as fx
-from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
 from .encoder import TICK_INDEX_EVERY, TickEncoder
+from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
 from .selection import LoggedTick, TickSelector
 from .values import dumps, to_json, utf8_text
 
@@ -62,7 +62,6 @@ _PROTO_CLASSES = {
     "foxglove.SceneUpdate": fx.SceneUpdate,
     "foxglove.CameraCalibration": fx.CameraCalibration,
 }
-
 
 
 class _UnbufferedFile:
@@ -95,7 +94,6 @@ class _UnbufferedFile:
             self._fd = -1
 
 
-
 class LogWriter:
     """The encoding half: :class:`~.selection.LoggedTick` s into one MCAP file.
 
@@ -109,9 +107,18 @@ class LogWriter:
     robot's URDF, drawn on ``/robot/model`` (both optional).
     """
 
-    def __init__(self, path: str, metadata: Mapping[str, Any], site: SiteInfo | None = None, *,
-                 scene=None, robot_urdf: str | os.PathLike | None = None,
-                 chunk_size: int = 512 * 1024, jpeg_quality: int = 85, defer_world: bool = False):
+    def __init__(
+        self,
+        path: str,
+        metadata: Mapping[str, Any],
+        site: SiteInfo | None = None,
+        *,
+        scene=None,
+        robot_urdf: str | os.PathLike | None = None,
+        chunk_size: int = 512 * 1024,
+        jpeg_quality: int = 85,
+        defer_world: bool = False,
+    ):
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self._file = _UnbufferedFile(path)
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
@@ -124,16 +131,36 @@ class LogWriter:
                 sid = register_schema(self._writer, _PROTO_CLASSES[ch.schema])
             self._ids[ch.topic] = self._writer.register_channel(ch.topic, ch.encoding, sid)
         self._writer.add_metadata("reparto.format", {"version": FORMAT_VERSION})
-        self._writer.add_metadata("reparto.run", {
-            utf8_text(str(k)): utf8_text(v) if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
-            for k, v in metadata.items()})
-        self._writer.add_metadata("reparto.time", {
-            "log_time": "mission time since the mission's start, counted from the Unix epoch (1970-01-01T00:00:00Z)",
-            "wall_clock_start_utc": utf8_text(str(metadata.get("wall_clock_start_utc", "not recorded")))})
+        self._writer.add_metadata(
+            "reparto.run",
+            {
+                utf8_text(str(k)): utf8_text(v) if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
+                for k, v in metadata.items()
+            },
+        )
+        self._writer.add_metadata(
+            "reparto.time",
+            {
+                "log_time": "mission time since the mission's start, counted from the Unix epoch (1970-01-01T00:00:00Z)",
+                "wall_clock_start_utc": utf8_text(str(metadata.get("wall_clock_start_utc", "not recorded"))),
+            },
+        )
         if site is not None:
-            self._writer.add_metadata("reparto.site", {"site": dumps(to_json({
-                "locations": site.locations, "tables": site.tables, "marker_length_m": site.marker_length_m,
-                "parcel_size_m": site.parcel_size_m})).decode()})
+            self._writer.add_metadata(
+                "reparto.site",
+                {
+                    "site": dumps(
+                        to_json(
+                            {
+                                "locations": site.locations,
+                                "tables": site.tables,
+                                "marker_length_m": site.marker_length_m,
+                                "parcel_size_m": site.parcel_size_m,
+                            }
+                        )
+                    ).decode()
+                },
+            )
         self.failed = False
         """True after a write failed: the file then ends in a torn record and
         :meth:`finish` only closes it (left for the sequential reader)."""
@@ -158,10 +185,20 @@ class LogWriter:
         of a failed write (and sets :attr:`failed`)."""
         try:
             if not self.failed:
-                self._writer.add_metadata("reparto.outcome", {
-                    str(k): utf8_text(v) if isinstance(v, str) else json.dumps(v, default=str) for k, v in outcome.items()})
-                self._writer.add_metadata("reparto.tick_index", {
-                    "every": str(TICK_INDEX_EVERY), "ticks_ns": json.dumps(self._enc.tick_index, separators=(",", ":"))})
+                self._writer.add_metadata(
+                    "reparto.outcome",
+                    {
+                        str(k): utf8_text(v) if isinstance(v, str) else json.dumps(v, default=str)
+                        for k, v in outcome.items()
+                    },
+                )
+                self._writer.add_metadata(
+                    "reparto.tick_index",
+                    {
+                        "every": str(TICK_INDEX_EVERY),
+                        "ticks_ns": json.dumps(self._enc.tick_index, separators=(",", ":")),
+                    },
+                )
                 self._writer.finish()
         except OSError:
             self.failed = True
@@ -199,10 +236,18 @@ class McapRecorder(TickObserver):
         jpeg_quality: int = 85,
     ):
         self.path = os.fspath(path)
-        self._sink = LogWriter(self.path, metadata, site, scene=scene, robot_urdf=robot_urdf,
-                               chunk_size=chunk_size, jpeg_quality=jpeg_quality)
-        self._select = TickSelector(particles_hz=particles_hz, max_particles=max_particles, tf_hz=tf_hz,
-                                    snapshot_period_s=snapshot_period_s)
+        self._sink = LogWriter(
+            self.path,
+            metadata,
+            site,
+            scene=scene,
+            robot_urdf=robot_urdf,
+            chunk_size=chunk_size,
+            jpeg_quality=jpeg_quality,
+        )
+        self._select = TickSelector(
+            particles_hz=particles_hz, max_particles=max_particles, tf_hz=tf_hz, snapshot_period_s=snapshot_period_s
+        )
         self._busy = False
         self._pending_close: dict | None = None
         self._closed = False
@@ -215,8 +260,10 @@ class McapRecorder(TickObserver):
             self._thread = threading.Thread(target=self._drain, name="reparto-log-writer", daemon=True)
             self._thread.start()
         ref = weakref.ref(self)
-        self._atexit = lambda: (r := ref()) is not None and r.close(
-            {"status": "INTERRUPTED", "reason": "process exited without closing the log"})
+        self._atexit = lambda: (
+            (r := ref()) is not None
+            and r.close({"status": "INTERRUPTED", "reason": "process exited without closing the log"})
+        )
         atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ API
@@ -256,7 +303,7 @@ class McapRecorder(TickObserver):
         """The run's :class:`~reparto.framework.runner.Outcome` ends the log."""
         self.close(outcome.as_dict())
 
-    def __enter__(self) -> "McapRecorder":
+    def __enter__(self) -> McapRecorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

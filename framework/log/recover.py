@@ -27,8 +27,9 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:
                 elif isinstance(r, Schema):
                     schemas[r.id] = w.register_schema(r.name, r.encoding, r.data)
                 elif isinstance(r, Channel) and r.id not in channels:
-                    channels[r.id] = w.register_channel(r.topic, r.message_encoding, schemas.get(r.schema_id, 0),
-                                                        dict(r.metadata))
+                    channels[r.id] = w.register_channel(
+                        r.topic, r.message_encoding, schemas.get(r.schema_id, 0), dict(r.metadata)
+                    )
                 elif isinstance(r, Metadata):
                     w.add_metadata(r.name, dict(r.metadata))
                 elif isinstance(r, Message) and r.channel_id in channels:

@@ -144,6 +144,8 @@ def render_timeline(items: Sequence[Transition], syms: Mapping | None = None) ->
     lines = []
     for t in items:
         fb = f"  -- {printable(t.feedback)}" if t.feedback else ""
-        lines.append(f"{t.t_s:9.2f} s  tick {t.tick:6d}  {names[t.name].ljust(w)}  "
-                     f"{syms[Status[t.before]]} -> {syms[Status[t.after]]} {t.after}{fb}")
+        lines.append(
+            f"{t.t_s:9.2f} s  tick {t.tick:6d}  {names[t.name].ljust(w)}  "
+            f"{syms[Status[t.before]]} -> {syms[Status[t.after]]} {t.after}{fb}"
+        )
     return "\n".join(lines)

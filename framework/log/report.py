@@ -75,9 +75,25 @@ def analyse(log: LogReader) -> PostMortem:
     for _t, g in log.decoded("/map"):
         grid = fx.grid_cells(g)
     errors = [f"[{m.level}] {m.source}: {m.text}" for t in ticks for m in t.messages if m.level == "ERROR"]
-    return PostMortem(log.path, log.outcome, log.run_info, list(log.warnings), nodes, last,
-                      failure_chain(nodes, decisive) if decisive else [], att, counts(nodes, att, len(ticks)),
-                      lt, pe, ye, est, truth, routes, grid, errors)
+    return PostMortem(
+        log.path,
+        log.outcome,
+        log.run_info,
+        list(log.warnings),
+        nodes,
+        last,
+        failure_chain(nodes, decisive) if decisive else [],
+        att,
+        counts(nodes, att, len(ticks)),
+        lt,
+        pe,
+        ye,
+        est,
+        truth,
+        routes,
+        grid,
+        errors,
+    )
 
 
 # ------------------------------------------------------------------ plots
@@ -105,14 +121,25 @@ def gantt_png(pm: PostMortem) -> str | None:
     dt = 0.05
     fig, ax = plt.subplots(figsize=(10, 0.3 * len(rows) + 1.2))
     for a in leaves:
-        ax.barh(ypos[a.node], max(a.end_s - a.start_s, dt), left=a.start_s, color=_COLORS[a.result],
-                edgecolor="black", linewidth=0.3)
+        ax.barh(
+            ypos[a.node],
+            max(a.end_s - a.start_s, dt),
+            left=a.start_s,
+            color=_COLORS[a.result],
+            edgecolor="black",
+            linewidth=0.3,
+        )
     ax.set_yticks(range(len(rows)), [f"{by_id[i].name} ({by_id[i].skill or by_id[i].kind})" for i in rows], fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("sim time (s)")
     from matplotlib.patches import Patch
 
-    ax.legend(handles=[Patch(color=c, label=s.lower()) for s, c in _COLORS.items()], fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.legend(
+        handles=[Patch(color=c, label=s.lower()) for s, c in _COLORS.items()],
+        fontsize=7,
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+    )
     ax.grid(axis="x", alpha=0.3)
     return _png(fig)
 
@@ -145,8 +172,14 @@ def trajectory_png(pm: PostMortem) -> str | None:
         cells, res, origin = pm.grid
         img = np.where(cells == fx.MAP_OCCUPIED, 0.1, np.where(cells == fx.MAP_UNKNOWN, 0.6, 1.0))
         h, w = cells.shape
-        ax.imshow(img, cmap="gray", vmin=0, vmax=1, origin="lower",
-                  extent=(origin.x, origin.x + w * res, origin.y, origin.y + h * res))
+        ax.imshow(
+            img,
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            origin="lower",
+            extent=(origin.x, origin.x + w * res, origin.y, origin.y + h * res),
+        )
     for i, r in enumerate(pm.routes):
         ax.plot(r[:, 0], r[:, 1], "--", lw=1, color="tab:green", alpha=0.8, label="routes" if i == 0 else None)
     if pm.truth:
@@ -170,8 +203,15 @@ def _skill_rows(pm: PostMortem) -> list[tuple[str, str, int, int, float]]:
         mine = [a for a in pm.attempts if a.node == n.id]
         if n.children or not mine:
             continue
-        out.append((n.name, n.skill or n.kind, len(mine), sum(a.result == "FAILURE" for a in mine),
-                    sum(a.end_s - a.start_s for a in mine)))
+        out.append(
+            (
+                n.name,
+                n.skill or n.kind,
+                len(mine),
+                sum(a.result == "FAILURE" for a in mine),
+                sum(a.end_s - a.start_s for a in mine),
+            )
+        )
     del by_id
     return out
 
@@ -189,8 +229,13 @@ def _summary_lines(pm: PostMortem) -> list[tuple[str, str]]:
         out.append(("duration", f"{pm.last_tick.t_s:.2f} s sim"))
     out += [("ticks", str(c.ticks)), ("replans", str(c.replans)), ("retries", str(c.retries))]
     if len(pm.loc_t):
-        out.append(("localization error", f"mean {pm.loc_pos_err.mean():.3f} m, max {pm.loc_pos_err.max():.3f} m, "
-                                          f"final {pm.loc_pos_err[-1]:.3f} m"))
+        out.append(
+            (
+                "localization error",
+                f"mean {pm.loc_pos_err.mean():.3f} m, max {pm.loc_pos_err.max():.3f} m, "
+                f"final {pm.loc_pos_err[-1]:.3f} m",
+            )
+        )
     return out
 
 
@@ -201,7 +246,9 @@ def render_markdown(pm: PostMortem) -> str:
     lines += [f"- **{k}**: {v}" for k, v in _summary_lines(pm)]
     lines += ["", "## Failure chain" if pm.status != "SUCCESS" else "## Final chain", ""]
     for depth, (n, s, fb) in enumerate(pm.chain):
-        lines.append(f"{'  ' * depth}- {n.name} [{s}]" + (f" -- {fb}" if fb else "") + (f" ({n.source})" if n.source else ""))
+        lines.append(
+            f"{'  ' * depth}- {n.name} [{s}]" + (f" -- {fb}" if fb else "") + (f" ({n.source})" if n.source else "")
+        )
     lines += ["", "## Skills", "", "| node | skill | attempts | failures | time (s) |", "|---|---|---|---|---|"]
     for name, skill, k, f, secs in _skill_rows(pm):
         lines.append(f"| {name} | {skill} | {k} | {f} | {secs:.2f} |")
@@ -212,27 +259,46 @@ def render_markdown(pm: PostMortem) -> str:
 
 def render_html(pm: PostMortem) -> str:
     e = html.escape
-    css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-           "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 8px;font-size:13px}"
-           ".SUCCESS{color:#2e7d32}.FAILURE{color:#c62828}.RUNNING{color:#1565c0}.INVALID{color:#777}"
-           "pre{background:#f5f5f5;padding:8px}.warn{background:#fff3cd;padding:6px}")
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Reparto run report</title><style>{css}</style>"
-             f"</head><body><h1>Run report</h1><p><code>{e(pm.path)}</code></p>"]
+    css = (
+        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 8px;font-size:13px}"
+        ".SUCCESS{color:#2e7d32}.FAILURE{color:#c62828}.RUNNING{color:#1565c0}.INVALID{color:#777}"
+        "pre{background:#f5f5f5;padding:8px}.warn{background:#fff3cd;padding:6px}"
+    )
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Reparto run report</title><style>{css}</style>"
+        f"</head><body><h1>Run report</h1><p><code>{e(pm.path)}</code></p>"
+    ]
     parts += [f"<p class='warn'>{e(w)}</p>" for w in pm.warnings]
     status_cls = pm.status if pm.status in _COLORS else "FAILURE"
-    parts.append("<table>" + "".join(
-        f"<tr><th>{e(k)}</th><td class='{status_cls if k == 'outcome' else ''}'>{e(v)}</td></tr>"
-        for k, v in _summary_lines(pm)) + "</table>")
+    parts.append(
+        "<table>"
+        + "".join(
+            f"<tr><th>{e(k)}</th><td class='{status_cls if k == 'outcome' else ''}'>{e(v)}</td></tr>"
+            for k, v in _summary_lines(pm)
+        )
+        + "</table>"
+    )
     parts.append(f"<h2>{'Failure chain' if pm.status != 'SUCCESS' else 'Final chain'}</h2><pre>")
     for depth, (n, s, fb) in enumerate(pm.chain):
-        parts.append(e("    " * depth) + f"{e(n.name)} [<span class='{s}'>{s}</span>]" + (e(f" -- {fb}") if fb else "")
-                     + (e(f"  ({n.source})") if n.source else "") + "\n")
+        parts.append(
+            e("    " * depth)
+            + f"{e(n.name)} [<span class='{s}'>{s}</span>]"
+            + (e(f" -- {fb}") if fb else "")
+            + (e(f"  ({n.source})") if n.source else "")
+            + "\n"
+        )
     parts.append("</pre>")
-    for title, png in (("Skill timeline", gantt_png(pm)), ("Localization error", localization_png(pm)),
-                       ("Trajectory and routes", trajectory_png(pm))):
+    for title, png in (
+        ("Skill timeline", gantt_png(pm)),
+        ("Localization error", localization_png(pm)),
+        ("Trajectory and routes", trajectory_png(pm)),
+    ):
         if png:
             parts.append(f"<h2>{title}</h2><img alt='{title}' src='data:image/png;base64,{png}'>")
-    parts.append("<h2>Skills</h2><table><tr><th>node</th><th>skill</th><th>attempts</th><th>failures</th><th>time (s)</th></tr>")
+    parts.append(
+        "<h2>Skills</h2><table><tr><th>node</th><th>skill</th><th>attempts</th><th>failures</th><th>time (s)</th></tr>"
+    )
     for name, skill, k, f, secs in _skill_rows(pm):
         parts.append(f"<tr><td>{e(name)}</td><td>{e(skill)}</td><td>{k}</td><td>{f}</td><td>{secs:.2f}</td></tr>")
     parts.append("</table>")
@@ -250,16 +316,26 @@ def report_json(pm: PostMortem) -> dict[str, Any]:
     c = pm.counts
     loc = None
     if len(pm.loc_t):
-        loc = {"mean_m": float(pm.loc_pos_err.mean()), "max_m": float(pm.loc_pos_err.max()),
-               "final_m": float(pm.loc_pos_err[-1])}
+        loc = {
+            "mean_m": float(pm.loc_pos_err.mean()),
+            "max_m": float(pm.loc_pos_err.max()),
+            "final_m": float(pm.loc_pos_err[-1]),
+        }
     return {
-        "log": str(pm.path), "status": pm.status, "reason": (pm.outcome or {}).get("reason") or None,
-        "run": dict(pm.run_info), "warnings": list(pm.warnings),
+        "log": str(pm.path),
+        "status": pm.status,
+        "reason": (pm.outcome or {}).get("reason") or None,
+        "run": dict(pm.run_info),
+        "warnings": list(pm.warnings),
         "duration_s": pm.last_tick.t_s if pm.last_tick is not None else None,
-        "ticks": c.ticks, "replans": c.replans, "retries": c.retries,
+        "ticks": c.ticks,
+        "replans": c.replans,
+        "retries": c.retries,
         "chain": [{"name": n.name, "status": s, "feedback": fb, "source": n.source} for n, s, fb in pm.chain],
-        "skills": [{"node": name, "skill": skill, "attempts": k, "failures": f, "time_s": round(secs, 3)}
-                   for name, skill, k, f, secs in _skill_rows(pm)],
+        "skills": [
+            {"node": name, "skill": skill, "attempts": k, "failures": f, "time_s": round(secs, 3)}
+            for name, skill, k, f, secs in _skill_rows(pm)
+        ],
         "localization_error": loc,
         "errors": list(pm.errors),
     }

@@ -27,10 +27,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
+from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
-from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
@@ -88,8 +88,14 @@ def table_entity(t_s: float, table) -> SceneEntity:
         (cx, cy), (sx, sy, sz) = b.center_xy_m, b.size_xyz_m
         cubes.append(_cube(_pose(cx, cy, b.base_z_m + sz / 2, b.yaw_rad), (sx, sy, sz), (*b.color, 1.0)))
     (cx, cy), h = table.center_xy_m, table.height_m
-    label = TextPrimitive(pose=_pose(cx, cy, h + 0.15), billboard=True, font_size=14.0, scale_invariant=True,
-                          color=_color((1, 1, 1, 1)), text=table.name)
+    label = TextPrimitive(
+        pose=_pose(cx, cy, h + 0.15),
+        billboard=True,
+        font_size=14.0,
+        scale_invariant=True,
+        color=_color((1, 1, 1, 1)),
+        text=table.name,
+    )
     return _entity(t_s, "tables", table.name, cubes=cubes, texts=[label])
 
 
@@ -107,10 +113,25 @@ def parcel_entities(t_s: float, scene) -> SceneUpdate:
     ents = []
     for p in scene.parcels.values():
         s = float(p.size_m)
-        label = TextPrimitive(pose=_pose(0, 0, s), billboard=True, font_size=12.0, scale_invariant=True,
-                              color=_color((1, 1, 1, 1)), text=f"parcel {p.id}")
-        ents.append(_entity(t_s, "parcels", str(p.id), frame=fr.parcel(p.id), frame_locked=True,
-                            cubes=[_cube(_pose(0, 0, 0), (s, s, s), PARCEL_RGBA)], texts=[label]))
+        label = TextPrimitive(
+            pose=_pose(0, 0, s),
+            billboard=True,
+            font_size=12.0,
+            scale_invariant=True,
+            color=_color((1, 1, 1, 1)),
+            text=f"parcel {p.id}",
+        )
+        ents.append(
+            _entity(
+                t_s,
+                "parcels",
+                str(p.id),
+                frame=fr.parcel(p.id),
+                frame_locked=True,
+                cubes=[_cube(_pose(0, 0, 0), (s, s, s), PARCEL_RGBA)],
+                texts=[label],
+            )
+        )
     return SceneUpdate(entities=ents)
 
 
@@ -120,14 +141,31 @@ def event_update(t_s: float, event) -> SceneUpdate:
     if event.kind == "add_obstacle" and event.obstacle is not None:
         return SceneUpdate(entities=[box_entity(t_s, "unmapped", event.obstacle, UNMAPPED_RGBA)])
     if event.kind == "remove_obstacle" and event.name:
-        return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=stamp(t_s), type=SceneEntityDeletion.MATCHING_ID,
-                                                          id=f"unmapped/{event.name}")])
+        return SceneUpdate(
+            deletions=[
+                SceneEntityDeletion(
+                    timestamp=stamp(t_s), type=SceneEntityDeletion.MATCHING_ID, id=f"unmapped/{event.name}"
+                )
+            ]
+        )
     if event.kind == "kidnap" and event.pose is not None:
         p = event.pose
-        arrow = ArrowPrimitive(pose=_pose(p.x, p.y, 0.05, p.yaw), shaft_length=0.4, shaft_diameter=0.04,
-                               head_length=0.15, head_diameter=0.1, color=_color((1.0, 0.1, 0.8, 1.0)))
-        text = TextPrimitive(pose=_pose(p.x, p.y, 0.5), billboard=True, font_size=14.0, scale_invariant=True,
-                             color=_color((1.0, 0.1, 0.8, 1.0)), text=f"kidnapped here at {t_s:.1f} s")
+        arrow = ArrowPrimitive(
+            pose=_pose(p.x, p.y, 0.05, p.yaw),
+            shaft_length=0.4,
+            shaft_diameter=0.04,
+            head_length=0.15,
+            head_diameter=0.1,
+            color=_color((1.0, 0.1, 0.8, 1.0)),
+        )
+        text = TextPrimitive(
+            pose=_pose(p.x, p.y, 0.5),
+            billboard=True,
+            font_size=14.0,
+            scale_invariant=True,
+            color=_color((1.0, 0.1, 0.8, 1.0)),
+            text=f"kidnapped here at {t_s:.1f} s",
+        )
         return SceneUpdate(entities=[_entity(t_s, "events", f"kidnap_{t_s:.3f}", arrows=[arrow], texts=[text])])
     return SceneUpdate()
 
@@ -136,11 +174,17 @@ def recorded_obstacles(t_s: float, points_xy: np.ndarray | None) -> SceneUpdate:
     """The robot's recorded obstacle points (K x 2, world), one entity; an
     empty or missing list deletes it (the mission forgot them)."""
     ent_id = "recorded/map_obstacles"
-    a = None if points_xy is None else np.asarray(points_xy, dtype=float).reshape(-1, 2) \
-        if np.size(points_xy) % 2 == 0 else None
+    a = (
+        None
+        if points_xy is None
+        else np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if np.size(points_xy) % 2 == 0
+        else None
+    )
     if a is None or len(a) == 0:
-        return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=stamp(t_s), type=SceneEntityDeletion.MATCHING_ID,
-                                                          id=ent_id)])
+        return SceneUpdate(
+            deletions=[SceneEntityDeletion(timestamp=stamp(t_s), type=SceneEntityDeletion.MATCHING_ID, id=ent_id)]
+        )
     if len(a) > MAX_OBSTACLE_POINTS:
         a = a[np.linspace(0, len(a) - 1, MAX_OBSTACLE_POINTS).astype(int)]
     e = OBSTACLE_POINT_M
@@ -155,13 +199,30 @@ def _floats(text: str | None, n: int, default: float = 0.0) -> list[float]:
 
 
 def _rpy_quaternion(r: float, p: float, y: float) -> Quaternion:
-    cr, sr, cp, sp, cy, sy = math.cos(r / 2), math.sin(r / 2), math.cos(p / 2), math.sin(p / 2), math.cos(y / 2), math.sin(y / 2)
-    return Quaternion(x=sr * cp * cy - cr * sp * sy, y=cr * sp * cy + sr * cp * sy,
-                      z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r / 2),
+        math.sin(r / 2),
+        math.cos(p / 2),
+        math.sin(p / 2),
+        math.cos(y / 2),
+        math.sin(y / 2),
+    )
+    return Quaternion(
+        x=sr * cp * cy - cr * sp * sy,
+        y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy,
+        w=cr * cp * cy + sr * sp * sy,
+    )
 
 
-def urdf_entities(t_s: float, urdf_path: str | Path, ns: str = "robot", frame_prefix: str = "",
-                  rgba_override: Sequence[float] | None = None, links: Iterable[str] | None = None) -> SceneUpdate:
+def urdf_entities(
+    t_s: float,
+    urdf_path: str | Path,
+    ns: str = "robot",
+    frame_prefix: str = "",
+    rgba_override: Sequence[float] | None = None,
+    links: Iterable[str] | None = None,
+) -> SceneUpdate:
     """The URDF's visuals, each link's as one entity locked to the frame
     ``frame_prefix + link name``. Boxes, cylinders and spheres are drawn;
     a mesh visual is skipped (the youBot's URDF has none). ``links`` limits
@@ -197,14 +258,31 @@ def urdf_entities(t_s: float, urdf_path: str | Path, ns: str = "robot", frame_pr
                 cubes.append(_cube(pose, _floats(b.get("size"), 3), rgba))
             elif (cy := g.find("cylinder")) is not None:
                 r, length = float(cy.get("radius", 0)), float(cy.get("length", 0))
-                cyls.append(CylinderPrimitive(pose=pose, size=Vector3(x=2 * r, y=2 * r, z=length),
-                                              bottom_scale=1.0, top_scale=1.0, color=_color(rgba)))
+                cyls.append(
+                    CylinderPrimitive(
+                        pose=pose,
+                        size=Vector3(x=2 * r, y=2 * r, z=length),
+                        bottom_scale=1.0,
+                        top_scale=1.0,
+                        color=_color(rgba),
+                    )
+                )
             elif (sp := g.find("sphere")) is not None:
                 d = 2 * float(sp.get("radius", 0))
                 spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d), color=_color(rgba)))
         if cubes or cyls or spheres:
-            ents.append(_entity(t_s, ns, name, frame=frame_prefix + name, frame_locked=True,
-                                cubes=cubes, cylinders=cyls, spheres=spheres))
+            ents.append(
+                _entity(
+                    t_s,
+                    ns,
+                    name,
+                    frame=frame_prefix + name,
+                    frame_locked=True,
+                    cubes=cubes,
+                    cylinders=cyls,
+                    spheres=spheres,
+                )
+            )
     return SceneUpdate(entities=ents)
 
 
@@ -229,8 +307,10 @@ def urdf_joint_frames(urdf_path: str | Path) -> list[tuple[str, str, str, np.nda
 
 
 def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )

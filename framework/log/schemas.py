@@ -45,8 +45,11 @@ TREE_STRUCTURE_SCHEMA = {
                     "skill": {"type": ["string", "null"]},
                     "params": {"type": "object"},
                     "source": {"type": "string"},
-                    "ports": {"type": "object", "additionalProperties": {"type": "string"},
-                              "description": "remapped ports of a skill: port name -> blackboard key"},
+                    "ports": {
+                        "type": "object",
+                        "additionalProperties": {"type": "string"},
+                        "description": "remapped ports of a skill: port name -> blackboard key",
+                    },
                 },
             },
         },
@@ -122,55 +125,147 @@ class Channel:
     what: str
 
 
-JSON_SCHEMAS = {
-    s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA, POSE_ERROR_SCHEMA)
-}
+JSON_SCHEMAS = {s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA, POSE_ERROR_SCHEMA)}
 
 CHANNELS: tuple[Channel, ...] = (
-    Channel("/tree/structure", "json", "reparto.TreeStructure", "at start; again if the tree changes",
-            "node ids, names, kinds, parameters, parent/children, mission-file source, remapped ports"),
-    Channel("/tree/ticks", "json", "reparto.TreeTick", "every tick",
-            "tick number, sim time, root status, each visited node's status and feedback"),
-    Channel("/blackboard", "json", "reparto.BlackboardWrites", "every tick with writes",
-            "the keys written that tick, values summarized when large"),
-    Channel("/blackboard/snapshot", "json", "reparto.BlackboardWrites", "first tick, then every 5 s of sim time",
-            "the whole blackboard, so replay can seek without reading from the start"),
-    Channel("/map", "protobuf", "foxglove.Grid", "once, at start (when the site is known)",
-            "occupancy map in map grey (uint8 fields red, green, blue, alpha) and uint8 'occupied': "
-            "100 = obstacle, 0 = free, 255 = unknown"),
-    Channel("/scene", "protobuf", "foxglove.SceneUpdate", "at start; at each scene event",
-            "walls, furniture, tables (frame world), the scene's unmapped obstacles (namespace 'unmapped'), "
-            "parcels locked to their parcel_<id> frames; events: an obstacle added or removed, a kidnap marker"),
-    Channel("/robot/model", "protobuf", "foxglove.SceneUpdate", "once, at start",
-            "the robot's URDF visuals, each link locked to its frame (namespace 'robot'); "
-            "the estimated base as a translucent ghost in frame est/base_link (namespace 'robot_est')"),
-    Channel("/tf", "protobuf", "foxglove.FrameTransforms",
-            "when a pose changed, at most 10 Hz, every frame at least once a second; camera: with each image",
-            "world->base_link (truth, else estimate), world->base_link_est, base_link->laser_link, "
-            "base_link->arm and gripper links, base_link->wheels (URDF), world->parcel_<id>, "
-            "arm_base->wrist_camera_optical (at each image's stamp)"),
-    Channel("/robot/pose", "protobuf", "foxglove.PoseInFrame", "every tick the estimate changed",
-            "blackboard 'robot_pose_est' (estimated base pose) in frame world"),
-    Channel("/robot/pose_true", "protobuf", "foxglove.PoseInFrame", "every tick the true pose changed",
-            "ground-truth base pose in frame world"),
-    Channel("/robot/pose_error", "json", "reparto.PoseError", "every tick the estimate or the truth changed (both known)",
-            "localization error: position (m) and heading (rad) of the estimate against ground truth"),
-    Channel("/particles", "protobuf", "foxglove.PosesInFrame", "when changed, at most 2 Hz",
-            "blackboard 'particles' (Nx3 x, y, yaw), evenly subsampled to at most 200"),
-    Channel("/scan", "protobuf", "foxglove.LaserScan", "when the scan's stamp changed (laser rate)",
-            "planar laser scan in frame laser_link (child of base_link)"),
-    Channel("/route", "protobuf", "foxglove.PosesInFrame", "when blackboard 'route' changed",
-            "the planned route (list of Pose2D) in frame world"),
-    Channel("/map/obstacles", "protobuf", "foxglove.SceneUpdate", "when blackboard 'map_obstacles' was written",
-            "the obstacle points the robot recorded (the map lacks them), one entity; deleted when forgotten"),
-    Channel("/camera/wrist", "protobuf", "foxglove.CompressedImage", "for every frame taken",
-            "wrist camera, JPEG (quality 85), frame wrist_camera_optical"),
-    Channel("/camera/wrist/calibration", "protobuf", "foxglove.CameraCalibration", "with every frame",
-            "the image's pinhole intrinsics (no distortion), frame wrist_camera_optical"),
-    Channel("/joint_states", "protobuf", "foxglove.JointStates", "when a joint moved by more than 1e-4 rad (m)",
-            "arm joints (rad) and 'gripper' (opening width, m)"),
-    Channel("/log", "protobuf", "foxglove.Log", "for every message",
-            "skill and runner messages; name = the node that emitted it"),
+    Channel(
+        "/tree/structure",
+        "json",
+        "reparto.TreeStructure",
+        "at start; again if the tree changes",
+        "node ids, names, kinds, parameters, parent/children, mission-file source, remapped ports",
+    ),
+    Channel(
+        "/tree/ticks",
+        "json",
+        "reparto.TreeTick",
+        "every tick",
+        "tick number, sim time, root status, each visited node's status and feedback",
+    ),
+    Channel(
+        "/blackboard",
+        "json",
+        "reparto.BlackboardWrites",
+        "every tick with writes",
+        "the keys written that tick, values summarized when large",
+    ),
+    Channel(
+        "/blackboard/snapshot",
+        "json",
+        "reparto.BlackboardWrites",
+        "first tick, then every 5 s of sim time",
+        "the whole blackboard, so replay can seek without reading from the start",
+    ),
+    Channel(
+        "/map",
+        "protobuf",
+        "foxglove.Grid",
+        "once, at start (when the site is known)",
+        "occupancy map in map grey (uint8 fields red, green, blue, alpha) and uint8 'occupied': "
+        "100 = obstacle, 0 = free, 255 = unknown",
+    ),
+    Channel(
+        "/scene",
+        "protobuf",
+        "foxglove.SceneUpdate",
+        "at start; at each scene event",
+        "walls, furniture, tables (frame world), the scene's unmapped obstacles (namespace 'unmapped'), "
+        "parcels locked to their parcel_<id> frames; events: an obstacle added or removed, a kidnap marker",
+    ),
+    Channel(
+        "/robot/model",
+        "protobuf",
+        "foxglove.SceneUpdate",
+        "once, at start",
+        "the robot's URDF visuals, each link locked to its frame (namespace 'robot'); "
+        "the estimated base as a translucent ghost in frame est/base_link (namespace 'robot_est')",
+    ),
+    Channel(
+        "/tf",
+        "protobuf",
+        "foxglove.FrameTransforms",
+        "when a pose changed, at most 10 Hz, every frame at least once a second; camera: with each image",
+        "world->base_link (truth, else estimate), world->base_link_est, base_link->laser_link, "
+        "base_link->arm and gripper links, base_link->wheels (URDF), world->parcel_<id>, "
+        "arm_base->wrist_camera_optical (at each image's stamp)",
+    ),
+    Channel(
+        "/robot/pose",
+        "protobuf",
+        "foxglove.PoseInFrame",
+        "every tick the estimate changed",
+        "blackboard 'robot_pose_est' (estimated base pose) in frame world",
+    ),
+    Channel(
+        "/robot/pose_true",
+        "protobuf",
+        "foxglove.PoseInFrame",
+        "every tick the true pose changed",
+        "ground-truth base pose in frame world",
+    ),
+    Channel(
+        "/robot/pose_error",
+        "json",
+        "reparto.PoseError",
+        "every tick the estimate or the truth changed (both known)",
+        "localization error: position (m) and heading (rad) of the estimate against ground truth",
+    ),
+    Channel(
+        "/particles",
+        "protobuf",
+        "foxglove.PosesInFrame",
+        "when changed, at most 2 Hz",
+        "blackboard 'particles' (Nx3 x, y, yaw), evenly subsampled to at most 200",
+    ),
+    Channel(
+        "/scan",
+        "protobuf",
+        "foxglove.LaserScan",
+        "when the scan's stamp changed (laser rate)",
+        "planar laser scan in frame laser_link (child of base_link)",
+    ),
+    Channel(
+        "/route",
+        "protobuf",
+        "foxglove.PosesInFrame",
+        "when blackboard 'route' changed",
+        "the planned route (list of Pose2D) in frame world",
+    ),
+    Channel(
+        "/map/obstacles",
+        "protobuf",
+        "foxglove.SceneUpdate",
+        "when blackboard 'map_obstacles' was written",
+        "the obstacle points the robot recorded (the map lacks them), one entity; deleted when forgotten",
+    ),
+    Channel(
+        "/camera/wrist",
+        "protobuf",
+        "foxglove.CompressedImage",
+        "for every frame taken",
+        "wrist camera, JPEG (quality 85), frame wrist_camera_optical",
+    ),
+    Channel(
+        "/camera/wrist/calibration",
+        "protobuf",
+        "foxglove.CameraCalibration",
+        "with every frame",
+        "the image's pinhole intrinsics (no distortion), frame wrist_camera_optical",
+    ),
+    Channel(
+        "/joint_states",
+        "protobuf",
+        "foxglove.JointStates",
+        "when a joint moved by more than 1e-4 rad (m)",
+        "arm joints (rad) and 'gripper' (opening width, m)",
+    ),
+    Channel(
+        "/log",
+        "protobuf",
+        "foxglove.Log",
+        "for every message",
+        "skill and runner messages; name = the node that emitted it",
+    ),
 )
 
 BY_TOPIC = {c.topic: c for c in CHANNELS}

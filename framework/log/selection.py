@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -78,8 +79,15 @@ class TickSelector:
     """Decides, tick by tick, what the log writes (stateful: it remembers
     what was written last)."""
 
-    def __init__(self, *, particles_hz: float = 2.0, max_particles: int = 200, tf_hz: float = 10.0,
-                 snapshot_period_s: float = 5.0, tf_keyframe_period_s: float = 1.0):
+    def __init__(
+        self,
+        *,
+        particles_hz: float = 2.0,
+        max_particles: int = 200,
+        tf_hz: float = 10.0,
+        snapshot_period_s: float = 5.0,
+        tf_keyframe_period_s: float = 1.0,
+    ):
         self._particles_period = 1.0 / particles_hz if particles_hz > 0 else float("inf")
         self._tf_period = 1.0 / tf_hz if tf_hz > 0 else 0.0
         self._tf_keyframe_period = tf_keyframe_period_s
@@ -93,8 +101,7 @@ class TickSelector:
 
     def __call__(self, record: TickRecord, tel: Telemetry | None, bb: Mapping[str, Any]) -> LoggedTick:
         t = float(record.t_s)
-        out = LoggedTick(int(record.tick), t, record.root_status, tuple(record.nodes),
-                         messages=tuple(record.messages))
+        out = LoggedTick(int(record.tick), t, record.root_status, tuple(record.nodes), messages=tuple(record.messages))
         if record.blackboard:
             out.writes = {str(k): compact(v) for k, v in record.blackboard.items()}
         if self._due("snapshot", t, self._snapshot_period):
@@ -113,9 +120,13 @@ class TickSelector:
             self._telemetry(t, tel, est, truth, out)
 
         particles = bb.get("particles")
-        if isinstance(particles, np.ndarray) and particles.ndim == 2 and particles.shape[1] >= 3 \
-                and t - self._last_t.get("particles", -np.inf) >= self._particles_period - 1e-9 \
-                and not _same_array(self._last.get("particles"), particles):
+        if (
+            isinstance(particles, np.ndarray)
+            and particles.ndim == 2
+            and particles.shape[1] >= 3
+            and t - self._last_t.get("particles", -np.inf) >= self._particles_period - 1e-9
+            and not _same_array(self._last.get("particles"), particles)
+        ):
             self._last["particles"] = particles.copy()
             self._last_t["particles"] = t
             out.particles = subsample(np.array(particles[:, :3], dtype=float), self._max_particles)
@@ -125,8 +136,10 @@ class TickSelector:
             out.route = route_array(route)
             if out.route is None and "route" not in self._warned:  # drawn on /route: say once why not
                 self._warned.add("route")
-                text = (f"blackboard 'route' = {repr_value(route)['repr']} is not a route (a list of poses or an "
-                        "Nx2/Nx3 array); kept on /blackboard, not drawn on /route")
+                text = (
+                    f"blackboard 'route' = {repr_value(route)['repr']} is not a route (a list of poses or an "
+                    "Nx2/Nx3 array); kept on /blackboard, not drawn on /route"
+                )
                 out.messages += (LogMessage("WARNING", "log", text),)
                 print(f"reparto: warning: {text}", file=sys.stderr)
 
@@ -144,8 +157,9 @@ class TickSelector:
                 out.scan = scan
         out.joints = tel.joints
         out.frames = list(tel.new_frames)
-        if (est is not None or truth is not None or tel.link_poses_true or tel.object_poses_true) \
-                and self._due("tf", t, self._tf_period):
+        if (est is not None or truth is not None or tel.link_poses_true or tel.object_poses_true) and self._due(
+            "tf", t, self._tf_period
+        ):
             out.tf_input = (est, truth, dict(tel.link_poses_true), dict(tel.object_poses_true), self._T_base_laser)
 
     def refine(self, lt: LoggedTick) -> LoggedTick:

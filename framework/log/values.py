@@ -136,8 +136,9 @@ def dumps(obj: Any) -> bytes:
     """Canonical compact JSON: sorted keys, no NaN, so equal input -> equal bytes.
     A lone surrogate (from a mission's ``"\\ud800"`` or a file name) is
     written as its JSON escape, which reads back as the same string."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False,
-                      ensure_ascii=False).encode("utf-8", "backslashreplace")
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False).encode(
+        "utf-8", "backslashreplace"
+    )
 
 
 def utf8_text(text: str) -> str:

@@ -24,6 +24,7 @@ import numpy as np
 import sapien
 
 from ..errors import Diagnostic, InputError
+from ..resources import urdf_path
 from ..scene import Scene, SceneEvent
 from ..ticks import Telemetry
 from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
@@ -33,7 +34,6 @@ from .laser import Laser, LaserConfig
 from .mecanum import twist_from_wheel_speeds
 from .odometry import OdometryNoise, WheelOdometry
 from .options import DriveGains, substeps_per_tick
-from ..resources import urdf_path
 from .port import RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
 
 ROBOT_GROUP_BIT = 1 << 5
@@ -102,7 +102,7 @@ class _Robot:
 class SimTruth:
     """Ground truth for the runner, logger, benchmarks and tests."""
 
-    def __init__(self, backend: "SimBackend"):
+    def __init__(self, backend: SimBackend):
         self._b = backend
 
     def robot_pose(self) -> Pose2D:
@@ -125,8 +125,11 @@ class SimTruth:
 
     def link_poses(self) -> dict[str, np.ndarray]:
         """World poses (4x4) of the arm and gripper links."""
-        return {n: l.entity_pose.to_transformation_matrix() for n, l in self._b._robot.links.items()
-                if n.startswith(("arm_", "gripper_"))}
+        return {
+            n: l.entity_pose.to_transformation_matrix()
+            for n, l in self._b._robot.links.items()
+            if n.startswith(("arm_", "gripper_"))
+        }
 
 
 class SimBackend:
@@ -137,9 +140,18 @@ class SimBackend:
         """The robot's URDF, for whoever draws it (the log's /robot/model)."""
         return urdf_path()
 
-    def __init__(self, scene: Scene, seed: int, start="home", *, laser: LaserConfig = LaserConfig(),
-                 odometry_noise: OdometryNoise = OdometryNoise(), physics_hz: float = 200.0,
-                 camera_size: tuple[int, int] = yb.CAMERA_SIZE_PX, gains: DriveGains = DriveGains()):
+    def __init__(
+        self,
+        scene: Scene,
+        seed: int,
+        start="home",
+        *,
+        laser: LaserConfig = LaserConfig(),
+        odometry_noise: OdometryNoise = OdometryNoise(),
+        physics_hz: float = 200.0,
+        camera_size: tuple[int, int] = yb.CAMERA_SIZE_PX,
+        gains: DriveGains = DriveGains(),
+    ):
         self.model = scene
         self.seed = int(seed)
         self.rng = np.random.default_rng(seed)
@@ -151,7 +163,9 @@ class SimBackend:
         self._scene = sapien.Scene([sapien.physx.PhysxCpuSystem(), _render_system()])
         self._scene.set_timestep(1.0 / self.physics_hz)
         self._obstacles = build_static(self._scene, scene)
-        self._parcels = {f"parcel_{p.id}": add_parcel(self._scene, p, scene.marker_length_m) for p in scene.parcels.values()}
+        self._parcels = {
+            f"parcel_{p.id}": add_parcel(self._scene, p, scene.marker_length_m) for p in scene.parcels.values()
+        }
         self._robot = _Robot(self._scene, gains)
         self._robot_info = yb.robot_info()
         self._site_cache: SiteInfo | None = None
@@ -195,8 +209,15 @@ class SimBackend:
             return random_free_pose(self.model, self._site().map, self.rng)
         if isinstance(start, str) and start in self.model.locations:
             return self.model.locations[start]
-        raise InputError(Diagnostic(str(self.model.path), 1, 1, f"unknown start {start!r}",
-                                    "a location (" + ", ".join(sorted(self.model.locations)) + "), 'random' or a pose"))
+        raise InputError(
+            Diagnostic(
+                str(self.model.path),
+                1,
+                1,
+                f"unknown start {start!r}",
+                "a location (" + ", ".join(sorted(self.model.locations)) + "), 'random' or a pose",
+            )
+        )
 
     def _site(self) -> SiteInfo:
         if self._site_cache is None:
@@ -248,7 +269,9 @@ class SimBackend:
         q, v = self._robot.qpos(), self._robot.art.get_qvel()
         idx = self._robot.arm_idx + self._robot.finger_idx
         fingers = q[self._robot.finger_idx]
-        return JointStates(self._t, yb.ARM_JOINTS + yb.FINGER_JOINTS, q[idx].copy(), v[idx].copy(), float(fingers.sum()))
+        return JointStates(
+            self._t, yb.ARM_JOINTS + yb.FINGER_JOINTS, q[idx].copy(), v[idx].copy(), float(fingers.sum())
+        )
 
     def _wrist_camera(self):
         """The wrist camera, created on first use. (SAPIEN's "minimal"
@@ -256,8 +279,9 @@ class SimBackend:
         if self._camera is None:
             w, h = self._camera_size
             mount = self._robot.links["wrist_camera_link"].entity
-            self._camera = self._scene.add_mounted_camera("wrist_camera", mount, sapien.Pose(), w, h,
-                                                          yb.CAMERA_FOVY_RAD, 0.01, 20.0)
+            self._camera = self._scene.add_mounted_camera(
+                "wrist_camera", mount, sapien.Pose(), w, h, yb.CAMERA_FOVY_RAD, 0.01, 20.0
+            )
         return self._camera
 
     def warm_up_renderer(self) -> float:
@@ -363,13 +387,15 @@ def _render_system():
     except Exception as exc:  # no Vulkan device at all
         raise RuntimeError(
             "SAPIEN found no Vulkan device to render with "
-            f"({exc}); install Mesa's lavapipe (mesa-vulkan-drivers, Mesa >= 23) for CPU rendering") from None
+            f"({exc}); install Mesa's lavapipe (mesa-vulkan-drivers, Mesa >= 23) for CPU rendering"
+        ) from None
 
 
 def random_free_pose(scene: Scene, occupancy, rng: np.random.Generator, clearance_m: float = 0.45) -> Pose2D:
     """A pose in the map's free space at least ``clearance_m`` from any known
     obstacle and clear of the scene's unknown obstacles, yaw uniform."""
     import cv2
+
     from ..maps import rasterize_boxes
 
     free = ~occupancy.occupied

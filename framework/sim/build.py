@@ -28,7 +28,10 @@ def add_floor(scene: sapien.Scene, size_xy_m) -> None:
     scene.add_ground(0.0, render=False)
     b = scene.create_actor_builder()
     hx, hy = size_xy_m[0] / 2 + 0.5, size_xy_m[1] / 2 + 0.5
-    b.add_box_visual(half_size=[hx, hy, 0.005], material=sapien.render.RenderMaterial(base_color=[0.78, 0.78, 0.76, 1.0], roughness=0.9))
+    b.add_box_visual(
+        half_size=[hx, hy, 0.005],
+        material=sapien.render.RenderMaterial(base_color=[0.78, 0.78, 0.76, 1.0], roughness=0.9),
+    )
     b.set_initial_pose(sapien.Pose([size_xy_m[0] / 2, size_xy_m[1] / 2, -0.005]))
     b.build_static(name="floor_visual")
 
@@ -39,7 +42,9 @@ def add_box(scene: sapien.Scene, box: Box) -> sapien.Entity:
     half = [s / 2 for s in box.size_xyz_m]
     b.add_box_collision(half_size=half)
     b.add_box_visual(half_size=half, material=sapien.render.RenderMaterial(base_color=[*box.color, 1.0], roughness=0.8))
-    b.set_initial_pose(sapien.Pose([box.center_xy_m[0], box.center_xy_m[1], box.base_z_m + half[2]], yaw_quat(box.yaw_rad)))
+    b.set_initial_pose(
+        sapien.Pose([box.center_xy_m[0], box.center_xy_m[1], box.base_z_m + half[2]], yaw_quat(box.yaw_rad))
+    )
     b.set_name(box.name)
     return b.build_static(name=box.name)
 
@@ -51,7 +56,7 @@ def add_parcel(scene: sapien.Scene, parcel: Parcel, marker_length_m: float) -> s
     b = scene.create_actor_builder()
     h = parcel.size_m / 2
     mat = scene.create_physical_material(PARCEL_FRICTION, PARCEL_FRICTION, 0.0)
-    volume = parcel.size_m ** 3
+    volume = parcel.size_m**3
     b.add_box_collision(half_size=[h, h, h], material=mat, density=parcel.mass_kg / volume)
     rmat = sapien.render.RenderMaterial(base_color=[1, 1, 1, 1], roughness=0.9)
     rmat.base_color_texture = sapien.render.RenderTexture2D(str(markers.texture_path(parcel.id, fill)))

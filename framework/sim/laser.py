@@ -65,5 +65,12 @@ class Laser:
         if self.cfg.noise_std_m > 0:
             ranges[finite] += self.rng.normal(0.0, self.cfg.noise_std_m, int(finite.sum()))
         ranges[finite] = np.clip(ranges[finite], self.cfg.range_min_m, self.cfg.range_max_m)
-        return LaserScan(stamp_s, self.angle_min, self.increment, self.cfg.range_min_m, self.cfg.range_max_m,
-                         ranges, self.T_base_laser)
+        return LaserScan(
+            stamp_s,
+            self.angle_min,
+            self.increment,
+            self.cfg.range_min_m,
+            self.cfg.range_max_m,
+            ranges,
+            self.T_base_laser,
+        )

@@ -31,7 +31,7 @@ def marker_texture(marker_id: int, fill: float) -> np.ndarray:
     marker = cv2.aruco.generateImageMarker(dictionary, int(marker_id), side, borderBits=1)
     img = np.full((TEXTURE_PX, TEXTURE_PX), 255, np.uint8)
     o = (TEXTURE_PX - side) // 2
-    img[o:o + side, o:o + side] = marker
+    img[o : o + side, o : o + side] = marker
     return np.repeat(img[:, :, None], 3, axis=2)
 
 
@@ -49,16 +49,19 @@ def cube_obj_text() -> str:
     """A unit cube centred at the origin; each face UV-mapped to [0, 1]^2
     with u right and v up as seen from outside (u x v = outward normal)."""
     faces = [  # (normal, u axis, v axis)
-        ((1, 0, 0), (0, 1, 0), (0, 0, 1)), ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
-        ((0, 1, 0), (-1, 0, 0), (0, 0, 1)), ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
-        ((0, 0, 1), (1, 0, 0), (0, 1, 0)), ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
+        ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+        ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
+        ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+        ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+        ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
+        ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
     ]
     lines = ["# unit cube, every face mapped to the full texture (reparto.framework.sim.markers)"]
     vt = [(0, 0), (1, 0), (1, 1), (0, 1)]
     lines += [f"vt {u} {v}" for u, v in vt]
     for i, (n, u, v) in enumerate(faces):
         n, u, v = (np.array(a, float) for a in (n, u, v))
-        for (tu, tv) in vt:
+        for tu, tv in vt:
             p = 0.5 * n + (tu - 0.5) * u + (tv - 0.5) * v
             lines.append("v " + " ".join(f"{c:g}" for c in p))
         lines.append("vn " + " ".join(f"{c:g}" for c in n))

@@ -44,7 +44,9 @@ class MecanumGeometry:
     def forward_matrix(self) -> np.ndarray:
         """3x4 matrix with ``(vx, vy, wz) = F @ wheel_rad_s`` (F J = I)."""
         k, r = self.k_m, self.wheel_radius_m
-        return (r / 4.0) * np.array([[1.0, 1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, -1.0], [-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k]])
+        return (r / 4.0) * np.array(
+            [[1.0, 1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, -1.0], [-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k]]
+        )
 
 
 def wheel_speeds_from_twist(twist: BodyTwist, geometry: MecanumGeometry = MecanumGeometry()) -> np.ndarray:

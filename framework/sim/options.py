@@ -38,22 +38,45 @@ DEFAULT_PHYSICS_HZ = 200.0
 _LASER, _ODOM = LaserConfig(), OdometryNoise()
 
 WORLD_OPTIONS: dict[str, Param] = {
-    "start": Param((str, dict), "home", "start pose: a location name, 'random', or {x, y, yaw} (m, m, rad)",
-                   refers="location", fields=POSE_FIELDS),
+    "start": Param(
+        (str, dict),
+        "home",
+        "start pose: a location name, 'random', or {x, y, yaw} (m, m, rad)",
+        refers="location",
+        fields=POSE_FIELDS,
+    ),
     "laser_beams": Param(int, _LASER.beams, "number of laser beams over 240 deg", min=2, max=4000),
     "laser_rate_hz": Param(float, _LASER.rate_hz, "laser scan rate", min=1.0, max=100.0, unit="Hz"),
     "laser_noise_std_m": Param(float, _LASER.noise_std_m, "Gaussian range noise std", min=0.0, max=1.0, unit="m"),
     "laser_range_max_m": Param(float, _LASER.range_max_m, "maximum range", min=0.5, max=50.0, unit="m"),
-    "odom_slip_std": Param(float, _ODOM.slip_std, "relative std of each wheel's rotation per odometry update",
-                           min=0.0, max=0.5),
-    "odom_radius_bias_std": Param(float, _ODOM.radius_bias_std, "relative std of each wheel's radius error, drawn once",
-                                  min=0.0, max=0.2),
-    "physics_hz": Param(float, DEFAULT_PHYSICS_HZ, "PhysX substep rate: a whole multiple of the tick rate",
-                        min=10.0, max=5000.0, unit="Hz"),
-    "camera_size": Param(list, list(yb.CAMERA_SIZE_PX), "wrist camera [width, height]", unit="px",
-                         items=Param(int, min=16, max=4096), length=2),
-    "gains": Param(dict, {}, "PD gains of the joint drives, any of: " + ", ".join(f.name for f in fields(DriveGains)),
-                   fields={f.name: Param(float, f.default, min=0.0, max=1.0e9) for f in fields(DriveGains)}),
+    "odom_slip_std": Param(
+        float, _ODOM.slip_std, "relative std of each wheel's rotation per odometry update", min=0.0, max=0.5
+    ),
+    "odom_radius_bias_std": Param(
+        float, _ODOM.radius_bias_std, "relative std of each wheel's radius error, drawn once", min=0.0, max=0.2
+    ),
+    "physics_hz": Param(
+        float,
+        DEFAULT_PHYSICS_HZ,
+        "PhysX substep rate: a whole multiple of the tick rate",
+        min=10.0,
+        max=5000.0,
+        unit="Hz",
+    ),
+    "camera_size": Param(
+        list,
+        list(yb.CAMERA_SIZE_PX),
+        "wrist camera [width, height]",
+        unit="px",
+        items=Param(int, min=16, max=4096),
+        length=2,
+    ),
+    "gains": Param(
+        dict,
+        {},
+        "PD gains of the joint drives, any of: " + ", ".join(f.name for f in fields(DriveGains)),
+        fields={f.name: Param(float, f.default, min=0.0, max=1.0e9) for f in fields(DriveGains)},
+    ),
 }
 """Every world option with its type, default, range and unit."""
 

@@ -19,7 +19,7 @@ import math
 import queue
 import threading
 import weakref
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -96,8 +96,11 @@ class RenderThread:
         self._alive.set()
         self.link = CameraLink(self._requests, self._replies, self._alive)
         self._thread = threading.Thread(
-            target=_serve, args=(weakref.ref(owner), render, self._requests, self._replies, self._alive),
-            name="reparto-wrist-camera", daemon=True)
+            target=_serve,
+            args=(weakref.ref(owner), render, self._requests, self._replies, self._alive),
+            name="reparto-wrist-camera",
+            daemon=True,
+        )
         self._thread.start()
 
     def stop(self) -> None:
@@ -134,8 +137,18 @@ class RobotPort:
     ``last_joints`` after each step and takes the commands with
     :meth:`take_commands`."""
 
-    __slots__ = ("now_s", "last_odometry", "last_scan", "last_joints", "_site", "_robot", "_camera",
-                 "_wheel_cmd", "_arm_cmd", "_gripper_cmd")
+    __slots__ = (
+        "now_s",
+        "last_odometry",
+        "last_scan",
+        "last_joints",
+        "_site",
+        "_robot",
+        "_camera",
+        "_wheel_cmd",
+        "_arm_cmd",
+        "_gripper_cmd",
+    )
 
     def __init__(self, site: SiteInfo, robot: RobotInfo, camera: CameraLink):
         self._site, self._robot, self._camera = site, robot, camera

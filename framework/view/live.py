@@ -17,7 +17,8 @@ import dataclasses
 import threading
 import time
 from collections import deque
-from typing import Any, Callable, Mapping, NamedTuple, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -42,8 +43,9 @@ PARTICLES_PERIOD_S = 0.5
 
 
 def _big(value: Any) -> bool:
-    return (isinstance(value, np.ndarray) and value.nbytes > 1024) or \
-        (isinstance(value, (list, tuple)) and len(value) > 64)
+    return (isinstance(value, np.ndarray) and value.nbytes > 1024) or (
+        isinstance(value, (list, tuple)) and len(value) > 64
+    )
 
 
 class _Big(NamedTuple):
@@ -58,7 +60,11 @@ class _Big(NamedTuple):
     shape: tuple
 
     def line(self) -> str:
-        return f"{self.value_type}{self.shape}" if self.value_type == "ndarray" else f"{self.value_type} of {self.shape[0]}"
+        return (
+            f"{self.value_type}{self.shape}"
+            if self.value_type == "ndarray"
+            else f"{self.value_type} of {self.shape[0]}"
+        )
 
 
 def _slim(values: dict[str, Any], index: int, latest: dict[str, tuple[int, Any]]) -> dict[str, Any]:
@@ -69,8 +75,11 @@ def _slim(values: dict[str, Any], index: int, latest: dict[str, tuple[int, Any]]
             if last is None or last[1] is not v:
                 latest[k] = (index, v)
                 last = latest[k]
-            out[k] = _Big(last[0], "ndarray", tuple(v.shape)) if isinstance(v, np.ndarray) \
+            out[k] = (
+                _Big(last[0], "ndarray", tuple(v.shape))
+                if isinstance(v, np.ndarray)
                 else _Big(last[0], type(v).__name__, (len(v),))
+            )
         else:
             out[k] = v
     return out
@@ -123,8 +132,9 @@ class LiveFeed(TickObserver):
             self.snapshots[index] = _slim(dict(blackboard.items()), index, self.latest)
         objects = self._objects[1]
         if index % OBJECTS_EVERY == 0 and telemetry is not None and telemetry.object_poses_true:
-            key = tuple((k, round(float(T[0][3]), 3), round(float(T[1][3]), 3))
-                        for k, T in telemetry.object_poses_true.items())
+            key = tuple(
+                (k, round(float(T[0][3]), 3), round(float(T[1][3]), 3)) for k, T in telemetry.object_poses_true.items()
+            )
             if key != self._objects[0]:
                 self._objects = (key, {k: [x, y] for k, x, y in key})
                 objects = self._objects[1]
@@ -136,10 +146,17 @@ class LiveFeed(TickObserver):
             self._particles = (particles, record.t_s, kept)
         if telemetry is not None and telemetry.scan is not None:
             self._scan = telemetry.scan  # the last scan, as the log's reader finds it
-        self.worlds.append(_World(
-            blackboard.get("robot_pose_est"), telemetry.robot_pose_true if telemetry else None,
-            kept, self._scan, blackboard.get("route"),
-            blackboard.get("map_obstacles"), objects))
+        self.worlds.append(
+            _World(
+                blackboard.get("robot_pose_est"),
+                telemetry.robot_pose_true if telemetry else None,
+                kept,
+                self._scan,
+                blackboard.get("route"),
+                blackboard.get("map_obstacles"),
+                objects,
+            )
+        )
         if telemetry is not None and telemetry.new_frames:
             self.frames.extend(telemetry.new_frames)
         if record.blackboard and any(_big(v) for v in record.blackboard.values()):
@@ -193,12 +210,26 @@ class LiveSource:
         first = recs[0] if recs else None
         last = recs[-1] if recs else None
         dt = (last.t_s - first.t_s) / (last.tick - first.tick) if first and last and last.tick > first.tick else 0.05
-        return {"source": "live", "live": True, "running": self.feed.outcome is None, "path": self.path,
-                "mission": self.mission, "seed": "", "outcome": self.feed.outcome, "warnings": [], "indexed": False,
-                "nodes": [model.node_json(n) for n in self.feed.nodes],
-                "ticks": len(recs), "first_tick": first.tick if first else 0, "last_tick": last.tick if last else 0,
-                "t0": first.t_s if first else 0.0, "t1": last.t_s if last else 0.0, "dt_s": dt,
-                "site": model.site_json(self._site, self._grid), "has_camera": bool(self.feed.frames)}
+        return {
+            "source": "live",
+            "live": True,
+            "running": self.feed.outcome is None,
+            "path": self.path,
+            "mission": self.mission,
+            "seed": "",
+            "outcome": self.feed.outcome,
+            "warnings": [],
+            "indexed": False,
+            "nodes": [model.node_json(n) for n in self.feed.nodes],
+            "ticks": len(recs),
+            "first_tick": first.tick if first else 0,
+            "last_tick": last.tick if last else 0,
+            "t0": first.t_s if first else 0.0,
+            "t1": last.t_s if last else 0.0,
+            "dt_s": dt,
+            "site": model.site_json(self._site, self._grid),
+            "has_camera": bool(self.feed.frames),
+        }
 
     def map_png(self) -> bytes | None:
         self._load_site()
@@ -227,20 +258,27 @@ class LiveSource:
         rec, w = feed.records[i], feed.worlds[i]
         base = (i // SNAPSHOT_EVERY) * SNAPSHOT_EVERY
         bb = dict(feed.snapshots.get(base, {}))
-        for r in feed.records[base + 1:i + 1]:
+        for r in feed.records[base + 1 : i + 1]:
             bb.update(r.blackboard)
         out = model.tick_json(rec)
         scan = w.scan
-        out.update(blackboard=self._blackboard(bb), world={
-            "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
-            "truth": model.pose(w.truth),
-            "particles": w.particles.tolist() if w.particles is not None else None,
-            "scan": model.scan_json(scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m),
-                                    scan.T_base_laser) if scan is not None else None,
-            "route": model.points(w.route, model.MAX_ROUTE_POINTS),
-            "obstacles": model.points(w.obstacles, model.MAX_OBSTACLES),
-            "objects": w.objects or {},
-        }, camera_t=self._frame_t(rec.t_s))
+        out.update(
+            blackboard=self._blackboard(bb),
+            world={
+                "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
+                "truth": model.pose(w.truth),
+                "particles": w.particles.tolist() if w.particles is not None else None,
+                "scan": model.scan_json(
+                    scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m), scan.T_base_laser
+                )
+                if scan is not None
+                else None,
+                "route": model.points(w.route, model.MAX_ROUTE_POINTS),
+                "obstacles": model.points(w.obstacles, model.MAX_OBSTACLES),
+                "objects": w.objects or {},
+            },
+            camera_t=self._frame_t(rec.t_s),
+        )
         return out
 
     def _blackboard(self, bb: dict[str, Any]) -> dict[str, str]:

@@ -71,8 +71,9 @@ class CachedReader(LogReader):
         self.chunks_read = 0
         """Chunks decompressed so far (tests check a seek reads few)."""
 
-    def raw(self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None,
-            reverse: bool = False) -> Iterator[tuple[str, int, int, bytes]]:
+    def raw(
+        self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None, reverse: bool = False
+    ) -> Iterator[tuple[str, int, int, bytes]]:
         if self._reader is None:  # no index: the base class read the file once, into memory
             yield from super().raw(topics, start_ns, end_ns, reverse)
             return
@@ -83,14 +84,22 @@ class CachedReader(LogReader):
         hi = (1 << 64) - 1 if end_ns is None else end_ns
         if hi < lo:
             return
-        chunks = [ci for ci in summary.chunk_indexes
-                  if ci.message_end_time >= lo and ci.message_start_time <= hi
-                  and any(cid in ci.message_index_offsets for cid in ids)]
+        chunks = [
+            ci
+            for ci in summary.chunk_indexes
+            if ci.message_end_time >= lo
+            and ci.message_start_time <= hi
+            and any(cid in ci.message_index_offsets for cid in ids)
+        ]
         if any(ci.compression not in ("zstd", "") for ci in chunks):
             yield from super().raw(topics, start_ns, end_ns, reverse)
             return
-        chunks.sort(key=(lambda c: (c.message_end_time, c.chunk_start_offset)) if reverse
-                    else (lambda c: (c.message_start_time, c.chunk_start_offset)), reverse=reverse)
+        chunks.sort(
+            key=(lambda c: (c.message_end_time, c.chunk_start_offset))
+            if reverse
+            else (lambda c: (c.message_start_time, c.chunk_start_offset)),
+            reverse=reverse,
+        )
         lo_a, hi_a = np.uint64(lo), np.uint64(hi)
         for ci in chunks:
             parts = []
@@ -102,7 +111,9 @@ class CachedReader(LogReader):
                         parts.append((times[a:b], offs[a:b], np.full(b - a, cid, dtype=np.int64)))
             if not parts:
                 continue
-            times, offs, cids = parts[0] if len(parts) == 1 else (np.concatenate([p[k] for p in parts]) for k in range(3))
+            times, offs, cids = (
+                parts[0] if len(parts) == 1 else (np.concatenate([p[k] for p in parts]) for k in range(3))
+            )
             if len(parts) > 1:  # by time, then file order (a tick before its blackboard writes)
                 order = np.lexsort((offs, times))
                 times, offs, cids = times[order], offs[order], cids[order]
@@ -110,7 +121,12 @@ class CachedReader(LogReader):
             for k in range(len(times) - 1, -1, -1) if reverse else range(len(times)):
                 off = int(offs[k])  # a Message record: opcode, length, channel, sequence, log and publish time, data
                 length = _U64.unpack_from(data, off + 1)[0]
-                yield ids[int(cids[k])], int(times[k]), _U32.unpack_from(data, off + 11)[0], data[off + 31:off + 9 + length]
+                yield (
+                    ids[int(cids[k])],
+                    int(times[k]),
+                    _U32.unpack_from(data, off + 11)[0],
+                    data[off + 31 : off + 9 + length],
+                )
 
     def _index(self, ci, cid: int) -> tuple[np.ndarray, np.ndarray]:
         """One channel's (log times, offsets in the chunk) in one chunk, by time."""
@@ -135,8 +151,11 @@ class CachedReader(LogReader):
             return data
         self._f.seek(ci.chunk_start_offset + 1 + 8)
         chunk = Chunk.read(ReadDataStream(self._f))
-        data = zstandard.decompress(chunk.data, chunk.uncompressed_size) if chunk.compression == "zstd" \
+        data = (
+            zstandard.decompress(chunk.data, chunk.uncompressed_size)
+            if chunk.compression == "zstd"
             else bytes(chunk.data)
+        )
         self.chunks_read += 1
         self._data[key] = data
         if len(self._data) > self._max_chunks:
@@ -164,7 +183,9 @@ class LogSource:
         self.last_tick = r.last_tick() or 0
         first, last = r.tick(self.first_tick), r.tick(self.last_tick)
         self.t0, self.t1 = first.t_s, last.t_s
-        self.dt_s = (self.t1 - self.t0) / (self.last_tick - self.first_tick) if self.last_tick > self.first_tick else 0.05
+        self.dt_s = (
+            (self.t1 - self.t0) / (self.last_tick - self.first_tick) if self.last_tick > self.first_tick else 0.05
+        )
         site = r.metadata.get("reparto.site")
         self._site = from_json(loads(site["site"].encode())) if site and "site" in site else None
         grid = None
@@ -189,12 +210,26 @@ class LogSource:
     def meta(self) -> dict[str, Any]:
         r = self.reader
         info = r.run_info
-        return {"source": "log", "live": False, "running": False, "path": self.path,
-                "mission": info.get("mission_name", ""), "seed": info.get("seed", ""),
-                "outcome": r.outcome, "warnings": list(r.warnings), "indexed": r.indexed,
-                "nodes": [model.node_json(n) for n in self.nodes],
-                "ticks": self.last_tick - self.first_tick + 1, "first_tick": self.first_tick, "last_tick": self.last_tick, "t0": self.t0, "t1": self.t1,
-                "dt_s": self.dt_s, "site": model.site_json(self._site, self._grid), "has_camera": self.has_camera}
+        return {
+            "source": "log",
+            "live": False,
+            "running": False,
+            "path": self.path,
+            "mission": info.get("mission_name", ""),
+            "seed": info.get("seed", ""),
+            "outcome": r.outcome,
+            "warnings": list(r.warnings),
+            "indexed": r.indexed,
+            "nodes": [model.node_json(n) for n in self.nodes],
+            "ticks": self.last_tick - self.first_tick + 1,
+            "first_tick": self.first_tick,
+            "last_tick": self.last_tick,
+            "t0": self.t0,
+            "t1": self.t1,
+            "dt_s": self.dt_s,
+            "site": model.site_json(self._site, self._grid),
+            "has_camera": self.has_camera,
+        }
 
     def map_png(self) -> bytes | None:
         return self._map_png
@@ -246,13 +281,18 @@ class LogSource:
             "est": model.pose(fx.pose_from_msg(est)) if est is not None else None,
             "truth": model.pose(fx.pose_from_msg(truth)) if truth is not None else None,
             "particles": [[round(p.position.x, 3), round(p.position.y, 3)] for p in parts.poses][: model.MAX_PARTICLES]
-            if parts is not None else None,
+            if parts is not None
+            else None,
             "scan": _scan(scan, T_base_laser) if scan is not None else None,
             "route": [[round(p.position.x, 3), round(p.position.y, 3)] for p in route.poses][: model.MAX_ROUTE_POINTS]
-            if route is not None else None,
+            if route is not None
+            else None,
             "obstacles": model.points(bb.get("map_obstacles"), model.MAX_OBSTACLES),
-            "objects": {name: [round(x.translation.x, 3), round(x.translation.y, 3)]
-                        for name, (parent, x) in sorted(tf.items()) if parent == fx.WORLD and name.startswith("parcel")},
+            "objects": {
+                name: [round(x.translation.x, 3), round(x.translation.y, 3)]
+                for name, (parent, x) in sorted(tf.items())
+                if parent == fx.WORLD and name.startswith("parcel")
+            },
         }
         cam = latest.get("/camera/wrist")
         if cam is None:
@@ -266,8 +306,9 @@ class LogSource:
         """The JPEG of the last wrist-camera frame at or before ``t_s``."""
         ns = fx.time_ns(t_s)
         with self._lock:
-            for _t, mns, _s, data in self.reader.raw("/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), ns,
-                                                    reverse=True):
+            for _t, mns, _s, data in self.reader.raw(
+                "/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), ns, reverse=True
+            ):
                 return bytes(fx.CompressedImage.FromString(data).data)
         return None
 
@@ -309,5 +350,6 @@ def _planar(x) -> Pose2D:
 def _scan(s, T_base_laser: Pose2D | None) -> dict[str, Any]:
     n = len(s.ranges)
     inc = (s.end_angle - s.start_angle) / (n - 1) if n > 1 else 0.0
-    return model.scan_json(s.timestamp.seconds + s.timestamp.nanos * 1e-9, s.start_angle, inc, list(s.ranges),
-                           T_base_laser)
+    return model.scan_json(
+        s.timestamp.seconds + s.timestamp.nanos * 1e-9, s.start_angle, inc, list(s.ranges), T_base_laser
+    )

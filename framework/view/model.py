@@ -33,9 +33,16 @@ def pose(p: Pose2D | None) -> list[float] | None:
 
 def node_json(n: NodeInfo) -> dict[str, Any]:
     """One node as the log's structure has it (parameters summarised)."""
-    return {"id": n.id, "name": n.name, "kind": n.kind, "parent": n.parent, "children": list(n.children),
-            "skill": n.skill, "params": {k: format_value(v, 80) for k, v in n.params.items()},
-            "source": n.source}
+    return {
+        "id": n.id,
+        "name": n.name,
+        "kind": n.kind,
+        "parent": n.parent,
+        "children": list(n.children),
+        "skill": n.skill,
+        "params": {k: format_value(v, 80) for k, v in n.params.items()},
+        "source": n.source,
+    }
 
 
 def skill_ports(skills: Iterable[str]) -> dict[str, dict[str, list[str]]]:
@@ -59,10 +66,14 @@ def skill_ports(skills: Iterable[str]) -> dict[str, dict[str, list[str]]]:
 
 def tick_json(record: TickRecord) -> dict[str, Any]:
     """A tick as ``/tree/ticks`` writes it, with its writes' keys and messages."""
-    return {"tick": record.tick, "t_s": record.t_s, "root_status": record.root_status,
-            "nodes": [{"id": n.id, "status": n.status, "feedback": n.feedback} for n in record.nodes],
-            "writes": sorted(record.blackboard), "messages": [
-                {"level": m.level, "source": m.source, "text": m.text} for m in record.messages]}
+    return {
+        "tick": record.tick,
+        "t_s": record.t_s,
+        "root_status": record.root_status,
+        "nodes": [{"id": n.id, "status": n.status, "feedback": n.feedback} for n in record.nodes],
+        "writes": sorted(record.blackboard),
+        "messages": [{"level": m.level, "source": m.source, "text": m.text} for m in record.messages],
+    }
 
 
 def blackboard_json(values: Mapping[str, Any], logged: bool = True) -> dict[str, str]:
@@ -86,13 +97,19 @@ def site_json(site: Mapping[str, Any] | None, grid: tuple[np.ndarray, float, Pos
         center = getattr(t, "place_center_xy_m", None)
         size = getattr(t, "place_size_xy_m", None)
         if center is not None:
-            out["tables"][name] = {"center": [float(center[0]), float(center[1])],
-                                   "size": [float(size[0]), float(size[1])] if size is not None else [0.0, 0.0],
-                                   "approach": pose(getattr(t, "approach", None))}
+            out["tables"][name] = {
+                "center": [float(center[0]), float(center[1])],
+                "size": [float(size[0]), float(size[1])] if size is not None else [0.0, 0.0],
+                "approach": pose(getattr(t, "approach", None)),
+            }
     if grid is not None:
         cells, res, origin = grid
-        out["map"] = {"resolution_m": res, "origin": pose(origin), "cols": int(cells.shape[1]),
-                      "rows": int(cells.shape[0])}
+        out["map"] = {
+            "resolution_m": res,
+            "origin": pose(origin),
+            "cols": int(cells.shape[1]),
+            "rows": int(cells.shape[0]),
+        }
     return out
 
 
@@ -129,14 +146,20 @@ def points(a: Any, limit: int) -> list[list[float]] | None:
     return np.round(arr[:, :2], 3).tolist()
 
 
-def scan_json(stamp_s: float, angle_min: float, angle_inc: float, ranges: Sequence[float],
-              T_base_laser: Pose2D | None) -> dict[str, Any]:
+def scan_json(
+    stamp_s: float, angle_min: float, angle_inc: float, ranges: Sequence[float], T_base_laser: Pose2D | None
+) -> dict[str, Any]:
     """A scan in the laser frame (the page places it on the estimated pose);
     a beam without a return is -1."""
     r = np.round(np.asarray(ranges, dtype=float), 3)
     r[~np.isfinite(r)] = -1.0
-    return {"stamp_s": stamp_s, "angle_min": angle_min, "angle_inc": angle_inc, "ranges": r.tolist(),
-            "T_base_laser": pose(T_base_laser) or [0.0, 0.0, 0.0]}
+    return {
+        "stamp_s": stamp_s,
+        "angle_min": angle_min,
+        "angle_inc": angle_inc,
+        "ranges": r.tolist(),
+        "T_base_laser": pose(T_base_laser) or [0.0, 0.0, 0.0],
+    }
 
 
 class Timeline:
@@ -172,10 +195,19 @@ class Timeline:
                 self._planned.add(v.id)
         for a in self.tracker.add(t):
             if a.result == "FAILURE" and a.node in self.by_id:
-                markers.append({"t_s": a.end_s, "tick": a.end_tick, "kind": "failure", "node": a.node,
-                                "text": f"{self.by_id[a.node].name} failed"})
+                markers.append(
+                    {
+                        "t_s": a.end_s,
+                        "tick": a.end_tick,
+                        "kind": "failure",
+                        "node": a.node,
+                        "text": f"{self.by_id[a.node].name} failed",
+                    }
+                )
 
     def json(self) -> dict[str, Any]:
-        bars = [[a.node, a.start_tick, a.end_tick, round(a.start_s, 4), round(a.end_s, 4), a.result]
-                for a in self.tracker.attempts()]
+        bars = [
+            [a.node, a.start_tick, a.end_tick, round(a.start_s, 4), round(a.end_s, 4), a.result]
+            for a in self.tracker.attempts()
+        ]
         return {"bars": bars, "markers": sorted(self.markers, key=lambda m: m["t_s"]), "ticks": self.ticks}

@@ -35,8 +35,12 @@ from . import DEFAULT_HOST, DEFAULT_PORT
 
 
 def _json(data: Any, status: int = 200) -> web.Response:
-    return web.Response(text=json.dumps(data, separators=(",", ":"), allow_nan=False), status=status,
-                        content_type="application/json", headers={"Cache-Control": "no-store"})
+    return web.Response(
+        text=json.dumps(data, separators=(",", ":"), allow_nan=False),
+        status=status,
+        content_type="application/json",
+        headers={"Cache-Control": "no-store"},
+    )
 
 
 def _error(message: str, status: int = 400) -> web.Response:
@@ -240,8 +244,9 @@ class ViewServer:
                 continue
             state = await self._blocking(source.state, head)
             sent_tick, sent_running = head, running
-            await self._broadcast({"type": "head", "tick": head, "running": running,
-                                   "outcome": source.feed.outcome, "state": state})
+            await self._broadcast(
+                {"type": "head", "tick": head, "running": running, "outcome": source.feed.outcome, "state": state}
+            )
 
     async def _broadcast(self, message: dict) -> None:
         text = json.dumps(message, separators=(",", ":"), allow_nan=False)

@@ -87,7 +87,7 @@ class ArmModel:
     lower_rad: np.ndarray = field(default_factory=lambda: np.radians([-169.0, -65.0, -151.0, -102.5, -167.5]))
     upper_rad: np.ndarray = field(default_factory=lambda: np.radians([169.0, 90.0, 146.0, 102.5, 167.5]))
 
-    def with_limits(self, lower_rad, upper_rad) -> "ArmModel":
+    def with_limits(self, lower_rad, upper_rad) -> ArmModel:
         return replace(self, lower_rad=np.asarray(lower_rad, float), upper_rad=np.asarray(upper_rad, float))
 
     @property
@@ -127,7 +127,9 @@ def arm_model_from_robot_info(info) -> ArmModel:
     and its joint limits."""
     rows = info.extras.get("dh_theta_offset_d_a_alpha") if info.extras else None
     dh = tuple(DHRow(*map(float, r)) for r in rows) if rows else YOUBOT_DH_ZUP
-    return ArmModel(dh=dh, lower_rad=np.asarray(info.arm_lower_rad, float), upper_rad=np.asarray(info.arm_upper_rad, float))
+    return ArmModel(
+        dh=dh, lower_rad=np.asarray(info.arm_lower_rad, float), upper_rad=np.asarray(info.arm_upper_rad, float)
+    )
 
 
 @dataclass(frozen=True)
@@ -197,7 +199,7 @@ def _fit_to_limits(q: float, lo: float, hi: float) -> float | None:
 
 
 def _elbow_branch(shoulder, elbow, wrist, radial) -> str:
-    """"up" when the elbow is above the shoulder-wrist line (seen from the
+    """ "up" when the elbow is above the shoulder-wrist line (seen from the
     side the arm reaches towards), else "down"."""
     d = wrist - shoulder
     e = elbow - shoulder

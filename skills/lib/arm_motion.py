@@ -14,15 +14,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reparto.framework.skill import Skill, Status
 
 from . import arm_kinematics as ak
 
 __all__ = [
-    "STOW_Q_RAD", "CARRY_RADIUS_M", "CARRY_HEIGHT_M", "MAX_TILT_RAD",
-    "grasp_ik", "carry_pose", "yaw_of", "square_yaw", "platform_slot_base",
-    "ScriptedSkill", "ArmMotion",
+    "STOW_Q_RAD",
+    "CARRY_RADIUS_M",
+    "CARRY_HEIGHT_M",
+    "MAX_TILT_RAD",
+    "grasp_ik",
+    "carry_pose",
+    "yaw_of",
+    "square_yaw",
+    "platform_slot_base",
+    "ScriptedSkill",
+    "ArmMotion",
 ]
 
 STOW_Q_RAD = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
@@ -114,7 +121,9 @@ class ArmMotion:
     (smoothstep profile per segment), with a settle check (every joint
     within ``tol_rad`` of the goal)."""
 
-    def __init__(self, world, model: ak.ArmModel, speed_rad_s: float = 1.2, tol_rad: float = 0.03, settle_timeout_s: float = 2.0):
+    def __init__(
+        self, world, model: ak.ArmModel, speed_rad_s: float = 1.2, tol_rad: float = 0.03, settle_timeout_s: float = 2.0
+    ):
         self.world, self.model = world, model
         self.speed, self.tol, self.settle_timeout = speed_rad_s, tol_rad, settle_timeout_s
         self.last_error_rad = 0.0

@@ -74,7 +74,9 @@ class MarkerDetector:
             params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(dictionary), params)
 
-    def detect(self, image: np.ndarray, K: np.ndarray | None = None, marker_length_m: float | None = None) -> list[MarkerDetection]:
+    def detect(
+        self, image: np.ndarray, K: np.ndarray | None = None, marker_length_m: float | None = None
+    ) -> list[MarkerDetection]:
         """All markers in ``image`` (HxWx3 RGB or HxW gray, uint8). With
         ``K`` and ``marker_length_m`` each comes with ``T_camera_marker``."""
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image

@@ -27,7 +27,6 @@ from typing import TYPE_CHECKING
 import cv2
 import numba
 import numpy as np
-
 from reparto.framework.world import OccupancyMap, Pose2D
 
 if TYPE_CHECKING:
@@ -119,8 +118,8 @@ def _astar(blocked, extra, use_extra, sr, sc, gr, gc):
     side_b = np.zeros(8, dtype=np.int64)
     for k in range(8):
         off[k] = _D_ROW[k] * pc + _D_COL[k]
-        side_a[k] = _D_COL[k]         # (r, c + dc)
-        side_b[k] = _D_ROW[k] * pc    # (r + dr, c)
+        side_a[k] = _D_COL[k]  # (r, c + dc)
+        side_b[k] = _D_ROW[k] * pc  # (r + dr, c)
     sq2 = math.sqrt(2.0)
     g = np.full(n, np.inf)
     parent = np.full(n, -1, dtype=np.int64)
@@ -186,8 +185,9 @@ def _astar(blocked, extra, use_extra, sr, sc, gr, gc):
 _NO_EXTRA = np.zeros((1, 1))
 
 
-def astar(blocked: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int],
-          extra_cost: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+def astar(
+    blocked: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int], extra_cost: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
     """Optimal 8-connected cell path ``K x 2`` (row, col) from start to goal
     and its cost in cells; ``(empty, inf)`` when there is none. Diagonal
     steps may not cut a blocked corner. ``extra_cost`` (>= 0 per cell, same
@@ -256,8 +256,11 @@ def _segment_clear(blocked, r0, c0, r1, c1):
 def line_of_sight(blocked: np.ndarray, a_rc, b_rc) -> bool:
     """Whether every cell the straight segment between two cell centres
     touches is unblocked."""
-    return bool(_segment_clear(np.ascontiguousarray(blocked, dtype=np.bool_), int(a_rc[0]), int(a_rc[1]),
-                               int(b_rc[0]), int(b_rc[1])))
+    return bool(
+        _segment_clear(
+            np.ascontiguousarray(blocked, dtype=np.bool_), int(a_rc[0]), int(a_rc[1]), int(b_rc[0]), int(b_rc[1])
+        )
+    )
 
 
 def shortcut(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -371,9 +374,16 @@ class GridPlanner:
     shortcutting may not widen its use of them.
     """
 
-    def __init__(self, occ: OccupancyMap, radius_m: float, contact_radius_m: float | None = None,
-                 snap_max_m: float = 0.6, narrow_radius_m: float | None = None, narrow_cost: float = 4.0,
-                 straight_m: float = 0.35):
+    def __init__(
+        self,
+        occ: OccupancyMap,
+        radius_m: float,
+        contact_radius_m: float | None = None,
+        snap_max_m: float = 0.6,
+        narrow_radius_m: float | None = None,
+        narrow_cost: float = 4.0,
+        straight_m: float = 0.35,
+    ):
         self.map = occ
         self.radius_m = float(radius_m)
         self.contact_radius_m = float(contact_radius_m if contact_radius_m is not None else 0.5 * radius_m)
@@ -455,7 +465,7 @@ class GridPlanner:
         k = int(math.ceil(self.snap_max_m / self.map.resolution_m))
         r0, c0 = rc
         rows, cols = blocked.shape
-        rr, cc = np.mgrid[max(0, r0 - k):min(rows, r0 + k + 1), max(0, c0 - k):min(cols, c0 + k + 1)]
+        rr, cc = np.mgrid[max(0, r0 - k) : min(rows, r0 + k + 1), max(0, c0 - k) : min(cols, c0 + k + 1)]
         ok = ~blocked[rr, cc]
         if not ok.any():
             return None
@@ -479,7 +489,9 @@ class GridPlanner:
         near_path = cv2.dilate(on_path.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         return self.narrow_blocked | (self.band & ~near_path)
 
-    def _straight_out(self, pose: Pose2D, rc: tuple[int, int], sign: float) -> tuple[tuple[float, float], tuple[int, int]] | None:
+    def _straight_out(
+        self, pose: Pose2D, rc: tuple[int, int], sign: float
+    ) -> tuple[tuple[float, float], tuple[int, int]] | None:
         """The point ``straight_m`` along ``sign`` x the pose's heading, if it
         has full clearance and the straight line to it keeps the contact
         clearance (the base can drive it without turning)."""
@@ -506,9 +518,17 @@ class GridPlanner:
         res = self.map.resolution_m
         s_rc, g_rc = self.cell_of(start.x, start.y), self.cell_of(goal.x, goal.y)
         if s_rc is None or self.contact_blocked[s_rc]:
-            return PlanResult([], math.inf, math.inf, "start_in_obstacle", f"start ({start.x:.2f}, {start.y:.2f}) is off the map or touches an obstacle")
+            return PlanResult(
+                [],
+                math.inf,
+                math.inf,
+                "start_in_obstacle",
+                f"start ({start.x:.2f}, {start.y:.2f}) is off the map or touches an obstacle",
+            )
         if g_rc is None or self.contact_blocked[g_rc]:
-            return PlanResult([], math.inf, math.inf, "no_path", f"goal ({goal.x:.2f}, {goal.y:.2f}) is off the map or in an obstacle")
+            return PlanResult(
+                [], math.inf, math.inf, "no_path", f"goal ({goal.x:.2f}, {goal.y:.2f}) is off the map or in an obstacle"
+            )
         s_snap, g_snap = self._snap(s_rc), self._snap(g_rc)
         narrow = self.narrow_radius_m is not None
         if narrow:
@@ -541,8 +561,13 @@ class GridPlanner:
             mid[0] = out_start[0]
         if into_goal is not None:
             mid[-1] = into_goal[0]
-        mid = drop_sub_cell_ends((start.x, start.y), mid, (goal.x, goal.y), res,
-                                 lambda p, q: line_of_sight(self.contact_blocked, self.cell_of(*p), self.cell_of(*q)))
+        mid = drop_sub_cell_ends(
+            (start.x, start.y),
+            mid,
+            (goal.x, goal.y),
+            res,
+            lambda p, q: line_of_sight(self.contact_blocked, self.cell_of(*p), self.cell_of(*q)),
+        )
         pts = [(start.x, start.y)] + mid + [(goal.x, goal.y)]
         # drop points closer than half a cell to their predecessor
         dedup = [pts[0]]

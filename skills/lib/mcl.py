@@ -34,9 +34,7 @@ from dataclasses import dataclass, field
 import cv2
 import numba
 import numpy as np
-
 from reparto.framework.world import OccupancyMap, Pose2D
-
 
 # --------------------------------------------------------------------------
 # small pure helpers
@@ -88,8 +86,9 @@ def low_variance_resample(w: np.ndarray, n: int, rng: np.random.Generator) -> np
     return _systematic_indices(c, float(rng.random()), int(n))
 
 
-def scan_endpoints_base(ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D,
-                        range_min_m: float, range_max_m: float) -> tuple[np.ndarray, np.ndarray]:
+def scan_endpoints_base(
+    ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D, range_min_m: float, range_max_m: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Finite beam endpoints in the base frame, metres (no-return beams dropped)."""
     ok = np.isfinite(ranges_m) & (ranges_m >= range_min_m) & (ranges_m < range_max_m)
     r = ranges_m[ok]
@@ -334,8 +333,16 @@ class LikelihoodField:
             return self.loglik_numpy(particles, bx, by, sigma_m)
         t, outside = self.table(sigma_m)
         o = self.map.origin
-        return _loglik_numba(np.ascontiguousarray(particles, dtype=np.float64), np.ascontiguousarray(bx, dtype=np.float64),
-                             np.ascontiguousarray(by, dtype=np.float64), t, o.x, o.y, 1.0 / self.table_res_m, outside)
+        return _loglik_numba(
+            np.ascontiguousarray(particles, dtype=np.float64),
+            np.ascontiguousarray(bx, dtype=np.float64),
+            np.ascontiguousarray(by, dtype=np.float64),
+            t,
+            o.x,
+            o.y,
+            1.0 / self.table_res_m,
+            outside,
+        )
 
     def loglik_numpy(self, particles: np.ndarray, bx: np.ndarray, by: np.ndarray, sigma_m: float) -> np.ndarray:
         """The same sum, vectorized with numpy (the benchmark's reference)."""
@@ -433,8 +440,9 @@ class ParticleFilter:
     weights change, so asking for them again between updates is free.
     """
 
-    def __init__(self, occ: OccupancyMap, config: MCLConfig | None = None, seed: int = 0,
-                 field: LikelihoodField | None = None):
+    def __init__(
+        self, occ: OccupancyMap, config: MCLConfig | None = None, seed: int = 0, field: LikelihoodField | None = None
+    ):
         self.map = occ
         self.cfg = config or MCLConfig()
         self.rng = np.random.default_rng(seed)
@@ -563,8 +571,13 @@ class ParticleFilter:
             return 0.0
         return float(np.clip(1.0 - self.w_fast / self.w_slow, 0.0, self.cfg.max_inject))
 
-    def resample(self, bx: np.ndarray | None = None, by: np.ndarray | None = None, sigma: float | None = None,
-                 n: int | None = None) -> None:
+    def resample(
+        self,
+        bx: np.ndarray | None = None,
+        by: np.ndarray | None = None,
+        sigma: float | None = None,
+        n: int | None = None,
+    ) -> None:
         """Low-variance resampling to ``n`` particles (default: the config's
         count), replacing a fraction with scan-seeded random poses."""
         n = n or self.cfg.particles
@@ -614,8 +627,9 @@ class ParticleFilter:
             sel = self.main_cluster()
             mean, cov, weight = _masked_mean_cov(np.ascontiguousarray(self.particles), self.weights, sel)
             if weight <= 0.0:
-                mean, cov, _ = _masked_mean_cov(np.ascontiguousarray(self.particles), self.weights,
-                                                np.ones(len(self.particles), dtype=np.bool_))
+                mean, cov, _ = _masked_mean_cov(
+                    np.ascontiguousarray(self.particles), self.weights, np.ones(len(self.particles), dtype=np.bool_)
+                )
             self._cache["summary"] = (Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov, float(weight))
         return self._cache["summary"]
 
@@ -634,8 +648,14 @@ class ParticleFilter:
         return self.tight_updates >= self.cfg.conv_updates
 
 
-def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarray, tol_m: float = 0.1,
-             known_xy: np.ndarray | None = None) -> float:
+def scan_fit(
+    field: LikelihoodField,
+    pose: Pose2D,
+    bx: np.ndarray,
+    by: np.ndarray,
+    tol_m: float = 0.1,
+    known_xy: np.ndarray | None = None,
+) -> float:
     """Fraction of scan endpoints (base frame, metres) that land within
     ``tol_m`` of a mapped obstacle boundary, or of a ``known_xy`` point
     (world ``K x 2``: obstacles seen earlier that the map lacks), when the
@@ -658,7 +678,7 @@ def scan_fit(field: LikelihoodField, pose: Pose2D, bx: np.ndarray, by: np.ndarra
         k = np.asarray(known_xy, dtype=float).reshape(-1, 2)
         miss = ~ok
         d2 = (wx[miss, None] - k[None, :, 0]) ** 2 + (wy[miss, None] - k[None, :, 1]) ** 2
-        ok[miss] = d2.min(axis=1) < tol_m ** 2
+        ok[miss] = d2.min(axis=1) < tol_m**2
     return float(ok.mean())
 
 
@@ -690,5 +710,14 @@ def _raycast_numba(occ, ox, oy, res, x, y, yaw, angles, max_range):
 def simulate_scan(m: OccupancyMap, pose: Pose2D, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
     """Ranges (metres, ``inf`` for no return) a perfect laser at ``pose``
     would measure on the occupancy grid: ray marching at a quarter cell."""
-    return _raycast_numba(m.occupied, m.origin.x, m.origin.y, m.resolution_m, pose.x, pose.y, pose.yaw,
-                          np.asarray(angles_rad, dtype=np.float64), max_range_m)
+    return _raycast_numba(
+        m.occupied,
+        m.origin.x,
+        m.origin.y,
+        m.resolution_m,
+        pose.x,
+        pose.y,
+        pose.yaw,
+        np.asarray(angles_rad, dtype=np.float64),
+        max_range_m,
+    )

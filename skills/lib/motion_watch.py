@@ -31,12 +31,12 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-
 from reparto.framework.world import Pose2D
 
 
-def scan_points_base(ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D, range_min_m: float,
-                     range_max_m: float) -> np.ndarray:
+def scan_points_base(
+    ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D, range_min_m: float, range_max_m: float
+) -> np.ndarray:
     """Beam endpoints in the base frame (``K x 2`` metres) of the finite
     returns; a reading at or under ``range_min_m`` (the laser clips what is
     closer) is placed at the laser itself: something touches it."""
@@ -126,12 +126,19 @@ def _kernel():
     global _compiled
     if _compiled is None:
         import numba
+
         _compiled = numba.njit(cache=True)(_match_errors_loops)
     return _compiled
 
 
-def match_errors(prev_xy: np.ndarray, cur_xy: np.ndarray, delta: Pose2D, fractions: np.ndarray,
-                 clip_m: float = 0.2, prev_normals: np.ndarray | None = None) -> np.ndarray:
+def match_errors(
+    prev_xy: np.ndarray,
+    cur_xy: np.ndarray,
+    delta: Pose2D,
+    fractions: np.ndarray,
+    clip_m: float = 0.2,
+    prev_normals: np.ndarray | None = None,
+) -> np.ndarray:
     """For each fraction ``a``: the mean distance (clipped at ``clip_m``)
     from the current scan's points, moved into the old base frame by ``a *
     delta``, to the old scan: to the line through the nearest old point
@@ -222,8 +229,7 @@ class StallWatch:
             cur = cur[np.linspace(0, len(cur) - 1, self.MAX_POINTS).round().astype(int)]
         err = match_errors(prev, cur, delta, self.FRACTIONS)
         k = int(np.argmin(err))
-        stalled = (self.FRACTIONS[k] <= cfg.stall_fraction and err[-1] - err[k] >= cfg.evidence_m
-                   and err[k] <= cfg.fit_m)
+        stalled = self.FRACTIONS[k] <= cfg.stall_fraction and err[-1] - err[k] >= cfg.evidence_m and err[k] <= cfg.fit_m
         self.last = MotionCheck(float(self.FRACTIONS[k]), float(err[k]), float(err[-1]), delta, stalled)
         self.in_a_row = self.in_a_row + 1 if stalled else 0
         return self.in_a_row >= cfg.checks

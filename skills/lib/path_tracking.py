@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from reparto.framework.world import BodyTwist, OccupancyMap, Pose2D, wrap_angle
 
 
@@ -193,8 +192,12 @@ class PathTracker:
         h1 = math.atan2(b[1] - a[1], b[0] - a[0])
         h2 = math.atan2(c[1] - b[1], c[0] - b[0])
         turn = abs(wrap_angle(h2 - h1))
-        v_corner = self.cfg.max_speed_m_s if turn < 0.1 else max(0.05, self.cfg.corner_speed_m_s * (math.pi / 2) / max(turn, 0.3))
-        return math.sqrt(v_corner ** 2 + 2.0 * self.cfg.max_accel_m_s2 * 0.7 * d)
+        v_corner = (
+            self.cfg.max_speed_m_s
+            if turn < 0.1
+            else max(0.05, self.cfg.corner_speed_m_s * (math.pi / 2) / max(turn, 0.3))
+        )
+        return math.sqrt(v_corner**2 + 2.0 * self.cfg.max_accel_m_s2 * 0.7 * d)
 
     def turn_gate(self, e_yaw_rad: float) -> float:
         """Factor on the translation speed for a heading error: 1 below half
@@ -222,9 +225,10 @@ class PathTracker:
         e_yaw_goal = wrap_angle(self.goal.yaw - pose.yaw)
         within = d_goal < cfg.goal_tol_m and abs(e_yaw_goal) < cfg.goal_tol_yaw_rad
         self.within_tol_s = self.within_tol_s + dt_s if within else 0.0
-        arrived = within and ((d_goal < cfg.aim_fraction * cfg.goal_tol_m
-                               and abs(e_yaw_goal) < cfg.aim_fraction * cfg.goal_tol_yaw_rad)
-                              or self.within_tol_s >= cfg.settle_s)
+        arrived = within and (
+            (d_goal < cfg.aim_fraction * cfg.goal_tol_m and abs(e_yaw_goal) < cfg.aim_fraction * cfg.goal_tol_yaw_rad)
+            or self.within_tol_s >= cfg.settle_s
+        )
         if arrived and not self.v_world.any() and self.w == 0.0:
             self.done = True
         if self.done:
@@ -271,8 +275,14 @@ class PathTracker:
 # obstacles the map lacks
 
 
-def scan_points_world(pose: Pose2D, ranges_m: np.ndarray, angles_rad: np.ndarray, T_base_laser: Pose2D,
-                      range_min_m: float, range_max_m: float) -> np.ndarray:
+def scan_points_world(
+    pose: Pose2D,
+    ranges_m: np.ndarray,
+    angles_rad: np.ndarray,
+    T_base_laser: Pose2D,
+    range_min_m: float,
+    range_max_m: float,
+) -> np.ndarray:
     """Finite beam endpoints in the world frame (``K x 2`` metres), seen
     from ``pose`` (the estimate)."""
     ok = np.isfinite(ranges_m) & (ranges_m >= range_min_m) & (ranges_m < range_max_m)
@@ -302,11 +312,12 @@ def far_from_points(points_xy: np.ndarray, known_xy: np.ndarray, min_dist_m: flo
     if len(known_xy) == 0 or len(points_xy) == 0:
         return np.ones(len(points_xy), dtype=bool)
     d2 = ((points_xy[:, None, :] - known_xy[None, :, :]) ** 2).sum(axis=2)
-    return d2.min(axis=1) > min_dist_m ** 2
+    return d2.min(axis=1) > min_dist_m**2
 
 
-def points_on_route_ahead(points_xy: np.ndarray, route_xy: np.ndarray, s_from_m: float, ahead_m: float,
-                          half_width_m: float) -> np.ndarray:
+def points_on_route_ahead(
+    points_xy: np.ndarray, route_xy: np.ndarray, s_from_m: float, ahead_m: float, half_width_m: float
+) -> np.ndarray:
     """Mask of points within ``half_width_m`` of the route between arc
     lengths ``s_from_m`` and ``s_from_m + ahead_m``."""
     if len(points_xy) == 0:

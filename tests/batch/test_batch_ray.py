@@ -44,7 +44,9 @@ class FaultyWorker(RunWorker):
 
 def batch_file(tmp_path: Path, seeds: str, **extra) -> Path:
     p = tmp_path / "wait.yaml"
-    lines = ["batch: wait", f"mission: {WAIT}", f"seeds: {seeds}", "keep_logs: all"] + [f"{k}: {v}" for k, v in extra.items()]
+    lines = ["batch: wait", f"mission: {WAIT}", f"seeds: {seeds}", "keep_logs: all"] + [
+        f"{k}: {v}" for k, v in extra.items()
+    ]
     p.write_text("\n".join(lines) + "\n")
     return p
 
@@ -92,8 +94,24 @@ def test_local_batch_grades_every_run_and_survives_a_crash_and_a_hang(local):
 def test_a_batch_run_has_the_tick_stream_of_reparto_run(local, tmp_path):
     row = next(r for r in local.rows if r["seed"] == 2)
     log = tmp_path / "cli.mcap"
-    res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", str(WAIT), "--seed", "2",
-                          "--log", str(log), "--no-report"], capture_output=True, text=True, timeout=300, cwd=REPO)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "reparto.framework.cli",
+            "run",
+            str(WAIT),
+            "--seed",
+            "2",
+            "--log",
+            str(log),
+            "--no-report",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=REPO,
+    )
     assert res.returncode == 0, res.stderr
     assert row["command"].startswith("reparto run ") and "--seed 2" in row["command"]
     a, b = LogReader(row["log"]), LogReader(log)
@@ -129,8 +147,10 @@ def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):
 def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_path):
     from ray.cluster_utils import Cluster
 
-    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False,
-                                                              "object_store_memory": 80 * 1024 * 1024})
+    cluster = Cluster(
+        initialize_head=True,
+        head_node_args={"num_cpus": 1, "include_dashboard": False, "object_store_memory": 80 * 1024 * 1024},
+    )
     try:
         cluster.add_node(num_cpus=1, object_store_memory=80 * 1024 * 1024)
         cluster.wait_for_nodes()

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.batch.grade import polygon_clearances_m, rectangle_corners
 from reparto.framework.batch.results import summarize, wilson_interval, write_table
 from reparto.framework.world import Pose2D
@@ -53,20 +52,39 @@ def test_wilson_interval_known_value_and_empty():
 
 
 def _row(i, variant, success, status="SUCCESS", leaf="", reason="", failed="", t=60.0):
-    return {"run_id": f"r{i}", "key": f"k{i}", "variant": variant, "success": success, "status": status,
-            "leaf": leaf, "leaf_reason": reason, "reason": reason, "failed": failed, "sim_time_s": t, "seed": i}
+    return {
+        "run_id": f"r{i}",
+        "key": f"k{i}",
+        "variant": variant,
+        "success": success,
+        "status": status,
+        "leaf": leaf,
+        "leaf_reason": reason,
+        "reason": reason,
+        "failed": failed,
+        "sim_time_s": t,
+        "seed": i,
+    }
 
 
 def test_summary_groups_variants_and_failure_causes():
-    rows = [_row(0, "a", True), _row(1, "a", False, "FAILURE", "pick", "grasp_missed"),
-            _row(2, "b", False, "FAILURE", "pick", "grasp_missed"), _row(3, "b", False, "SUCCESS", failed="contact"),
-            _row(4, "b", False, "CRASHED", reason="the worker died"), _row(5, "b", True, t=80.0)]
+    rows = [
+        _row(0, "a", True),
+        _row(1, "a", False, "FAILURE", "pick", "grasp_missed"),
+        _row(2, "b", False, "FAILURE", "pick", "grasp_missed"),
+        _row(3, "b", False, "SUCCESS", failed="contact"),
+        _row(4, "b", False, "CRASHED", reason="the worker died"),
+        _row(5, "b", True, t=80.0),
+    ]
     s = summarize(rows, "x", planned=8)
     assert s["overall"]["runs"] == 6 and s["overall"]["successes"] == 2
     assert s["overall"]["wilson95"] == [round(v, 4) for v in wilson_interval(2, 6)]
     assert s["variants"]["a"]["successes"] == 1 and s["variants"]["b"]["runs"] == 4
     causes = {(c["node"], c["reason"]): c for c in s["failure_causes"]}
-    assert causes[("pick", "grasp_missed")]["count"] == 2 and causes[("pick", "grasp_missed")]["examples"] == ["r1", "r2"]
+    assert causes[("pick", "grasp_missed")]["count"] == 2 and causes[("pick", "grasp_missed")]["examples"] == [
+        "r1",
+        "r2",
+    ]
     assert ("grade", "contact") in causes and ("CRASHED", "the worker died") in causes
     assert s["failure_causes"][0]["count"] == 2  # most frequent first
     assert s["mission_time_s_successes"]["p50"] == 70.0
@@ -75,8 +93,10 @@ def test_summary_groups_variants_and_failure_causes():
 
 def test_table_round_trips_through_parquet_and_csv(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
-    rows = [_row(0, "a", True) | {"min_clearance_m": 0.2, "delivered": True},
-            _row(1, "a", False, "ERROR") | {"min_clearance_m": None, "delivered": None}]
+    rows = [
+        _row(0, "a", True) | {"min_clearance_m": 0.2, "delivered": True},
+        _row(1, "a", False, "ERROR") | {"min_clearance_m": None, "delivered": None},
+    ]
     write_table(rows, tmp_path)
     table = pq.read_table(tmp_path / "runs.parquet").to_pylist()
     assert [r["run_id"] for r in table] == ["r0", "r1"]

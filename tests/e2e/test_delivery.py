@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from reparto.framework.launch import prepare
 from reparto.framework.log import LogReader
 from reparto.framework.scene import load_scene
@@ -50,16 +49,22 @@ def test_deliver_parcel_moves_parcel_7_to_table_c():
 
 
 def test_parameters_choose_another_parcel_and_tables():
-    mission, scene, backend, outcome = run_graded("deliver_parcel.yaml", seed=1,
-                                                  parcel=12, pickup="table_B", dropoff="table_D")
+    mission, scene, backend, outcome = run_graded(
+        "deliver_parcel.yaml", seed=1, parcel=12, pickup="table_B", dropoff="table_D"
+    )
     assert outcome.status == "SUCCESS", outcome.failure_chain
     assert delivered(backend.final_objects, scene, 12, "table_D")
 
 
 def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
     log = tmp_path / "run" / "log.mcap"
-    res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_known_start.yaml",
-                          "--log", str(log)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_known_start.yaml", "--log", str(log)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     assert (tmp_path / "run" / "log.report.html").is_file()
     reader = LogReader(log)
@@ -69,16 +74,35 @@ def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
     objects = final_object_poses(reader)
     assert delivered(objects, scene, 7, "table_C") and not delivered(objects, scene, 7, "table_A")
     assert any(n.kind == "pick" for n in reader.structure_at())
-    at = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "replay", str(log), "--at", "30"],
-                        cwd=REPO, capture_output=True, text=True, timeout=120)
+    at = subprocess.run(
+        [sys.executable, "-m", "reparto.framework.cli", "replay", str(log), "--at", "30"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert at.returncode == 0 and "deliver" in at.stdout
 
 
 def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
     log = tmp_path / "log.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "reparto.framework.cli", "run", "missions/deliver_parcel.yaml",
-                             "--log", str(log), "--no-report", "--realtime"], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "reparto.framework.cli",
+            "run",
+            "missions/deliver_parcel.yaml",
+            "--log",
+            str(log),
+            "--no-report",
+            "--realtime",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
         time.sleep(0.2)
@@ -92,11 +116,14 @@ def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
     assert reader.last_tick() > 0
 
 
-@pytest.mark.parametrize("mission_file, deliveries", [
-    ("deliver_two_parcels.yaml", [(7, "table_C"), (12, "table_D")]),
-    ("deliver_blocked_corridor.yaml", [(7, "table_D")]),
-    ("deliver_kidnapped.yaml", [(12, "table_D")]),
-])
+@pytest.mark.parametrize(
+    "mission_file, deliveries",
+    [
+        ("deliver_two_parcels.yaml", [(7, "table_C"), (12, "table_D")]),
+        ("deliver_blocked_corridor.yaml", [(7, "table_D")]),
+        ("deliver_kidnapped.yaml", [(12, "table_D")]),
+    ],
+)
 def test_fault_and_multi_parcel_missions_deliver(mission_file, deliveries):
     mission, scene, backend, outcome = run_graded(mission_file, seed=0)
     assert outcome.status == "SUCCESS", outcome.failure_chain

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from reparto.framework.registry import Registry
 from reparto.framework.skill import Param, Port, Skill, Status
 
@@ -12,8 +11,10 @@ class Wave(Skill):
     """Wave the arm `times` times, one wave per tick."""
 
     name = "wave"
-    params = {"times": Param(int, default=2, min=1, max=10, doc="how often"),
-              "where": Param(str, default="home", refers="location", doc="a place")}
+    params = {
+        "times": Param(int, default=2, min=1, max=10, doc="how often"),
+        "where": Param(str, default="home", refers="location", doc="a place"),
+    }
     writes = {"waves": Port(int, "waves done so far")}
 
     def on_start(self):
@@ -38,9 +39,11 @@ class Fetch(Skill):
     """Stand-in with the interface of a real skill: a marker id and a goal."""
 
     name = "fetch"
-    params = {"marker_id": Param(int, doc="marker", min=0, max=49, refers="marker"),
-              "goal": Param((str, dict), default="table_A", refers="location", doc="where"),
-              "speed": Param(float, default=0.5, min=0.0, max=2.0, unit="m/s", doc="speed")}
+    params = {
+        "marker_id": Param(int, doc="marker", min=0, max=49, refers="marker"),
+        "goal": Param((str, dict), default="table_A", refers="location", doc="where"),
+        "speed": Param(float, default=0.5, min=0.0, max=2.0, unit="m/s", doc="speed"),
+    }
     reads = {"route": Port(list, "a route", optional=True)}
     writes = {"carrying": Port(int, "what we carry")}
 

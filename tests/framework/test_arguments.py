@@ -8,7 +8,6 @@ import math
 from pathlib import Path
 
 import pytest
-
 from reparto.framework import arguments
 from reparto.framework.errors import InputError
 from reparto.framework.launch import resolve_start
@@ -51,13 +50,16 @@ def test_start_texts():
     assert arguments.start("table_A") == "table_A" and arguments.start("random") == "random"
 
 
-@pytest.mark.parametrize("start, message", [
-    (Pose2D(50.0, 50.0, 0.0), "is off the floor"),
-    (Pose2D(0.05, 4.0, 0.0), "inside wall 3"),
-    (Pose2D(5.0, 5.6, 0.0), "inside furniture 'sofa'"),
-    (Pose2D(1.2, 1.0, 0.0), "inside table 'table_A'"),
-    ("nowhere", "unknown start 'nowhere'"),
-])
+@pytest.mark.parametrize(
+    "start, message",
+    [
+        (Pose2D(50.0, 50.0, 0.0), "is off the floor"),
+        (Pose2D(0.05, 4.0, 0.0), "inside wall 3"),
+        (Pose2D(5.0, 5.6, 0.0), "inside furniture 'sofa'"),
+        (Pose2D(1.2, 1.0, 0.0), "inside table 'table_A'"),
+        ("nowhere", "unknown start 'nowhere'"),
+    ],
+)
 def test_start_against_the_scene(start, message):
     scene = load_scene(OFFICE)
     with pytest.raises(InputError) as info:

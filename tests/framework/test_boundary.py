@@ -9,7 +9,6 @@ import ast
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.mission import parse_mission
 from reparto.framework.narrow_world import WORLD_METHODS, NarrowWorld, narrow
 from reparto.framework.reach import find_path
@@ -19,8 +18,19 @@ from reparto.framework.skill import Skill, Status
 
 SKILLS_DIR = Path(__file__).resolve().parents[2] / "skills"
 
-WORLD_INTERFACE = ("time_s", "site", "robot", "set_wheel_speeds", "set_base_twist", "odometry", "laser_scan",
-                   "set_arm_targets", "set_gripper_width", "joint_states", "capture_frame")
+WORLD_INTERFACE = (
+    "time_s",
+    "site",
+    "robot",
+    "set_wheel_speeds",
+    "set_base_twist",
+    "odometry",
+    "laser_scan",
+    "set_arm_targets",
+    "set_gripper_width",
+    "joint_states",
+    "capture_frame",
+)
 """The skill API. A method added to framework/world.py's World is a change
 of what every skill may know: review it, then update this list."""
 
@@ -35,17 +45,38 @@ class Secret:
 class HarmlessWorld:
     """Answers every World call with constants; refers to nothing."""
 
-    def time_s(self): return 0.0
-    def site(self): return None
-    def robot(self): return None
-    def set_wheel_speeds(self, w): pass
-    def set_base_twist(self, t): pass
-    def odometry(self): return None
-    def laser_scan(self): return None
-    def set_arm_targets(self, q): pass
-    def set_gripper_width(self, w): pass
-    def joint_states(self): return None
-    def capture_frame(self): return None
+    def time_s(self):
+        return 0.0
+
+    def site(self):
+        return None
+
+    def robot(self):
+        return None
+
+    def set_wheel_speeds(self, w):
+        pass
+
+    def set_base_twist(self, t):
+        pass
+
+    def odometry(self):
+        return None
+
+    def laser_scan(self):
+        return None
+
+    def set_arm_targets(self, q):
+        pass
+
+    def set_gripper_width(self, w):
+        pass
+
+    def joint_states(self):
+        return None
+
+    def capture_frame(self):
+        return None
 
 
 class FakeBackend:
@@ -91,8 +122,10 @@ def test_a_narrow_world_has_exactly_the_interface_and_is_frozen():
 
 
 def test_nothing_a_running_skill_holds_leads_to_the_runner_backend_or_truth():
-    mission = parse_mission("mission: t\ntree:\n  timeout:\n    seconds: 10\n    child:\n"
-                            "      sequence: {children: [{wait: {seconds: 0.2}}, {probe: {}}]}\n")
+    mission = parse_mission(
+        "mission: t\ntree:\n  timeout:\n    seconds: 10\n    child:\n"
+        "      sequence: {children: [{wait: {seconds: 0.2}}, {probe: {}}]}\n"
+    )
     Probe.found = []
     outcome = Runner(mission, Registry({"probe": Probe}), FakeBackend()).run()
     assert (outcome.status, outcome.reason, Probe.found) == ("SUCCESS", "", [None])
@@ -120,8 +153,21 @@ def test_the_probe_finds_a_path_when_there_is_one():
 
 # --------------------------------------------------------------------------- the skills' sources
 
-INTROSPECTION = {"__self__", "__func__", "__closure__", "__globals__", "__dict__", "__wrapped__", "__code__",
-                 "__getattribute__", "f_back", "f_locals", "f_globals", "tb_frame", "cell_contents"}
+INTROSPECTION = {
+    "__self__",
+    "__func__",
+    "__closure__",
+    "__globals__",
+    "__dict__",
+    "__wrapped__",
+    "__code__",
+    "__getattribute__",
+    "f_back",
+    "f_locals",
+    "f_globals",
+    "tb_frame",
+    "cell_contents",
+}
 FORBIDDEN_IMPORTS = ("gc", "inspect", "ctypes", "reparto.framework.sim", "reparto.framework.runner", "sapien")
 
 
@@ -137,7 +183,11 @@ def private_reaches(source: str, filename: str) -> list[str]:
                 found.append(f"{filename}:{node.lineno}: .{node.attr}")
             elif node.attr.startswith("_") and not node.attr.startswith("__") and owner not in ("self", "cls"):
                 found.append(f"{filename}:{node.lineno}: {ast.unparse(node)}")
-        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("getattr", "setattr", "vars"):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in ("getattr", "setattr", "vars")
+        ):
             target = node.args[0] if node.args else None
             own = isinstance(target, ast.Name) and target.id in ("self", "cls")
             root = target
@@ -166,18 +216,21 @@ def test_no_skill_reaches_into_private_attributes_or_the_backend():
     assert found == []
 
 
-@pytest.mark.parametrize("line", [
-    "self.world._SimWorld__b.truth.robot_pose()",
-    "world._port",
-    "self.world.odometry.__self__",
-    "getattr(world, '_b')",
-    "getattr(world, name)",
-    "vars(self.world)",
-    "import gc",
-    "from reparto.framework.sim import backend",
-    "from ..framework.sim.backend import SimBackend",
-    "import sys; sys._getframe(1).f_locals",
-])
+@pytest.mark.parametrize(
+    "line",
+    [
+        "self.world._SimWorld__b.truth.robot_pose()",
+        "world._port",
+        "self.world.odometry.__self__",
+        "getattr(world, '_b')",
+        "getattr(world, name)",
+        "vars(self.world)",
+        "import gc",
+        "from reparto.framework.sim import backend",
+        "from ..framework.sim.backend import SimBackend",
+        "import sys; sys._getframe(1).f_locals",
+    ],
+)
 def test_the_source_check_catches(line):
     assert private_reaches(line, "skills/x.py")
 

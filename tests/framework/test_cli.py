@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.registry import Registry
 from reparto.framework.testing import run_tree
 
@@ -18,8 +17,14 @@ REPO = HERE.parents[1]
 
 
 def reparto(*args, env=None, cwd=REPO) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "reparto.framework.cli", *map(str, args)], capture_output=True,
-                          text=True, env={**os.environ, **(env or {})}, cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "reparto.framework.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **(env or {})},
+        cwd=cwd,
+        timeout=120,
+    )
 
 
 @pytest.fixture
@@ -44,9 +49,16 @@ def test_validate_good_and_bad_exit_codes():
     assert "Traceback" not in bad.stderr
 
 
-@pytest.mark.parametrize("args", [
-    ("run",), ("validate",), ("run", "m.yaml", "--seed", "abc"), ("frobnicate",), ("run", "m.yaml", "--set", "x"),
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("run",),
+        ("validate",),
+        ("run", "m.yaml", "--seed", "abc"),
+        ("frobnicate",),
+        ("run", "m.yaml", "--set", "x"),
+    ],
+)
 def test_bad_arguments_exit_2_in_one_line(args, tmp_path):
     (tmp_path / "m.yaml").write_text("mission: m\nblackboard: {x: 1}\ntree: {succeed: {}}\n")
     res = reparto(*args, cwd=tmp_path)
@@ -66,8 +78,11 @@ def test_out_of_tree_skill_is_discovered_listed_and_runs(plugin_path, monkeypatc
     monkeypatch.syspath_prepend(str(plugin_path))
     registry = Registry.discover()
     assert "beep" in registry
-    trace = run_tree("mission: p\ntree: {sequence: {children: [{beep: {count: 3}}, {check: {key: beeps, value: 3}}]}}\n",
-                     registry=registry, default=None)
+    trace = run_tree(
+        "mission: p\ntree: {sequence: {children: [{beep: {count: 3}}, {check: {key: beeps, value: 3}}]}}\n",
+        registry=registry,
+        default=None,
+    )
     assert trace.result == "SUCCESS" and trace.ticked("beep") == 3
 
 
@@ -92,26 +107,39 @@ def test_schema_accepts_good_and_rejects_bad_missions(plugin_path):
     assert not list(validator.iter_errors(good))
     plugin_mission = {"mission": "p", "tree": {"beep": {"count": 2}}}
     assert not list(validator.iter_errors(plugin_mission))
-    for bad in ({"mission": "p", "tree": {"beep": {"count": 9}}},
-                {"mission": "p", "tree": {"sequence": {"children": "no"}}},
-                {"mission": "p", "tree": {"wat": {}}},
-                {"mission": "p"}):
+    for bad in (
+        {"mission": "p", "tree": {"beep": {"count": 9}}},
+        {"mission": "p", "tree": {"sequence": {"children": "no"}}},
+        {"mission": "p", "tree": {"wat": {}}},
+        {"mission": "p"},
+    ):
         assert list(validator.iter_errors(bad)), bad
 
 
 def test_skills_json_lists_parameters(plugin_path):
     res = reparto("skills", "--json", env={"PYTHONPATH": str(plugin_path)})
     data = json.loads(res.stdout)
-    assert data["beep"]["params"]["count"] == {"type": "integer", "default": 2, "required": False, "min": 1, "max": 5,
-                                               "choices": None, "unit": "", "doc": "beeps", "refers": None}
+    assert data["beep"]["params"]["count"] == {
+        "type": "integer",
+        "default": 2,
+        "required": False,
+        "min": 1,
+        "max": 5,
+        "choices": None,
+        "unit": "",
+        "doc": "beeps",
+        "refers": None,
+    }
 
 
 def test_cli_numbers_and_start_poses_are_input_errors_before_start_up(tmp_path):
     mission = REPO / "missions" / "navigate.yaml"
     # one case per check; tests/framework/test_arguments.py has the others
-    for args, text in ((["--seed", "-1"], "argument --seed: the seed must be in 0..4294967295"),
-                       (["--time-limit", "nan"], "argument --time-limit: the time limit must be"),
-                       (["--start", "0.05,4,0"], "--start:1:1: error: start 0.05,4,0 puts the robot's footprint inside wall 3")):
+    for args, text in (
+        (["--seed", "-1"], "argument --seed: the seed must be in 0..4294967295"),
+        (["--time-limit", "nan"], "argument --time-limit: the time limit must be"),
+        (["--start", "0.05,4,0"], "--start:1:1: error: start 0.05,4,0 puts the robot's footprint inside wall 3"),
+    ):
         res = reparto("run", mission, "--no-log", *args)
         assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
     fifo = tmp_path / "fifo.yaml"

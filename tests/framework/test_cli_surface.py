@@ -8,7 +8,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.cli import main, make_parser
 
 REPO = Path(__file__).resolve().parents[2]

@@ -7,7 +7,6 @@ import shutil
 import subprocess
 
 import pytest
-
 from reparto.framework.cli import main, make_parser
 
 pytest.importorskip("shtab")
@@ -23,9 +22,11 @@ def bash_complete(script_text: str, words: list[str], tmp_path) -> list[str]:
     path = tmp_path / "reparto.bash"
     path.write_text(script_text)
     line = " ".join(words)
-    prog = (f'source {path}\nCOMP_WORDS=({line}); COMP_CWORD={len(words) - 1}; COMP_LINE="{line}"; '
-            f'COMP_POINT={len(line)}\n_shtab_reparto reparto "{words[-1]}" "{words[-2]}"\n'
-            'printf "%s\\n" "${COMPREPLY[@]}"\n')
+    prog = (
+        f'source {path}\nCOMP_WORDS=({line}); COMP_CWORD={len(words) - 1}; COMP_LINE="{line}"; '
+        f'COMP_POINT={len(line)}\n_shtab_reparto reparto "{words[-1]}" "{words[-2]}"\n'
+        'printf "%s\\n" "${COMPREPLY[@]}"\n'
+    )
     res = subprocess.run(["bash", "-c", prog], capture_output=True, text=True, timeout=30)
     assert res.returncode == 0, res.stderr
     return res.stdout.split()

@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.mission import load_mission
 from reparto.framework.resources import missions_dir
@@ -50,15 +49,22 @@ def test_a_file_included_twice_is_read_once(registry, tmp_path):
 def test_nodes_of_an_included_subtree_name_their_file(registry, tmp_path):
     (tmp_path / "lib").mkdir()
     (tmp_path / "lib" / "waves.yaml").write_text("subtrees:\n  w:\n    tree: {wave: {times: 1}}\n")
-    (tmp_path / "m.yaml").write_text("mission: m\ninclude: [lib/waves.yaml]\ntree: {sequence: {children: [{subtree: w}]}}\n")
+    (tmp_path / "m.yaml").write_text(
+        "mission: m\ninclude: [lib/waves.yaml]\ntree: {sequence: {children: [{subtree: w}]}}\n"
+    )
     trace = run_tree(tmp_path / "m.yaml", registry=registry, default=None)
     sources = {n.kind: n.source for n in trace.nodes}
     assert sources["wave"] == f"{tmp_path}/lib/waves.yaml:3:12"
     assert sources["sequence"] == f"{tmp_path}/m.yaml:3:8"
 
 
-DELIVERIES = ["deliver_blocked_corridor", "deliver_kidnapped", "deliver_known_start", "deliver_parcel",
-              "deliver_two_parcels"]
+DELIVERIES = [
+    "deliver_blocked_corridor",
+    "deliver_kidnapped",
+    "deliver_known_start",
+    "deliver_parcel",
+    "deliver_two_parcels",
+]
 
 
 @pytest.mark.parametrize("name", DELIVERIES)

@@ -7,7 +7,6 @@ import threading
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.mission import MAX_TREE_DEPTH, parse_mission
 from reparto.framework.scene import load_scene

@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.cli import main
 from reparto.framework.log import LogReader
 from reparto.framework.log.recorder import McapRecorder
@@ -45,15 +44,18 @@ def test_a_subtree_parameter_names_the_key(registry):
         "  leg:\n"
         "    params: [goal, key]\n"
         "    tree: {sequence: {children: [{plan: {goal: '${goal}', ports: {route: '${key}'}}},\n"
-        "                                 {follow: {ports: {route: '${key}'}}}]}}\n", "<test>")
+        "                                 {follow: {ports: {route: '${key}'}}}]}}\n",
+        "<test>",
+    )
     trace = run_tree(mission, registry=registry, default=None)
     bb = final_blackboard(trace)
     assert (bb["r_a"], bb["r_b"], bb["followed"]) == (["a"], ["b"], [["a"], ["b"]])
 
 
 def test_identity_is_the_default(registry):
-    trace = run_tree("mission: m\ntree: {sequence: {children: [{plan: {goal: a}}, {follow: {}}]}}\n",
-                     registry=registry, default=None)
+    trace = run_tree(
+        "mission: m\ntree: {sequence: {children: [{plan: {goal: a}}, {follow: {}}]}}\n", registry=registry, default=None
+    )
     assert final_blackboard(trace)["route"] == ["a"]
     assert all(n.ports == {} for n in trace.nodes)
 
@@ -88,9 +90,11 @@ def test_structure_in_the_log_records_the_mapping(registry, tmp_path):
 
 def test_show_prints_the_mapping(tmp_path, capsys):
     path = tmp_path / "m.yaml"
-    path.write_text("mission: m\ntree: {sequence: {children: [{localize_global: {}},\n"
-                    "  {plan_route: {goal: {x: 1.0, y: 0.0}, ports: {route: route_out}}},\n"
-                    "  {follow_path: {ports: {route: route_out}}}]}}\n")
+    path.write_text(
+        "mission: m\ntree: {sequence: {children: [{localize_global: {}},\n"
+        "  {plan_route: {goal: {x: 1.0, y: 0.0}, ports: {route: route_out}}},\n"
+        "  {follow_path: {ports: {route: route_out}}}]}}\n"
+    )
     assert main(["show", str(path)]) == 0
     out = capsys.readouterr().out
     assert "plan_route [route -> route_out]" in out and "follow_path [route -> route_out]" in out

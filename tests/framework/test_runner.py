@@ -6,7 +6,6 @@ import io
 import re
 
 import pytest
-
 from reparto.framework.mission import parse_mission
 from reparto.framework.observer import TickObserver
 from reparto.framework.progress import RichProgress, running_leaf
@@ -144,10 +143,13 @@ def test_an_observer_failing_at_structure_ends_the_run_before_the_first_tick(reg
     assert "ListRecorder.on_structure failed: OSError" in outcome.reason and bad.outcome["status"] == "ERROR"
 
 
-@pytest.mark.parametrize("mission_text, before", [
-    ("mission: t\ntree: {wave: {times: 2}}\n", "SUCCESS"),
-    ("mission: t\ntree: {explode: {}}\n", "FAILURE"),
-])
+@pytest.mark.parametrize(
+    "mission_text, before",
+    [
+        ("mission: t\ntree: {wave: {times: 2}}\n", "SUCCESS"),
+        ("mission: t\ntree: {explode: {}}\n", "FAILURE"),
+    ],
+)
 def test_an_observer_failing_to_close_turns_the_outcome_into_error(registry, mission_text, before):
     bad, later = ListRecorder("on_close", name="log"), ListRecorder()
     outcome = Runner(parse_mission(mission_text), registry, None, observers=[bad, later]).run()
@@ -160,9 +162,11 @@ def test_progress_line_fits_the_terminal_and_the_final_one_stays(registry):
     pytest.importorskip("rich")
     from rich.console import Console
 
-    mission = parse_mission("mission: t\ntree: {sequence: {children: [{wave: {times: 2}}, "
-                            "{wave: {name: second_with_a_very_long_name_that_does_not_fit_in_forty_columns, "
-                            "times: 3}}]}}\n")
+    mission = parse_mission(
+        "mission: t\ntree: {sequence: {children: [{wave: {times: 2}}, "
+        "{wave: {name: second_with_a_very_long_name_that_does_not_fit_in_forty_columns, "
+        "times: 3}}]}}\n"
+    )
     stream = io.StringIO()
     progress = RichProgress(Console(file=stream, width=40, force_terminal=True, color_system=None))
     progress.min_period_s = 0.0  # every tick drawn
@@ -182,7 +186,11 @@ def test_progress_line_fits_the_terminal_and_the_final_one_stays(registry):
 
 
 def test_running_leaf_is_the_first_running_node_to_finish_its_tick():
-    record = TickRecord(3, 0.15, "RUNNING", (NodeTick(4, "SUCCESS"), NodeTick(5, "RUNNING", "driving"),
-                                             NodeTick(2, "RUNNING"), NodeTick(0, "RUNNING")))
+    record = TickRecord(
+        3,
+        0.15,
+        "RUNNING",
+        (NodeTick(4, "SUCCESS"), NodeTick(5, "RUNNING", "driving"), NodeTick(2, "RUNNING"), NodeTick(0, "RUNNING")),
+    )
     assert running_leaf(record) == (5, "driving")
     assert running_leaf(TickRecord(0, 0.0, "SUCCESS", (NodeTick(0, "SUCCESS"),))) == (None, "")

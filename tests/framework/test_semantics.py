@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from reparto.framework.skill import Port, Skill, Status
 from reparto.framework.testing import run_tree
 
@@ -13,38 +12,51 @@ def mission(tree: str, blackboard: str = "{}") -> str:
 
 
 def test_sequence_stops_at_first_failure(registry):
-    trace = run_tree(mission("{sequence: {children: [{fetch: {marker_id: 1, name: a}}, "
-                             "{fetch: {marker_id: 2, name: b}}, {fetch: {marker_id: 3, name: c}}]}}"),
-                     {"fetch": ["SUCCESS", "FAILURE", "SUCCESS"]}, registry=registry)
+    trace = run_tree(
+        mission(
+            "{sequence: {children: [{fetch: {marker_id: 1, name: a}}, "
+            "{fetch: {marker_id: 2, name: b}}, {fetch: {marker_id: 3, name: c}}]}}"
+        ),
+        {"fetch": ["SUCCESS", "FAILURE", "SUCCESS"]},
+        registry=registry,
+    )
     assert trace.result == "FAILURE"
     assert trace.outcomes("a") == ["SUCCESS"] and trace.outcomes("b") == ["FAILURE"]
     assert trace.ticked("c") == 0
 
 
 def test_sequence_with_memory_does_not_retick_finished_children(registry):
-    trace = run_tree(mission("{sequence: {children: [{fetch: {marker_id: 1, name: a}}, {wave: {times: 3}}]}}"),
-                     registry=registry, default=None)
+    trace = run_tree(
+        mission("{sequence: {children: [{fetch: {marker_id: 1, name: a}}, {wave: {times: 3}}]}}"),
+        registry=registry,
+        default=None,
+    )
     assert trace.result == "SUCCESS"
     assert trace.ticked("a") == 1 and trace.ticked("wave") == 3
 
 
 def test_reactive_sequence_reticks_earlier_children(registry):
-    trace = run_tree(mission("{sequence: {memory: false, children: [{fetch: {marker_id: 1, name: a}}, {wave: {times: 3}}]}}"),
-                     registry=registry, default=None)
+    trace = run_tree(
+        mission("{sequence: {memory: false, children: [{fetch: {marker_id: 1, name: a}}, {wave: {times: 3}}]}}"),
+        registry=registry,
+        default=None,
+    )
     assert trace.result == "SUCCESS"
     assert trace.ticked("a") == 3
 
 
 def test_selector_falls_back_in_order(registry):
-    trace = run_tree(mission("{selector: {children: [{fail: {name: first}}, {fetch: {marker_id: 1}}, {fail: {name: never}}]}}"),
-                     registry=registry)
+    trace = run_tree(
+        mission("{selector: {children: [{fail: {name: first}}, {fetch: {marker_id: 1}}, {fail: {name: never}}]}}"),
+        registry=registry,
+    )
     assert trace.result == "SUCCESS"
     assert trace.order("first", "fetch") == ["first", "fetch"] and trace.ticked("never") == 0
 
 
 def test_reactive_selector_preempts_running_lower_priority(registry):
     # `check` fails until `waves` reaches 2 (written by the running wave); then it preempts the wave.
-    tree = ("{selector: {children: [{check: {key: waves, op: '>=', value: 2}}, {wave: {times: 5}}]}}")
+    tree = "{selector: {children: [{check: {key: waves, op: '>=', value: 2}}, {wave: {times: 5}}]}}"
     trace = run_tree(mission(tree, "{waves: 0}"), registry=registry, default=None)
     assert trace.result == "SUCCESS"
     assert trace.statuses("wave")[-1] == "INVALID"  # preempted, not finished
@@ -53,8 +65,12 @@ def test_reactive_selector_preempts_running_lower_priority(registry):
 
 def test_parallel_success_on_all_and_on_one(registry):
     both = "[{wave: {times: 2, name: short}}, {wave: {times: 4, name: long}}]"
-    all_ = run_tree(mission(f"{{parallel: {{policy: success_on_all, children: {both}}}}}"), registry=registry, default=None)
-    one = run_tree(mission(f"{{parallel: {{policy: success_on_one, children: {both}}}}}"), registry=registry, default=None)
+    all_ = run_tree(
+        mission(f"{{parallel: {{policy: success_on_all, children: {both}}}}}"), registry=registry, default=None
+    )
+    one = run_tree(
+        mission(f"{{parallel: {{policy: success_on_one, children: {both}}}}}"), registry=registry, default=None
+    )
     assert all_.result == one.result == "SUCCESS"
     assert len(all_.ticks) == 4 and len(one.ticks) == 2
     assert one.statuses("long")[-1] == "INVALID"
@@ -92,10 +108,19 @@ def test_inverter_force_success_force_failure(registry):
     assert run_tree(mission("{force_failure: {child: {succeed: {}}}}"), registry=registry).result == "FAILURE"
 
 
-@pytest.mark.parametrize("op, value, expected", [
-    ("==", 7, "SUCCESS"), ("!=", 7, "FAILURE"), ("<", 8, "SUCCESS"), ("<=", 6, "FAILURE"),
-    (">", 6, "SUCCESS"), (">=", 8, "FAILURE"), ("exists", None, "SUCCESS"), ("missing", None, "FAILURE"),
-])
+@pytest.mark.parametrize(
+    "op, value, expected",
+    [
+        ("==", 7, "SUCCESS"),
+        ("!=", 7, "FAILURE"),
+        ("<", 8, "SUCCESS"),
+        ("<=", 6, "FAILURE"),
+        (">", 6, "SUCCESS"),
+        (">=", 8, "FAILURE"),
+        ("exists", None, "SUCCESS"),
+        ("missing", None, "FAILURE"),
+    ],
+)
 def test_check_compares_blackboard_values(registry, op, value, expected):
     extra = "" if value is None else f", value: {value}"
     trace = run_tree(mission(f"{{check: {{key: parcel, op: '{op}'{extra}}}}}", "{parcel: 7}"), registry=registry)
@@ -103,8 +128,10 @@ def test_check_compares_blackboard_values(registry, op, value, expected):
 
 
 def test_set_then_check_and_references(registry):
-    tree = ("{sequence: {children: [{set: {key: target, value: '${parcel}'}}, "
-            "{check: {key: target, value: 7}}, {fetch: {marker_id: '${target}'}}]}}")
+    tree = (
+        "{sequence: {children: [{set: {key: target, value: '${parcel}'}}, "
+        "{check: {key: target, value: 7}}, {fetch: {marker_id: '${target}'}}]}}"
+    )
     trace = run_tree(mission(tree, "{parcel: 7}"), registry=registry, default=None)
     assert trace.result == "SUCCESS"
     writes = {k: v for t in trace.ticks for k, v in t.blackboard.items()}
@@ -112,7 +139,9 @@ def test_set_then_check_and_references(registry):
 
 
 def test_wait_counts_mission_time(registry):
-    trace = run_tree(mission("{sequence: {children: [{wait: {seconds: 1.0}}, {succeed: {name: after}}]}}"), registry=registry)
+    trace = run_tree(
+        mission("{sequence: {children: [{wait: {seconds: 1.0}}, {succeed: {name: after}}]}}"), registry=registry
+    )
     assert trace.result == "SUCCESS"
     assert trace.ticks[-1].t_s == pytest.approx(1.0)
 
@@ -141,8 +170,11 @@ subtrees:
 
 
 def test_skill_exception_fails_its_node_and_the_mission_ends_cleanly(registry):
-    trace = run_tree(mission("{selector: {children: [{explode: {}}, {succeed: {name: recovered}}]}}"),
-                     registry=registry, default=None)
+    trace = run_tree(
+        mission("{selector: {children: [{explode: {}}, {succeed: {name: recovered}}]}}"),
+        registry=registry,
+        default=None,
+    )
     assert trace.result == "SUCCESS"
     tick = trace.ticks[0]
     explode = next(nt for nt in tick.nodes if nt.id in trace.ids("explode"))
@@ -151,9 +183,14 @@ def test_skill_exception_fails_its_node_and_the_mission_ends_cleanly(registry):
 
 
 def test_failure_chain_reaches_the_failing_leaf(registry):
-    trace = run_tree(mission("{sequence: {name: deliver, children: [{retry: {name: fetch_retry, attempts: 2, "
-                             "child: {fetch: {marker_id: 1}}}}]}}"),
-                     {"fetch": [{"status": "FAILURE", "reason": "grasp_failed"}]}, registry=registry)
+    trace = run_tree(
+        mission(
+            "{sequence: {name: deliver, children: [{retry: {name: fetch_retry, attempts: 2, "
+            "child: {fetch: {marker_id: 1}}}}]}}"
+        ),
+        {"fetch": [{"status": "FAILURE", "reason": "grasp_failed"}]},
+        registry=registry,
+    )
     assert trace.result == "FAILURE"
     chain = trace.outcome.failure_chain
     assert [c["name"] for c in chain] == ["deliver", "fetch_retry", "fetch"]
@@ -193,10 +230,13 @@ def test_same_seed_same_trace_another_seed_another(registry):
 def test_a_selector_whose_children_all_fail_reports_the_last_one(registry):
     """As py_trees' Selector does: its final outcome is the last child's,
     so the failure chain (and the mission's reason) follows the last."""
-    trace = run_tree(mission("{selector: {name: sel, children: [{fetch: {name: a, marker_id: 1}}, "
-                             "{fetch: {name: b, marker_id: 2}}]}}"),
-                     {"fetch": [{"status": "FAILURE", "reason": "first_reason"},
-                                {"status": "FAILURE", "reason": "second_reason"}]}, registry=registry)
+    trace = run_tree(
+        mission(
+            "{selector: {name: sel, children: [{fetch: {name: a, marker_id: 1}}, {fetch: {name: b, marker_id: 2}}]}}"
+        ),
+        {"fetch": [{"status": "FAILURE", "reason": "first_reason"}, {"status": "FAILURE", "reason": "second_reason"}]},
+        registry=registry,
+    )
     assert trace.result == "FAILURE" and trace.outcomes("a") == ["FAILURE"] and trace.outcomes("b") == ["FAILURE"]
     chain = trace.outcome.failure_chain
     assert [c["name"] for c in chain] == ["sel", "b"]
@@ -204,8 +244,11 @@ def test_a_selector_whose_children_all_fail_reports_the_last_one(registry):
 
 
 def test_defaults_fill_parameters_the_mission_leaves_out(registry):
-    trace = run_tree(mission("{sequence: {children: [{wave: {}}, {check: {key: waves, value: 2}}]}}"),
-                     registry=registry, default=None)
+    trace = run_tree(
+        mission("{sequence: {children: [{wave: {}}, {check: {key: waves, value: 2}}]}}"),
+        registry=registry,
+        default=None,
+    )
     assert trace.result == "SUCCESS" and trace.ticked("wave") == 2  # times defaults to 2
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.testing import run_tree
 from reparto.framework.validate import load_and_check
 
@@ -22,7 +21,11 @@ def test_everything_succeeds_first_time(name):
     trace = run_tree(MISSIONS / f"{name}.yaml")
     assert trace.result == "SUCCESS"
     assert trace.order("localize_global", "align_with_aruco", "pick", "place") == [
-        "localize_global", "align_with_aruco", "pick", "place"]
+        "localize_global",
+        "align_with_aruco",
+        "pick",
+        "place",
+    ]
     assert trace.outcomes("plan_route") == ["SUCCESS", "SUCCESS"]
 
 
@@ -44,8 +47,9 @@ def test_three_failed_grasps_fail_the_mission_before_driving_on():
 
 
 def test_a_blocked_route_is_replanned():
-    trace = run_tree(MISSIONS / "deliver_parcel.yaml",
-                     {"follow_path": [{"status": "FAILURE", "reason": "path_blocked"}, "SUCCESS"]})
+    trace = run_tree(
+        MISSIONS / "deliver_parcel.yaml", {"follow_path": [{"status": "FAILURE", "reason": "path_blocked"}, "SUCCESS"]}
+    )
     assert trace.result == "SUCCESS"
     assert trace.outcomes("follow_path") == ["FAILURE", "SUCCESS", "SUCCESS"]
     assert trace.outcomes("plan_route") == ["SUCCESS", "SUCCESS", "SUCCESS"]
@@ -84,18 +88,26 @@ def test_a_failed_first_delivery_never_starts_the_second():
 
 def test_kidnapped_robot_relocalizes_before_replanning():
     lost = {"status": "FAILURE", "reason": "lost", "write": {"localized": False}}
-    trace = run_tree(MISSIONS / "deliver_kidnapped.yaml",
-                     {"follow_path": ["RUNNING", lost, "SUCCESS"],
-                      "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}]})
+    trace = run_tree(
+        MISSIONS / "deliver_kidnapped.yaml",
+        {
+            "follow_path": ["RUNNING", lost, "SUCCESS"],
+            "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}],
+        },
+    )
     assert trace.result == "SUCCESS"
     assert trace.outcomes("localize_global") == ["SUCCESS", "SUCCESS"]  # local at the start, global after lost
     assert trace.outcomes("follow_path") == ["FAILURE", "SUCCESS", "SUCCESS"]
 
 
 def test_no_route_clears_unmapped_obstacles_and_replans():
-    trace = run_tree(MISSIONS / "deliver_kidnapped.yaml",
-                     {"plan_route": [{"status": "FAILURE", "reason": "no_path"}, "SUCCESS"],
-                      "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}]})
+    trace = run_tree(
+        MISSIONS / "deliver_kidnapped.yaml",
+        {
+            "plan_route": [{"status": "FAILURE", "reason": "no_path"}, "SUCCESS"],
+            "localize_global": [{"status": "SUCCESS", "write": {"localized": True}}],
+        },
+    )
     assert trace.result == "SUCCESS"
     assert trace.outcomes("clear_obstacles") == ["FAILURE"]  # cleared, then failed on purpose to replan
     writes = [t.blackboard["map_obstacles"] for t in trace.ticks if "map_obstacles" in t.blackboard]
@@ -110,9 +122,14 @@ def test_every_delivery_relocalizes_when_lost_and_clears_obstacles_when_no_route
     # issue 10 §5: the blocked-corridor mission could only replan
     lost = {"status": "FAILURE", "reason": "lost", "write": {"localized": False}}
     located = {"status": "SUCCESS", "write": {"localized": True}}
-    trace = run_tree(MISSIONS / f"{name}.yaml",
-                     {"follow_path": [lost, "SUCCESS"], "localize_global": [located],
-                      "plan_route": ["SUCCESS", {"status": "FAILURE", "reason": "no_path"}, "SUCCESS"]})
+    trace = run_tree(
+        MISSIONS / f"{name}.yaml",
+        {
+            "follow_path": [lost, "SUCCESS"],
+            "localize_global": [located],
+            "plan_route": ["SUCCESS", {"status": "FAILURE", "reason": "no_path"}, "SUCCESS"],
+        },
+    )
     assert trace.result == "SUCCESS"
     assert trace.outcomes("localize_global")[:2] == ["SUCCESS", "SUCCESS"]  # the first, then again after lost
     assert trace.outcomes("clear_obstacles")[:1] == ["FAILURE"]  # cleared, then failed on purpose to replan
@@ -123,8 +140,10 @@ def test_every_delivery_relocalizes_when_lost_and_clears_obstacles_when_no_route
 @pytest.mark.parametrize("name", DELIVERIES)
 def test_a_stall_or_collision_is_replanned(name, reason):
     located = {"status": "SUCCESS", "write": {"localized": True}}
-    trace = run_tree(MISSIONS / f"{name}.yaml",
-                     {"follow_path": [{"status": "FAILURE", "reason": reason}, "SUCCESS"], "localize_global": [located]})
+    trace = run_tree(
+        MISSIONS / f"{name}.yaml",
+        {"follow_path": [{"status": "FAILURE", "reason": reason}, "SUCCESS"], "localize_global": [located]},
+    )
     assert trace.result == "SUCCESS"
     assert trace.outcomes("follow_path")[:2] == ["FAILURE", "SUCCESS"]
     assert trace.outcomes("plan_route")[:2] == ["SUCCESS", "SUCCESS"]

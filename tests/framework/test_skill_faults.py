@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.mission import parse_mission
 from reparto.framework.observer import TickObserver
 from reparto.framework.registry import Registry
@@ -77,14 +76,16 @@ def test_an_exception_in_setup_skill_fails_the_node_and_the_tree_recovers():
     assert node.feedback_message == "exception in setup_skill: FileNotFoundError: model.onnx"
 
 
-@pytest.mark.parametrize("skill,status,reason", [
-    ("quit", "ERROR", "SystemExit(3) raised in tick 1 (in skill 'quit')"),
-    ("interrupt", "INTERRUPTED", "KeyboardInterrupt in tick 1 (in skill 'interrupt')"),
-])
+@pytest.mark.parametrize(
+    "skill,status,reason",
+    [
+        ("quit", "ERROR", "SystemExit(3) raised in tick 1 (in skill 'quit')"),
+        ("interrupt", "INTERRUPTED", "KeyboardInterrupt in tick 1 (in skill 'interrupt')"),
+    ],
+)
 def test_a_skill_raising_systemexit_or_keyboardinterrupt_is_recorded_as_such(skill, status, reason):
     watcher = Closing()
-    outcome = Runner(parse_mission(f"mission: t\ntree: {{{skill}: {{}}}}\n"), REGISTRY, None,
-                     observers=[watcher]).run()
+    outcome = Runner(parse_mission(f"mission: t\ntree: {{{skill}: {{}}}}\n"), REGISTRY, None, observers=[watcher]).run()
     assert (outcome.status, outcome.reason, outcome.ticks) == (status, reason, 1)
     assert watcher.ticks == 1 and watcher.outcome["status"] == status and watcher.outcome["reason"] == reason
 
@@ -132,7 +133,9 @@ def test_a_second_signal_ends_a_tick_that_never_returns_and_the_log_is_finalized
     out, _ = proc.communicate(timeout=60)
     name = signal.Signals(sig).name
     assert proc.returncode == 0
-    assert out.strip() == f"INTERRUPTED stopped by a second {name} while a tick did not end in tick 4 (in skill 'stuck')"
+    assert (
+        out.strip() == f"INTERRUPTED stopped by a second {name} while a tick did not end in tick 4 (in skill 'stuck')"
+    )
     with LogReader(log) as reader:
         assert reader.indexed and reader.outcome["status"] == "INTERRUPTED"
         assert f"second {name}" in reader.outcome["reason"] and reader.last_tick() == 3
@@ -142,8 +145,13 @@ def test_ctrl_c_during_start_up_exits_cleanly(tmp_path):
     """Ctrl-C once SAPIEN is loaded (its teardown in a half-built world
     segfaulted: exit 139). Ctrl-C is repeated every 0.5 s until the process
     ends: one was once seen lost inside the renderer's start-up under load."""
-    proc = subprocess.Popen([sys.executable, "-m", "reparto.framework.cli", "run", "missions/navigate.yaml",
-                             "--no-log"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "reparto.framework.cli", "run", "missions/navigate.yaml", "--no-log"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     maps = Path(f"/proc/{proc.pid}/maps")
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None and "sapien" not in maps.read_text():

@@ -25,9 +25,11 @@ def test_printable_escapes_c0_c1_del_bidi_and_surrogates_and_keeps_the_text():
 
 def _mission(tmp_path):
     path = tmp_path / "hostile.yaml"
-    path.write_text(f'mission: "m{HOSTILE}"\ndescription: "d{HOSTILE}"\n'
-                    f'tree:\n  sequence:\n    name: "root{HOSTILE}"\n    children:\n'
-                    f'      - succeed: {{name: "leaf{HOSTILE}"}}\n')
+    path.write_text(
+        f'mission: "m{HOSTILE}"\ndescription: "d{HOSTILE}"\n'
+        f'tree:\n  sequence:\n    name: "root{HOSTILE}"\n    children:\n'
+        f'      - succeed: {{name: "leaf{HOSTILE}"}}\n'
+    )
     return path
 
 
@@ -46,8 +48,14 @@ def test_show_and_validate_print_hostile_names_escaped(tmp_path, capsys):
 
 def test_run_outcome_lines_are_escaped(capsys):
     mission = parse_mission(f'mission: "m{HOSTILE}"\ntree: {{succeed: {{}}}}\n'.replace("\\e", "\\x1b"))
-    outcome = Outcome("FAILURE", "feedback\x1b[2J", 3, 0.15, 0.01,
-                      [{"id": 0, "name": "n\x1b]0;t\x07", "kind": "sequence", "feedback": "f\x1b[1A"}])
+    outcome = Outcome(
+        "FAILURE",
+        "feedback\x1b[2J",
+        3,
+        0.15,
+        0.01,
+        [{"id": 0, "name": "n\x1b]0;t\x07", "kind": "sequence", "feedback": "f\x1b[1A"}],
+    )
     _print_outcome(outcome, mission, "runs/x\x1b/log.mcap", None, False, 1.0)
     out = capsys.readouterr().out
     assert "\x1b" not in out and out.count(r"\x1b") == 8 and "FAILURE (feedback\\x1b[2J)" in out
@@ -61,8 +69,18 @@ def test_replay_prints_names_feedback_messages_and_blackboard_escaped(tmp_path, 
     evil = "\x1b[2J\x1b]0;owned\x07"
     with McapRecorder(path, {"mission_name": evil}) as rec:
         rec.write_structure([NodeInfo(0, f"root{evil}", "sequence", None)], 0.0)
-        rec.write_tick(TickRecord(0, 0.0, "SUCCESS", (NodeTick(0, "SUCCESS", f"done{evil}"),), {f"k{evil}": evil},
-                                  (LogMessage("INFO", f"root{evil}", f"line one{evil}\nline two"),)), None, {f"k{evil}": evil})
+        rec.write_tick(
+            TickRecord(
+                0,
+                0.0,
+                "SUCCESS",
+                (NodeTick(0, "SUCCESS", f"done{evil}"),),
+                {f"k{evil}": evil},
+                (LogMessage("INFO", f"root{evil}", f"line one{evil}\nline two"),),
+            ),
+            None,
+            {f"k{evil}": evil},
+        )
     assert main(["replay", str(path)]) == 0
     assert main(["replay", str(path), "--timeline"]) == 0
     out, err = capsys.readouterr()

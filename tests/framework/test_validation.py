@@ -6,7 +6,6 @@ import re
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.registry import Registry, installed
 from reparto.framework.validate import load_and_check, load_scene_checked
@@ -75,13 +74,16 @@ def test_python_tag_never_executes(registry, tmp_path):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("content, message", [
-    (b"", "empty file"),
-    (b"   \n\n", "empty file"),
-    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary file"),
-    (b"mission: caf\xe9\n", "not UTF-8"),
-    (b"--- {mission: a, tree: {succeed: {}}}\n--- {mission: b}\n", "another document"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"", "empty file"),
+        (b"   \n\n", "empty file"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary file"),
+        (b"mission: caf\xe9\n", "not UTF-8"),
+        (b"--- {mission: a, tree: {succeed: {}}}\n--- {mission: b}\n", "another document"),
+    ],
+)
 def test_unreadable_files(tmp_path, registry, content, message):
     path = tmp_path / "m.yaml"
     path.write_bytes(content)

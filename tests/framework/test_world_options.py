@@ -4,7 +4,6 @@ by validate/run (the bad-mission corpus), make_backend and the JSON Schema."""
 from __future__ import annotations
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.schema import mission_schema
 from reparto.framework.skill import POSE_FIELDS, Param
@@ -12,9 +11,17 @@ from reparto.framework.skill import POSE_FIELDS, Param
 options = pytest.importorskip("reparto.framework.sim.options")
 
 BAD_WORLDS = [
-    {"physics_hz": 0}, {"physics_hz": "fast"}, {"gains": {"base_dampin": 1.0}}, {"gains": {"arm_stiffness": -5}},
-    {"camera_size": [0, 0]}, {"camera_size": [320, 240, 3]}, {"laser_noise_std_m": -1}, {"laser_beams": 1.5},
-    {"start": {"x": 1.0}}, {"start": {"x": 1.0, "y": 2.0, "z": 0.0}}, {"lasr_beams": 10},
+    {"physics_hz": 0},
+    {"physics_hz": "fast"},
+    {"gains": {"base_dampin": 1.0}},
+    {"gains": {"arm_stiffness": -5}},
+    {"camera_size": [0, 0]},
+    {"camera_size": [320, 240, 3]},
+    {"laser_noise_std_m": -1},
+    {"laser_beams": 1.5},
+    {"start": {"x": 1.0}},
+    {"start": {"x": 1.0, "y": 2.0, "z": 0.0}},
+    {"lasr_beams": 10},
 ]
 
 
@@ -40,8 +47,13 @@ def test_schema_accepts_good_worlds():
     from reparto.framework.registry import Registry
 
     validator = jsonschema.Draft202012Validator(mission_schema(Registry({})))
-    good = {"physics_hz": 400, "camera_size": [320, 240], "gains": {"arm_stiffness": 300.0},
-            "start": {"x": 1.0, "y": 4.0, "yaw": 0.5}, "laser_noise_std_m": 0.0}
+    good = {
+        "physics_hz": 400,
+        "camera_size": [320, 240],
+        "gains": {"arm_stiffness": 300.0},
+        "start": {"x": 1.0, "y": 4.0, "yaw": 0.5},
+        "laser_noise_std_m": 0.0,
+    }
     assert not list(validator.iter_errors({"mission": "m", "tree": {"succeed": {}}, "world": good}))
     assert not list(validator.iter_errors({"mission": "m", "tree": {"succeed": {}}, "world": {"start": "home"}}))
 
@@ -51,8 +63,10 @@ def test_every_option_has_a_valid_default():
         assert param.check(param.default) is None, name
 
 
-@pytest.mark.parametrize("physics_hz, tick_hz, n", [(200, 20, 10), (200, 200, 1), (200, 30, None), (200, 1000, None),
-                                                     (240, 30, 8), (200, 20.000000000000004, 10)])
+@pytest.mark.parametrize(
+    "physics_hz, tick_hz, n",
+    [(200, 20, 10), (200, 200, 1), (200, 30, None), (200, 1000, None), (240, 30, 8), (200, 20.000000000000004, 10)],
+)
 def test_substeps_per_tick(physics_hz, tick_hz, n):
     assert options.substeps_per_tick(physics_hz, tick_hz) == n
 

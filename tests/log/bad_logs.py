@@ -16,7 +16,6 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 from mcap.writer import Writer
-
 from reparto.framework.log.schemas import LIBRARY, PROFILE
 
 
@@ -81,12 +80,18 @@ def spoofed_missing_fields(_good: Path, out: Path) -> None:
 
 
 def spoofed_tick_for_unknown_node(_good: Path, out: Path) -> None:
-    _spoof(out, _NODE, b'{"tick": 0, "t_s": 0.0, "root_status": "SUCCESS", "nodes": [{"id": 0, "status": "NOPE"}, '
-                       b'{"id": 5, "status": "SUCCESS"}]}')
+    _spoof(
+        out,
+        _NODE,
+        b'{"tick": 0, "t_s": 0.0, "root_status": "SUCCESS", "nodes": [{"id": 0, "status": "NOPE"}, '
+        b'{"id": 5, "status": "SUCCESS"}]}',
+    )
 
 
 def spoofed_tick_index(_good: Path, out: Path) -> None:
-    _spoof(out, _NODE, _TICK, {"reparto.tick_index": {"ticks_ns": "[[0, oops"}, "reparto.outcome": {"status": "SUCCESS"}})
+    _spoof(
+        out, _NODE, _TICK, {"reparto.tick_index": {"ticks_ns": "[[0, oops"}, "reparto.outcome": {"status": "SUCCESS"}}
+    )
 
 
 def fifo(_good: Path, out: Path) -> None:
@@ -95,7 +100,10 @@ def fifo(_good: Path, out: Path) -> None:
 
 BAD_LOGS = {
     "chunk_damaged_mid_file": (chunk_damaged_mid_file, ("read", "damaged")),
-    "record_damaged_near_start_unfinalized": (record_damaged_near_start_unfinalized, ("read", "damaged records in bytes")),
+    "record_damaged_near_start_unfinalized": (
+        record_damaged_near_start_unfinalized,
+        ("read", "damaged records in bytes"),
+    ),
     "first_chunk_damaged": (first_chunk_damaged, ("refused", "no tree structure|log has no tick 0")),
     "spoofed_bad_json": (spoofed_bad_json, ("refused", "damaged or foreign record in the log (JSONDecodeError")),
     "spoofed_missing_fields": (spoofed_missing_fields, ("refused", "damaged or foreign record in the log (KeyError")),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from reparto.framework.log.synthetic import record_synthetic as record_mission
 
 

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
-
 from reparto.framework.log import foxglove as fx
 from reparto.framework.log.schemas import BY_TOPIC, CHANNELS
 
@@ -28,7 +27,8 @@ def decoded(mission_log):
                 out.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
         f.seek(0)
         for schema, channel, message, obj in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-                topics=[c.topic for c in CHANNELS if c.encoding == "protobuf"]):
+            topics=[c.topic for c in CHANNELS if c.encoding == "protobuf"]
+        ):
             out.setdefault(channel.topic, []).append((message.log_time, obj))
     return channels, out, summary
 
@@ -82,7 +82,7 @@ def test_foxglove_messages_carry_the_world(decoded, mission_log):
     for _, m in out["/tf"]:
         for t in m.transforms:
             q = t.rotation
-            assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-9)
+            assert math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0, rel_tol=1e-9)
     # at most 10 Hz
     times = np.array([ns for ns, m in out["/tf"] if "base_link" in {t.child_frame_id for t in m.transforms}]) * 1e-9
     assert np.diff(times).min() >= 0.1 - 1e-6
@@ -137,7 +137,8 @@ def test_map_is_drawn_in_map_grey(decoded):
     _, out, _ = decoded
     _, grid = out["/map"][0]
     assert [(f.name, f.offset, f.type) for f in grid.fields][:4] == [
-        (c, i, fx.PackedElementField.UINT8) for i, c in enumerate(("red", "green", "blue", "alpha"))]
+        (c, i, fx.PackedElementField.UINT8) for i, c in enumerate(("red", "green", "blue", "alpha"))
+    ]
     raw = np.frombuffer(grid.data, np.uint8).reshape(-1, grid.row_stride)
     rgba = raw.reshape(raw.shape[0], grid.column_count, grid.cell_stride)[..., :4]
     cells, _, _ = fx.grid_cells(grid)
@@ -146,9 +147,9 @@ def test_map_is_drawn_in_map_grey(decoded):
 
 
 def test_every_schema_is_foxglove_well_known_or_documented_reparto_json(decoded):
-    import foxglove_schemas_protobuf as well_known
     from pathlib import Path
 
+    import foxglove_schemas_protobuf as well_known
     from reparto.framework.log.schemas import JSON_SCHEMAS, schema_bytes
 
     known = {p.stem.removesuffix("_pb2") for p in Path(well_known.__file__).parent.glob("*_pb2.py")}
@@ -178,8 +179,16 @@ def test_every_frame_an_image_scan_pose_or_entity_names_has_a_transform(decoded)
         return True
 
     named = set()
-    for topic in ("/camera/wrist", "/camera/wrist/calibration", "/scan", "/robot/pose", "/robot/pose_true",
-                  "/particles", "/route", "/map"):
+    for topic in (
+        "/camera/wrist",
+        "/camera/wrist/calibration",
+        "/scan",
+        "/robot/pose",
+        "/robot/pose_true",
+        "/particles",
+        "/route",
+        "/map",
+    ):
         named |= {m.frame_id for _, m in out[topic]}
     for topic in ("/scene", "/robot/model", "/map/obstacles"):
         named |= {e.frame_id for _, m in out[topic] for e in m.entities}

@@ -5,14 +5,18 @@ traceback, whichever command reads them."""
 from __future__ import annotations
 
 import pytest
-
+from bad_logs import BAD_LOGS, record_damaged_near_start_unfinalized
 from reparto.framework.cli import main
 from reparto.framework.log import LogReader
 
-from bad_logs import BAD_LOGS, record_damaged_near_start_unfinalized
-
-COMMANDS = [["replay"], ["replay", "--timeline"], ["replay", "--at", "30"], ["replay", "--tick", "0"],
-            ["report", "--format", "md"], ["report", "-o", "{tmp}/r.html"]]
+COMMANDS = [
+    ["replay"],
+    ["replay", "--timeline"],
+    ["replay", "--at", "30"],
+    ["replay", "--tick", "0"],
+    ["report", "--format", "md"],
+    ["report", "-o", "{tmp}/r.html"],
+]
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +58,10 @@ def test_ticks_after_a_damaged_record_are_read_as_written(mission_log, tmp_path)
         ticks = list(log.ticks())
         assert any("damaged records in bytes" in w for w in log.warnings)
     by_tick = {r.tick: r for r in records}
-    assert ticks and all((t.t_s, t.root_status, t.nodes) == (by_tick[t.tick].t_s, by_tick[t.tick].root_status,
-                                                             by_tick[t.tick].nodes) for t in ticks)
+    assert ticks and all(
+        (t.t_s, t.root_status, t.nodes) == (by_tick[t.tick].t_s, by_tick[t.tick].root_status, by_tick[t.tick].nodes)
+        for t in ticks
+    )
     numbers = [t.tick for t in ticks]
     gap = [b for a, b in zip(numbers, numbers[1:]) if b != a + 1]
     assert len(gap) == 1  # one stretch lost (the damaged chunk) ...

@@ -31,7 +31,9 @@ def test_a_websocket_client_sees_the_channels_and_the_ticks():
     live = FoxgloveLive(synthetic_site(1), scene=synthetic_scene(1), robot_urdf=ROBOT_URDF, port=0)
     try:
         assert live.host == "127.0.0.1" and live.port > 0  # loopback by default
-        ws = websocket.create_connection(live.url, subprotocols=["foxglove.websocket.v1", "foxglove.sdk.v1"], timeout=10)
+        ws = websocket.create_connection(
+            live.url, subprotocols=["foxglove.websocket.v1", "foxglove.sdk.v1"], timeout=10
+        )
         try:
             assert ws.getsubprotocol() == "foxglove.sdk.v1"
             assert _next_json(ws, "serverInfo")["name"] == "reparto"
@@ -39,11 +41,19 @@ def test_a_websocket_client_sees_the_channels_and_the_ticks():
             while len(channels) < len(CHANNELS):
                 channels.update({c["topic"]: c for c in _next_json(ws, "advertise")["channels"]})
             assert set(channels) == {c.topic for c in CHANNELS}
-            assert channels["/scan"]["schemaName"] == "foxglove.LaserScan" and channels["/scan"]["encoding"] == "protobuf"
+            assert (
+                channels["/scan"]["schemaName"] == "foxglove.LaserScan" and channels["/scan"]["encoding"] == "protobuf"
+            )
             assert channels["/tree/ticks"]["schemaName"] == "reparto.TreeTick"
             subs = {1: "/tree/ticks", 2: "/scene"}
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": i, "channelId": channels[t]["id"]} for i, t in subs.items()]}))
+            ws.send(
+                json.dumps(
+                    {
+                        "op": "subscribe",
+                        "subscriptions": [{"id": i, "channelId": channels[t]["id"]} for i, t in subs.items()],
+                    }
+                )
+            )
             m = SyntheticMission(seed=1)
             live.on_structure(m.nodes(), 0.0)
             got: dict[str, list] = {}

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.log.paths import check_log_path, default_log_path, report_path_for
 from reparto.framework.log.synthetic import record_synthetic
@@ -66,8 +65,13 @@ def test_run_refuses_the_mission_file_as_its_log_before_start_up(tmp_path):
     mission = tmp_path / "m.yaml"
     text = (REPO / "missions/navigate.yaml").read_text().replace("scene: office", f"scene: {REPO}/scenes/office.yaml")
     mission.write_text(text)
-    res = subprocess.run([sys.executable, "-m", "reparto.framework.cli", "run", str(mission), "--log", str(mission)],
-                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-m", "reparto.framework.cli", "run", str(mission), "--log", str(mission)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert res.returncode == 2, res.stderr
     assert res.stderr.strip() == f"--log:1:1: error: {mission}: exists and is not a Reparto log; not overwriting it"
     assert mission.read_text() == text

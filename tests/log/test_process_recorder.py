@@ -10,7 +10,6 @@ import textwrap
 from collections import defaultdict
 
 from mcap.reader import make_reader
-
 from reparto.framework.log import LogReader
 from reparto.framework.log.synthetic import record_synthetic
 

@@ -11,7 +11,6 @@ import textwrap
 import numpy as np
 import pytest
 from mcap.writer import Writer
-
 from reparto.framework.commands import replay as replay_cmd
 from reparto.framework.commands import report as report_cmd
 from reparto.framework.errors import InputError
@@ -44,8 +43,9 @@ WRITER = textwrap.dedent("""
 
 def _start_writer(tmp_path, mode, n_ready=3000):
     path = tmp_path / f"{mode}.mcap"
-    proc = subprocess.Popen([sys.executable, "-c", WRITER, mode, str(path), str(n_ready)],
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", WRITER, mode, str(path), str(n_ready)], stdout=subprocess.PIPE, text=True
+    )
     assert proc.stdout.readline().strip() == "ready"
     return proc, path
 
@@ -65,15 +65,17 @@ def test_sigkill_leaves_every_finished_chunk_readable(tmp_path):
         ticks = list(log.ticks())
         assert len(ticks) > 1000  # all but the unfinished chunk (~ 512 KiB)
         expected = _expected_records(len(ticks))
-        assert [(t.tick, t.t_s, t.root_status, t.nodes) for t in ticks] == \
-               [(t.tick, t.t_s, t.root_status, t.nodes) for t in expected]
+        assert [(t.tick, t.t_s, t.root_status, t.nodes) for t in ticks] == [
+            (t.tick, t.t_s, t.root_status, t.nodes) for t in expected
+        ]
         mid = ticks[len(ticks) // 2]
         assert log.tick(mid.tick) == mid and log.tick_at(mid.t_s) == mid
         assert "robot_pose_est" in log.blackboard_at(mid.t_s)
 
 
-@pytest.mark.parametrize("mode,sig,reason", [("int", signal.SIGINT, "KeyboardInterrupt"),
-                                             ("term", signal.SIGTERM, "SIGTERM")])
+@pytest.mark.parametrize(
+    "mode,sig,reason", [("int", signal.SIGINT, "KeyboardInterrupt"), ("term", signal.SIGTERM, "SIGTERM")]
+)
 def test_signal_finalizes_the_file(tmp_path, mode, sig, reason):
     proc, path = _start_writer(tmp_path, mode, n_ready=200)
     proc.send_signal(sig)
@@ -132,9 +134,16 @@ def _other_program_mcap(path):
         w.finish()
 
 
-@pytest.mark.parametrize("kind,expect", [
-    ("missing", "no such log file"), ("empty", "empty file"), ("garbage", "not an MCAP file"),
-    ("header_only", "holds no ticks"), ("other", "not a Reparto log")])
+@pytest.mark.parametrize(
+    "kind,expect",
+    [
+        ("missing", "no such log file"),
+        ("empty", "empty file"),
+        ("garbage", "not an MCAP file"),
+        ("header_only", "holds no ticks"),
+        ("other", "not a Reparto log"),
+    ],
+)
 def test_bad_files_are_one_line_input_errors(tmp_path, mission_log, kind, expect):
     path = tmp_path / f"{kind}.mcap"
     if kind == "empty":
@@ -164,8 +173,12 @@ def test_replay_cli_prints_tree_blackboard_and_timeline(mission_log, capsys):
     args = _parse(replay_cmd, ["replay", str(path), "--timeline", "--node", "align_0", "--ascii"])
     assert args.func(args) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [ln.split()[-1] if "--" not in ln else ln.split("--")[0].split()[-1] for ln in lines] == \
-           ["RUNNING", "FAILURE", "RUNNING", "SUCCESS"]
+    assert [ln.split()[-1] if "--" not in ln else ln.split("--")[0].split()[-1] for ln in lines] == [
+        "RUNNING",
+        "FAILURE",
+        "RUNNING",
+        "SUCCESS",
+    ]
     args = _parse(replay_cmd, ["replay", str(path), "--timeline", "--node", "nope"])
     with pytest.raises(InputError, match="no node named 'nope'"):
         args.func(args)

@@ -6,11 +6,9 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.log import LogReader
-from reparto.framework.world import Pose2D
-
 from reparto.framework.log.synthetic import record_synthetic as record_mission
+from reparto.framework.world import Pose2D
 
 
 def test_every_tick_reads_back_identical(mission_log):

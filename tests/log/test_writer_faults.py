@@ -95,8 +95,9 @@ FULL_DISK = textwrap.dedent("""
 def test_a_full_disk_stops_the_mission_with_the_cause_and_keeps_the_log_readable(tmp_path):
     script, path = tmp_path / "full.py", tmp_path / "log.mcap"
     script.write_text(FULL_DISK)
-    proc = subprocess.run([sys.executable, str(script), str(path), str(200_000)], capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, str(script), str(path), str(200_000)], capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     status, reason = proc.stdout.strip().splitlines()
     assert status.split()[:2] == ["ERROR", "3"]
@@ -130,7 +131,6 @@ class _BadRepr:
 
 def test_values_without_equality_or_repr_never_stop_the_in_process_recorder(tmp_path):
     import numpy as np
-
     from reparto.framework.log import McapRecorder
     from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
 
@@ -155,8 +155,11 @@ def test_lone_surrogates_in_names_and_messages_are_logged_escaped(tmp_path):
     odd = "a\ud800b"
     with McapRecorder(path, {"mission_name": odd}) as rec:
         rec.write_structure([NodeInfo(0, odd, "sequence", None)], 0.0)
-        rec.write_tick(TickRecord(0, 0.0, "SUCCESS", (NodeTick(0, "SUCCESS", odd),), {odd: odd},
-                                  (LogMessage("INFO", odd, odd),)), None, {odd: odd})
+        rec.write_tick(
+            TickRecord(0, 0.0, "SUCCESS", (NodeTick(0, "SUCCESS", odd),), {odd: odd}, (LogMessage("INFO", odd, odd),)),
+            None,
+            {odd: odd},
+        )
         rec.close({"status": "SUCCESS", "reason": odd})
     with LogReader(path) as log:
         (tick,) = list(log.ticks())
@@ -186,7 +189,11 @@ def test_a_writer_process_that_dies_mid_run_is_an_error_naming_it(tmp_path):
 
     path = tmp_path / "log.mcap"
     KillWriter.recorder = rec = ProcessRecorder(path, {"mission_name": "t"}, None)
-    outcome = Runner(parse_mission("mission: t\ntree: {kill_writer: {}}\n"), Registry({"kill_writer": KillWriter}),
-                     None, observers=[rec]).run()
+    outcome = Runner(
+        parse_mission("mission: t\ntree: {kill_writer: {}}\n"),
+        Registry({"kill_writer": KillWriter}),
+        None,
+        observers=[rec],
+    ).run()
     assert outcome.status == "ERROR" and outcome.exit_code == 3 and outcome.ticks < 200
     assert outcome.reason == f"log: the log writer process was killed by SIGKILL writing {path}"

@@ -21,7 +21,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from reparto.framework.cli import main, make_parser
 from reparto.framework.mission import parse_mission
 from reparto.framework.registry import Registry, installed
@@ -37,8 +36,12 @@ RUN_SAFE = {"validate", "show", "skills", "schema"}
 
 
 def blocks(lang: str) -> list[tuple[str, str]]:
-    return [(f"{p.relative_to(REPO)}#{i}", m.group(2)) for p in DOCS
-            for i, m in enumerate(FENCE.finditer(p.read_text(encoding="utf-8"))) if m.group(1) == lang]
+    return [
+        (f"{p.relative_to(REPO)}#{i}", m.group(2))
+        for p in DOCS
+        for i, m in enumerate(FENCE.finditer(p.read_text(encoding="utf-8")))
+        if m.group(1) == lang
+    ]
 
 
 def command_lines() -> list[tuple[str, str]]:
@@ -73,7 +76,7 @@ def scratch(tmp_path_factory) -> Path:
     for _where, text in blocks("yaml"):
         first = text.splitlines()[0]
         if first.startswith("# file: "):
-            (d / first[len("# file: "):].strip()).write_text(text, encoding="utf-8")
+            (d / first[len("# file: ") :].strip()).write_text(text, encoding="utf-8")
     return d
 
 
@@ -87,7 +90,9 @@ def test_python_examples_compile(where, text):
     compile(text, where, "exec")
 
 
-@pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("python") if "def test_" in t and "my_skills" not in t])
+@pytest.mark.parametrize(
+    "where, text", [(w, t) for w, t in blocks("python") if "def test_" in t and "my_skills" not in t]
+)
 def test_tree_test_examples_pass(where, text, monkeypatch):
     monkeypatch.chdir(REPO)
     ns: dict = {}
@@ -98,8 +103,10 @@ def test_tree_test_examples_pass(where, text, monkeypatch):
         test()
 
 
-@pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("yaml")
-                                         if re.search(r"^mission:", t, re.M) and not re.search(r"^batch:", t, re.M)])
+@pytest.mark.parametrize(
+    "where, text",
+    [(w, t) for w, t in blocks("yaml") if re.search(r"^mission:", t, re.M) and not re.search(r"^batch:", t, re.M)],
+)
 def test_mission_examples_validate(where, text, monkeypatch):
     monkeypatch.chdir(REPO)
     mission = parse_mission(text, str(REPO / "missions" / "docs_example.yaml"))  # as if beside the shipped ones
@@ -111,8 +118,10 @@ def test_mission_examples_validate(where, text, monkeypatch):
         assert errors == []
 
 
-@pytest.mark.parametrize("where, text", [(w, t) for w, t in blocks("yaml")
-                                         if re.search(r"^scene:", t, re.M) and not re.search(r"^mission:", t, re.M)])
+@pytest.mark.parametrize(
+    "where, text",
+    [(w, t) for w, t in blocks("yaml") if re.search(r"^scene:", t, re.M) and not re.search(r"^mission:", t, re.M)],
+)
 def test_scene_examples_pass_the_schema(where, text, tmp_path):
     import jsonschema
 

@@ -37,8 +37,13 @@ assert code == {expect}, code
 def loaded_after(body: str, watched: tuple[str, ...], tmp_path: Path, timeout: float = 300) -> list[str]:
     """Run ``body`` in a fresh interpreter; which of ``watched`` it imported."""
     out = tmp_path / "modules.json"
-    res = subprocess.run([sys.executable, "-c", PROBE.format(body=body, watched=watched, out=str(out))],
-                         cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    res = subprocess.run(
+        [sys.executable, "-c", PROBE.format(body=body, watched=watched, out=str(out))],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     return json.loads(out.read_text())
 
@@ -52,17 +57,23 @@ def log_file(tmp_path_factory) -> Path:
     return path
 
 
-@pytest.mark.parametrize("argv", [
-    ["validate", "missions/deliver_parcel.yaml", "missions/navigate_blocked.yaml"],
-    ["show", "missions/deliver_two_parcels.yaml"],
-    ["skills"],
-    ["schema"],
-    ["--help"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["validate", "missions/deliver_parcel.yaml", "missions/navigate_blocked.yaml"],
+        ["show", "missions/deliver_two_parcels.yaml"],
+        ["skills"],
+        ["schema"],
+        ["--help"],
+    ],
+)
 def test_commands_without_a_world_do_not_import_the_simulator(argv, tmp_path):
     expect = 2 if argv == ["--help"] else 0
-    body = CLI.format(argv=argv, expect=expect) if argv != ["--help"] else (
-        "from reparto.framework.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n")
+    body = (
+        CLI.format(argv=argv, expect=expect)
+        if argv != ["--help"]
+        else ("from reparto.framework.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n")
+    )
     assert loaded_after(body, SIMULATOR, tmp_path) == []
 
 
@@ -73,9 +84,11 @@ def test_log_commands_do_not_import_the_simulator(command, log_file, tmp_path):
 
 
 def test_tree_tests_do_not_import_the_simulator(tmp_path):
-    body = ("from reparto.framework.testing import run_tree\n"
-            "trace = run_tree('missions/deliver_parcel.yaml')\n"
-            "assert trace.outcome.status == 'SUCCESS', trace.outcome\n")
+    body = (
+        "from reparto.framework.testing import run_tree\n"
+        "trace = run_tree('missions/deliver_parcel.yaml')\n"
+        "assert trace.outcome.status == 'SUCCESS', trace.outcome\n"
+    )
     assert loaded_after(body, SIMULATOR, tmp_path) == []
 
 

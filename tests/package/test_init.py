@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import numpy as np
-
 from reparto.framework.cli import main
 from reparto.framework.maps import load_map
 from reparto.framework.resources import maps_dir
@@ -21,8 +20,13 @@ def test_init_makes_a_project_whose_mission_validates_and_test_passes(tmp_path, 
     readme = (project / "README.md").read_text()
     assert len(readme.splitlines()) == 3
     assert main(["validate", str(project / "missions" / "my_delivery.yaml")]) == 0
-    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=project,
-                         capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+        cwd=project,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     assert "3 passed" in res.stdout
 

@@ -22,8 +22,21 @@ import pytest
 pytestmark = [pytest.mark.world, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[2]
-DEPENDENCIES = ("sapien", "numpy", "py_trees", "cv2", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf",
-                "google.protobuf", "yaml", "numba", "matplotlib", "scipy", "networkx")
+DEPENDENCIES = (
+    "sapien",
+    "numpy",
+    "py_trees",
+    "cv2",
+    "mcap",
+    "mcap_protobuf",
+    "foxglove_schemas_protobuf",
+    "google.protobuf",
+    "yaml",
+    "numba",
+    "matplotlib",
+    "scipy",
+    "networkx",
+)
 
 
 def _site_dirs_of_dependencies() -> set[Path]:
@@ -72,13 +85,23 @@ def installed_wheel(tmp_path_factory):
     env_dir = tmp / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     python = env_dir / "bin" / "python"
-    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                               capture_output=True, text=True, check=True).stdout.strip())
+    site = Path(
+        subprocess.run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    )
     view = tmp / "dependencies"
     _dependency_view(_site_dirs_of_dependencies(), view)
     (site / "zz_dependencies.pth").write_text(f"{view}\n")
-    res = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
-                          "--no-index", str(wheel)], capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps", "--no-index", str(wheel)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
 
     empty = tmp / "elsewhere"
@@ -93,8 +116,14 @@ def _run(cmd: list, cwd: Path, timeout: float = 600) -> subprocess.CompletedProc
 
 def test_the_installed_package_is_the_wheel_not_the_checkout(installed_wheel):
     _, python, empty = installed_wheel
-    res = _run([python, "-c", "import reparto.framework, reparto.data.scenes as s; "
-                "print(reparto.framework.__file__); print(s.__file__)"], empty)
+    res = _run(
+        [
+            python,
+            "-c",
+            "import reparto.framework, reparto.data.scenes as s; print(reparto.framework.__file__); print(s.__file__)",
+        ],
+        empty,
+    )
     assert res.returncode == 0, res.stderr
     for line in res.stdout.split():
         assert str(REPO) not in line and "site-packages" in line, res.stdout

@@ -20,19 +20,37 @@ def run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
     parts = tmp_path / "sources.list.d"
     parts.mkdir(exist_ok=True)
     env = os.environ | {"REPARTO_APT_CODENAME": "bookworm", "REPARTO_APT_SOURCE_FILE": str(parts / "reparto.sources")}
-    return subprocess.run(["sh", str(SCRIPT), *args, "-o", f"Dir::Etc::sourcelist={tmp_path / 'sources.list'}",
-                           "-o", f"Dir::Etc::sourceparts={parts}"], env=env, capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [
+            "sh",
+            str(SCRIPT),
+            *args,
+            "-o",
+            f"Dir::Etc::sourcelist={tmp_path / 'sources.list'}",
+            "-o",
+            f"Dir::Etc::sourceparts={parts}",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
 
 
 def test_deb822_mirror_is_reused(tmp_path):
     (tmp_path / "sources.list.d").mkdir()
     (tmp_path / "sources.list.d" / "debian.sources").write_text(
         "Types: deb\nURIs: http://mirror.lan/debian\nSuites: bookworm bookworm-updates\nComponents: main\n\n"
-        "Types: deb\nURIs: http://mirror.lan/debian-security\nSuites: bookworm-security\nComponents: main\n")
+        "Types: deb\nURIs: http://mirror.lan/debian-security\nSuites: bookworm-security\nComponents: main\n"
+    )
     res = run(tmp_path, "--print")
     assert res.returncode == 0, res.stderr
-    assert res.stdout.splitlines() == ["Types: deb", "URIs: http://mirror.lan/debian/",
-                                       "Suites: bookworm-backports", "Components: main"]
+    assert res.stdout.splitlines() == [
+        "Types: deb",
+        "URIs: http://mirror.lan/debian/",
+        "Suites: bookworm-backports",
+        "Components: main",
+    ]
 
 
 def test_one_line_sources_list_is_read_and_the_source_written_once(tmp_path):

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.skills.lib import arm_kinematics as ak
 
 
@@ -122,7 +121,10 @@ def test_zup_table_is_the_thesis_arm_upside_down_frame0():
 def test_model_from_robot_info_reads_dh_and_limits():
     from types import SimpleNamespace
 
-    info = SimpleNamespace(extras={"dh_theta_offset_d_a_alpha": [list(r.__dict__.values()) for r in ak.YOUBOT_DH_ZUP]},
-                           arm_lower_rad=np.full(5, -1.0), arm_upper_rad=np.full(5, 1.0))
+    info = SimpleNamespace(
+        extras={"dh_theta_offset_d_a_alpha": [list(r.__dict__.values()) for r in ak.YOUBOT_DH_ZUP]},
+        arm_lower_rad=np.full(5, -1.0),
+        arm_upper_rad=np.full(5, 1.0),
+    )
     m = ak.arm_model_from_robot_info(info)
     assert m.dh == ak.YOUBOT_DH_ZUP and np.all(m.lower_rad == -1.0)

@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 from reparto.framework.world import Pose2D
 
 _path = Path(__file__).resolve().parents[2] / "bench" / "navigation.py"

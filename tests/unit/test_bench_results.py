@@ -43,10 +43,14 @@ def _fake_bench(tmp_path, monkeypatch, scripts: dict[str, str]):
 
 
 def test_a_subset_replaces_its_own_figures_and_keeps_the_others(tmp_path, monkeypatch):
-    _fake_bench(tmp_path, monkeypatch, {
-        "alpha": 'import json; print(json.dumps({"a.x": 1, "a.old": 5}))',
-        "beta": 'import json; print(json.dumps({"b": {"y": 2}}))',
-    })
+    _fake_bench(
+        tmp_path,
+        monkeypatch,
+        {
+            "alpha": 'import json; print(json.dumps({"a.x": 1, "a.old": 5}))',
+            "beta": 'import json; print(json.dumps({"b": {"y": 2}}))',
+        },
+    )
     out = tmp_path / "results" / "2026-12-13.json"
     assert run_all.main(["--out", str(out)]) == 0
     first = json.loads(out.read_text())
@@ -80,15 +84,24 @@ def test_an_unknown_script_is_a_one_line_error(tmp_path, monkeypatch, capsys):
 
 
 def test_the_page_shows_undeclared_figures_and_says_what_is_missing():
-    results = {"_meta": {"date": "2026-12-13", "machine": {"cores": 2}, "scripts": {}},
-               "viewer": {"frames_per_s": 30.0, "frames_per_s_spread": {"min": 28.0, "max": 31.0, "n": 5, "fastest": 31.0},
-                          "speedup_vs_polling": 4.2}}
-    page, missing = make_page.render("{{viewer.frames_per_s:spread}} / {{mcl.update_hz_1000x60}}\n"
-                                     "{{TABLE:ratios}}\n{{TABLE:figures}}\n{{TABLE:goals}}", results, "r.json")
+    results = {
+        "_meta": {"date": "2026-12-13", "machine": {"cores": 2}, "scripts": {}},
+        "viewer": {
+            "frames_per_s": 30.0,
+            "frames_per_s_spread": {"min": 28.0, "max": 31.0, "n": 5, "fastest": 31.0},
+            "speedup_vs_polling": 4.2,
+        },
+    }
+    page, missing = make_page.render(
+        "{{viewer.frames_per_s:spread}} / {{mcl.update_hz_1000x60}}\n"
+        "{{TABLE:ratios}}\n{{TABLE:figures}}\n{{TABLE:goals}}",
+        results,
+        "r.json",
+    )
     assert page.splitlines()[1] == "30 (28-31, n=5) / not measured"
     assert missing == ["mcl.update_hz_1000x60"]
-    assert "| `viewer.speedup_vs_polling` | 4.2 |" in page          # a ratio nobody declared
-    assert "| `viewer.frames_per_s` | 30 (28-31, n=5) |" in page     # every figure of the file
+    assert "| `viewer.speedup_vs_polling` | 4.2 |" in page  # a ratio nobody declared
+    assert "| `viewer.frames_per_s` | 30 (28-31, n=5) |" in page  # every figure of the file
     assert "| `mcl.update_hz_1000x60` | not measured | >= 1000 | - |" in page  # goals from _goals.py
     with pytest.raises(ValueError, match="unknown table"):
         make_page.render("{{TABLE:nope}}", results, "r.json")

@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
 from reparto.skills.lib.fiducials import MarkerDetector, estimate_marker_pose, marker_object_points, render_marker_image
+from scipy.spatial.transform import Rotation
 
 K = np.array([[554.0, 0.0, 320.0], [0.0, 554.0, 240.0], [0.0, 0.0, 1.0]])
 LENGTH_M = 0.04

@@ -6,7 +6,6 @@ import math
 import networkx as nx
 import numpy as np
 import pytest
-
 from reparto.framework.world import OccupancyMap, Pose2D
 from reparto.skills.lib import grid_planner as gp
 
@@ -135,7 +134,11 @@ def test_added_obstacle_makes_replan_go_around():
     second = planner.plan(start, goal)
     assert second.reason is None and second.cost_m > first.cost_m
     for a, b in zip(second.route, second.route[1:]):
-        assert gp.line_of_sight(planner.blocked, planner.cell_of(a.x, a.y), planner.cell_of(b.x, b.y)) or a is second.route[0] or b is second.route[-1]
+        assert (
+            gp.line_of_sight(planner.blocked, planner.cell_of(a.x, a.y), planner.cell_of(b.x, b.y))
+            or a is second.route[0]
+            or b is second.route[-1]
+        )
 
 
 def test_start_inside_inflation_band_is_snapped():
@@ -227,7 +230,9 @@ def test_no_sub_cell_first_hop_from_random_starts():
     goal = Pose2D(4.0, 1.0, math.pi / 2)
     planned = 0
     for _ in range(200):
-        start = Pose2D(float(rng.uniform(0.3, 2.2)), float(rng.uniform(0.3, 3.7)), float(rng.uniform(-math.pi, math.pi)))
+        start = Pose2D(
+            float(rng.uniform(0.3, 2.2)), float(rng.uniform(0.3, 3.7)), float(rng.uniform(-math.pi, math.pi))
+        )
         res = planner.plan(start, goal)
         if res.reason is not None:
             continue

@@ -17,13 +17,21 @@ import numpy as np
 import py_trees
 import pytest
 from py_trees.common import Status
-
-from reparto.framework.world import (BodyTwist, CameraFrame, JointStates, Odometry, OccupancyMap, Pose2D, RobotInfo,
-                                     SiteInfo, TableInfo)
+from reparto.framework.world import (
+    BodyTwist,
+    CameraFrame,
+    JointStates,
+    OccupancyMap,
+    Odometry,
+    Pose2D,
+    RobotInfo,
+    SiteInfo,
+    TableInfo,
+)
 from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to, parcel_from_marker
 from reparto.skills.lib import arm_kinematics as ak
-from reparto.skills.lib.fiducials import render_marker_image
 from reparto.skills.lib.arm_motion import platform_slot_base
+from reparto.skills.lib.fiducials import render_marker_image
 from reparto.skills.pick import Pick
 from reparto.skills.place import Place, choose_drop_point, drop_point_in_region
 
@@ -64,8 +72,10 @@ class FakeWorld:
             T_base_armbase=_translation((0.12, 0.0, 0.145)),
             T_base_platform=_translation((-0.08, 0.0, 0.155)),
             arm_joint_names=tuple(f"arm_joint_{i}" for i in range(1, 6)),
-            arm_lower_rad=MODEL.lower_rad, arm_upper_rad=MODEL.upper_rad,
-            gripper_max_width_m=0.07, footprint_xy_m=(0.58, 0.38),
+            arm_lower_rad=MODEL.lower_rad,
+            arm_upper_rad=MODEL.upper_rad,
+            gripper_max_width_m=0.07,
+            footprint_xy_m=(0.58, 0.38),
             extras={"dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh]},
         )
         grid = OccupancyMap(np.zeros((10, 10), bool), 0.1, Pose2D(0, 0, 0))
@@ -111,7 +121,9 @@ class FakeWorld:
     def capture_frame(self):
         T_A_link5 = ak.link_frames(self.q, MODEL)[4] @ _translation((0, 0, -MODEL.wrist_to_tool_m))
         T_A_cam = T_A_link5 @ T_LINK5_CAM
-        T_cam_marker = np.linalg.inv(self._T_world_armbase() @ T_A_cam) @ self.T_world_parcel @ _translation((0, 0, PARCEL / 2))
+        T_cam_marker = (
+            np.linalg.inv(self._T_world_armbase() @ T_A_cam) @ self.T_world_parcel @ _translation((0, 0, PARCEL / 2))
+        )
         if T_cam_marker[2, 3] > 0.03 and T_cam_marker[2, 2] < -0.2:
             rgb = render_marker_image(7, MARKER, T_cam_marker, K)
         else:
@@ -221,9 +233,11 @@ def test_base_step_brings_the_parcel_to_the_goal():
 @pytest.mark.parametrize("face", ["top", "+x", "-y"])
 def test_parcel_centre_from_a_marker_on_any_face(face):
     T_base_parcel = Pose2D(0.4, -0.05, 0.3).matrix(0.1)
-    R = {"top": np.eye(3),  # marker frame: z = outward normal, x along the printed marker's right
-         "+x": np.array([[0.0, 0, 1], [1, 0, 0], [0, 1, 0]]),
-         "-y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])}[face]
+    R = {
+        "top": np.eye(3),  # marker frame: z = outward normal, x along the printed marker's right
+        "+x": np.array([[0.0, 0, 1], [1, 0, 0], [0, 1, 0]]),
+        "-y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),
+    }[face]
     T_parcel_marker = np.eye(4)
     T_parcel_marker[:3, :3] = R
     T_parcel_marker[:3, 3] = R[:, 2] * PARCEL / 2
@@ -336,6 +350,7 @@ def test_place_reports_not_verified_when_the_marker_is_not_seen_after_placing():
 def _shift_after_drop(dx_m):
     def shift(w):
         w.T_world_parcel[0, 3] += dx_m
+
     return shift
 
 

@@ -4,7 +4,6 @@ own map, or beside the scene under its own name: never over another file."""
 from __future__ import annotations
 
 import yaml
-
 from reparto.framework.cli import main
 from reparto.framework.scene import load_scene
 
@@ -13,8 +12,10 @@ OFFICE = load_scene("office").path
 
 def _variant(tmp_path, name, extra=""):
     path = tmp_path / f"{name}.yaml"
-    path.write_text(f"scene: {name}\nextends: {OFFICE}\n{extra}"
-                    "obstacles:\n  - {name: crate, center: [5.0, 3.75], size: [0.4, 0.4, 0.5]}\n")
+    path.write_text(
+        f"scene: {name}\nextends: {OFFICE}\n{extra}"
+        "obstacles:\n  - {name: crate, center: [5.0, 3.75], size: [0.4, 0.4, 0.5]}\n"
+    )
     return path
 
 

@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
 from reparto.framework.maps import build_map, load_map, map_image, rasterize_boxes, save_map
 from reparto.framework.scene import Box, load_scene
 from reparto.framework.world import Pose2D
@@ -72,7 +71,6 @@ def test_map_build_command_writes_the_pair(tmp_path, capsys):
 
 def test_map_cells_are_capped():
     import pytest
-
     from reparto.framework.errors import InputError
     from reparto.framework.maps import MAX_MAP_CELLS
 

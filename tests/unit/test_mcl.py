@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.world import OccupancyMap, Pose2D
 from reparto.skills.lib import mcl
 
@@ -48,8 +47,9 @@ def test_likelihood_peaks_at_truth_and_numba_matches_numpy():
     truth = Pose2D(1.0, 1.0, 0.3)
     bx, by = endpoints(m, truth, np.random.default_rng(0), noise=0.0)
     rng = np.random.default_rng(1)
-    others = np.column_stack([truth.x + rng.normal(0, 0.3, 500), truth.y + rng.normal(0, 0.3, 500),
-                              truth.yaw + rng.normal(0, 0.3, 500)])
+    others = np.column_stack(
+        [truth.x + rng.normal(0, 0.3, 500), truth.y + rng.normal(0, 0.3, 500), truth.yaw + rng.normal(0, 0.3, 500)]
+    )
     parts = np.vstack([[truth.x, truth.y, truth.yaw], others])
     ll = field.loglik(parts, bx, by, 0.05)
     assert np.allclose(ll, field.loglik_numpy(parts, bx, by, 0.05))
@@ -139,7 +139,9 @@ def test_compiled_cloud_statistics_match_numpy():
     pf = mcl.ParticleFilter(m, seed=4)
     rng = np.random.default_rng(4)
     # two modes: most weight around (1, 1, 0.5), a lighter one elsewhere
-    a = np.column_stack([1.0 + rng.normal(0, 0.05, 3000), 1.0 + rng.normal(0, 0.05, 3000), 0.5 + rng.normal(0, 0.05, 3000)])
+    a = np.column_stack(
+        [1.0 + rng.normal(0, 0.05, 3000), 1.0 + rng.normal(0, 0.05, 3000), 0.5 + rng.normal(0, 0.05, 3000)]
+    )
     b = np.column_stack([-3.0 + rng.normal(0, 0.05, 1000), 2.0 + rng.normal(0, 0.05, 1000), rng.normal(0, 0.05, 1000)])
     pf.particles = np.vstack([a, b])
     pf.weights = np.concatenate([np.full(3000, 0.8 / 3000), np.full(1000, 0.2 / 1000)])
@@ -181,11 +183,14 @@ def test_scan_fit_is_high_at_truth_and_low_elsewhere():
     assert mcl.scan_fit(field, Pose2D(-3.0, 2.5, 2.0), bx, by) < 0.5
 
 
-@pytest.mark.parametrize("std_xy_m,std_yaw_rad,converges", [
-    (0.005, 3.0, False),   # tight in position, any heading: not converged
-    (0.4, 0.005, False),   # one heading, spread over the room: not converged
-    (0.005, 0.005, True),  # both tight: converged after conv_updates corrections
-])
+@pytest.mark.parametrize(
+    "std_xy_m,std_yaw_rad,converges",
+    [
+        (0.005, 3.0, False),  # tight in position, any heading: not converged
+        (0.4, 0.005, False),  # one heading, spread over the room: not converged
+        (0.005, 0.005, True),  # both tight: converged after conv_updates corrections
+    ],
+)
 def test_convergence_needs_both_position_and_heading_tight(std_xy_m, std_yaw_rad, converges):
     """The rule itself: spread in position AND in yaw under the thresholds.
     One beam endpoint at the base origin weighs every heading alike, so

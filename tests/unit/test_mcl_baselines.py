@@ -9,13 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from reparto.framework.world import Pose2D
 from reparto.skills.lib import mcl
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 import _mcl_baselines as bl  # noqa: E402
-
 from test_mcl import ANGLES, asymmetric_map  # noqa: E402
 
 MAX_R = 5.0
@@ -37,8 +35,15 @@ def test_the_ray_casters_agree_with_the_scan_simulator():
     vec = bl.expected_ranges_numpy(m, poses, angles, MAX_R)
     np.testing.assert_allclose(vec, sim, atol=1e-9)  # the same quarter-cell march
     grid = m.occupied.tolist()
-    dda = np.array([[bl.cast_dda(grid, m.origin.x, m.origin.y, m.resolution_m, x, y, math.cos(t + a), math.sin(t + a), MAX_R)
-                     for a in angles] for x, y, t in poses])
+    dda = np.array(
+        [
+            [
+                bl.cast_dda(grid, m.origin.x, m.origin.y, m.resolution_m, x, y, math.cos(t + a), math.sin(t + a), MAX_R)
+                for a in angles
+            ]
+            for x, y, t in poses
+        ]
+    )
     # exact traversal: never past the marcher's hit, and within one march step of it
     step = 0.25 * m.resolution_m
     assert np.all(dda <= sim + 1e-9) and np.all(sim - dda <= step + 1e-9)

@@ -4,16 +4,20 @@ import math
 
 import numpy as np
 import pytest
-
-from reparto.framework.sim.mecanum import (MecanumGeometry, integrate_pose, twist_from_wheel_speeds,
-                                           wheel_speeds_from_twist)
+from reparto.framework.sim.mecanum import (
+    MecanumGeometry,
+    integrate_pose,
+    twist_from_wheel_speeds,
+    wheel_speeds_from_twist,
+)
 from reparto.framework.world import BodyTwist, Pose2D
 
 GEOM = MecanumGeometry()
 
 
-@pytest.mark.parametrize("twist", [BodyTwist(0.3, 0, 0), BodyTwist(0, -0.2, 0), BodyTwist(0, 0, 1.1),
-                                   BodyTwist(0.4, 0.25, -0.7)])
+@pytest.mark.parametrize(
+    "twist", [BodyTwist(0.3, 0, 0), BodyTwist(0, -0.2, 0), BodyTwist(0, 0, 1.1), BodyTwist(0.4, 0.25, -0.7)]
+)
 def test_round_trip(twist):
     w = wheel_speeds_from_twist(twist, GEOM)
     back = twist_from_wheel_speeds(w, GEOM)

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.world import OccupancyMap, Pose2D
 from reparto.skills.lib import mcl
 from reparto.skills.lib import motion_watch as mw
@@ -100,6 +99,10 @@ def test_kidnapped_base_is_not_called_a_stall():
     odom = Pose2D(0.0, 0.0, 0.0)
     step = Pose2D(0.04, 0.0, 0.0)
     for k in range(25):
-        truth = Pose2D(1.5 + 0.04 * k, 1.5, 0.0) if k < 10 else Pose2D(4.5, 2.5, 2.0).compose(Pose2D(0.04 * (k - 10), 0.0, 0.0))
+        truth = (
+            Pose2D(1.5 + 0.04 * k, 1.5, 0.0)
+            if k < 10
+            else Pose2D(4.5, 2.5, 2.0).compose(Pose2D(0.04 * (k - 10), 0.0, 0.0))
+        )
         assert not watch.update(0.1 * k, odom, scan_base(m, truth, rng)), k
         odom = odom.compose(step)

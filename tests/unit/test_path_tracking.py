@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.world import BodyTwist, OccupancyMap, Pose2D, wrap_angle
 from reparto.skills.lib import path_tracking as pt
 
@@ -16,8 +15,11 @@ def integrate(pose: Pose2D, tw: BodyTwist, dt: float) -> Pose2D:
     n = 10
     for _ in range(n):
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        pose = Pose2D(pose.x + (c * tw.vx - s * tw.vy) * dt / n, pose.y + (s * tw.vx + c * tw.vy) * dt / n,
-                      wrap_angle(pose.yaw + tw.wz * dt / n))
+        pose = Pose2D(
+            pose.x + (c * tw.vx - s * tw.vy) * dt / n,
+            pose.y + (s * tw.vx + c * tw.vy) * dt / n,
+            wrap_angle(pose.yaw + tw.wz * dt / n),
+        )
     return pose
 
 
@@ -61,8 +63,12 @@ def test_respects_speed_and_acceleration_limits():
     # world-frame acceleration
     yaws = np.array([p.yaw for p, _ in log])
     prev_yaw = np.concatenate([[0.0], yaws[:-1]])
-    vw = np.column_stack([np.cos(prev_yaw) * v[:, 0] - np.sin(prev_yaw) * v[:, 1],
-                          np.sin(prev_yaw) * v[:, 0] + np.cos(prev_yaw) * v[:, 1]])
+    vw = np.column_stack(
+        [
+            np.cos(prev_yaw) * v[:, 0] - np.sin(prev_yaw) * v[:, 1],
+            np.sin(prev_yaw) * v[:, 0] + np.cos(prev_yaw) * v[:, 1],
+        ]
+    )
     acc = np.hypot(*np.diff(vw, axis=0).T) / DT
     assert acc.max() <= 0.5 + 1e-6
 
@@ -103,7 +109,12 @@ def test_turns_in_place_before_any_segment_not_only_the_first():
     hop = (0.029 * math.cos(math.radians(94)), 0.029 * math.sin(math.radians(94)))
     h2 = math.radians(94 + 169)
     far = (hop[0] + 2.0 * math.cos(h2), hop[1] + 2.0 * math.sin(h2))
-    route = [Pose2D(0.0, 0.0, 0.0), Pose2D(*hop, math.radians(94)), Pose2D(*far, h2), Pose2D(far[0] + 2.0 * math.cos(h2), far[1] + 2.0 * math.sin(h2), h2)]
+    route = [
+        Pose2D(0.0, 0.0, 0.0),
+        Pose2D(*hop, math.radians(94)),
+        Pose2D(*far, h2),
+        Pose2D(far[0] + 2.0 * math.cos(h2), far[1] + 2.0 * math.sin(h2), h2),
+    ]
     cfg = pt.TrackerConfig()
     tr, pose, errs = heading_errors_while_driving(route, route[0], cfg)
     assert tr.done and errs
@@ -156,12 +167,13 @@ def test_unmapped_obstacle_ahead_is_detected_and_mapped_wall_is_not():
     occ[0, :] = occ[-1, :] = True
     m = OccupancyMap(occ, 0.05, Pose2D(0.0, 0.0, 0.0))
     import cv2
+
     dist = cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, 5) * 0.05
     pose = Pose2D(0.5, 1.5, 0.0)
     angles = np.linspace(-math.pi / 2, math.pi / 2, 181)
     # a box 1 m ahead, plus the two mapped walls at y = 0 and y = 3
     ranges = np.full(181, np.inf)
-    ranges[90 - 5:90 + 6] = 1.0
+    ranges[90 - 5 : 90 + 6] = 1.0
     ranges[0] = 1.5 - 0.05
     ranges[-1] = 3.0 - 1.5 - 0.05
     pts = pt.scan_points_world(pose, ranges, angles, Pose2D(0, 0, 0), 0.05, 5.0)
@@ -189,6 +201,7 @@ def test_stopping_distance():
 def _bench_module():
     import importlib.util
     from pathlib import Path
+
     path = Path(__file__).resolve().parents[2] / "bench" / "navigation.py"
     spec = importlib.util.spec_from_file_location("bench_navigation", path)
     mod = importlib.util.module_from_spec(spec)
@@ -220,7 +233,7 @@ def test_blocked_route_fails_path_blocked_then_replan_arrives():
     # a 0.3 m box in room D, on the straight line from start to goal
     r0, c0 = m.world_to_cell(6.85, 1.35)
     r1, c1 = m.world_to_cell(7.15, 1.65)
-    extra[r0:r1 + 1, c0:c1 + 1] = True
+    extra[r0 : r1 + 1, c0 : c1 + 1] = True
     w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, extra_occupied=extra)
     outcome, runner = nav.run_mission(REPLAN, w, seed=0)
     obstacles = nav.py_trees_get("map_obstacles")
@@ -257,7 +270,7 @@ def _box(m, x0, y0, x1, y1):
     extra = np.zeros_like(m.occupied)
     r0, c0 = m.world_to_cell(x0, y0)
     r1, c1 = m.world_to_cell(x1, y1)
-    extra[r0:r1 + 1, c0:c1 + 1] = True
+    extra[r0 : r1 + 1, c0 : c1 + 1] = True
     return extra
 
 
@@ -271,7 +284,10 @@ def test_base_held_by_what_the_laser_cannot_see_fails_stalled():
     hidden = _box(site.map, 6.9, 1.2, 7.1, 1.8)  # under the laser's plane, on the route
     w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, hidden_occupied=hidden, block_on_contact=True)
     outcome, _ = nav.run_mission(GO % "", w, seed=0, time_limit_s=60.0)
-    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("stalled:"), (outcome.reason, outcome.failure_chain)
+    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("stalled:"), (
+        outcome.reason,
+        outcome.failure_chain,
+    )
     assert w.collided  # it did hit the box, and did not push on for long
     assert outcome.sim_time_s < 20.0
 
@@ -283,7 +299,10 @@ def test_driving_into_a_seen_obstacle_fails_collision():
     w = nav.MapWorld(site, robot, Pose2D(5.0, 1.4, 0.0), seed=0, extra_occupied=box, block_on_contact=True)
     # the route watch turned off (it would stop in front of the box): contact is what is left
     outcome, _ = nav.run_mission(GO % "unmapped_dist_m: 2.0", w, seed=0, time_limit_s=60.0)
-    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("collision:"), (outcome.reason, outcome.failure_chain)
+    assert outcome.status == "FAILURE" and _leaf_feedback(outcome).startswith("collision:"), (
+        outcome.reason,
+        outcome.failure_chain,
+    )
 
 
 @pytest.mark.parametrize("yaw", [0.0, 1.0, -2.5])

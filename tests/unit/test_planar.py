@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from reparto.framework.planar import convex_overlap, point_in_rect, rect_corners
 
 
@@ -15,13 +14,16 @@ def test_corners_are_counter_clockwise_about_the_centre():
     assert np.allclose(r, [(0.5, -1.0), (0.5, 1.0), (-0.5, 1.0), (-0.5, -1.0)])
 
 
-@pytest.mark.parametrize("center, yaw, overlap", [
-    ((0.99, 0.0), 0.0, True),    # 1 cm into the other
-    ((1.0, 0.0), 0.0, False),    # touching edges do not overlap
-    ((1.2, 0.0), math.pi / 4, True),   # a corner (0.707 m from its centre) reaches x = 0.49
-    ((1.25, 0.0), math.pi / 4, False),
-    ((0.0, 0.0), 0.3, True),     # same centre
-])
+@pytest.mark.parametrize(
+    "center, yaw, overlap",
+    [
+        ((0.99, 0.0), 0.0, True),  # 1 cm into the other
+        ((1.0, 0.0), 0.0, False),  # touching edges do not overlap
+        ((1.2, 0.0), math.pi / 4, True),  # a corner (0.707 m from its centre) reaches x = 0.49
+        ((1.25, 0.0), math.pi / 4, False),
+        ((0.0, 0.0), 0.3, True),  # same centre
+    ],
+)
 def test_overlap_by_separating_axes(center, yaw, overlap):
     unit = rect_corners((0.0, 0.0), (1.0, 1.0), 0.0)
     assert convex_overlap(unit, rect_corners(center, (1.0, 1.0), yaw)) is overlap

@@ -5,7 +5,6 @@ import textwrap
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.errors import InputError
 from reparto.framework.scene import load_scene
 
@@ -55,17 +54,22 @@ def errors_of(path):
 
 
 def test_unknown_key_is_located(tmp_path):
-    p = write(tmp_path, """\
+    p = write(
+        tmp_path,
+        """\
         scene: x
         floor: {size: [5, 5]}
         tabels: {}
-        """)
+        """,
+    )
     msg = errors_of(p)
     assert msg.startswith(f"{p}:3:1: error: unknown scene key 'tabels'")
 
 
 def test_bad_values_give_one_line_each(tmp_path):
-    p = write(tmp_path, """\
+    p = write(
+        tmp_path,
+        """\
         scene: x
         floor: {size: [5, 5]}
         tables:
@@ -76,7 +80,8 @@ def test_bad_values_give_one_line_each(tmp_path):
         parcels:
           - {id: 99, table: t1}
           - {id: 3, table: nowhere}
-        """)
+        """,
+    )
     lines = errors_of(p).splitlines()
     assert any(l.startswith(f"{p}:4:") and "height_m = 2.0 is out of range" in l for l in lines)
     assert any(l.startswith(f"{p}:5:") and "approach_from must be one of" in l for l in lines)
@@ -96,7 +101,9 @@ def test_missing_file():
 
 
 def test_variant_extends_office_with_obstacles_and_events(tmp_path):
-    p = write(tmp_path, f"""\
+    p = write(
+        tmp_path,
+        f"""\
         scene: office_blocked
         extends: {OFFICE}
         obstacles:
@@ -105,7 +112,9 @@ def test_variant_extends_office_with_obstacles_and_events(tmp_path):
           - {{at_s: 12.5, kidnap: [5.0, 1.5, 90]}}
           - {{at_s: 3.0, remove_obstacle: box1}}
           - {{at_s: 4.0, add_obstacle: {{name: box2, center: [3, 4], size: [0.3, 0.3, 0.3]}}}}
-        """, "variant.yaml")
+        """,
+        "variant.yaml",
+    )
     s = load_scene(p)
     base = load_scene(OFFICE)
     assert s.name == "office_blocked" and set(s.tables) == set(base.tables)
@@ -117,19 +126,21 @@ def test_variant_extends_office_with_obstacles_and_events(tmp_path):
 
 
 def test_remove_of_unknown_obstacle_is_an_error(tmp_path):
-    p = write(tmp_path, f"""\
+    p = write(
+        tmp_path,
+        f"""\
         scene: v
         extends: {OFFICE}
         events:
           - {{at_s: 1, remove_obstacle: ghost}}
-        """)
+        """,
+    )
     assert f"{p}:4:" in errors_of(p) and "no obstacle named 'ghost'" in errors_of(p)
 
 
 def test_committed_robot_and_marker_assets_are_the_generators_output():
     import cv2
     import numpy as np
-
     from reparto.framework.sim import markers
     from reparto.framework.sim.urdf import URDF_PATH, youbot_urdf
 

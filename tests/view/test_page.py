@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from reparto.framework.log.recorder import McapRecorder
 from reparto.framework.log.synthetic import record_synthetic
 from reparto.framework.mission import parse_mission
@@ -25,8 +24,15 @@ from reparto.framework.view.logsource import LogSource
 from reparto.framework.view.server import ViewServer
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason="needs Debian's chromium (make test installs it)")
 
@@ -86,8 +92,10 @@ def open_at(page, url: str, tick: int | None = None) -> None:
 
 
 def seek(page, tick: int) -> None:
-    page.evaluate("t => { const s = document.getElementById('scrubber'); s.value = t;"
-                  " s.dispatchEvent(new Event('input')); }", tick)
+    page.evaluate(
+        "t => { const s = document.getElementById('scrubber'); s.value = t; s.dispatchEvent(new Event('input')); }",
+        tick,
+    )
     page.wait_for_function("t => document.body.dataset.tick == String(t)", arg=tick)
 
 
@@ -149,9 +157,11 @@ def test_scrubbing_moves_the_drawn_robot(page, server, failing_log):
 
 
 def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, tmp_path):
-    mission = parse_mission("mission: live\nrun: {tick_hz: 20}\ntree:\n  sequence:\n    children:\n"
-                            "      - wait: {name: first, seconds: 1.5}\n      - wait: {name: second, seconds: 1.5}\n"
-                            "      - wait: {name: third, seconds: 1.5}\n")
+    mission = parse_mission(
+        "mission: live\nrun: {tick_hz: 20}\ntree:\n  sequence:\n    children:\n"
+        "      - wait: {name: first, seconds: 1.5}\n      - wait: {name: second, seconds: 1.5}\n"
+        "      - wait: {name: third, seconds: 1.5}\n"
+    )
     feed = LiveFeed()
     server = ViewServer(LiveSource(feed, "live"), port=0)
     server.start()

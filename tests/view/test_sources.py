@@ -8,7 +8,6 @@ import socket
 import urllib.request
 
 import pytest
-
 from reparto.framework.cli import main
 from reparto.framework.log.analysis import attempts
 from reparto.framework.log.recorder import McapRecorder
@@ -63,8 +62,9 @@ def test_a_log_and_a_live_run_give_the_page_the_same_states(recorded_and_live):
             assert a[key] == b[key], (tick, key)
         assert a["blackboard"].keys() == b["blackboard"].keys()
         for key, line in a["blackboard"].items():  # live: a large value no longer newest is its shape only
-            assert line == b["blackboard"][key] or (line.startswith(b["blackboard"][key]) and
-                                                    b["blackboard"][key].startswith(("ndarray(", "list of"))), key
+            assert line == b["blackboard"][key] or (
+                line.startswith(b["blackboard"][key]) and b["blackboard"][key].startswith(("ndarray(", "list of"))
+            ), key
         if tick == len(records) - 1:
             assert a["blackboard"] == b["blackboard"]
         wa, wb = a["world"], b["world"]
@@ -82,8 +82,9 @@ def test_the_timeline_holds_every_attempt_and_the_failures(recorded_and_live):
     path, nodes, records, log, _live = recorded_and_live
     tl = log.timeline()
     expected = attempts(records)
-    assert [(b[0], b[1], b[2], b[5]) for b in tl["bars"]] == [(a.node, a.start_tick, a.end_tick, a.result)
-                                                              for a in expected]
+    assert [(b[0], b[1], b[2], b[5]) for b in tl["bars"]] == [
+        (a.node, a.start_tick, a.end_tick, a.result) for a in expected
+    ]
     by_name = {n.id: n.name for n in nodes}
     failed = [by_name[m["node"]] for m in tl["markers"] if m["kind"] == "failure"]
     assert "align_0" in failed and "place_0" in failed and "mission" in failed
@@ -193,8 +194,12 @@ def test_reparto_view_prints_its_url_serves_the_log_and_stops_on_ctrl_c(recorded
 
     path = recorded_and_live[0]
     exe = Path(sys.executable).with_name("reparto")
-    proc = subprocess.Popen([str(exe), "view", str(path), "--port", "0", "--no-browser"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [str(exe), "view", str(path), "--port", "0", "--no-browser"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         line = proc.stdout.readline()
         m = re.fullmatch(r"viewer: (http://127\.0\.0\.1:\d+/)\n", line)

@@ -6,10 +6,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-
-from reparto.framework.sim import make_backend, youbot as yb
+from reparto.framework.sim import make_backend
+from reparto.framework.sim import youbot as yb
 from reparto.framework.world import BodyTwist
-
 from world_grading import ik_tool_down
 
 pytestmark = pytest.mark.world
@@ -43,8 +42,9 @@ def test_camera_sees_the_parcel_and_aruco_reads_its_id(at_table_a, office):
     assert frame.rgb.shape == (480, 640, 3) and frame.rgb.dtype == np.uint8
     assert frame.K[0, 0] > 0 and frame.K[0, 2] == pytest.approx(320)
     np.testing.assert_allclose(frame.T_armbase_camera, yb.T_armbase_camera(b.world.joint_states().positions[:5]))
-    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
-                                       cv2.aruco.DetectorParameters())
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), cv2.aruco.DetectorParameters()
+    )
     corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2GRAY))
     assert ids is not None and 7 in ids.ravel()
     # the marker's pose from the image, through T_armbase_camera, lands on a face of the parcel
@@ -55,8 +55,9 @@ def test_camera_sees_the_parcel_and_aruco_reads_its_id(at_table_a, office):
     assert ok
     est = (frame.T_armbase_camera @ np.append(tvec.ravel(), 1.0))[:3]
     h = office.parcel_size_m / 2
-    faces = [P_a[:3, 3] + P_a[:3, :3] @ (h * np.array(n)) for n in
-             [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1)]]
+    faces = [
+        P_a[:3, 3] + P_a[:3, :3] @ (h * np.array(n)) for n in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1)]
+    ]
     assert min(np.linalg.norm(est - f) for f in faces) < 0.006
     assert b.telemetry().new_frames and b.telemetry().new_frames == []  # handed over once
 
@@ -115,8 +116,9 @@ def test_look_pose_sees_the_top_marker_from_the_approach_pose(office):
     b = make_backend(office, seed=9, start="table_A")
     settle(b, np.array(b.world.robot().extras["camera_look_pose_rad"]), 40)
     frame = b.world.capture_frame()
-    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
-                                       cv2.aruco.DetectorParameters())
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), cv2.aruco.DetectorParameters()
+    )
     corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2GRAY))
     assert ids is not None and 7 in ids.ravel()
     assert frame.T_armbase_camera[2, 2] < -0.9  # looking down

@@ -10,15 +10,14 @@ import math
 import numpy as np
 import py_trees
 import pytest
-from scipy.optimize import least_squares
-
 from reparto.framework.mission import parse_mission
 from reparto.framework.runner import Runner
-from reparto.framework.sim import SimBackend, make_backend, youbot as yb
+from reparto.framework.sim import SimBackend, make_backend
+from reparto.framework.sim import youbot as yb
 from reparto.framework.world import Pose2D
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import MarkerDetector
-
+from scipy.optimize import least_squares
 
 pytestmark = pytest.mark.world
 
@@ -63,14 +62,20 @@ def _camera_q_looking_at(p_armbase, distance_m, pitch_rad):
 
 @pytest.mark.parametrize("camera_size", [(640, 480)])
 def test_marker_pose_from_a_rendered_frame_within_5mm_at_30cm(office, camera_size):
-    b = make_backend(office, seed=12, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.12, 0.0, 0.0)),
-                     camera_size=camera_size)
+    b = make_backend(
+        office,
+        seed=12,
+        start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.12, 0.0, 0.0)),
+        camera_size=camera_size,
+    )
     T_world_armbase = b.truth.robot_pose().matrix() @ b.world.robot().T_base_armbase
     P = b.truth.object_poses()["parcel_7"]
     h = office.parcel_size_m / 2
     # Every face but the bottom wears marker 7: (centre, outward normal) in the world.
-    faces = [(P[:3, 3] + h * (P[:3, :3] @ n), P[:3, :3] @ n) for n in np.array(
-        [(0, 0, 1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)], float)]
+    faces = [
+        (P[:3, 3] + h * (P[:3, :3] @ n), P[:3, :3] @ n)
+        for n in np.array([(0, 0, 1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)], float)
+    ]
     p_a = (np.linalg.inv(T_world_armbase) @ np.append(faces[0][0], 1.0))[:3]
     q, residual = _camera_q_looking_at(p_a, 0.30, math.radians(30))  # q4 limits steeper views
     assert residual < 2e-3
@@ -82,7 +87,9 @@ def test_marker_pose_from_a_rendered_frame_within_5mm_at_30cm(office, camera_siz
     assert det is not None and det.T_camera_marker is not None
     T_est = T_world_armbase @ frame.T_armbase_camera @ det.T_camera_marker
     centre, normal = min(faces, key=lambda f: np.linalg.norm(T_est[:3, 3] - f[0]))
-    distance = float(np.linalg.norm(T_world_armbase[:3, :3] @ frame.T_armbase_camera[:3, 3] + T_world_armbase[:3, 3] - centre))
+    distance = float(
+        np.linalg.norm(T_world_armbase[:3, :3] @ frame.T_armbase_camera[:3, 3] + T_world_armbase[:3, 3] - centre)
+    )
     assert distance == pytest.approx(0.30, abs=0.03)
     assert np.linalg.norm(T_est[:3, 3] - centre) < 0.005
     assert float(T_est[:3, 2] @ normal) > math.cos(math.radians(5))  # and it is that face's marker
@@ -173,12 +180,13 @@ def test_pick_reports_grasp_failed_when_the_parcel_is_gone(office):
     simulator after alignment): the fingers close on nothing and pick says
     grasp_failed from the finger gap alone."""
     import sapien
-
     from reparto.skills.align_with_aruco import AlignWithAruco
     from reparto.skills.pick import Pick
 
     py_trees.blackboard.Blackboard.clear()
-    b = SimBackend(office, seed=31, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.05, -0.04, 0.05)))
+    b = SimBackend(
+        office, seed=31, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.05, -0.04, 0.05))
+    )
     align = AlignWithAruco("align", b.world, {"marker_id": 7})
     assert _tick(b, align) == py_trees.common.Status.SUCCESS, align.feedback_message
     b._parcels["parcel_7"].set_pose(sapien.Pose([1.2, 0.3, 0.02]))  # on the floor, out of reach

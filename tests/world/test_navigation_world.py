@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import py_trees
 import pytest
-
 from reparto.framework.mission import parse_mission
 from reparto.framework.runner import Runner
 from reparto.framework.world import wrap_angle

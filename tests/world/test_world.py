@@ -11,13 +11,12 @@ import math
 
 import numpy as np
 import pytest
-
-from reparto.framework.scene import Box, Scene
 from reparto.framework.narrow_world import WORLD_METHODS
 from reparto.framework.reach import find_path
-from reparto.framework.sim import SimBackend, SimTruth, make_backend, youbot as yb
+from reparto.framework.scene import Box, Scene
+from reparto.framework.sim import SimBackend, SimTruth, make_backend
+from reparto.framework.sim import youbot as yb
 from reparto.framework.world import BodyTwist, GroundTruth, Pose2D, World
-
 from world_grading import expected_ranges
 
 pytestmark = pytest.mark.world
@@ -120,6 +119,7 @@ def test_same_seed_same_run(office):
         out = (b.world.odometry().pose, b.world.laser_scan().ranges_m.copy(), b.truth.robot_pose())
         b.close()
         return out
+
     a, c, d = run(11), run(11), run(12)
     assert a[0] == c[0] and a[2] == c[2]
     np.testing.assert_array_equal(a[1], c[1])
@@ -156,8 +156,12 @@ def _simulator_or_truth(obj) -> bool:
     (true obstacle and parcel poses) and any SAPIEN object (from one, the
     scene and every true pose are an attribute away)."""
     module = type(obj).__module__ or ""
-    return (isinstance(obj, (SimBackend, SimTruth, Scene)) or module == "sapien" or module.startswith("sapien.")
-            or (isinstance(obj, GroundTruth) and not isinstance(obj, type)))
+    return (
+        isinstance(obj, (SimBackend, SimTruth, Scene))
+        or module == "sapien"
+        or module.startswith("sapien.")
+        or (isinstance(obj, GroundTruth) and not isinstance(obj, type))
+    )
 
 
 def test_the_world_a_skill_gets_is_exactly_the_interface(home_backend):
@@ -198,13 +202,16 @@ def test_arm_fk_of_the_model_equals_the_dh_product(office):
 
 
 def test_events_kidnap_and_obstacles(office, tmp_path):
-    from reparto.framework.scene import SceneEvent
     import dataclasses
 
+    from reparto.framework.scene import SceneEvent
+
     box = Box("crate", (3.0, 4.0), (0.4, 0.4, 0.5))
-    events = [SceneEvent(0.2, "add_obstacle", obstacle=box),
-              SceneEvent(0.5, "kidnap", pose=Pose2D(6.0, 4.0, math.pi)),
-              SceneEvent(0.8, "remove_obstacle", name="crate")]
+    events = [
+        SceneEvent(0.2, "add_obstacle", obstacle=box),
+        SceneEvent(0.5, "kidnap", pose=Pose2D(6.0, 4.0, math.pi)),
+        SceneEvent(0.8, "remove_obstacle", name="crate"),
+    ]
     scene = dataclasses.replace(office, events=events)
     b = make_backend(scene, seed=0, laser_noise_std_m=0.0)
     ahead = lambda: b.world.laser_scan().ranges_m[len(b.world.laser_scan().ranges_m) // 2]
@@ -245,12 +252,12 @@ def test_scene_snapshot_command_renders_the_office(tmp_path):
     import argparse
 
     import cv2
-
     from reparto.framework.commands import scene as scene_cmd
 
     out = tmp_path / "office.png"
-    args = argparse.Namespace(scene="scenes/office.yaml", output=str(out), camera="top", start="home",
-                              size="320x240", seed=0)
+    args = argparse.Namespace(
+        scene="scenes/office.yaml", output=str(out), camera="top", start="home", size="320x240", seed=0
+    )
     assert scene_cmd.run(args) == 0
     img = cv2.imread(str(out))
     assert img.shape == (240, 320, 3)

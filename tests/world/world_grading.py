@@ -1,30 +1,28 @@
 """Grading helpers for the world tests (they may read ground truth: they
 grade the backend, they are not skills)."""
 
-
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares
-
 from reparto.framework.sim import youbot as yb
 from reparto.framework.world import Pose2D
+from scipy.optimize import least_squares
 
 ROOT = Path(__file__).resolve().parents[2]
 OFFICE_PATH = ROOT / "scenes" / "office.yaml"
 
 
-
-
 def ik_tool_down(p_armbase, q0=(0.0, 0.5, 1.0, 1.5, 0.0)):
     """Numerical IK (grading aid): tool at ``p_armbase`` pointing down, q5 = 0.
     Returns (q, worst residual)."""
+
     def res(q):
         T = yb.arm_fk(q)
         return np.concatenate([T[:3, 3] - p_armbase, 0.3 * (T[:3, 2] - [0.0, 0.0, -1.0]), [0.3 * q[4]]])
+
     sol = least_squares(res, q0, bounds=(yb.ARM_LOWER_RAD, yb.ARM_UPPER_RAD))
     return sol.x, float(np.abs(sol.fun).max())
 
