@@ -215,7 +215,7 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
                 pf.correct(bx, by, force_resample=True)
             block = 3 if quick else (30 if n == 1000 else 10)
 
-            def updates():
+            def updates(pf=pf, block=block):
                 for _ in range(block):
                     pf.predict(np.array([0.01, 0.0, 0.005]))
                     pf.correct(bx, by, force_resample=True)
@@ -235,7 +235,7 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     }  # (timed, warm-up); the naive one has nothing to warm
     for name, fn in (("plain", plain_update), ("numpy", vectorized_update), ("naive_repo", naive_update)):
         timed, warm = repeats[name]
-        times = time_calls(lambda: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm)
+        times = time_calls(lambda fn=fn: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm)
         figure(out, f"baseline_{name}_hz_1000x60", [1.0 / t for t in times], higher_is_better=True)
     ours = out["update_hz_1000x60"]
     out["speedup_vs_plain_raycast"] = round(ours / out["baseline_plain_hz_1000x60"], 1)

@@ -52,7 +52,7 @@ class _Robot:
         self.joints = {j.name: j for j in self.art.get_active_joints()}
         names = [j.name for j in self.art.get_active_joints()]
         self.index = {n: i for i, n in enumerate(names)}
-        self.links = {l.name: l for l in self.art.get_links()}
+        self.links = {link.name: link for link in self.art.get_links()}
         self.base_idx = [self.index[n] for n in yb.BASE_JOINTS]
         self.wheel_idx = [self.index[n] for n in yb.WHEEL_JOINTS]
         self.arm_idx = [self.index[n] for n in yb.ARM_JOINTS]
@@ -126,8 +126,8 @@ class SimTruth:
     def link_poses(self) -> dict[str, np.ndarray]:
         """World poses (4x4) of the arm and gripper links."""
         return {
-            n: l.entity_pose.to_transformation_matrix()
-            for n, l in self._b._robot.links.items()
+            n: link.entity_pose.to_transformation_matrix()
+            for n, link in self._b._robot.links.items()
             if n.startswith(("arm_", "gripper_"))
         }
 

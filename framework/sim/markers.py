@@ -59,7 +59,7 @@ def cube_obj_text() -> str:
     lines = ["# unit cube, every face mapped to the full texture (reparto.framework.sim.markers)"]
     vt = [(0, 0), (1, 0), (1, 1), (0, 1)]
     lines += [f"vt {u} {v}" for u, v in vt]
-    for i, (n, u, v) in enumerate(faces):
+    for n, u, v in faces:
         n, u, v = (np.array(a, float) for a in (n, u, v))
         for tu, tv in vt:
             p = 0.5 * n + (tu - 0.5) * u + (tv - 0.5) * v

@@ -306,7 +306,7 @@ class LogSource:
         """The JPEG of the last wrist-camera frame at or before ``t_s``."""
         ns = fx.time_ns(t_s)
         with self._lock:
-            for _t, mns, _s, data in self.reader.raw(
+            for _t, _mns, _s, data in self.reader.raw(
                 "/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), ns, reverse=True
             ):
                 return bytes(fx.CompressedImage.FromString(data).data)

@@ -22,13 +22,13 @@ def decoded(mission_log):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         channels = {c.topic: (c, summary.schemas[c.schema_id]) for c in summary.channels.values()}
-        for schema, channel, message in reader.iter_messages():
+        for _schema, channel, message in reader.iter_messages():
             if channel.message_encoding == "json":
                 out.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
         f.seek(0)
-        for schema, channel, message, obj in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-            topics=[c.topic for c in CHANNELS if c.encoding == "protobuf"]
-        ):
+        for _schema, channel, message, obj in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(topics=[c.topic for c in CHANNELS if c.encoding == "protobuf"]):
             out.setdefault(channel.topic, []).append((message.log_time, obj))
     return channels, out, summary
 
@@ -154,7 +154,7 @@ def test_every_schema_is_foxglove_well_known_or_documented_reparto_json(decoded)
 
     known = {p.stem.removesuffix("_pb2") for p in Path(well_known.__file__).parent.glob("*_pb2.py")}
     channels, _, _ = decoded
-    for topic, (ch, schema) in channels.items():
+    for topic, (_ch, schema) in channels.items():
         if schema.encoding == "protobuf":
             package, _, name = schema.name.partition(".")
             assert package == "foxglove" and name in known, (topic, schema.name)
@@ -233,7 +233,7 @@ def test_the_shipped_foxglove_layout_names_only_channels_of_the_log():
     assert {p.split("!")[0] for p in panels} >= {"3D", "Image", "RosOut", "Plot", "RawMessages"}
     topics = {c.topic for c in CHANNELS}
     named = set()
-    for panel, config in layout["configById"].items():
+    for config in layout["configById"].values():
         named |= set(config.get("topics", {}))
         named |= {config[k] for k in ("topicPath",) if k in config}
         named |= {v for k, v in config.get("imageMode", {}).items() if k.endswith("Topic")}

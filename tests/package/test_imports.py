@@ -96,5 +96,5 @@ def test_tree_tests_do_not_import_the_simulator(tmp_path):
 @pytest.mark.slow
 def test_a_run_does_not_import_scipy_spatial(tmp_path):
     argv = ["run", "missions/navigate.yaml", "--time-limit", "2", "--no-log", "--quiet"]
-    body = "from reparto.framework.cli import main\nmain(%r)\n" % argv
+    body = f"from reparto.framework.cli import main\nmain({argv!r})\n"
     assert loaded_after(body, SIMULATOR + RUN_EXTRAS, tmp_path, timeout=600) == sorted(SIMULATOR)

@@ -112,7 +112,7 @@ def test_tracking_and_recovery_from_kidnapping():
     # kidnap: move the robot to the other side of the map without telling the filter
     truth = Pose2D(2.5, 2.0, 2.0)
     recovered = False
-    for k in range(400):
+    for _ in range(400):
         truth = truth.compose(Pose2D(0.0, 0.0, 0.05))
         pf.predict(np.array([0.0, 0.0, 0.05]))
         pf.correct(*endpoints(m, truth, rng))

@@ -26,7 +26,7 @@ def integrate(pose: Pose2D, tw: BodyTwist, dt: float) -> Pose2D:
 def drive(route, start, cfg=None, steps=1500, lag=True):
     tr = pt.PathTracker(route, cfg)
     pose, applied, log = start, BodyTwist(), []
-    for k in range(steps):
+    for _ in range(steps):
         cmd = tr.command(pose, DT)
         # one-step actuation lag, as a real base has
         pose = integrate(pose, applied if lag else cmd, DT)

@@ -60,7 +60,7 @@ def test_follows_attributes_slots_and_name_mangling():
 def test_follows_closures_bound_self_defaults_and_partials():
     assert find_path(closure_over(Truth()), is_truth).endswith("cell_contents")
     assert find_path(Holder(Truth()).get, is_truth) == "root.__self__.value"
-    assert find_path(lambda t=Truth(): t, is_truth) == "root.__defaults__[0]"
+    assert find_path(lambda t=Truth(): t, is_truth)  # noqa: B008 (a default is what is walked) == "root.__defaults__[0]"
     assert find_path(functools.partial(print, Truth()), is_truth) is not None
 
 

@@ -83,12 +83,12 @@ def test_bad_values_give_one_line_each(tmp_path):
         """,
     )
     lines = errors_of(p).splitlines()
-    assert any(l.startswith(f"{p}:4:") and "height_m = 2.0 is out of range" in l for l in lines)
-    assert any(l.startswith(f"{p}:5:") and "approach_from must be one of" in l for l in lines)
-    assert any(l.startswith(f"{p}:7:9: error:") and "list of 3 numbers" in l for l in lines)
-    assert any(l.startswith(f"{p}:9:") and "ArUco DICT_4X4_50 id" in l for l in lines)
-    assert any(l.startswith(f"{p}:10:") and "unknown table 'nowhere'" in l for l in lines)
-    assert all(": error: " in l for l in lines)
+    assert any(line.startswith(f"{p}:4:") and "height_m = 2.0 is out of range" in line for line in lines)
+    assert any(line.startswith(f"{p}:5:") and "approach_from must be one of" in line for line in lines)
+    assert any(line.startswith(f"{p}:7:9: error:") and "list of 3 numbers" in line for line in lines)
+    assert any(line.startswith(f"{p}:9:") and "ArUco DICT_4X4_50 id" in line for line in lines)
+    assert any(line.startswith(f"{p}:10:") and "unknown table 'nowhere'" in line for line in lines)
+    assert all(": error: " in line for line in lines)
 
 
 def test_yaml_syntax_error_is_located(tmp_path):

@@ -214,7 +214,10 @@ def test_events_kidnap_and_obstacles(office, tmp_path):
     ]
     scene = dataclasses.replace(office, events=events)
     b = make_backend(scene, seed=0, laser_noise_std_m=0.0)
-    ahead = lambda: b.world.laser_scan().ranges_m[len(b.world.laser_scan().ranges_m) // 2]
+
+    def ahead():
+        return b.world.laser_scan().ranges_m[len(b.world.laser_scan().ranges_m) // 2]
+
     assert ahead() > 5.0  # corridor ahead is clear
     for _ in range(6):
         b.step(0.05)
