@@ -161,7 +161,7 @@ class OccupancyMap:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.occupied.shape  # type: ignore[return-value]
+        return self.occupied.shape
 
     def world_to_cell(self, x: np.ndarray | float, y: np.ndarray | float):
         """World metres -> (row, col) integer indices (may be out of bounds)."""

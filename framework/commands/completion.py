@@ -37,7 +37,7 @@ def _mark_paths(parser: argparse.ArgumentParser, file_complete) -> None:
             and action.nargs != 0
             and (not action.option_strings or _PATH_OPTIONS & set(action.option_strings))
         ):
-            action.complete = file_complete
+            action.complete = file_complete  # type: ignore[attr-defined]  # shtab's hook
 
 
 def run(args) -> int:

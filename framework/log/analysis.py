@@ -89,7 +89,7 @@ def failure_chain(nodes: Sequence[NodeInfo], tick: TickRecord) -> list[tuple[Nod
         return []
     want = tick.root_status
     chain = []
-    node = roots[0]
+    node: NodeInfo | None = roots[0]
     while node is not None:
         v = visited.get(node.id)
         if v is None:

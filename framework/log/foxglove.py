@@ -158,8 +158,8 @@ def grid(t_s: float, m: OccupancyMap) -> Grid:
         cells[np.asarray(m.unknown, dtype=bool)] = MAP_UNKNOWN
     rows, cols = cells.shape
     lut = np.zeros(256, dtype=np.uint8)
-    for value, grey in MAP_GREY.items():
-        lut[value] = grey
+    for value, shade in MAP_GREY.items():
+        lut[value] = shade
     grey = lut[cells]
     data = np.stack([grey, grey, grey, np.full_like(grey, 255), cells], axis=-1)
     u8 = PackedElementField.UINT8

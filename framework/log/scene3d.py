@@ -229,11 +229,11 @@ def urdf_entities(
     the links drawn; ``rgba_override`` draws them all in one colour (the
     estimated robot's ghost)."""
     root = ET.parse(urdf_path).getroot()
-    colors = {}
+    colors: dict[str, Sequence[float]] = {}
     for m in root.iter("material"):
-        c = m.find("color")
-        if m.get("name") and c is not None:
-            colors[m.get("name")] = _floats(c.get("rgba"), 4, 1.0)
+        c, name = m.find("color"), m.get("name")
+        if name and c is not None:
+            colors[name] = _floats(c.get("rgba"), 4, 1.0)
     wanted = set(links) if links is not None else None
     ents = []
     for link in root.findall("link"):
@@ -247,7 +247,9 @@ def urdf_entities(
             rpy = _floats(o.get("rpy") if o is not None else None, 3)
             pose = Pose(position=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]), orientation=_rpy_quaternion(*rpy))
             mat = vis.find("material")
-            rgba = rgba_override or colors.get(mat.get("name") if mat is not None else "", (0.6, 0.6, 0.6, 1.0))
+            rgba: Sequence[float] = rgba_override or colors.get(
+                (mat.get("name") or "") if mat is not None else "", (0.6, 0.6, 0.6, 1.0)
+            )
             c = mat.find("color") if mat is not None else None
             if rgba_override is None and c is not None:
                 rgba = _floats(c.get("rgba"), 4, 1.0)

@@ -59,12 +59,12 @@ def cube_obj_text() -> str:
     lines = ["# unit cube, every face mapped to the full texture (reparto.framework.sim.markers)"]
     vt = [(0, 0), (1, 0), (1, 1), (0, 1)]
     lines += [f"vt {u} {v}" for u, v in vt]
-    for n, u, v in faces:
-        n, u, v = (np.array(a, float) for a in (n, u, v))
+    for face in faces:
+        normal, u_axis, v_axis = (np.array(a, float) for a in face)
         for tu, tv in vt:
-            p = 0.5 * n + (tu - 0.5) * u + (tv - 0.5) * v
+            p = 0.5 * normal + (tu - 0.5) * u_axis + (tv - 0.5) * v_axis
             lines.append("v " + " ".join(f"{c:g}" for c in p))
-        lines.append("vn " + " ".join(f"{c:g}" for c in n))
+        lines.append("vn " + " ".join(f"{c:g}" for c in normal))
     for i in range(6):
         a = 4 * i + 1
         lines.append(f"f {a}/1/{i + 1} {a + 1}/2/{i + 1} {a + 2}/3/{i + 1}")
