@@ -271,10 +271,10 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
             mission.scene = doc["scene"]
         else:
             p.error(mission.scene_loc, "'scene' must be a scene name such as 'office'")
-    bb = doc.get("blackboard", {})
+    bb = doc.get("blackboard")
     if bb is None:
-        bb = {}
-    if not isinstance(bb, dict):
+        bb = YMap()
+    if not isinstance(bb, YMap):
         p.error(doc.loc_of("blackboard"), "'blackboard' must be a mapping of key: value")
     else:
         for key, value in bb.items():
@@ -292,10 +292,7 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
         p.error(doc.loc, "missing 'tree' (the root node of the mission)")
     else:
         mission.tree = p.node(doc["tree"], doc.loc_of("tree"))
-    subtrees = doc.get("subtrees", {}) or {}
-    if not isinstance(subtrees, dict):
-        p.error(doc.loc_of("subtrees"), "'subtrees' must be a mapping of name: {params, tree}")
-        subtrees = {}
+    subtrees = _subtrees_of(doc, p)
     for sname, sdef in subtrees.items():
         _parse_subtree(str(sname), sdef, subtrees, mission, p)
     own = Path(path).resolve() if not path.startswith("<") else None
@@ -303,9 +300,17 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
     return mission, p.errors
 
 
+def _subtrees_of(doc: YMap, p: _Parser) -> YMap:
+    subtrees = doc.get("subtrees") or YMap()
+    if not isinstance(subtrees, YMap):
+        p.error(doc.loc_of("subtrees"), "'subtrees' must be a mapping of name: {params, tree}")
+        return YMap()
+    return subtrees
+
+
 def _parse_run(doc: YMap, mission: Mission, p: _Parser) -> None:
-    run = doc.get("run", {}) or {}
-    if not isinstance(run, dict):
+    run = doc.get("run") or YMap()
+    if not isinstance(run, YMap):
         p.error(doc.loc_of("run"), "'run' must be a mapping (tick_hz, time_limit_s)")
         return
     for key, value in run.items():
@@ -405,10 +410,7 @@ def _parse_library(
                 suggest(str(key), LIBRARY_KEYS),
             )
     _parse_includes(doc, path, stack, mission, p)
-    subtrees = doc.get("subtrees", {}) or {}
-    if not isinstance(subtrees, dict):
-        p.error(doc.loc_of("subtrees"), "'subtrees' must be a mapping of name: {params, tree}")
-        subtrees = {}
+    subtrees = _subtrees_of(doc, p)
     for name in subtrees:
         first = mission.subtrees.get(str(name))
         if first is not None:
@@ -490,7 +492,7 @@ def expand(mission: Mission) -> tuple[MissionNode | None, list[Diagnostic]]:
                 )
             return None
         if node.type == "subtree":
-            name = node.subtree
+            name = str(node.subtree)
             sdef = mission.subtrees.get(name)
             loc = node.field_locs.get("subtree", node.loc)
             if sdef is None:
