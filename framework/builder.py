@@ -121,13 +121,14 @@ def build(
         node_id = len(nodes)
         nodes.append(None)  # type: ignore[arg-type]  # reserve the pre-order slot
         made.append(None)  # type: ignore[arg-type]
-        name = node.name or (node.type if node.type != "subtree" else node.subtree)
+        name = str(node.name or (node.type if node.type != "subtree" else node.subtree))
         params = {k: v for k, v in node.fields.items() if k not in ("name", "ports")}
         ports = dict(node.fields.get("ports") or {}) if node.type not in CONTROL_NODES else {}
         child_ids = [make(child, node_id) for child in node.children]
         children = [made[i] for i in child_ids]
         spec = CONTROL_NODES.get(node.type)
         skill_name = None
+        behaviour: py_trees.behaviour.Behaviour
         if node.type == "subtree":
             behaviour = behaviours.Subtree(name, children[0])
             params = dict(node.with_args)
@@ -138,7 +139,7 @@ def build(
         elif spec:
             behaviour = _leaf(node, name, clock)
         else:
-            cls = registry.get(node.type)
+            cls = registry[node.type]
             skill_name = node.type
             behaviour = (skill_factory or (lambda c, n, p: c(n, world, p)))(cls, name, params)
             if isinstance(behaviour, Skill):
@@ -154,5 +155,5 @@ def build(
     root = made[make(root_node, None)]
     ids = {b.id: i for i, b in enumerate(made)}
     for i, b in enumerate(made):
-        b.reparto_id = i  # read on every tick: an int attribute beats hashing the uuid
+        b.reparto_id = i  # type: ignore[attr-defined]  # read on every tick: an int attribute beats hashing the uuid
     return BuiltTree(root, nodes, made, ids, services)

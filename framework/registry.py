@@ -56,6 +56,10 @@ class Registry:
     def get(self, name: str) -> type[Skill] | None:
         return self.skills.get(name)
 
+    def __getitem__(self, name: str) -> type[Skill]:
+        """The skill class named ``name`` (KeyError when none is)."""
+        return self.skills[name]
+
     def __contains__(self, name: str) -> bool:
         return name in self.skills
 

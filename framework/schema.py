@@ -157,7 +157,7 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
         for name in [key] + [a for a, target in ALIASES.items() if target == key]:
             variants.append(_node(name, _body(spec.fields, extra, spec.doc)))
     for name in registry.names():
-        cls = registry.get(name)
+        cls = registry[name]
         params = {"name": Param(str, default=None, doc="display name of the node")} | cls.params
         variants.append(
             _node(name, _body(params, {"ports": ports_schema(cls)}, (cls.__doc__ or "").strip().split("\n")[0]))

@@ -162,14 +162,15 @@ class Param:
         return None
 
     def _check_fields(self, value: dict) -> str | None:
-        names = ", ".join(k + ("" if p.required else "?") for k, p in self.fields.items())
+        fields = self.fields or {}
+        names = ", ".join(k + ("" if p.required else "?") for k, p in fields.items())
         for key, item in value.items():
-            if key not in self.fields:
+            if key not in fields:
                 return f"unknown field '{key}' (expected {{{names}}})"
-            problem = self.fields[key].check(item)
+            problem = fields[key].check(item)
             if problem:
                 return f"field '{key}': {problem}"
-        for key, p in self.fields.items():
+        for key, p in fields.items():
             if p.required and key not in value:
                 return f"missing field '{key}' (expected {{{names}}})"
         return None
@@ -248,7 +249,7 @@ class Skill(py_trees.behaviour.Behaviour):
     """Base class of every skill. Subclasses set the class attributes and
     override ``on_start`` / ``on_tick`` / ``on_stop`` (and ``setup_skill``)."""
 
-    name: ClassVar[str] = ""
+    name: ClassVar[str] = ""  # type: ignore[misc]  # the class's name; py_trees' instance name is the node's
     """Registered name, used as the node key in missions (``pick: {...}``)."""
     params: ClassVar[dict[str, Param]] = {}
     reads: ClassVar[dict[str, Port]] = {}

@@ -67,7 +67,7 @@ def mock_skill(real: type[Skill], script: Script, starts: list | None = None) ->
             writes.update({k: Port(doc="mock write") for k in entry.get("write", {}) if k not in writes})
 
     class Mock(Skill):
-        name = real.name
+        name = real.name  # type: ignore[misc]  # as Skill.name
         params = real.params
         reads = real.reads
         starts: list = []
@@ -97,7 +97,7 @@ class Trace:
     outcome: Outcome
     ticks: list[TickRecord]
     nodes: list[NodeInfo]
-    mission: Mission = field(repr=False, default=None)
+    mission: Mission | None = field(repr=False, default=None)
     starts: list[tuple[str, str, dict]] = field(repr=False, default_factory=list)
     """``(skill, node name, resolved parameters)`` each time a mocked skill started."""
 
@@ -193,7 +193,7 @@ def run_tree(
         for name in reg.names():
             scripts.setdefault(name, [default])
     starts: list = []
-    mocked = {name: mock_skill(reg.get(name), script, starts) for name, script in scripts.items()}
+    mocked = {name: mock_skill(reg[name], script, starts) for name, script in scripts.items()}
     ticks = _TickList()
     runner = Runner(
         m,

@@ -53,7 +53,7 @@ def run(args) -> int:
     from ..log.paths import safe_stem
 
     out = args.output or f"{safe_stem(mission.name)}.png"
-    Path(out).write_bytes(graph.create_png())
+    Path(out).write_bytes(graph.create_png())  # type: ignore[attr-defined]  # pydot makes create_* at run time
     print(out)
     return 0
 

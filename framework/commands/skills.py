@@ -34,10 +34,10 @@ def run(args) -> int:
             f"no skill named '{args.name}'", suggest(args.name, reg.names()) or "installed: " + ", ".join(reg.names())
         )
     if args.json:
-        print(json.dumps({n: skill_summary(reg.get(n)) for n in names}, indent=2, default=str))
+        print(json.dumps({n: skill_summary(reg[n]) for n in names}, indent=2, default=str))
         return 0
     for n in names:
-        cls = reg.get(n)
+        cls = reg[n]
         doc = inspect.getdoc(cls) or ""
         print(printable(f"{n}  ({cls.__module__}.{cls.__qualname__})"))
         if doc:
