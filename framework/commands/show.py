@@ -35,7 +35,7 @@ def run(args) -> int:
         behaviour.name = printable(behaviour.name + ports_label(info.ports))
     if args.format == "ascii":
         text = py_trees.display.unicode_tree(tree.root) if _utf8() else py_trees.display.ascii_tree(tree.root)
-        print(printable(f"{mission.name}: {mission.description}".rstrip(": ")))
+        print(printable(f"{mission.name}: {mission.description.strip()}".rstrip(": ")))
         print(text.rstrip())
         return 0
     graph = py_trees.display.dot_tree(tree.root, with_blackboard_variables=False)

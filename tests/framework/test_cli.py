@@ -94,6 +94,14 @@ def test_show_draws_the_tree():
     assert dot.returncode == 0 and dot.stdout.lstrip().startswith("digraph")
 
 
+def test_show_prints_a_folded_description_without_its_final_newline(tmp_path):
+    mission = tmp_path / "folded.yaml"
+    mission.write_text("mission: folded\ndescription: >\n  Two lines\n  folded into one.\ntree: {wait: {seconds: 1}}\n")
+    res = reparto("show", mission, "--format", "ascii")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[0] == "folded: Two lines folded into one."
+
+
 def test_schema_accepts_good_and_rejects_bad_missions(plugin_path):
     jsonschema = pytest.importorskip("jsonschema")
     import yaml
