@@ -106,7 +106,10 @@ def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
     deadline = time.monotonic() + 120
     while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
         time.sleep(0.2)
-    time.sleep(3.0)  # a few seconds of mission, in real time
+    header = log.stat().st_size  # the writer is open; the file grows with the first chunk of ticks
+    while log.stat().st_size == header and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert log.stat().st_size > header, "no tick reached the log in 120 s"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, out + err
