@@ -147,6 +147,28 @@ class _Parser:
             return None
         if "subtree" in value:
             return self.subtree_ref(value)
+        typed = self._type_and_body(value)
+        if typed is None:
+            return None
+        key, body = typed
+        node = MissionNode(ALIASES.get(key, key), value.key_loc(key), path=self.node_path)
+        spec = CONTROL_NODES.get(node.type)
+        child_field = spec.child_field if spec else None
+        self._fields(node, body, child_field)
+        if child_field == "children":
+            self._children(node, key, body)
+        elif child_field == "child":
+            if "child" not in body:
+                self.error(body.loc, f"'{key}' needs a 'child' node")
+            else:
+                built = self.node(body["child"], body.loc_of("child"))
+                if built:
+                    node.children.append(built)
+        return node
+
+    def _type_and_body(self, value: YMap) -> tuple[str, YMap] | None:
+        """The node type as written and its body (an empty body for ``type:``
+        with nothing under it), or None after reporting why not."""
         if len(value) != 1:
             keys = ", ".join(map(str, value)) or "nothing"
             self.error(
@@ -160,16 +182,17 @@ class _Parser:
         if not isinstance(key, str):
             self.error(key_loc, f"node type must be a name, got {key!r}")
             return None
-        node_type = ALIASES.get(key, key)
         if body is None:
             body = YMap()
             body.loc, body.key_locs, body.value_locs = body_loc, {}, {}
         if not isinstance(body, YMap):
             self.error(body_loc, f"the body of '{key}' must be a mapping of its options, got {_describe(body)}")
             return None
-        node = MissionNode(node_type, key_loc, path=self.node_path)
-        spec = CONTROL_NODES.get(node_type)
-        child_field = spec.child_field if spec else None
+        return key, body
+
+    @staticmethod
+    def _fields(node: MissionNode, body: YMap, child_field: str | None) -> None:
+        """Every option but the children, with its position (and each port's)."""
         for name, val in body.items():
             if name == child_field:
                 continue
@@ -179,29 +202,22 @@ class _Parser:
                 for port in val:
                     node.field_locs[port_loc_key(port)] = val.key_loc(port)
                     node.field_locs[port_loc_key(port, value=True)] = val.loc_of(port)
-        if child_field == "children":
-            children = body.get("children")
-            if children is None:
-                self.error(
-                    body.loc if "children" not in body else body.loc_of("children"), f"'{key}' needs a 'children' list"
-                )
-            elif not isinstance(children, YList):
-                self.error(body.loc_of("children"), f"'children' must be a list of nodes, got {_describe(children)}")
-            else:
-                if not children:
-                    self.error(body.loc_of("children"), f"'{key}' has no children")
-                for i, child in enumerate(children):
-                    built = self.node(child, children.loc_of(i))
-                    if built:
-                        node.children.append(built)
-        elif child_field == "child":
-            if "child" not in body:
-                self.error(body.loc, f"'{key}' needs a 'child' node")
-            else:
-                built = self.node(body["child"], body.loc_of("child"))
+
+    def _children(self, node: MissionNode, key: str, body: YMap) -> None:
+        children = body.get("children")
+        if children is None:
+            self.error(
+                body.loc if "children" not in body else body.loc_of("children"), f"'{key}' needs a 'children' list"
+            )
+        elif not isinstance(children, YList):
+            self.error(body.loc_of("children"), f"'children' must be a list of nodes, got {_describe(children)}")
+        else:
+            if not children:
+                self.error(body.loc_of("children"), f"'{key}' has no children")
+            for i, child in enumerate(children):
+                built = self.node(child, children.loc_of(i))
                 if built:
                     node.children.append(built)
-        return node
 
     def subtree_ref(self, value: YMap) -> MissionNode | None:
         for key in value:
@@ -257,31 +273,8 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
     for key in doc:
         if key not in TOP_LEVEL:
             p.error(doc.key_loc(key), f"unknown top-level key '{key}'", suggest(str(key), TOP_LEVEL))
-    name = doc.get("mission")
-    if "mission" not in doc:
-        p.error(doc.loc, "missing 'mission' (the mission's name)")
-    elif not isinstance(name, str) or not name:
-        p.error(doc.loc_of("mission"), "'mission' must be a non-empty string")
-    mission = Mission(path=path, text=text, name=str(name or Path(path).stem))
-    if isinstance(doc.get("description"), str):
-        mission.description = doc["description"]
-    if "scene" in doc:
-        mission.scene_loc = doc.loc_of("scene")
-        if isinstance(doc["scene"], str) and doc["scene"]:
-            mission.scene = doc["scene"]
-        else:
-            p.error(mission.scene_loc, "'scene' must be a scene name such as 'office'")
-    bb = doc.get("blackboard")
-    if bb is None:
-        bb = YMap()
-    if not isinstance(bb, YMap):
-        p.error(doc.loc_of("blackboard"), "'blackboard' must be a mapping of key: value")
-    else:
-        for key, value in bb.items():
-            if not isinstance(key, str) or not key.isidentifier():
-                p.error(bb.key_loc(key), f"blackboard key {key!r} must be an identifier")
-            mission.blackboard[str(key)] = value
-            mission.blackboard_locs[str(key)] = bb.key_loc(key)
+    mission = _parse_header(doc, path, text, p)
+    _parse_blackboard(doc, mission, p)
     _parse_run(doc, mission, p)
     world = doc.get("world", {})
     if world is not None and not isinstance(world, dict):
@@ -298,6 +291,39 @@ def read_mission(text: str, path: str = "<string>") -> tuple[Mission, list[Diagn
     own = Path(path).resolve() if not path.startswith("<") else None
     _parse_includes(doc, path, (own,) if own else (), mission, p)
     return mission, p.errors
+
+
+def _parse_header(doc: YMap, path: str, text: str, p: _Parser) -> Mission:
+    """The mission with its name, description and scene."""
+    name = doc.get("mission")
+    if "mission" not in doc:
+        p.error(doc.loc, "missing 'mission' (the mission's name)")
+    elif not isinstance(name, str) or not name:
+        p.error(doc.loc_of("mission"), "'mission' must be a non-empty string")
+    mission = Mission(path=path, text=text, name=str(name or Path(path).stem))
+    if isinstance(doc.get("description"), str):
+        mission.description = doc["description"]
+    if "scene" in doc:
+        mission.scene_loc = doc.loc_of("scene")
+        if isinstance(doc["scene"], str) and doc["scene"]:
+            mission.scene = doc["scene"]
+        else:
+            p.error(mission.scene_loc, "'scene' must be a scene name such as 'office'")
+    return mission
+
+
+def _parse_blackboard(doc: YMap, mission: Mission, p: _Parser) -> None:
+    bb = doc.get("blackboard")
+    if bb is None:
+        return
+    if not isinstance(bb, YMap):
+        p.error(doc.loc_of("blackboard"), "'blackboard' must be a mapping of key: value")
+        return
+    for key, value in bb.items():
+        if not isinstance(key, str) or not key.isidentifier():
+            p.error(bb.key_loc(key), f"blackboard key {key!r} must be an identifier")
+        mission.blackboard[str(key)] = value
+        mission.blackboard_locs[str(key)] = bb.key_loc(key)
 
 
 def _subtrees_of(doc: YMap, p: _Parser) -> YMap:
