@@ -102,7 +102,7 @@ def _heap_pop(hf, hn, size):
 
 
 @numba.njit(cache=True)
-def _astar(blocked, extra, use_extra, sr, sc, gr, gc):
+def _astar(blocked, extra, use_extra, sr, sc, gr, gc):  # noqa: C901 - one numba kernel, kept whole for speed
     rows, cols = blocked.shape
     pc = cols + 2
     n = (rows + 2) * pc
@@ -515,7 +515,24 @@ class GridPlanner:
         room is: that waypoint keeps the start's yaw, pointing against its
         segment, which asks the tracker to reverse (see
         :mod:`.path_tracking`)."""
-        res = self.map.resolution_m
+        ends = self._search_ends(start, goal)
+        if isinstance(ends, PlanResult):
+            return ends
+        s_snap, g_snap, out_start, into_goal = ends
+        if self.narrow_radius_m is not None:
+            cells, cost = astar(self.narrow_blocked, s_snap, g_snap, self.band * self.narrow_cost)
+        else:
+            cells, cost = astar(self.blocked, s_snap, g_snap)
+        if len(cells) == 0:
+            return PlanResult([], math.inf, math.inf, "no_path", "start and goal are not connected on the inflated map")
+        route = self._route_along(cells, start, goal, out_start, into_goal)
+        length = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(route, route[1:]))
+        return PlanResult(route, length, cost * self.map.resolution_m)
+
+    def _search_ends(self, start: Pose2D, goal: Pose2D):
+        """The search's start and goal cells (snapped to full clearance, or
+        the ends of the straight legs) and those legs, or the PlanResult
+        that says why there are none."""
         s_rc, g_rc = self.cell_of(start.x, start.y), self.cell_of(goal.x, goal.y)
         if s_rc is None or self.contact_blocked[s_rc]:
             return PlanResult(
@@ -530,8 +547,7 @@ class GridPlanner:
                 [], math.inf, math.inf, "no_path", f"goal ({goal.x:.2f}, {goal.y:.2f}) is off the map or in an obstacle"
             )
         s_snap, g_snap = self._snap(s_rc), self._snap(g_rc)
-        narrow = self.narrow_radius_m is not None
-        if narrow:
+        if self.narrow_radius_m is not None:
             s_snap = s_snap or self._snap(s_rc, self.narrow_blocked)
             g_snap = g_snap or self._snap(g_rc, self.narrow_blocked)
         out_start = into_goal = None
@@ -547,12 +563,14 @@ class GridPlanner:
             return PlanResult([], math.inf, math.inf, "start_in_obstacle", "no cell with full clearance near the start")
         if g_snap is None:
             return PlanResult([], math.inf, math.inf, "no_path", "no cell with full clearance near the goal")
-        if narrow:
-            cells, cost = astar(self.narrow_blocked, s_snap, g_snap, self.band * self.narrow_cost)
-        else:
-            cells, cost = astar(self.blocked, s_snap, g_snap)
-        if len(cells) == 0:
-            return PlanResult([], math.inf, math.inf, "no_path", "start and goal are not connected on the inflated map")
+        return s_snap, g_snap, out_start, into_goal
+
+    def _route_along(self, cells, start: Pose2D, goal: Pose2D, out_start, into_goal) -> list[Pose2D]:
+        """The searched cells as a route of poses: shortcut, the straight
+        legs' ends exactly on their heading lines, sub-cell ends and points
+        closer than half a cell dropped, each vertex heading along the
+        segment that arrives at it."""
+        res = self.map.resolution_m
         short = shortcut(self._shortcut_grid(cells), cells)
         xs, ys = self.map.cell_to_world(short[:, 0], short[:, 1])
         mid = list(zip(map(float, xs), map(float, ys)))
@@ -583,5 +601,4 @@ class GridPlanner:
                 yaw = start.yaw  # leave straight, forwards or backwards
             route.append(Pose2D(b[0], b[1], yaw))
         route.append(Pose2D(goal.x, goal.y, goal.yaw))
-        length = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(route, route[1:]))
-        return PlanResult(route, length, cost * res)
+        return route
