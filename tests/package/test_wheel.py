@@ -129,6 +129,14 @@ def test_the_installed_package_is_the_wheel_not_the_checkout(installed_wheel):
         assert str(REPO) not in line and "site-packages" in line, res.stdout
 
 
+def test_the_wheel_marks_both_packages_typed(installed_wheel):
+    _, python, empty = installed_wheel
+    code = "import importlib.resources as r; print(*(r.files(p).joinpath('py.typed').is_file() for p in ('reparto.framework', 'reparto.skills')))"
+    res = _run([python, "-c", code], empty)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["True", "True"]
+
+
 def test_validate_a_shipped_mission_by_name(installed_wheel):
     reparto, _, empty = installed_wheel
     res = _run([reparto, "validate", "deliver_parcel", "navigate_blocked"], empty)
