@@ -329,7 +329,7 @@ def _abort_outcome(exc: BaseException, tick: int, t_s: float) -> Outcome:
         return Outcome("INTERRUPTED", f"{exc.args[0]} {where}", tick, t_s)
     if isinstance(exc, KeyboardInterrupt):
         return Outcome("INTERRUPTED", f"KeyboardInterrupt {where}", tick, t_s)
-    return Outcome("ERROR", f"SystemExit({exc.code!r}) raised {where}", tick, t_s)
+    return Outcome("ERROR", f"SystemExit({getattr(exc, 'code', None)!r}) raised {where}", tick, t_s)
 
 
 def _raising_skill(exc: BaseException) -> str | None:

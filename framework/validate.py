@@ -95,7 +95,7 @@ class _Context:
 def load_scene_for(mission: Mission):
     """Load the mission's scene; raise :class:`InputError` located at the
     ``scene:`` line if it cannot be found (its own errors point into it)."""
-    path = find_scene(mission.scene, mission.path)
+    path = find_scene(str(mission.scene), mission.path)
     if path is None:
         loc = mission.scene_loc
         raise InputError(
@@ -129,7 +129,7 @@ def _scene_hint(mission: Mission) -> str | None:
     names = {
         p.stem for d in scene_search_path(mission.path) if d.is_dir() for p in d.glob("*.yaml") if is_scene_file(p)
     }
-    return suggest(mission.scene, names) or (f"known scenes: {', '.join(sorted(names))}" if names else None)
+    return suggest(str(mission.scene), names) or (f"known scenes: {', '.join(sorted(names))}" if names else None)
 
 
 def check_mission(mission: Mission, registry: Registry | None = None, *, check_scene: bool = True) -> list[Diagnostic]:

@@ -155,7 +155,8 @@ class BatchSpec:
 
 class _Checker:
     def __init__(self, path: str):
-        self.path, self.errors = path, []
+        self.path = path
+        self.errors: list[Diagnostic] = []
 
     def err(self, loc: Loc, message: str, hint: str | None = None) -> None:
         self.errors.append(Diagnostic(self.path, loc.line, loc.col, message, hint))
@@ -220,7 +221,7 @@ def _missions(doc: YMap, base: Path, ck: _Checker) -> list[str]:
     if ("mission" in doc) == ("missions" in doc):
         ck.err(doc.loc, "needs exactly one of 'mission: FILE' or 'missions: [FILE, ...]'")
         return []
-    raw = [doc["mission"]] if "mission" in doc else doc["missions"]
+    raw: Any = [doc["mission"]] if "mission" in doc else doc["missions"]
     if "missions" in doc and (not isinstance(raw, YList) or not raw):
         ck.err(doc.loc_of("missions"), "'missions' must be a non-empty list of files")
         return []
@@ -370,8 +371,8 @@ def _expect(doc: YMap, ck: _Checker) -> dict[str, Any]:
                 f"unknown expect key '{k}'",
                 suggest(str(k), EXPECT_KEYS) or f"keys: {', '.join(EXPECT_KEYS)}",
             )
-    delivered = raw.get("delivered", [])
-    if not isinstance(delivered, list):
+    delivered = raw.get("delivered", YList())
+    if not isinstance(delivered, YList):
         ck.err(raw.loc_of("delivered"), "expect delivered: a list of {parcel: ID, table: NAME}")
     else:
         for i, d in enumerate(delivered):

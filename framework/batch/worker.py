@@ -177,5 +177,5 @@ def _spec_args(spec: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _world_options(s: RunSpec) -> dict[str, Any]:
+def _world_options(s: RunSpec) -> dict[str, Any] | None:
     return {k: v for k, v in s.world if k != "start"} or None

@@ -7,7 +7,7 @@ validator reads :data:`BACKEND_OPTIONS` without starting the simulator.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import Diagnostic, InputError
 from ..world import Pose2D
@@ -88,7 +88,7 @@ def make_backend(scene, seed: int, start: str | Pose2D = "home", **options) -> S
         slip_std=float(options.get("odom_slip_std", on.slip_std)),
         radius_bias_std=float(options.get("odom_radius_bias_std", on.radius_bias_std)),
     )
-    kw = {}
+    kw: dict[str, Any] = {}
     if "camera_size" in options:
         kw["camera_size"] = tuple(options["camera_size"])
     if "gains" in options:

@@ -59,7 +59,7 @@ def skill_ports(skills: Iterable[str]) -> dict[str, dict[str, list[str]]]:
     out = {}
     for name in set(skills):
         if name and name in reg:
-            cls = reg.get(name)
+            cls = reg[name]
             out[name] = {"reads": sorted(cls.reads), "writes": sorted(cls.writes)}
     return out
 
