@@ -19,6 +19,7 @@ to join a running cluster; each actor takes one CPU.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -82,9 +83,38 @@ def read_rows(out_dir: Path) -> list[dict[str, Any]]:
     return rows
 
 
+LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+"""Ray's switch for single-machine instances (off by default on Windows and
+macOS): set to 0, a node's address is the loopback address and every Ray
+server binds to it. Without it, Ray 2.x resolves even ``127.0.0.1`` to the
+machine's address and its servers listen on all interfaces."""
+
+
+@contextlib.contextmanager
+def loopback_only():
+    """While inside: a Ray instance started here listens on loopback only
+    (see :data:`LOOPBACK_ENV`; the servers are child processes, they read
+    the environment; the driver reads Ray's constant, set here too). Both
+    are restored on exit, so a later ``address=`` joins a real cluster."""
+    from ray._private import ray_constants
+
+    saved_env, saved_const = os.environ.get(LOOPBACK_ENV), ray_constants.ENABLE_RAY_CLUSTER
+    os.environ[LOOPBACK_ENV] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = saved_const
+        if saved_env is None:
+            os.environ.pop(LOOPBACK_ENV, None)
+        else:
+            os.environ[LOOPBACK_ENV] = saved_env
+
+
 def connect(address: str | None, workers: int) -> None:
-    """Start a local Ray instance, or join ``address``; an unreachable
-    address is an :class:`InputError` (nothing has run)."""
+    """Start a local Ray instance (its own, on loopback only: never one that
+    another program started on this machine), or join ``address``; an
+    unreachable address is an :class:`InputError` (nothing has run)."""
     import ray
 
     if ray.is_initialized():
@@ -99,7 +129,8 @@ def connect(address: str | None, workers: int) -> None:
         if address:
             ray.init(address=address, **quiet)
         else:
-            ray.init(num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES, **quiet)
+            with loopback_only():
+                ray.init(address="local", num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES, **quiet)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         raise InputError(
             Diagnostic(

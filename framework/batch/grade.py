@@ -56,6 +56,27 @@ def polygon_clearances_m(poly: np.ndarray, others: np.ndarray) -> np.ndarray:
     return np.where(separated.any(axis=1), dist, 0.0)
 
 
+def bounding_circles(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (N x 2, m) and radius (N, m) of a circle around each polygon
+    of ``corners`` (N x M x 2): the vertices' mean and farthest vertex."""
+    if len(corners) == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    centres = corners.mean(axis=1)
+    return centres, np.linalg.norm(corners - centres[:, None], axis=-1).max(axis=1)
+
+
+def could_be_nearer(
+    xy_m, radius_m: float, centres: np.ndarray, radii: np.ndarray, least_m: float, margin_m: float = 1e-6
+) -> np.ndarray:
+    """Which polygons (bounding circles ``centres``, ``radii``) may lie
+    nearer than ``least_m`` to a shape inside the circle (``xy_m``,
+    ``radius_m``): the circles' gap is a lower bound of the true distance,
+    so the others cannot lower a running minimum of ``least_m``. The grader
+    computes exact clearances only for these (most of the scene is far)."""
+    gap = np.hypot(centres[:, 0] - xy_m[0], centres[:, 1] - xy_m[1]) - radii - radius_m
+    return gap < least_m + margin_m
+
+
 def obstacle_boxes(scene, t_s: float, below_z_m: float) -> list:
     """Boxes the base can hit at mission time ``t_s``: walls, furniture,
     table parts and obstacles (those events have added and not removed)
@@ -78,6 +99,8 @@ class GradedBackend:
         self.inner, self.world, self.truth, self.scene = inner, inner.world, inner.truth, scene
         robot = inner.world.robot()
         self._footprint = tuple(robot.footprint_xy_m)
+        self._base_radius_m = math.hypot(*self._footprint) / 2
+        self._centres, self._radii = np.zeros((0, 2)), np.zeros(0)
         self._top_z_m = float(robot.T_base_platform[2, 3])
         self._boxes_at: float | None = None
         self._corners = np.zeros((0, 4, 2))
@@ -96,8 +119,11 @@ class GradedBackend:
             self._corners = np.array([b.corners_xy() for b in obstacle_boxes(self.scene, t_s, self._top_z_m)]).reshape(
                 -1, 4, 2
             )
-        base = rectangle_corners(self.truth.robot_pose(), self._footprint)
-        clear = polygon_clearances_m(base, self._corners)
+            self._centres, self._radii = bounding_circles(self._corners)
+        pose = self.truth.robot_pose()
+        near = could_be_nearer((pose.x, pose.y), self._base_radius_m, self._centres, self._radii, self.min_clearance_m)
+        base = rectangle_corners(pose, self._footprint)
+        clear = polygon_clearances_m(base, self._corners[near])
         if len(clear):
             self.min_clearance_m = min(self.min_clearance_m, float(clear.min()))
             self.contact = self.contact or bool(clear.min() <= 0.0)

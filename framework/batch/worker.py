@@ -2,10 +2,12 @@
 
 It keeps what a process pays for once warm across its runs: the Python
 imports, the renderer's compiled pipelines (lavapipe JIT-compiles them on a
-process's first frame), numba's compiled filters and planners. Each run goes
-through :func:`~reparto.framework.launch.prepare` like ``reparto run``, so
-it has the same tick stream, and is graded by ground truth here
-(:mod:`.grade`). :class:`RunWorker` is plain Python; the engine wraps it as
+process's first frame), numba's compiled filters and planners, and each
+variant's mission as :func:`~reparto.framework.launch.prepare` loaded it
+(like ``reparto run``; once per variant, :meth:`RunWorker.prepare`). The
+world is built afresh for every run, so a run has the tick stream of
+``reparto run`` whatever ran before it in the worker. Each run is graded by
+ground truth here (:mod:`.grade`). :class:`RunWorker` is plain Python; the engine wraps it as
 a Ray actor.
 
 While a run goes, the process's stderr (fd 2) goes to a file per run, so
@@ -19,6 +21,7 @@ row keeps the stderr tail). The log's content is the same either way.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import resource
 import socket
@@ -46,6 +49,29 @@ class RunWorker:
         self.out_dir, self.version = out_dir, version
         self.node = socket.gethostname()
         self.warm_s = 0.0
+        self._prepared: dict[tuple, Any] = {}
+
+    def prepare(self, s: RunSpec):
+        """The run's :class:`~reparto.framework.launch.MissionRun`: the
+        mission loaded, overridden and validated in its scene once per
+        variant (everything but the seed) for the worker's life, then given
+        each run's seed. What it holds is read-only to a run (the mission,
+        the scene model, the start); the world is built fresh for every run,
+        so a run's tick stream does not depend on the runs before it."""
+        from ..launch import prepare
+
+        key = (s.mission, s.scene, s.overrides, s.world)
+        template = self._prepared.get(key)
+        if template is None:
+            template = self._prepared[key] = prepare(
+                s.mission,
+                seed=s.seed,
+                overrides=dict(s.overrides) or None,
+                scene=s.scene,
+                start=dict(s.world).get("start"),
+                world=_world_options(s),
+            )
+        return dataclasses.replace(template, seed=s.seed, runner=None)
 
     def ping(self) -> dict[str, Any]:
         import ray
@@ -56,20 +82,10 @@ class RunWorker:
         """Pay the once-per-process costs now (imports, render pipelines,
         the first world build), outside every run's time; returns seconds."""
         t0 = time.perf_counter()
-        from ..launch import prepare
         from ..registry import installed
 
         installed().names()
-        s = RunSpec(**_spec_args(spec))
-        run = prepare(
-            s.mission,
-            seed=s.seed,
-            overrides=dict(s.overrides) or None,
-            scene=s.scene,
-            start=dict(s.world).get("start"),
-            world=_world_options(s),
-        )
-        run.make_backend(warm_renderer=True).close()
+        self.prepare(RunSpec(**_spec_args(spec))).make_backend(warm_renderer=True).close()
         self.warm_s = time.perf_counter() - t0
         return self.warm_s
 
@@ -96,7 +112,7 @@ class RunWorker:
     def _run(self, s: RunSpec, run_id: str, keep_logs: str, expect: dict[str, Any]) -> dict[str, Any]:
         import ray
 
-        from ..launch import log_world, prepare
+        from ..launch import log_world
         from .grade import GradedBackend, grade
 
         t0 = time.perf_counter()
@@ -110,14 +126,7 @@ class RunWorker:
         }
         log = log_path(self.out_dir, run_id) if keep_logs != "none" else None
         try:
-            run = prepare(
-                s.mission,
-                seed=s.seed,
-                overrides=dict(s.overrides) or None,
-                scene=s.scene,
-                start=dict(s.world).get("start"),
-                world=_world_options(s),
-            )
+            run = self.prepare(s)
             backend = GradedBackend(run.make_backend(warm_renderer=False), run.scene)
             observers = []
             if log is not None:  # in this process: no log-writer process to start per run (seconds here)

@@ -51,13 +51,83 @@ def batch_file(tmp_path: Path, seeds: str, **extra) -> Path:
     return p
 
 
+def listening_sockets(root_pid: int) -> list[tuple[str, int, int]]:
+    """(address, port, pid) of every listening TCP socket of ``root_pid``
+    and its descendants, from /proc (no ``ss`` needed); IPv4-mapped IPv6
+    addresses are given as IPv4."""
+    import ipaddress
+
+    children: dict[int, list[int]] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = Path(f"/proc/{d}/stat").read_text()
+            except OSError:
+                continue
+            children.setdefault(int(stat.rsplit(")", 1)[1].split()[1]), []).append(int(d))
+    pids, todo = set(), [root_pid]
+    while todo:
+        pid = todo.pop()
+        pids.add(pid)
+        todo += children.get(pid, [])
+    owner = {}
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("socket:["):
+                    owner[int(target[8:-1])] = pid
+        except OSError:
+            continue
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            f = line.split()
+            if f[3] != "0A" or int(f[9]) not in owner:  # 0A: LISTEN
+                continue
+            hex_addr, hex_port = f[1].split(":")
+            raw = bytes.fromhex(hex_addr)
+            raw = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # /proc: 32-bit words, host order
+            addr = ipaddress.ip_address(raw)
+            if isinstance(addr, ipaddress.IPv6Address) and addr.ipv4_mapped:
+                addr = addr.ipv4_mapped
+            found.append((str(addr), int(hex_port, 16), owner[int(f[9])]))
+    return found
+
+
 @pytest.fixture(scope="module")
 def local(tmp_path_factory):
-    """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs."""
+    """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs.
+    While it runs, the listening sockets of Ray's processes are noted."""
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     tmp = tmp_path_factory.mktemp("local")
-    result = run_batch(batch_file(tmp, "0..5", hang_timeout_s=20), tmp / "out", workers=2, worker_class=FaultyWorker)
+    sockets: list = []
+
+    def note_sockets(*_row):
+        if not sockets:
+            sockets.extend(listening_sockets(os.getpid()))
+
+    result = run_batch(
+        batch_file(tmp, "0..5", hang_timeout_s=20),
+        tmp / "out",
+        workers=2,
+        worker_class=FaultyWorker,
+        on_row=note_sockets,
+    )
+    result.sockets = sockets
     return result
+
+
+def test_a_local_instance_listens_on_loopback_only(local):
+    """Ray's servers (GCS, raylets, workers, agents) of a local batch bind
+    to 127.0.0.1, not to all interfaces nor the machine's address."""
+    names = {}
+    for _addr, _port, pid in local.sockets:
+        names[pid] = Path(f"/proc/{pid}/comm").read_text().strip() if Path(f"/proc/{pid}/comm").exists() else "?"
+    assert len(local.sockets) >= 3, local.sockets  # the GCS and the raylet at least were seen
+    assert {addr for addr, _port, _pid in local.sockets} == {"127.0.0.1"}, [
+        (a, p, names.get(pid)) for a, p, pid in local.sockets
+    ]
 
 
 def test_local_batch_grades_every_run_and_survives_a_crash_and_a_hang(local):
@@ -114,12 +184,22 @@ def test_a_batch_run_has_the_tick_stream_of_reparto_run(local, tmp_path):
     )
     assert res.returncode == 0, res.stderr
     assert row["command"].startswith("reparto run ") and "--seed 2" in row["command"]
-    a, b = LogReader(row["log"]), LogReader(log)
-    assert list(a.ticks()) == list(b.ticks())
-    for topic in ("/scan", "/tf", "/robot/pose_true"):
-        got = [m for m in a.raw(topic)]
-        want = [m for m in b.raw(topic)]
-        assert got and [x[-1] for x in got] == [x[-1] for x in want], topic
+    # and so does seed 2 run after seed 3 in one worker (in this process: what a
+    # worker keeps between runs, its prepared mission and render context, changes nothing)
+    worker = RunWorker(str(tmp_path / "worker"), "test")
+    spec = {"mission": row["mission_path"], "scene": None, "overrides": {}, "world": {}, "time_limit_s": None}
+    first = worker.run(spec | {"seed": 3}, "all", {})
+    second = worker.run(spec | {"seed": 2}, "all", {})
+    assert first["status"] == second["status"] == "SUCCESS" and len(worker._prepared) == 1
+    for got_log in (row["log"], second["log"]):
+        a, b = LogReader(got_log), LogReader(log)
+        assert list(a.ticks()) == list(b.ticks())
+        for topic in ("/scan", "/tf", "/robot/pose_true"):
+            got = [m for m in a.raw(topic)]
+            want = [m for m in b.raw(topic)]
+            assert got and [x[-1] for x in got] == [x[-1] for x in want], topic
+    other = LogReader(first["log"])  # a different seed differs (the comparison can fail)
+    assert [m[-1] for m in other.raw("/robot/pose_true")] != [m[-1] for m in LogReader(log).raw("/robot/pose_true")]
 
 
 def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):

@@ -6,7 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from reparto.framework.batch.grade import polygon_clearances_m, rectangle_corners
+from reparto.framework.batch.grade import (
+    bounding_circles,
+    could_be_nearer,
+    polygon_clearances_m,
+    rectangle_corners,
+)
 from reparto.framework.batch.results import summarize, wilson_interval, write_table
 from reparto.framework.world import Pose2D
 
@@ -35,6 +40,46 @@ def test_rectangle_corners_follow_the_pose():
     # length 0.6 now along y: the corners span x 1 +- 0.2, y 2 +- 0.3
     assert np.allclose(sorted(set(np.round(c[:, 0], 9))), [0.8, 1.2])
     assert np.allclose(sorted(set(np.round(c[:, 1], 9))), [1.7, 2.3])
+
+
+def test_pruned_running_minimum_equals_the_exact_one_along_a_path():
+    """The grader computes exact clearances only for boxes whose bounding
+    circle could be nearer than the running minimum; along a random walk
+    through random boxes, the running minimum and the contact flag are the
+    same as computing every box at every step."""
+    rng = np.random.default_rng(3)
+    boxes = np.stack(
+        [
+            rectangle_corners(Pose2D(*rng.uniform(0, 10, 2), rng.uniform(-3, 3)), tuple(rng.uniform(0.1, 2, 2)))
+            for _ in range(40)
+        ]
+    )
+    centres, radii = bounding_circles(boxes)
+    footprint = (0.58, 0.38)
+    radius = math.hypot(*footprint) / 2
+    exact = pruned = math.inf
+    pruned_counts = []
+    xy = np.array([5.0, 5.0])
+    for _ in range(400):
+        xy = np.clip(xy + rng.normal(0, 0.15, 2), 0, 10)
+        pose = Pose2D(float(xy[0]), float(xy[1]), float(rng.uniform(-3, 3)))
+        base = rectangle_corners(pose, footprint)
+        exact = min(exact, float(polygon_clearances_m(base, boxes).min()))
+        near = could_be_nearer(xy, radius, centres, radii, pruned)
+        pruned_counts.append(int(near.sum()))
+        if near.any():
+            pruned = min(pruned, float(polygon_clearances_m(base, boxes[near]).min()))
+        assert pruned == exact
+    assert exact == 0.0  # the walk hit boxes: contact is found too
+    assert np.mean(pruned_counts) < 0.5 * len(boxes)  # and most boxes were skipped
+
+
+def test_bounding_circles_hold_their_polygons():
+    boxes = np.stack([square(1, 2, 2.0), square(-3, 0, 1.0, yaw=0.3)])
+    centres, radii = bounding_circles(boxes)
+    assert np.allclose(centres, [[1, 2], [-3, 0]])
+    assert np.allclose(radii, [math.sqrt(2), math.sqrt(0.5)])
+    assert bounding_circles(np.zeros((0, 4, 2)))[0].shape == (0, 2)
 
 
 @pytest.mark.parametrize("k, n", [(0, 10), (10, 10), (5, 10), (190, 200), (1, 3)])
