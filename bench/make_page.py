@@ -16,7 +16,10 @@ placeholders in double braces:
   figures that hold across machines; ``{{TABLE:rates}}``: success rates;
   ``{{TABLE:goals}}``: the goals of bench/_goals.py against the file;
   ``{{TABLE:figures}}``: every figure of the file, also ones no template or
-  goal names yet (benchmarks added later show up by themselves).
+  goal names yet (benchmarks added later show up by themselves);
+  ``{{TABLE:success}}``: the success-rate batches' summaries in
+  ``bench/results/success/*.json`` (``bench/success.py`` writes them; another
+  folder with ``--success DIR``), each rate with its Wilson 95 % interval.
 
 A figure the file does not have reads "not measured" (and is listed on
 stderr), so a page made from a partial run says so.
@@ -34,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 TEMPLATE = HERE / "benchmarks.md.in"
 PAGE = ROOT / "docs" / "benchmarks.md"
+SUCCESS = HERE / "results" / "success"
 sys.path.insert(0, str(HERE))
 
 from _goals import lookup, shown, table  # noqa: E402
@@ -105,6 +109,53 @@ def figures_table(results: dict) -> str:
     return "\n".join(out).rstrip()
 
 
+class BadSummary(ValueError):
+    """A file in the success folder that is not bench/success.py's record
+    (the message is the whole ``path:line:col: error:`` line)."""
+
+
+def success_table(directory: Path) -> str:
+    """One row per success-rate batch summary in ``directory``: the rate
+    with its Wilson 95 % interval, the commonest failure causes, and when
+    and from which commit it was measured."""
+    files = sorted(directory.glob("*.json")) if directory.is_dir() else []
+    if not files:
+        return f"(not measured: no summaries in `{_shown_path(directory)}`; run `python bench/success.py`)"
+    lines = [
+        "| batch | mission, scene | runs | delivered | rate | Wilson 95 % | commonest failure causes | measured |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for f in files:
+        try:
+            rec = json.loads(f.read_text())
+            o, meta = rec["summary"]["overall"], rec.get("_meta", {})
+            lo, hi = o["wilson95"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise BadSummary(
+                f"{_shown_path(f)}:1:1: error: not a success summary of bench/success.py ({exc!r})"
+            ) from None
+        causes = ", ".join(
+            f"{c['node']}: {c['reason'] or '-'} ({c['count']})" for c in rec["summary"].get("failure_causes", [])[:3]
+        )
+        seeds = rec.get("seeds") or []
+        seed_text = f", seeds {seeds[0]}-{seeds[1]}" if len(seeds) == 2 else ""
+        rate = "-" if o["success_rate"] is None else f"{100 * o['success_rate']:.1f} %"
+        lines.append(
+            f"| `{rec['batch_file']}` | {', '.join(rec['missions'])} in {', '.join(rec['scenes'])}{seed_text} "
+            f"| {o['runs']} | {o['successes']} | {rate} | {100 * lo:.1f}-{100 * hi:.1f} % | {causes or 'none'} "
+            f"| {meta.get('date', '?')}, `{str(meta.get('commit', '?'))[:10]}`, "
+            f"{meta.get('workers', '?')} workers, {meta.get('wall_s', '?')} s |"
+        )
+    return "\n".join(lines)
+
+
+def _shown_path(p: Path) -> str:
+    try:
+        return str(p.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
 def source_text(results: dict, source: str) -> str:
     meta = results.get("_meta", {})
     m = meta.get("machine", {})
@@ -136,10 +187,16 @@ def source_text(results: dict, source: str) -> str:
     return "\n".join(lines)
 
 
-def render(template: str, results: dict, source: str) -> tuple[str, list[str]]:
+def render(template: str, results: dict, source: str, success_dir: Path = SUCCESS) -> tuple[str, list[str]]:
     """The page, and the figures the template names that the file lacks."""
     missing: list[str] = []
-    tables = {"ratios": ratios_table, "rates": rates_table, "goals": table, "figures": figures_table}
+    tables = {
+        "ratios": ratios_table,
+        "rates": rates_table,
+        "goals": table,
+        "figures": figures_table,
+        "success": lambda _results: success_table(success_dir),
+    }
 
     def sub(m: re.Match) -> str:
         name = m.group(1)
@@ -169,6 +226,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("-o", "--output", type=Path, default=PAGE)
     ap.add_argument("--template", type=Path, default=TEMPLATE)
     ap.add_argument("--check", action="store_true", help="only compare: exit 1 if the page differs")
+    ap.add_argument("--success", type=Path, default=SUCCESS, help="the success-rate summaries (bench/success.py)")
     args = ap.parse_args(argv)
     path = args.results or (dated_files()[-1] if dated_files() else None)
     if path is None:
@@ -185,7 +243,10 @@ def main(argv: list[str]) -> int:
     except ValueError:
         source = str(path)
     try:
-        page, missing = render(template, results, source)
+        page, missing = render(template, results, source, args.success)
+    except BadSummary as exc:
+        print(exc, file=sys.stderr)
+        return 2
     except ValueError as exc:
         print(f"{args.template}:1:1: error: {exc}", file=sys.stderr)
         return 2

@@ -35,7 +35,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
-NOT_BENCHMARKS = {"run_all", "make_page"}
+NOT_BENCHMARKS = {"run_all", "make_page", "success"}
+"""Scripts here that are not benchmarks: success.py runs the success-rate batches (hours; by hand)."""
 
 
 def nest(flat: dict) -> dict:

@@ -112,3 +112,54 @@ def test_the_committed_page_is_what_the_committed_results_file_gives():
     assert files, "no committed bench/results/YYYY-MM-DD.json"
     res = subprocess.run([sys.executable, str(BENCH / "make_page.py"), "--check"], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_the_success_table_shows_each_batch_with_its_wilson_interval(tmp_path, capsys):
+    """bench/success.py's records (a real summary of rows) become one row
+    each; none yet says so; a broken record is one line, exit 2."""
+    from reparto.framework.batch.results import summarize
+
+    sys.path.insert(0, str(BENCH))
+    import success
+
+    rows = [
+        {
+            "run_id": f"r{i}",
+            "variant": "v",
+            "success": i < 18,
+            "status": "SUCCESS" if i < 18 else "FAILURE",
+            "leaf": "" if i < 18 else "pick",
+            "leaf_reason": "" if i < 18 else "grasp_missed",
+            "sim_time_s": 60.0 + i,
+        }
+        for i in range(20)
+    ]
+    spec = type(
+        "Spec",
+        (),
+        {"name": "success_office", "missions": ["/x/deliver_parcel.yaml"], "scenes": [None], "seeds": list(range(20))},
+    )()
+    rec = success.result_record(
+        summarize(rows, "success_office"),
+        spec,
+        BENCH / "batches" / "success_office.yaml",
+        workers=2,
+        wall_s=12.5,
+        load=[0.1, 0.2, 0.3],
+    )
+    assert rec["_meta"]["machine"]["cores"] >= 1 and rec["_meta"]["commit"]
+    (tmp_path / "office.json").write_text(json.dumps(rec))
+    table = make_page.success_table(tmp_path)
+    row = table.splitlines()[2]
+    assert row.startswith(
+        "| `bench/batches/success_office.yaml` | deliver_parcel.yaml in (the mission's), seeds 0-19 |"
+    )
+    assert "| 20 | 18 | 90.0 % | 69.9-97.2 % | pick: grasp_missed (2) |" in row  # Wilson, as scipy gives it
+    assert "2 workers, 12.5 s" in row
+    assert "not measured" in make_page.success_table(tmp_path / "none")
+    page, _ = make_page.render("{{TABLE:success}}", {}, "r.json", tmp_path)
+    assert row in page
+    (tmp_path / "broken.json").write_text("{}")
+    with pytest.raises(make_page.BadSummary, match=r"broken.json:1:1: error: not a success summary"):
+        make_page.success_table(tmp_path)
+    assert set(success.batch_files()) == {"office", "office_blocked", "office_kidnap"}
