@@ -7,9 +7,11 @@
   same runs, logs written both ways, on the same machine in the same
   script; the ratio of the two wall times (start-up included in both).
 * ``batch.per_run_overhead_s``: median over the batch's runs of the run's
-  wall time in its worker minus its own tick-loop time (loading and
-  validating the mission, building the world, starting the log writer,
-  grading, closing the log). Worker start-up is apart (``batch.warm_up_s``).
+  wall time in its worker minus its own tick-loop time (building the world,
+  opening the log, the final grades; the mission is loaded and validated
+  once per variant and worker). Worker start-up is apart
+  (``batch.warm_up_s``), and so is the driver's share (Ray's start, the
+  tables and report at the end), which the speedup includes.
 * ``batch.worker_max_rss_mb``: the largest resident size of a worker, for
   sizing a cluster.
 """
