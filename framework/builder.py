@@ -20,6 +20,7 @@ from py_trees.common import ParallelPolicy
 
 from . import behaviours
 from .errors import InputError
+from .kinds import written_kinds
 from .mission import Mission, MissionNode, expand
 from .nodes import CONTROL_NODES
 from .registry import Registry
@@ -129,6 +130,7 @@ def build(
         spec = CONTROL_NODES.get(node.type)
         skill_name = None
         behaviour: py_trees.behaviour.Behaviour
+        kinds: dict[str, str] = {}
         if node.type == "subtree":
             behaviour = behaviours.Subtree(name, children[0])
             params = dict(node.with_args)
@@ -141,6 +143,7 @@ def build(
         else:
             cls = registry[node.type]
             skill_name = node.type
+            kinds = written_kinds(cls.writes, ports)
             behaviour = (skill_factory or (lambda c, n, p: c(n, world, p)))(cls, name, params)
             if isinstance(behaviour, Skill):
                 if ports:
@@ -148,7 +151,9 @@ def build(
                 behaviour.services = services
                 behaviour.rng = np.random.default_rng([seed, node_id])
         source = f"{node.path or mission.path}:{node.loc.line}:{node.loc.col}"
-        nodes[node_id] = NodeInfo(node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source, ports)
+        nodes[node_id] = NodeInfo(
+            node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source, ports, kinds
+        )
         made[node_id] = behaviour
         return node_id
 

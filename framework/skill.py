@@ -51,6 +51,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
+from .kinds import KINDS
 from .world import World
 from .yamlsrc import number_hint
 
@@ -192,11 +193,22 @@ POSE_FIELDS = {"x": Param(float, unit="m"), "y": Param(float, unit="m"), "yaw": 
 
 @dataclass(frozen=True)
 class Port:
-    """A blackboard key a skill reads or writes, with its type and meaning."""
+    """A blackboard key a skill reads or writes, with its type and meaning.
+
+    ``kind`` says what the value is for the framework's consumers (one of
+    :data:`~reparto.framework.kinds.KINDS`: ``route``, ``pose_estimate``,
+    ``particles``, ``obstacles``, ``localized``), so the log and the viewer
+    find it under whatever key the mission maps the port to; it matters on
+    a port the skill writes."""
 
     type: type | tuple | None = None
     doc: str = ""
     optional: bool = False
+    kind: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind is not None and self.kind not in KINDS:
+            raise ValueError(f"unknown port kind {self.kind!r} (known: {', '.join(KINDS)})")
 
 
 def resolve_references(value: Any, lookup) -> Any:

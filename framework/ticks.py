@@ -26,7 +26,9 @@ class NodeInfo:
     ``skill`` the registered skill name for leaves; ``source`` the
     ``path:line:col`` of the node in the mission file; ``ports`` the
     skill's remapped ports (port name -> blackboard key; ports not remapped
-    are left out).
+    are left out); ``kinds`` the blackboard key -> port kind of each port
+    the skill writes that declares a kind (after remapping: what the log
+    and the viewer draw, :mod:`reparto.framework.kinds`).
     """
 
     id: int
@@ -38,6 +40,7 @@ class NodeInfo:
     params: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     ports: dict[str, str] = field(default_factory=dict)
+    kinds: dict[str, str] = field(default_factory=dict)
 
 
 class NodeTick(NamedTuple):

@@ -205,10 +205,10 @@ class LocalizeGlobal(Skill):
         ),
     }
     writes = {
-        "robot_pose_est": Port(Pose2D, "estimated base pose in the world frame"),
+        "robot_pose_est": Port(Pose2D, "estimated base pose in the world frame", kind="pose_estimate"),
         "robot_pose_cov": Port(np.ndarray, "3x3 covariance of (x, y, yaw)"),
-        "particles": Port(np.ndarray, "N x 3 particles (x, y, yaw)"),
-        "localized": Port(bool, "the estimate has converged (and is not lost)"),
+        "particles": Port(np.ndarray, "N x 3 particles (x, y, yaw)", kind="particles"),
+        "localized": Port(bool, "the estimate has converged (and is not lost)", kind="localized"),
     }
 
     @classmethod

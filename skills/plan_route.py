@@ -72,7 +72,7 @@ class PlanRoute(Skill):
         "map_obstacles": Port(None, "K x 2 world points seen by the laser that the map lacks", optional=True),
     }
     writes = {
-        "route": Port(list, "list of Pose2D from the start to the goal (goal yaw last)"),
+        "route": Port(list, "list of Pose2D from the start to the goal (goal yaw last)", kind="route"),
         "route_goal": Port(None, "the goal as given (name or pose)"),
     }
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import kinds
 from ..ticks import NodeInfo, TickRecord
 from ..world import Pose2D, wrap_angle
 
@@ -114,8 +115,10 @@ class Counts:
 
 
 def counts(nodes: Sequence[NodeInfo], att: Sequence[Attempt], n_ticks: int) -> Counts:
-    """Ticks; replans (plan_route runs beyond one per plan_route node that ran);
-    retries (child restarts under retry decorators)."""
+    """Ticks; replans (a planner's runs beyond its first, per planner node
+    that ran: a planner is a node that writes a ``route`` port,
+    :func:`~reparto.framework.kinds.writers_of`); retries (child restarts
+    under retry decorators)."""
     by_id = {n.id: n for n in nodes}
     per_node: dict[int, int] = {}
     by_skill: dict[str, int] = {}
@@ -127,7 +130,7 @@ def counts(nodes: Sequence[NodeInfo], att: Sequence[Attempt], n_ticks: int) -> C
             by_skill[n.skill] = by_skill.get(n.skill, 0) + 1
             if a.result == "FAILURE":
                 fails[n.skill] = fails.get(n.skill, 0) + 1
-    planners = [n.id for n in nodes if n.skill == "plan_route" and per_node.get(n.id)]
+    planners = [n.id for n in kinds.writers_of(nodes, kinds.ROUTE) if per_node.get(n.id)]
     replans = sum(per_node[i] for i in planners) - len(planners)
     retries = 0
     for n in nodes:

@@ -104,6 +104,7 @@ class TickEncoder:
                     "params": to_json(dict(n.params)),
                     "source": n.source,
                     "ports": dict(n.ports),
+                    "kinds": dict(n.kinds),
                 }
                 for n in nodes
             ],

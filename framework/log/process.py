@@ -153,6 +153,7 @@ class ProcessRecorder(TickObserver):
         self._closed = False
 
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
+        self._select.structure(nodes)
         self._send(("structure", list(nodes), t_s))
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:

@@ -442,14 +442,15 @@ def _nodes(body: dict) -> list[NodeInfo]:
             params=from_json(n.get("params", {})),
             source=n.get("source", ""),
             ports=_ports(n.get("ports")),
+            kinds=_ports(n.get("kinds")),
         )
         for n in body["nodes"]
     ]
 
 
 def _ports(value) -> dict[str, str]:
-    """A node's remapped ports; anything but a mapping of strings (an older
-    or a spoofed log) reads as none."""
+    """A node's remapped ports (or its written keys' kinds); anything but a
+    mapping of strings (an older or a spoofed log) reads as none."""
     if not isinstance(value, dict):
         return {}
     return {k: v for k, v in value.items() if isinstance(k, str) and isinstance(v, str)}

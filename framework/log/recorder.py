@@ -269,6 +269,7 @@ class McapRecorder(TickObserver):
     # ------------------------------------------------------------------ API
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         """The tree as built (again whenever it changes)."""
+        self._select.structure(nodes)
         self._submit(("structure", list(nodes), float(t_s)))
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:

@@ -10,7 +10,7 @@ Pure functions from Reparto's own models to Foxglove messages:
 * :func:`event_update`: a scene event (an obstacle appearing or removed, a
   kidnap) as the entities it adds or deletes;
 * :func:`recorded_obstacles`: the points the robot recorded as obstacles
-  the map lacks (blackboard ``map_obstacles``), as one entity;
+  the map lacks (the port of kind ``obstacles``), as one entity;
 * :func:`urdf_entities`: every visual of a URDF (boxes, cylinders,
   spheres) frame-locked to its link's frame, which /tf names after the link,
   so the robot is drawn from its URDF wherever the log puts its links.
@@ -173,7 +173,7 @@ def event_update(t_s: float, event) -> SceneUpdate:
 def recorded_obstacles(t_s: float, points_xy: np.ndarray | None) -> SceneUpdate:
     """The robot's recorded obstacle points (K x 2, world), one entity; an
     empty or missing list deletes it (the mission forgot them)."""
-    ent_id = "recorded/map_obstacles"
+    ent_id = "recorded/obstacles"
     a = (
         None
         if points_xy is None

@@ -50,6 +50,11 @@ TREE_STRUCTURE_SCHEMA = {
                         "additionalProperties": {"type": "string"},
                         "description": "remapped ports of a skill: port name -> blackboard key",
                     },
+                    "kinds": {
+                        "type": "object",
+                        "additionalProperties": {"type": "string"},
+                        "description": "port kinds a skill writes: blackboard key -> kind (route, pose_estimate...)",
+                    },
                 },
             },
         },
@@ -133,7 +138,8 @@ CHANNELS: tuple[Channel, ...] = (
         "json",
         "reparto.TreeStructure",
         "at start; again if the tree changes",
-        "node ids, names, kinds, parameters, parent/children, mission-file source, remapped ports",
+        "node ids, names, kinds, parameters, parent/children, mission-file source, remapped ports, "
+        "the port kinds each node writes (blackboard key -> kind)",
     ),
     Channel(
         "/tree/ticks",
@@ -194,7 +200,7 @@ CHANNELS: tuple[Channel, ...] = (
         "protobuf",
         "foxglove.PoseInFrame",
         "every tick the estimate changed",
-        "blackboard 'robot_pose_est' (estimated base pose) in frame world",
+        "the estimated base pose (the blackboard key of kind pose_estimate) in frame world",
     ),
     Channel(
         "/robot/pose_true",
@@ -215,7 +221,7 @@ CHANNELS: tuple[Channel, ...] = (
         "protobuf",
         "foxglove.PosesInFrame",
         "when changed, at most 2 Hz",
-        "blackboard 'particles' (Nx3 x, y, yaw), evenly subsampled to at most 200",
+        "the estimator's particles (the key of kind particles: Nx3 x, y, yaw), evenly subsampled to at most 200",
     ),
     Channel(
         "/scan",
@@ -228,15 +234,16 @@ CHANNELS: tuple[Channel, ...] = (
         "/route",
         "protobuf",
         "foxglove.PosesInFrame",
-        "when blackboard 'route' changed",
-        "the planned route (list of Pose2D) in frame world",
+        "when the route changed",
+        "the planned route (the key of kind route: list of Pose2D) in frame world",
     ),
     Channel(
         "/map/obstacles",
         "protobuf",
         "foxglove.SceneUpdate",
-        "when blackboard 'map_obstacles' was written",
-        "the obstacle points the robot recorded (the map lacks them), one entity; deleted when forgotten",
+        "when the recorded obstacles were written",
+        "the obstacle points the robot recorded (the key of kind obstacles; the map lacks them), one entity; "
+        "deleted when forgotten",
     ),
     Channel(
         "/camera/wrist",

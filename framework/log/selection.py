@@ -4,7 +4,12 @@ A tick hands the recorder everything (the tick record, the robot's
 telemetry, the whole blackboard) but the log keeps much less: the scan only
 when its stamp changed, the transforms at most ``tf_hz`` and only the frames
 that moved, the particles at most ``particles_hz`` and subsampled, large
-blackboard values as a summary. :class:`TickSelector` makes those decisions
+blackboard values as a summary. The pose estimate, the particles, the
+route and the recorded obstacles are found by their ports' kinds
+(:mod:`reparto.framework.kinds`) in the tree the selector was given
+(:meth:`TickSelector.structure`), under the keys the mission mapped them
+to; where two keys of one kind exist, the one written last is drawn.
+:class:`TickSelector` makes those decisions
 and returns a small :class:`LoggedTick`; the encoder
 (:mod:`.recorder`'s ``LogWriter``) turns it into MCAP records.
 
@@ -26,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import kinds
 from ..ticks import LogMessage, Telemetry, TickRecord
 from ..world import CameraFrame, JointStates, LaserScan, Pose2D
 from . import frames as fr
@@ -98,6 +104,11 @@ class TickSelector:
         self._last_tf: tuple[list[str], np.ndarray | None] = ([], None)
         self._T_base_laser: Pose2D | None = None
         self._warned: set[str] = set()
+        self._kinds = kinds.KindKeys()
+
+    def structure(self, nodes) -> None:
+        """The tree as built: where its ports of each kind are stored."""
+        self._kinds = kinds.KindKeys(nodes)
 
     def __call__(self, record: TickRecord, tel: Telemetry | None, bb: Mapping[str, Any]) -> LoggedTick:
         t = float(record.t_s)
@@ -107,7 +118,8 @@ class TickSelector:
         if self._due("snapshot", t, self._snapshot_period):
             out.snapshot = {str(k): compact(v) for k, v in bb.items()}
 
-        est = bb.get("robot_pose_est")
+        self._kinds.update(record.blackboard)
+        est = self._kinds.get(bb, kinds.POSE_ESTIMATE)
         est = est if isinstance(est, Pose2D) else None
         truth = tel.robot_pose_true if tel is not None else None
         if est is not None and self._changed("est", est):
@@ -119,7 +131,7 @@ class TickSelector:
         if tel is not None:
             self._telemetry(t, tel, est, truth, out)
 
-        particles = bb.get("particles")
+        particles = self._kinds.get(bb, kinds.PARTICLES)
         if (
             isinstance(particles, np.ndarray)
             and particles.ndim == 2
@@ -131,19 +143,20 @@ class TickSelector:
             self._last_t["particles"] = t
             out.particles = subsample(np.array(particles[:, :3], dtype=float), self._max_particles)
 
-        route = bb.get("route")
+        route = self._kinds.get(bb, kinds.ROUTE)
         if route is not None and self._changed("route", _route_key(route)):
             out.route = route_array(route)
-            if out.route is None and "route" not in self._warned:  # drawn on /route: say once why not
-                self._warned.add("route")
+            key = self._kinds.key(kinds.ROUTE)
+            if out.route is None and key not in self._warned:  # drawn on /route: say once why not
+                self._warned.add(key)
                 text = (
-                    f"blackboard 'route' = {repr_value(route)['repr']} is not a route (a list of poses or an "
+                    f"blackboard '{key}' = {repr_value(route)['repr']} is not a route (a list of poses or an "
                     "Nx2/Nx3 array); kept on /blackboard, not drawn on /route"
                 )
                 out.messages += (LogMessage("WARNING", "log", text),)
                 print(f"reparto: warning: {text}", file=sys.stderr)
 
-        obstacles = bb.get("map_obstacles")
+        obstacles = self._kinds.get(bb, kinds.OBSTACLES)
         if obstacles is not self._last.get("obstacles", _NONE):  # a write binds a new object
             self._last["obstacles"] = obstacles
             out.obstacles = _points_xy(obstacles)
@@ -271,7 +284,7 @@ def _route_key(route: Any) -> Any:
 
 def route_array(route: Any) -> np.ndarray | None:
     """A route (list of Pose2D, or Nx2/Nx3 array) as Nx3 (x, y, yaw); None
-    for anything else (a mission may write any value under ``route``)."""
+    for anything else (a mission may write any value under a route's key)."""
     try:
         return _route_rows(route)
     except (TypeError, ValueError, IndexError):

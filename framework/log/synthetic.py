@@ -40,6 +40,14 @@ ARM_LINKS = (
 )
 
 
+_WRITTEN_KINDS = {
+    "localize_global": {"robot_pose_est": "pose_estimate", "particles": "particles", "localized": "localized"},
+    "plan_route": {"route": "route"},
+    "follow_path": {"map_obstacles": "obstacles"},
+}
+"""The port kinds the mocked skills write, as the real ones declare them."""
+
+
 class _Mock(py_trees.behaviour.Behaviour):
     """A skill stand-in: RUNNING for ``ticks`` ticks, then its scripted result."""
 
@@ -155,6 +163,7 @@ class SyntheticMission:
         return py_trees.composites.Sequence("mission", memory=True, children=children)
 
     def nodes(self) -> list[NodeInfo]:
+        """The tree as the builder describes it (with the kinds the real skills declare)."""
         out = []
         for i, b in enumerate(self.behaviours):
             kind = (
@@ -174,6 +183,7 @@ class SyntheticMission:
                     skill=getattr(b, "skill", None),
                     params={"attempts": 3} if kind == "retry" else {},
                     source=f"mission.yaml:{i + 1}:3",
+                    kinds=_WRITTEN_KINDS.get(getattr(b, "skill", None), {}),
                 )
             )
         return out

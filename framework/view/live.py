@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .. import kinds
 from ..log import foxglove as fx
 from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
@@ -118,12 +119,14 @@ class LiveFeed(TickObserver):
         self._objects: tuple = ((), None)
         self._scan = None
         self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
+        self._kinds = kinds.KindKeys()
         self._lock = threading.Lock()
 
     # ------------------------------------------------------ the observer
     def on_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         self.nodes = list(nodes)
         self.timeline = model.Timeline(self.nodes)
+        self._kinds = kinds.KindKeys(self.nodes)
         self._wake(force=True)
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
@@ -138,7 +141,8 @@ class LiveFeed(TickObserver):
             if key != self._objects[0]:
                 self._objects = (key, {k: [x, y] for k, x, y in key})
                 objects = self._objects[1]
-        particles = blackboard.get("particles")
+        self._kinds.update(record.blackboard)
+        particles = self._kinds.get(blackboard, kinds.PARTICLES)
         seen, kept_t, kept = self._particles
         if particles is not seen and record.t_s - kept_t >= PARTICLES_PERIOD_S - 1e-9:
             pts = model.points(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
@@ -148,12 +152,12 @@ class LiveFeed(TickObserver):
             self._scan = telemetry.scan  # the last scan, as the log's reader finds it
         self.worlds.append(
             _World(
-                blackboard.get("robot_pose_est"),
+                self._kinds.get(blackboard, kinds.POSE_ESTIMATE),
                 telemetry.robot_pose_true if telemetry else None,
                 kept,
                 self._scan,
-                blackboard.get("route"),
-                blackboard.get("map_obstacles"),
+                self._kinds.get(blackboard, kinds.ROUTE),
+                self._kinds.get(blackboard, kinds.OBSTACLES),
                 objects,
             )
         )

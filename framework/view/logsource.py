@@ -37,8 +37,17 @@ WINDOW_S = 1.05
 """The world channels are read over this much time before the state's tick."""
 CAMERA_MAX_AGE_S = 3.0
 """A camera frame older than this is not shown with a state."""
-_WORLD_TOPICS = ("/robot/pose", "/robot/pose_true", "/particles", "/scan", "/route", "/tf", "/camera/wrist")
-_QUIET_TOPICS = ("/robot/pose", "/robot/pose_true", "/route")
+_WORLD_TOPICS = (
+    "/robot/pose",
+    "/robot/pose_true",
+    "/particles",
+    "/scan",
+    "/route",
+    "/map/obstacles",
+    "/tf",
+    "/camera/wrist",
+)
+_QUIET_TOPICS = ("/robot/pose", "/robot/pose_true", "/route", "/map/obstacles")
 """Channels whose last message may be long before the state (searched back for)."""
 
 
@@ -245,12 +254,12 @@ class LogSource:
         with self._lock:
             rec = self.reader.tick(tick)
             bb = self.reader.blackboard_at(rec.t_s)
-            world, camera_t = self._world(rec.t_s, bb)
+            world, camera_t = self._world(rec.t_s)
         out = model.tick_json(rec)
         out.update(blackboard=model.blackboard_json(bb), world=world, camera_t=camera_t)
         return out
 
-    def _world(self, t_s: float, bb: dict) -> tuple[dict[str, Any], float | None]:
+    def _world(self, t_s: float) -> tuple[dict[str, Any], float | None]:
         r = self.reader
         ns = fx.time_ns(t_s)
         lo = max(0, ns - int(WINDOW_S * 1e9))
@@ -287,7 +296,7 @@ class LogSource:
             "route": [[round(p.position.x, 3), round(p.position.y, 3)] for p in route.poses][: model.MAX_ROUTE_POINTS]
             if route is not None
             else None,
-            "obstacles": model.points(bb.get("map_obstacles"), model.MAX_OBSTACLES),
+            "obstacles": _obstacles(decoded("/map/obstacles", fx.SceneUpdate)),
             "objects": {
                 name: [round(x.translation.x, 3), round(x.translation.y, 3)]
                 for name, (parent, x) in sorted(tf.items())
@@ -340,6 +349,15 @@ def timeline_of(path: str) -> dict[str, Any]:
         for t in r.ticks():
             tl.add(t)
     return tl.json()
+
+
+def _obstacles(update) -> list[list[float]] | None:
+    """The recorded obstacle points of a /map/obstacles message (its cubes'
+    centres; the recorder already chose which key of kind ``obstacles``)."""
+    if update is None:
+        return None
+    pts = [(c.pose.position.x, c.pose.position.y) for e in update.entities for c in e.cubes]
+    return model.points(pts, model.MAX_OBSTACLES)
 
 
 def _planar(x) -> Pose2D:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import kinds
 from ..log.analysis import AttemptTracker
 from ..log.replay import format_value
 from ..log.values import from_json, to_json
@@ -164,34 +165,38 @@ def scan_json(
 
 class Timeline:
     """Skill bars (every attempt of every node) and markers: failures,
-    replans (a planner's run after its first), losses of localization
-    (``localized`` written False after it was True), error messages. Fed one tick at a time,
-    so a live run and a log build the same thing."""
+    replans (a planner's run after its first: a node that writes a ``route``
+    port), losses of localization (a ``localized`` port written False after
+    it was True), error messages (:mod:`reparto.framework.kinds`). Fed one
+    tick at a time, so a live run and a log build the same thing."""
 
     def __init__(self, nodes: Sequence[NodeInfo]):
         self.by_id = {n.id: n for n in nodes}
         self.tracker = AttemptTracker()
         self.markers: list[dict[str, Any]] = []
         self._planned: set[int] = set()
+        self._planners = {n.id for n in kinds.writers_of(nodes, kinds.ROUTE)}
+        self._localized_keys = kinds.keys_by_kind(nodes).get(kinds.LOCALIZED, ())
         self._localized = False
         self.ticks = 0
 
     def add(self, t: TickRecord) -> None:
         self.ticks += 1
         markers = self.markers
-        localized = t.blackboard.get("localized")
-        if isinstance(localized, bool):
-            if self._localized and not localized:  # a loss, not the start before the first fix
-                markers.append({"t_s": t.t_s, "tick": t.tick, "kind": "lost", "text": "localization lost"})
-            self._localized = localized
+        for key in self._localized_keys:
+            localized = t.blackboard.get(key)
+            if isinstance(localized, bool):
+                if self._localized and not localized:  # a loss, not the start before the first fix
+                    markers.append({"t_s": t.t_s, "tick": t.tick, "kind": "lost", "text": "localization lost"})
+                self._localized = localized
         for m in t.messages:
             if m.level == "ERROR":
                 markers.append({"t_s": t.t_s, "tick": t.tick, "kind": "error", "text": f"{m.source}: {m.text}"})
         for v in t.nodes:  # a planner starting again is a replan
-            n = self.by_id.get(v.id)
-            if n is not None and n.skill == "plan_route" and v.id not in self.tracker.open:
+            if v.id in self._planners and v.id not in self.tracker.open:
                 if v.id in self._planned:
-                    markers.append({"t_s": t.t_s, "tick": t.tick, "kind": "replan", "text": f"replan: {n.name}"})
+                    text = f"replan: {self.by_id[v.id].name}"
+                    markers.append({"t_s": t.t_s, "tick": t.tick, "kind": "replan", "text": text})
                 self._planned.add(v.id)
         for a in self.tracker.add(t):
             if a.result == "FAILURE" and a.node in self.by_id:

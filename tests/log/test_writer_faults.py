@@ -33,6 +33,16 @@ class HoldLock(Skill):
         return Status.SUCCESS if self.n >= 30 else Status.RUNNING
 
 
+class Planner(Skill):
+    """Declares a route port and waits (the mission's blackboard holds a bad route)."""
+
+    name = "planner"
+    writes = {"route": Port(list, "a route", kind="route")}
+
+    def on_tick(self):
+        return Status.RUNNING
+
+
 class _Thing:
     def __repr__(self) -> str:
         return "<a thing>"
@@ -61,15 +71,19 @@ def test_unpicklable_blackboard_values_are_logged_as_repr_with_a_warning(tmp_pat
     assert "warning: blackboard 'lock'" in capfd.readouterr().err
 
 
-def test_a_wrong_typed_well_known_key_is_logged_and_warned_not_fatal(tmp_path, capfd):
-    text = "mission: t\nblackboard: {route: 5}\nrun: {tick_hz: 10}\ntree: {wait: {seconds: 2}}\n"
-    outcome, path = _run(tmp_path, text)
+def test_a_wrong_typed_route_is_logged_and_warned_not_fatal(tmp_path, capfd):
+    text = (
+        "mission: t\nblackboard: {route_out: 5}\nrun: {tick_hz: 10}\n"
+        "tree: {parallel: {policy: success_on_one, children: [{wait: {seconds: 2}}, "
+        "{planner: {ports: {route: route_out}}}]}}\n"
+    )
+    outcome, path = _run(tmp_path, text, Registry({"planner": Planner}))
     assert outcome.status == "SUCCESS" and outcome.ticks == 21
     with LogReader(path) as log:
         assert log.outcome["status"] == "SUCCESS"
         ticks = list(log.ticks())
-        assert len(ticks) == 21 and ticks[0].blackboard["route"] == 5
-        assert any("'route'" in m.text and m.level == "WARNING" for m in ticks[0].messages)
+        assert len(ticks) == 21 and ticks[0].blackboard["route_out"] == 5
+        assert any("'route_out'" in m.text and m.level == "WARNING" for m in ticks[0].messages)
     assert "is not a route" in capfd.readouterr().err
 
 

@@ -94,9 +94,10 @@ def test_the_timeline_holds_every_attempt_and_the_failures(recorded_and_live):
 def test_localization_lost_is_marked_only_after_a_fix():
     from reparto.framework.ticks import NodeInfo, TickRecord
 
-    tl = Timeline([NodeInfo(0, "root", "skill", None)])
+    # the key of kind "localized" is the one followed (a remapped port), not a key that is only named so
+    tl = Timeline([NodeInfo(0, "root", "skill", None, kinds={"fix_ok": "localized"})])
     for i, value in enumerate([False, False, True, True, False, True]):
-        tl.add(TickRecord(i, i * 0.1, "RUNNING", (), {"localized": value}))
+        tl.add(TickRecord(i, i * 0.1, "RUNNING", (), {"fix_ok": value, "localized": not value}))
     assert [(m["kind"], m["tick"]) for m in tl.json()["markers"]] == [("lost", 4)]
 
 
