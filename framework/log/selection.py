@@ -146,7 +146,7 @@ class TickSelector:
         route = self._kinds.get(bb, kinds.ROUTE)
         if route is not None and self._changed("route", _route_key(route)):
             out.route = route_array(route)
-            key = self._kinds.key(kinds.ROUTE)
+            key = str(self._kinds.key(kinds.ROUTE))  # not None: a route value was found under it
             if out.route is None and key not in self._warned:  # drawn on /route: say once why not
                 self._warned.add(key)
                 text = (
