@@ -29,7 +29,7 @@ from typing import Any
 POSE_ESTIMATE = "pose_estimate"
 PARTICLES = "particles"
 ROUTE = "route"
-OBSTACLES = "obstacles"
+OBSTACLES = "recorded_obstacles"
 LOCALIZED = "localized"
 
 KINDS: dict[str, str] = {

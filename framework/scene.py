@@ -595,7 +595,7 @@ def load_scene(path: str | Path) -> Scene:
         ck.keys(m, {"id", "table", "offset", "yaw_deg"}, {"id", "table"}, f"parcel {i}")
         pid = m.get("id")
         if isinstance(pid, bool) or not isinstance(pid, int) or not 0 <= pid < 50:
-            ck.err(m.loc_of("id"), f"parcel id must be an ArUco DICT_4X4_50 id 0..49, got {pid!r}")
+            ck.err(m.loc_of("id"), f"parcel id must be a DICT_4X4_50 marker id 0..49, got {pid!r}")
             continue
         if pid in parcels:
             ck.err(m.loc_of("id"), f"duplicate parcel id {pid}")

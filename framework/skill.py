@@ -197,7 +197,7 @@ class Port:
 
     ``kind`` says what the value is for the framework's consumers (one of
     :data:`~reparto.framework.kinds.KINDS`: ``route``, ``pose_estimate``,
-    ``particles``, ``obstacles``, ``localized``), so the log and the viewer
+    ``particles``, ``recorded_obstacles``, ``localized``), so the log and the viewer
     find it under whatever key the mission maps the port to; it matters on
     a port the skill writes."""
 

@@ -24,79 +24,17 @@ Reparto missions: `reparto validate missions/*.yaml` checks them, `pytest` runs 
 After changing the walls or furniture of scenes/{SCENE}.yaml, rebuild its map: `reparto map build scenes/{SCENE}.yaml`.
 """
 
-MISSION_TEXT = f"""\
-# yaml-language-server: $schema=../schemas/mission.schema.json
-mission: {MISSION}
-description: From home (known), fetch parcel 7 from table_A and deliver it to table_C.
-scene: {SCENE}
-world:
-  start: home
-blackboard:
-  parcel: 7
-  pickup: table_A
-  dropoff: table_C
-tree:
-  sequence:
-    name: deliver
-    children:
-      - localize_global: {{mode: local, initial_pose: home}}
-      - subtree: go_to
-        with: {{goal: "${{pickup}}"}}
-      - retry:
-          name: fetch
-          attempts: 3
-          child:
-            sequence:
-              name: align_and_pick
-              children:
-                - align_with_aruco: {{marker_id: "${{parcel}}"}}
-                - pick: {{marker_id: "${{parcel}}"}}
-      - subtree: go_to
-        with: {{goal: "${{dropoff}}"}}
-      - place: {{target: "${{dropoff}}"}}
-subtrees:
-  go_to:
-    params: [goal]
-    tree:
-      retry:
-        name: replan
-        attempts: 3
-        child:
-          sequence:
-            children:
-              - plan_route: {{goal: "${{goal}}"}}
-              - follow_path: {{}}
-"""
-
-TEST_TEXT = f'''\
-"""Tree tests of {MISSION}: the mission's logic with scripted skills, no simulator."""
-
-from pathlib import Path
-
-from reparto.framework.testing import run_tree
-
-MISSION = Path(__file__).resolve().parents[1] / "missions" / "{MISSION}.yaml"
+TEMPLATES = "init_template"
+"""The mission and its tree test, as files beside this module: they are a
+mission's data (they name the shipped skills), not the framework's code."""
 
 
-def test_delivers_when_every_skill_succeeds():
-    trace = run_tree(MISSION)
-    assert trace.result == "SUCCESS"
-    assert trace.order("pick", "place") == ["pick", "place"]
+def template(name: str) -> str:
+    """A file of :data:`TEMPLATES` with the project's mission and scene names in."""
+    from importlib.resources import files
 
-
-def test_a_failed_pick_is_retried_after_aligning_again():
-    trace = run_tree(MISSION, {{"pick": ["FAILURE", "SUCCESS"]}})
-    assert trace.result == "SUCCESS"
-    assert trace.outcomes("pick") == ["FAILURE", "SUCCESS"]
-    assert trace.outcomes("align_with_aruco") == ["SUCCESS", "SUCCESS"]
-
-
-def test_a_route_that_cannot_be_planned_fails_the_mission_after_three_tries():
-    trace = run_tree(MISSION, {{"plan_route": ["FAILURE"]}})
-    assert trace.result == "FAILURE"
-    assert trace.outcomes("plan_route") == ["FAILURE"] * 3
-    assert trace.ticked("pick") == 0
-'''
+    text = (files(__package__) / TEMPLATES / name).read_text(encoding="utf-8")
+    return text.replace("@MISSION@", MISSION).replace("@SCENE@", SCENE)
 
 
 def add_parser(sub) -> None:
@@ -144,9 +82,9 @@ def run(args) -> int:
         raise InputError(Diagnostic(str(root), 1, 1, "exists and is not an empty folder; nothing written"))
     files = {
         "README.md": README.format(name=root.resolve().name),
-        f"missions/{MISSION}.yaml": MISSION_TEXT,
+        f"missions/{MISSION}.yaml": template("mission.yaml"),
         f"scenes/{SCENE}.yaml": scene_text(),
-        f"tests/test_{MISSION}.py": TEST_TEXT,
+        f"tests/test_{MISSION}.py": template("tree_test.py.txt"),
         "schemas/mission.schema.json": json.dumps(mission_schema(installed()), indent=2) + "\n",
         "schemas/scene.schema.json": json.dumps(scene_schema(), indent=2) + "\n",
     }

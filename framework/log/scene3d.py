@@ -10,7 +10,7 @@ Pure functions from Reparto's own models to Foxglove messages:
 * :func:`event_update`: a scene event (an obstacle appearing or removed, a
   kidnap) as the entities it adds or deletes;
 * :func:`recorded_obstacles`: the points the robot recorded as obstacles
-  the map lacks (the port of kind ``obstacles``), as one entity;
+  the map lacks (the port of kind ``recorded_obstacles``), as one entity;
 * :func:`urdf_entities`: every visual of a URDF (boxes, cylinders,
   spheres) frame-locked to its link's frame, which /tf names after the link,
   so the robot is drawn from its URDF wherever the log puts its links.

@@ -242,7 +242,7 @@ CHANNELS: tuple[Channel, ...] = (
         "protobuf",
         "foxglove.SceneUpdate",
         "when the recorded obstacles were written",
-        "the obstacle points the robot recorded (the key of kind obstacles; the map lacks them), one entity; "
+        "the obstacle points the robot recorded (the key of kind recorded_obstacles; the map lacks them), one entity; "
         "deleted when forgotten",
     ),
     Channel(

@@ -136,15 +136,15 @@ class TickSelector:
             isinstance(particles, np.ndarray)
             and particles.ndim == 2
             and particles.shape[1] >= 3
-            and t - self._last_t.get("particles", -np.inf) >= self._particles_period - 1e-9
-            and not _same_array(self._last.get("particles"), particles)
+            and t - self._last_t.get(kinds.PARTICLES, -np.inf) >= self._particles_period - 1e-9
+            and not _same_array(self._last.get(kinds.PARTICLES), particles)
         ):
-            self._last["particles"] = particles.copy()
-            self._last_t["particles"] = t
+            self._last[kinds.PARTICLES] = particles.copy()
+            self._last_t[kinds.PARTICLES] = t
             out.particles = subsample(np.array(particles[:, :3], dtype=float), self._max_particles)
 
         route = self._kinds.get(bb, kinds.ROUTE)
-        if route is not None and self._changed("route", _route_key(route)):
+        if route is not None and self._changed(kinds.ROUTE, _route_key(route)):
             out.route = route_array(route)
             key = str(self._kinds.key(kinds.ROUTE))  # not None: a route value was found under it
             if out.route is None and key not in self._warned:  # drawn on /route: say once why not
@@ -157,8 +157,8 @@ class TickSelector:
                 print(f"reparto: warning: {text}", file=sys.stderr)
 
         obstacles = self._kinds.get(bb, kinds.OBSTACLES)
-        if obstacles is not self._last.get("obstacles", _NONE):  # a write binds a new object
-            self._last["obstacles"] = obstacles
+        if obstacles is not self._last.get(kinds.OBSTACLES, _NONE):  # a write binds a new object
+            self._last[kinds.OBSTACLES] = obstacles
             out.obstacles = _points_xy(obstacles)
         return out
 

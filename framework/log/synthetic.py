@@ -20,7 +20,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from ..resources import urdf_path
+from ..sim.youbot import urdf_path
 from ..scene import Box, Parcel, Scene, SceneEvent, Table
 from ..ticks import LogMessage, NodeInfo, NodeTick, Telemetry, TickRecord
 from ..world import CameraFrame, JointStates, LaserScan, OccupancyMap, Pose2D, SiteInfo, TableInfo

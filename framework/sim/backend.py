@@ -24,7 +24,6 @@ import numpy as np
 import sapien
 
 from ..errors import Diagnostic, InputError
-from ..resources import urdf_path
 from ..scene import Scene, SceneEvent
 from ..ticks import Telemetry
 from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
@@ -47,7 +46,7 @@ class _Robot:
         loader = scene.create_urdf_loader()
         loader.fix_root_link = True
         finger_mat = scene.create_physical_material(1.2, 1.2, 0.0)
-        self.art = loader.load(str(urdf_path()))
+        self.art = loader.load(str(yb.urdf_path()))
         self.art.set_name("youbot")
         self.joints = {j.name: j for j in self.art.get_active_joints()}
         names = [j.name for j in self.art.get_active_joints()]
@@ -138,7 +137,7 @@ class SimBackend:
     @property
     def robot_urdf(self):
         """The robot's URDF, for whoever draws it (the log's /robot/model)."""
-        return urdf_path()
+        return yb.urdf_path()
 
     def __init__(
         self,

@@ -23,10 +23,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..resources import urdf_path
 from . import youbot as yb
 
-URDF_PATH = urdf_path()
+URDF_PATH = yb.urdf_path()
 
 COLORS = {
     "orange": (1.0, 0.45, 0.05, 1.0),

@@ -353,7 +353,7 @@ def timeline_of(path: str) -> dict[str, Any]:
 
 def _obstacles(update) -> list[list[float]] | None:
     """The recorded obstacle points of a /map/obstacles message (its cubes'
-    centres; the recorder already chose which key of kind ``obstacles``)."""
+    centres; the recorder already chose which key of kind ``recorded_obstacles``)."""
     if update is None:
         return None
     pts = [(c.pose.position.x, c.pose.position.y) for e in update.entities for c in e.cubes]

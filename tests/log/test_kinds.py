@@ -39,7 +39,7 @@ class Estimator(Skill):
     writes = {
         "pose": Port(Pose2D, "the estimate", kind="pose_estimate"),
         "cloud": Port(np.ndarray, "particles", kind="particles"),
-        "seen": Port(None, "obstacle points", kind="obstacles"),
+        "seen": Port(None, "obstacle points", kind="recorded_obstacles"),
     }
 
     def on_tick(self):
@@ -86,7 +86,7 @@ def test_structure_carries_each_nodes_written_kinds(remapped_run):
     with LogReader(path) as log:
         nodes = log.structure_at()
     by_skill = {n.skill: n.kinds for n in nodes if n.skill}
-    assert by_skill["estimator"] == {"where": "pose_estimate", "belief": "particles", "blocked": "obstacles"}
+    assert by_skill["estimator"] == {"where": "pose_estimate", "belief": "particles", "blocked": "recorded_obstacles"}
     assert [n.kinds for n in nodes if n.skill == "planner"] == [{"route_there": "route"}, {"route_back": "route"}] + [
         {"route_there": "route"}
     ]

@@ -86,7 +86,7 @@ def test_bad_values_give_one_line_each(tmp_path):
     assert any(line.startswith(f"{p}:4:") and "height_m = 2.0 is out of range" in line for line in lines)
     assert any(line.startswith(f"{p}:5:") and "approach_from must be one of" in line for line in lines)
     assert any(line.startswith(f"{p}:7:9: error:") and "list of 3 numbers" in line for line in lines)
-    assert any(line.startswith(f"{p}:9:") and "ArUco DICT_4X4_50 id" in line for line in lines)
+    assert any(line.startswith(f"{p}:9:") and "DICT_4X4_50 marker id" in line for line in lines)
     assert any(line.startswith(f"{p}:10:") and "unknown table 'nowhere'" in line for line in lines)
     assert all(": error: " in line for line in lines)
 
