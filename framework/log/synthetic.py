@@ -43,7 +43,7 @@ ARM_LINKS = (
 _WRITTEN_KINDS = {
     "localize_global": {"robot_pose_est": "pose_estimate", "particles": "particles", "localized": "localized"},
     "plan_route": {"route": "route"},
-    "follow_path": {"map_obstacles": "obstacles"},
+    "follow_path": {"map_obstacles": "recorded_obstacles"},
 }
 """The port kinds the mocked skills write, as the real ones declare them."""
 
