@@ -280,12 +280,9 @@ class LogReader:
         given: Counter = Counter()
         if self._reader is not None:
             try:
-                it = self._reader.iter_messages(
-                    topics=topics, starting_at=start_ns, ending_at=end_ns, log_time_order=True, reverse=reverse
-                )
-                for _schema, ch, m in it:
-                    given[(ch.topic, m.log_time, m.sequence)] += 1
-                    yield ch.topic, m.log_time, m.sequence, m.data
+                for m in self._indexed_raw(topics, start_ns, end_ns, reverse):
+                    given[m[:3]] += 1
+                    yield m
                 return
             except Exception as e:  # noqa: BLE001 - CRC, zstd, a torn record: read around it
                 self._fall_back_to_sequential(e)
@@ -303,6 +300,20 @@ class LogReader:
                     given[key] -= 1
                     continue
                 yield m
+
+    def _indexed_raw(
+        self, topics: list[str], start_ns: int | None, end_ns: int | None, reverse: bool
+    ) -> Iterator[tuple[str, int, int, bytes]]:
+        """:meth:`raw` of a finalized log, through its index (CRC-checked).
+        Any error it raises (CRC, zstd, a torn record) makes :meth:`raw`
+        fall back to the sequential reading, which goes on after the
+        messages already given: a subclass may read the index its own way."""
+        assert self._reader is not None
+        it = self._reader.iter_messages(
+            topics=topics, starting_at=start_ns, ending_at=end_ns, log_time_order=True, reverse=reverse
+        )
+        for _schema, ch, m in it:
+            yield ch.topic, m.log_time, m.sequence, m.data
 
     def decoded(
         self, topic: str, start_ns: int | None = None, end_ns: int | None = None

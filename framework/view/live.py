@@ -282,6 +282,7 @@ class LiveSource:
                 "objects": w.objects or {},
             },
             camera_t=self._frame_t(rec.t_s),
+            warnings=[],
         )
         return out
 

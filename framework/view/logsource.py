@@ -17,18 +17,21 @@ from __future__ import annotations
 import math
 import struct
 import threading
+import zlib
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.records import Chunk
 
+from ..errors import InputError
 from ..log import foxglove as fx
 from ..log import frames as fr
-from ..log.reader import LogReader
+from ..log.reader import LogReader, damage_as_input_error
 from ..log.values import from_json, loads
 from ..world import Pose2D
 from . import model
@@ -56,6 +59,9 @@ CACHED_CHUNKS = 48
 its neighbours read the same few chunks."""
 _U64 = struct.Struct("<Q")
 _U32 = struct.Struct("<I")
+_MESSAGE_HEAD = struct.Struct("<BQH")
+"""A Message record's opcode, length and channel id."""
+_MESSAGE_OPCODE = 0x05
 
 
 class CachedReader(LogReader):
@@ -70,6 +76,12 @@ class CachedReader(LogReader):
     messages in its time range. Same answers as :meth:`LogReader.raw`
     (tested); a log without an index, or with a compression other than
     zstd or none, is read by the base class.
+
+    Damage is found as the base class finds it: each chunk's CRC is
+    checked when it is decompressed, each message's record is checked
+    against its index entry, and anything wrong (CRC, zstd, a torn record)
+    makes :meth:`LogReader.raw` read the file sequentially around the
+    damage from then on, with a warning (:attr:`LogReader.warnings`).
     """
 
     def __init__(self, path: str, chunks: int = CACHED_CHUNKS):
@@ -80,14 +92,12 @@ class CachedReader(LogReader):
         self.chunks_read = 0
         """Chunks decompressed so far (tests check a seek reads few)."""
 
-    def raw(
-        self, topics: str | Iterable[str], start_ns: int | None = None, end_ns: int | None = None, reverse: bool = False
+    def _indexed_raw(
+        self, topics: list[str], start_ns: int | None, end_ns: int | None, reverse: bool
     ) -> Iterator[tuple[str, int, int, bytes]]:
-        if self._reader is None:  # no index: the base class read the file once, into memory
-            yield from super().raw(topics, start_ns, end_ns, reverse)
-            return
+        assert self._reader is not None
         summary = self._reader.get_summary()
-        wanted = {topics} if isinstance(topics, str) else set(topics)
+        wanted = set(topics)
         ids = {cid: c.topic for cid, c in summary.channels.items() if c.topic in wanted}
         lo = 0 if start_ns is None else max(0, start_ns)
         hi = (1 << 64) - 1 if end_ns is None else end_ns
@@ -101,7 +111,7 @@ class CachedReader(LogReader):
             and any(cid in ci.message_index_offsets for cid in ids)
         ]
         if any(ci.compression not in ("zstd", "") for ci in chunks):
-            yield from super().raw(topics, start_ns, end_ns, reverse)
+            yield from super()._indexed_raw(topics, start_ns, end_ns, reverse)
             return
         chunks.sort(
             key=(lambda c: (c.message_end_time, c.chunk_start_offset))
@@ -129,7 +139,9 @@ class CachedReader(LogReader):
             data = self._chunk_data(ci)
             for k in range(len(times) - 1, -1, -1) if reverse else range(len(times)):
                 off = int(offs[k])  # a Message record: opcode, length, channel, sequence, log and publish time, data
-                length = _U64.unpack_from(data, off + 1)[0]
+                opcode, length, cid = _MESSAGE_HEAD.unpack_from(data, off)
+                if opcode != _MESSAGE_OPCODE or cid != cids[k] or _U64.unpack_from(data, off + 15)[0] != times[k]:
+                    raise McapError(f"chunk at byte {ci.chunk_start_offset}: its message index does not match it")
                 yield (
                     ids[int(cids[k])],
                     int(times[k]),
@@ -165,6 +177,8 @@ class CachedReader(LogReader):
             if chunk.compression == "zstd"
             else bytes(chunk.data)
         )
+        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+            raise McapError(f"chunk at byte {key}: CRC mismatch")  # the reader falls back to sequential
         self.chunks_read += 1
         self._data[key] = data
         if len(self._data) > self._max_chunks:
@@ -227,7 +241,7 @@ class LogSource:
             "mission": info.get("mission_name", ""),
             "seed": info.get("seed", ""),
             "outcome": r.outcome,
-            "warnings": list(r.warnings),
+            "warnings": self.warnings,
             "indexed": r.indexed,
             "nodes": [model.node_json(n) for n in self.nodes],
             "ticks": self.last_tick - self.first_tick + 1,
@@ -249,15 +263,28 @@ class LogSource:
         return max(self.first_tick, min(self.last_tick, n))
 
     def state(self, tick: int) -> dict[str, Any]:
-        """The tick, the whole blackboard after it, and the world at its time."""
+        """The tick, the whole blackboard after it, and the world at its time
+        (a tick lost to damage: the last one before it that could be read)."""
         tick = max(self.first_tick, min(self.last_tick, int(tick)))
-        with self._lock:
-            rec = self.reader.tick(tick)
+        with self._lock, damage_as_input_error(self.path):
+            try:
+                rec = self.reader.tick(tick)
+            except InputError:
+                if not self.reader.warnings:
+                    raise
+                # the tick was in a damaged stretch: the last one read before it
+                rec = self.reader.tick_at(self.t0 + (tick - self.first_tick) * self.dt_s)
             bb = self.reader.blackboard_at(rec.t_s)
             world, camera_t = self._world(rec.t_s)
         out = model.tick_json(rec)
-        out.update(blackboard=model.blackboard_json(bb), world=world, camera_t=camera_t)
+        out.update(blackboard=model.blackboard_json(bb), world=world, camera_t=camera_t, warnings=self.warnings)
         return out
+
+    @property
+    def warnings(self) -> list[str]:
+        """The reader's warnings so far: damage found by a later read (a
+        chunk whose CRC fails) adds one, and the page and the terminal show it."""
+        return list(self.reader.warnings)
 
     def _world(self, t_s: float) -> tuple[dict[str, Any], float | None]:
         r = self.reader
@@ -314,7 +341,7 @@ class LogSource:
     def camera(self, t_s: float) -> bytes | None:
         """The JPEG of the last wrist-camera frame at or before ``t_s``."""
         ns = fx.time_ns(t_s)
-        with self._lock:
+        with self._lock, damage_as_input_error(self.path):
             for _t, _mns, _s, data in self.reader.raw(
                 "/camera/wrist", max(0, ns - int(CAMERA_MAX_AGE_S * 1e9)), ns, reverse=True
             ):
@@ -344,7 +371,7 @@ IN_PROCESS_TICKS = 20_000
 
 def timeline_of(path: str) -> dict[str, Any]:
     """The timeline of the log at ``path`` (every tick, in order)."""
-    with LogReader(path) as r:
+    with LogReader(path) as r, damage_as_input_error(path):
         tl = model.Timeline(r.structure_at())
         for t in r.ticks():
             tl.add(t)

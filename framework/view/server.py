@@ -24,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import sys
 import threading
 from importlib import resources
 from typing import Any
@@ -31,6 +32,7 @@ from typing import Any
 from aiohttp import WSMsgType, web
 
 from ..errors import InputError
+from ..terminal import printable
 from . import DEFAULT_HOST, DEFAULT_PORT
 
 
@@ -74,6 +76,8 @@ class ViewServer:
         self._wake: asyncio.Event | None = None
         self._generation = 0
         self._ports: dict | None = None
+        self._warned = len(getattr(source, "warnings", []))
+        """The source's warnings already printed (``reparto view`` prints those of opening)."""
 
     @property
     def url(self) -> str:
@@ -153,6 +157,7 @@ class ViewServer:
     def set_source(self, source) -> None:
         """Serve ``source`` from now on; open pages reload."""
         self.source = source
+        self._warned = len(getattr(source, "warnings", []))
         self._generation += 1
         self.notify()
 
@@ -174,16 +179,37 @@ class ViewServer:
             return _error("give tick=N or t=SECONDS")
         if tick is None:
             tick = source.tick_near(t)
-        state = await self._blocking(source.state, int(tick))
+        try:
+            state = await self._blocking(source.state, int(tick))
+        except InputError as exc:  # a damaged record the reader could not read around
+            return _error(self._say(exc), 500)
+        finally:
+            self._report_warnings(source)
         if state is None:
             return _error("no tick yet", 404)
         return _json(state)
+
+    def _report_warnings(self, source) -> None:
+        """Print to the terminal the warnings a read has added (damage found
+        after opening: the page shows them from the state it gets)."""
+        warnings = getattr(source, "warnings", [])
+        if source is self.source and len(warnings) > self._warned:
+            for line in warnings[self._warned :]:
+                print(printable(line), file=sys.stderr, flush=True)
+            self._warned = len(warnings)
+
+    @staticmethod
+    def _say(exc: InputError) -> str:
+        """An InputError's line, printed once to the terminal too."""
+        text = str(exc)  # (also right for one unpickled from the timeline's process)
+        print(printable(text), file=sys.stderr, flush=True)
+        return text
 
     async def _timeline(self, request: web.Request) -> web.Response:
         try:
             return _json(await self._blocking(self.source.timeline))
         except InputError as exc:
-            return _error(str(exc.diagnostics[0]) if exc.diagnostics else str(exc), 500)
+            return _error(self._say(exc), 500)
 
     async def _ports_handler(self, request: web.Request) -> web.Response:
         if self._ports is None:
@@ -203,7 +229,10 @@ class ViewServer:
         t = _number(request, "t")
         if t is None:
             return _error("give t=SECONDS")
-        jpeg = await self._blocking(self.source.camera, t)
+        try:
+            jpeg = await self._blocking(self.source.camera, t)
+        except InputError as exc:
+            return _error(self._say(exc), 500)
         if jpeg is None:
             return _error("no camera frame at that time", 404)
         return web.Response(body=jpeg, content_type="image/jpeg")

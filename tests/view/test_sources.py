@@ -214,3 +214,46 @@ def test_reparto_view_prints_its_url_serves_the_log_and_stops_on_ctrl_c(recorded
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+
+
+def _bad_logs():
+    """tests/log/bad_logs.py, the corpus of damaged logs (not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bad_logs", Path(__file__).parent.parent / "log" / "bad_logs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_chunk_damaged_mid_log_is_read_around_with_a_warning_on_page_and_terminal(
+    recorded_and_live, tmp_path, capsys
+):
+    from reparto.framework.log.reader import LogReader
+
+    bad_logs = _bad_logs()
+    path, _nodes, records, _log, _live = recorded_and_live
+    damaged = tmp_path / "damaged.mcap"
+    bad_logs.chunk_damaged_mid_file(path, damaged)
+    chunk = bad_logs._chunks(damaged)[len(bad_logs._chunks(damaged)) // 2]
+    source = LogSource(str(damaged))
+    server = ViewServer(source, port=0)
+    url = server.start()
+    try:
+        assert source.warnings == [] and source.reader.indexed  # the summary is intact: the damage is found later
+        mid = (chunk.message_start_time + chunk.message_end_time) / 2e9
+        tick = source.tick_near(mid)
+        state = json.load(urllib.request.urlopen(f"{url}api/state?tick={tick}"))
+        assert state["warnings"] and "damaged" in state["warnings"][0] and "sequentially" in state["warnings"][0]
+        assert json.load(urllib.request.urlopen(url + "api/meta"))["warnings"] == state["warnings"]
+        with LogReader(str(damaged)) as plain:  # read around the damage as the CLI's reader does
+            readable = [r.tick for r in plain.ticks()]
+        assert tick not in readable and state["tick"] == max(t for t in readable if t < tick)  # lost: the one before
+        for t in (records[0].tick, records[-1].tick):
+            assert json.load(urllib.request.urlopen(f"{url}api/state?tick={t}"))["tick"] == t
+    finally:
+        server.stop()
+        source.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == state["warnings"] and err[0].startswith(f"{damaged}: warning: a chunk of the log is damaged"), err

@@ -37,9 +37,7 @@ async function load(keepTick) {
   $("mission").textContent = `${meta.mission || "mission"}${meta.seed !== "" ? ` (seed ${meta.seed})` : ""}`;
   $("source").textContent = meta.live ? "live run" : meta.path;
   showOutcome(meta.outcome, meta.running);
-  const notes = [...meta.warnings];
-  if (!meta.live && !meta.outcome) notes.push("this log was not finalized (the run was killed or is still being written): it shows what was written");
-  banner(notes.join(" \u2014 "), false);
+  showNotes();
   $("follow").hidden = !meta.live;
   layoutTree();
   view.mapImage = null;
@@ -58,6 +56,13 @@ async function load(keepTick) {
   if (tick === null) await seekTime(fromHash); else await seek(tick);
   refreshTimeline();
   getJSON("/api/ports").then((p) => { view.ports = p; if (view.selected !== null) showDetails(view.selected); }).catch(() => {});
+}
+
+function showNotes() {
+  const meta = view.meta;
+  const notes = [...meta.warnings];
+  if (!meta.live && !meta.outcome) notes.push("this log was not finalized (the run was killed or is still being written): it shows what was written");
+  banner(notes.join(" \u2014 "), false);
 }
 
 function showOutcome(outcome, running) {
@@ -108,6 +113,10 @@ async function seek(tick) {
 
 function render(state) {
   view.state = state;
+  if (state.warnings && state.warnings.length > view.meta.warnings.length) {
+    view.meta.warnings = state.warnings;  // damage found by this read (a chunk's CRC failed)
+    showNotes();
+  }
   view.tick = state.tick;
   $("scrubber").value = state.tick;
   $("tick-label").textContent = `tick ${state.tick}`;
