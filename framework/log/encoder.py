@@ -19,6 +19,7 @@ from ..world import Pose2D, SiteInfo
 from . import foxglove as fx
 from . import frames as fr
 from . import scene3d
+from .events import DueEvents, event_record
 from .selection import LoggedTick, TickSelector
 from .values import dumps, to_json, utf8_text
 
@@ -48,7 +49,7 @@ class TickEncoder:
         self._add = emit
         self._site, self._scene, self._urdf = site, scene, robot_urdf
         self._jpeg_quality = jpeg_quality
-        self._events = sorted(scene.events, key=lambda e: e.at_s) if scene is not None else []
+        self._events = DueEvents(scene.events if scene is not None else ())
         self._fixed_tf: list = []
         self._laser_z = 0.0
         if robot_urdf is not None:
@@ -111,6 +112,12 @@ class TickEncoder:
         }
         self._add("/tree/structure", fx.time_ns(t_s), dumps(body), 0)
 
+    def _scene_events(self, tick: int, t: float, ns: int, seq: int) -> None:
+        """The scene events due by this tick: drawn on ``/scene``, recorded on ``/events``."""
+        for ev in self._events.pop_due(t):
+            self._add("/scene", ns, scene3d.event_update(t, ev).SerializeToString(), seq)
+            self._add("/events", ns, dumps(event_record(tick, t, ev)), seq)
+
     def tick(self, lt: LoggedTick) -> None:
         lt = self._refine(lt)
         t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
@@ -132,8 +139,8 @@ class TickEncoder:
         for m in lt.messages:
             m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
             add("/log", ns, fx.log(t, m).SerializeToString(), seq)
-        while self._events and self._events[0].at_s <= t + 1e-9:
-            add("/scene", ns, scene3d.event_update(t, self._events.pop(0)).SerializeToString(), seq)
+        if self._events:
+            self._scene_events(lt.tick, t, ns, seq)
         if lt.pose_est is not None:
             add("/robot/pose", ns, fx.pose_in_frame(t, lt.pose_est).SerializeToString(), seq)
         if lt.pose_true is not None:

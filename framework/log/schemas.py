@@ -119,6 +119,32 @@ POSE_ERROR_SCHEMA = {
 }
 
 
+SCENE_EVENT_SCHEMA = {
+    "title": "reparto.SceneEvent",
+    "description": (
+        "A scene event (the scene file's events: the robot kidnapped, an obstacle added or removed), "
+        "unseen by the robot, written at the first tick at or after its time."
+    ),
+    "type": "object",
+    "required": ["tick", "t_s", "at_s", "kind", "text"],
+    "additionalProperties": False,
+    "properties": {
+        "tick": {"type": "integer", "description": "the first tick at or after the event"},
+        "t_s": {"type": "number", "description": "that tick's sim time, seconds since mission start"},
+        "at_s": {"type": "number", "description": "the event's time in the scene file, s"},
+        "kind": {"type": "string", "enum": ["kidnap", "add_obstacle", "remove_obstacle"]},
+        "name": {"type": ["string", "null"], "description": "the obstacle added or removed"},
+        "pose": {
+            "type": ["array", "null"],
+            "items": {"type": "number"},
+            "description": "kidnap: where the robot was put, [x m, y m, yaw rad] in frame world",
+        },
+        "source": {"type": "string", "description": "path:line:col of the event in the scene file"},
+        "text": {"type": "string", "description": "the event in words"},
+    },
+}
+
+
 @dataclass(frozen=True)
 class Channel:
     """One logged topic: how it is encoded and when it is written."""
@@ -130,7 +156,10 @@ class Channel:
     what: str
 
 
-JSON_SCHEMAS = {s["title"]: s for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA, POSE_ERROR_SCHEMA)}
+JSON_SCHEMAS = {
+    s["title"]: s
+    for s in (TREE_STRUCTURE_SCHEMA, TREE_TICK_SCHEMA, BLACKBOARD_SCHEMA, POSE_ERROR_SCHEMA, SCENE_EVENT_SCHEMA)
+}
 
 CHANNELS: tuple[Channel, ...] = (
     Channel(
@@ -272,6 +301,13 @@ CHANNELS: tuple[Channel, ...] = (
         "foxglove.Log",
         "for every message",
         "skill and runner messages; name = the node that emitted it",
+    ),
+    Channel(  # last: the channel ids of older logs stay as they were
+        "/events",
+        "json",
+        "reparto.SceneEvent",
+        "at each scene event",
+        "the scene's events (kidnap, obstacle added or removed) as they happen; the viewer's timeline marks them",
     ),
 )
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import kinds
 from ..log import foxglove as fx
+from ..log.events import DueEvents, event_record
 from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
@@ -103,8 +104,12 @@ class LiveFeed(TickObserver):
 
     name = "live view"
 
-    def __init__(self, site: SiteInfo | None = None, notify: Callable[[], None] | None = None):
+    def __init__(
+        self, site: SiteInfo | None = None, notify: Callable[[], None] | None = None, scene_events: Sequence = ()
+    ):
         self.site = site
+        self.events = DueEvents(scene_events)
+        """The scene's events still to come (the timeline marks each at its tick, as the log's ``/events``)."""
         self.notify = notify
         self.nodes: list[NodeInfo] = []
         self.records: list[TickRecord] = []
@@ -165,9 +170,12 @@ class LiveFeed(TickObserver):
             self.frames.extend(telemetry.new_frames)
         if record.blackboard and any(_big(v) for v in record.blackboard.values()):
             record = dataclasses.replace(record, blackboard=_slim(record.blackboard, index, self.latest))
+        due = self.events.pop_due(record.t_s) if self.events else ()
         with self._lock:
             self.records.append(record)
             self.timeline.add(record)
+            for ev in due:
+                self.timeline.add_event(event_record(record.tick, record.t_s, ev))
         self._wake()
 
     def on_close(self, outcome) -> None:

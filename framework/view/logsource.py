@@ -97,6 +97,7 @@ class CachedReader(LogReader):
     ) -> Iterator[tuple[str, int, int, bytes]]:
         assert self._reader is not None
         summary = self._reader.get_summary()
+        assert summary is not None  # the base class opened the log through it
         wanted = set(topics)
         ids = {cid: c.topic for cid, c in summary.channels.items() if c.topic in wanted}
         lo = 0 if start_ns is None else max(0, start_ns)
@@ -375,6 +376,8 @@ def timeline_of(path: str) -> dict[str, Any]:
         tl = model.Timeline(r.structure_at())
         for t in r.ticks():
             tl.add(t)
+        for _t, event in r.decoded("/events"):  # none in a log older than the channel
+            tl.add_event(event)
     return tl.json()
 
 

@@ -167,8 +167,9 @@ class Timeline:
     """Skill bars (every attempt of every node) and markers: failures,
     replans (a planner's run after its first: a node that writes a ``route``
     port), losses of localization (a ``localized`` port written False after
-    it was True), error messages (:mod:`reparto.framework.kinds`). Fed one
-    tick at a time, so a live run and a log build the same thing."""
+    it was True), error messages (:mod:`reparto.framework.kinds`) and scene
+    events (:meth:`add_event`). Fed one tick at a time, so a live run and a
+    log build the same thing."""
 
     def __init__(self, nodes: Sequence[NodeInfo]):
         self.by_id = {n.id: n for n in nodes}
@@ -209,6 +210,19 @@ class Timeline:
                         "text": f"{self.by_id[a.node].name} failed",
                     }
                 )
+
+    def add_event(self, record: Mapping[str, Any]) -> None:
+        """A scene event (its ``/events`` record: a kidnap, an obstacle
+        added or removed) as a marker."""
+        self.markers.append(
+            {
+                "t_s": record["t_s"],
+                "tick": record["tick"],
+                "kind": "event",
+                "event": record["kind"],
+                "text": record["text"],
+            }
+        )
 
     def json(self) -> dict[str, Any]:
         bars = [

@@ -481,10 +481,12 @@ function drawTimeline() {
     ctx.fillStyle = COLORS[b[5]] || "#999";
     ctx.fillRect(tx(b[3]), top + i * h + 1, Math.max(1.5, tx(b[4]) - tx(b[3])), h - 2);
   }
-  const glyph = { failure: "\u2715", replan: "\u21BB", lost: "?", error: "!" };
+  const glyph = { failure: "\u2715", replan: "\u21BB", lost: "?", error: "!", event: "\u25C6" };
+  const stroke = { failure: "#d13b3b", error: "#d13b3b", lost: "#7b5cc4", event: "#ea580c" };
+  canvas.dataset.events = view.timeline.markers.filter((mk) => mk.kind === "event").map((mk) => `${mk.event}@${mk.tick}`).join(" ");
   for (const mk of view.timeline.markers) {
     const x = tx(mk.t_s);
-    ctx.strokeStyle = mk.kind === "failure" || mk.kind === "error" ? "#d13b3b" : mk.kind === "lost" ? "#7b5cc4" : "#2563eb";
+    ctx.strokeStyle = stroke[mk.kind] || "#2563eb";
     ctx.beginPath(); ctx.moveTo(x, top - 2); ctx.lineTo(x, bottom); ctx.stroke();
     ctx.fillStyle = ctx.strokeStyle; ctx.fillText(glyph[mk.kind] || "\u2022", x - 3, top - 3);
   }
@@ -513,7 +515,14 @@ function initTimelineInput() {
     seek(view.meta.first_tick + (t - view.meta.t0) / view.meta.dt_s);
   };
   canvas.addEventListener("mousedown", (e) => { down = true; go(e); });
-  canvas.addEventListener("mousemove", (e) => { if (down) go(e); });
+  canvas.addEventListener("mousemove", (e) => {
+    if (down) { go(e); return; }
+    const tl = view.tl;  // a marker under the pointer: its text as the tooltip
+    if (!tl) return;
+    const x = e.clientX - canvas.getBoundingClientRect().left;
+    const near = view.timeline.markers.filter((mk) => Math.abs(tl.left + (mk.t_s - tl.t0) / (tl.t1 - tl.t0) * (tl.right - tl.left) - x) <= 4);
+    canvas.title = near.map((mk) => `${mk.t_s.toFixed(2)} s: ${mk.text}`).join("\n");
+  });
   window.addEventListener("mouseup", () => { down = false; });
 }
 
