@@ -137,7 +137,7 @@ def run(args) -> int:
 
         observers.append(RichProgress())
     if view is not None:
-        view.watch(backend.world.site(), mission_run.scene)
+        view.watch(backend, mission_run.scene)
         observers.append(view.feed)
     if args.foxglove is not None:
         observers.append(_live_feed(args, mission_run, backend))

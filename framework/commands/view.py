@@ -122,13 +122,14 @@ class LiveView:
         self.server = start_server(LiveSource(self.feed, mission_name), args)
         self.feed.notify = self.server.notify
 
-    def watch(self, site, scene) -> None:
-        """The world is built: its map and places, and the scene's events
+    def watch(self, backend, scene) -> None:
+        """The world is built: its map and places, the robot's footprint
+        (from its model, as the log draws it) and the scene's events
         (marked on the timeline as they happen)."""
-        from ..log.events import DueEvents
+        from ..launch import log_world
 
-        self.feed.site = site
-        self.feed.events = DueEvents(scene.events if scene is not None else ())
+        world = log_world(scene, backend)
+        self.feed.watch(backend.world.site(), world["robot_urdf"], scene.events if scene is not None else ())
 
     def after_run(self, log_path) -> None:
         """Serve the written log (seekable through its index) until Ctrl-C."""

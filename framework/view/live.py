@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import kinds
 from ..log import foxglove as fx
+from ..log import scene3d
 from ..log.events import DueEvents, event_record
 from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
@@ -110,6 +111,8 @@ class LiveFeed(TickObserver):
         self.site = site
         self.events = DueEvents(scene_events)
         """The scene's events still to come (the timeline marks each at its tick, as the log's ``/events``)."""
+        self.footprint: list[list[float]] | None = None
+        """The robot's footprint in its base frame (:func:`model.footprint` of its model)."""
         self.notify = notify
         self.nodes: list[NodeInfo] = []
         self.records: list[TickRecord] = []
@@ -126,6 +129,14 @@ class LiveFeed(TickObserver):
         self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
         self._kinds = kinds.KindKeys()
         self._lock = threading.Lock()
+
+    def watch(self, site: SiteInfo | None, robot_urdf=None, scene_events: Sequence = ()) -> None:
+        """The world the run is in, once it is built: the map and places,
+        the robot's URDF (its footprint, as the log's /robot/model gives
+        it) and the scene's events."""
+        self.site = site
+        self.footprint = model.footprint([scene3d.urdf_entities(0.0, robot_urdf)]) if robot_urdf is not None else None
+        self.events = DueEvents(scene_events)
 
     # ------------------------------------------------------ the observer
     def on_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
@@ -241,6 +252,7 @@ class LiveSource:
             "dt_s": dt,
             "site": model.site_json(self._site, self._grid),
             "has_camera": bool(self.feed.frames),
+            "footprint": self.feed.footprint,
         }
 
     def map_png(self) -> bytes | None:

@@ -219,6 +219,7 @@ class LogSource:
         self._grid = grid
         self._map_png = model.map_png(grid[0]) if grid is not None else None
         self.has_camera = self._has("/camera/wrist")
+        self.footprint = model.footprint(update for _t, update in r.decoded("/robot/model"))
 
     def _has(self, topic: str) -> bool:
         summary = self.reader._reader.get_summary() if self.reader._reader is not None else None
@@ -253,6 +254,7 @@ class LogSource:
             "dt_s": self.dt_s,
             "site": model.site_json(self._site, self._grid),
             "has_camera": self.has_camera,
+            "footprint": self.footprint,
         }
 
     def map_png(self) -> bytes | None:

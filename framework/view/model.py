@@ -10,12 +10,14 @@ that moment. Poses go out as ``[x_m, y_m, yaw_rad]`` in the world frame.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from .. import kinds
+from ..log import frames as fr
 from ..log.analysis import AttemptTracker
 from ..log.replay import format_value
 from ..log.values import from_json, to_json
@@ -112,6 +114,33 @@ def site_json(site: Mapping[str, Any] | None, grid: tuple[np.ndarray, float, Pos
             "rows": int(cells.shape[0]),
         }
     return out
+
+
+def footprint(robot_model: Iterable[Any], link: str = fr.BASE) -> list[list[float]] | None:
+    """The robot's footprint in its base frame, from its model: the
+    rectangle (4 corners ``[x_m, y_m]``, counter-clockwise) that holds every
+    box of the base link's visuals seen from above. ``robot_model``: the
+    ``SceneUpdate`` messages of the log's ``/robot/model`` (the URDF drawn,
+    :func:`~reparto.framework.log.scene3d.urdf_entities`); the estimate's
+    ghost (another frame) is not the robot. None when no box is there."""
+    xs: list[float] = []
+    ys: list[float] = []
+    for update in robot_model:
+        for ent in update.entities:
+            if ent.frame_id != link:
+                continue
+            for cube in ent.cubes:
+                q, c = cube.pose.orientation, cube.pose.position
+                yaw = 2.0 * math.atan2(q.z, q.w)  # boxes turned about z only (a URDF chassis)
+                ca, sa = math.cos(yaw), math.sin(yaw)
+                for dx in (-0.5 * cube.size.x, 0.5 * cube.size.x):
+                    for dy in (-0.5 * cube.size.y, 0.5 * cube.size.y):
+                        xs.append(c.x + ca * dx - sa * dy)
+                        ys.append(c.y + sa * dx + ca * dy)
+    if not xs:
+        return None
+    x0, x1, y0, y1 = (round(v, 4) for v in (min(xs), max(xs), min(ys), max(ys)))
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
 
 def map_png(cells: np.ndarray) -> bytes:

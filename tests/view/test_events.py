@@ -1,6 +1,7 @@
 """Scene events (kidnap, obstacle added or removed) in the log's /events
 channel and as markers on the viewer's timeline, from a written log and
-from a live run alike, and drawn by the page."""
+from a live run alike, and drawn by the page (which also gets the robot
+model's footprint)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from reparto.framework.log.events import DueEvents, event_record
 from reparto.framework.log.reader import LogReader
 from reparto.framework.log.recorder import McapRecorder
+from reparto.framework.resources import urdf_path
 from reparto.framework.scene import load_scene
 from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
 from reparto.framework.view.live import LiveFeed, LiveSource
@@ -34,7 +36,9 @@ def kidnap_run(tmp_path_factory):
     scene = load_scene("scenes/office_kidnap.yaml")
     path = tmp_path_factory.mktemp("events") / "log.mcap"
     nodes = [NodeInfo(0, "wait", "skill", None, skill="wait")]
-    rec = McapRecorder(path, {"mission_name": "events", "seed": "0"}, threaded=False, scene=scene)
+    rec = McapRecorder(
+        path, {"mission_name": "events", "seed": "0"}, threaded=False, scene=scene, robot_urdf=urdf_path()
+    )
     feed = LiveFeed(scene_events=scene.events)
     for obs in (rec, feed):
         obs.on_structure(nodes, 0.0)
@@ -109,10 +113,12 @@ def test_the_page_draws_the_events_on_the_timeline(kidnap_run):
             x = tl["left"] + (20.0 - tl["t0"]) / (tl["t1"] - tl["t0"]) * (tl["right"] - tl["left"])
             page.mouse.move(box["x"] + x, box["y"] + 40)
             tip = page.get_attribute("#timeline", "title")
+            drawn_footprint = page.evaluate("view.meta.footprint")
             browser.close()
     finally:
         server.stop()
         source.close()
     assert drawn == "kidnap@200 add_obstacle@300 remove_obstacle@900"
     assert "20.00 s: kidnap: robot put at (8.50, 4.00) m" in tip
+    assert drawn_footprint == source.footprint and len(drawn_footprint) == 4  # the robot model's, for the map
     assert errors == []

@@ -5,7 +5,7 @@
 
 const $ = (id) => document.getElementById(id);
 const SVG = "http://www.w3.org/2000/svg";
-const NODE_W = 150, NODE_H = 34, GAP_X = 14, GAP_Y = 34, FOOTPRINT = [0.58, 0.38];
+const NODE_W = 150, NODE_H = 34, GAP_X = 14, GAP_Y = 34;
 const COLORS = { SUCCESS: "#2e9e4f", FAILURE: "#d13b3b", RUNNING: "#e0a800", INVALID: "#7b5cc4" };
 
 const view = {
@@ -397,13 +397,19 @@ function drawMap() {
 }
 
 function footprint(ctx, sx, sy, k, p, color, dashed) {
+  // the robot model's footprint (base frame, metres) at pose p; a log
+  // without a robot model: a 0.1 m circle. A line shows the heading.
   ctx.save();
   ctx.translate(sx(p[0]), sy(p[1]));
   ctx.rotate(-p[2]);
   ctx.strokeStyle = color; ctx.lineWidth = 2; ctx.setLineDash(dashed ? [5, 4] : []);
-  const [L, W] = FOOTPRINT;
-  ctx.strokeRect(-L / 2 * k, -W / 2 * k, L * k, W * k);
-  ctx.beginPath(); ctx.moveTo(0, 0); ctx.lineTo(L / 2 * k, 0); ctx.stroke();
+  const poly = view.meta.footprint;
+  ctx.beginPath();
+  if (poly) poly.forEach(([x, y], i) => (i ? ctx.lineTo(x * k, -y * k) : ctx.moveTo(x * k, -y * k)));
+  else ctx.arc(0, 0, 0.1 * k, 0, 2 * Math.PI);
+  ctx.closePath(); ctx.stroke();
+  const front = poly ? Math.max(...poly.map((c) => c[0])) : 0.1;
+  ctx.beginPath(); ctx.moveTo(0, 0); ctx.lineTo(front * k, 0); ctx.stroke();
   ctx.restore();
 }
 
