@@ -12,8 +12,8 @@ import pytest
 from reparto.framework.log.events import DueEvents, event_record
 from reparto.framework.log.reader import LogReader
 from reparto.framework.log.recorder import McapRecorder
-from reparto.framework.resources import urdf_path
 from reparto.framework.scene import load_scene
+from reparto.framework.sim.youbot import urdf_path
 from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
 from reparto.framework.view.live import LiveFeed, LiveSource
 from reparto.framework.view.logsource import LogSource

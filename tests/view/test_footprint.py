@@ -8,8 +8,8 @@ import math
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from reparto.framework.log import scene3d
 from reparto.framework.log.recorder import McapRecorder
-from reparto.framework.resources import urdf_path
 from reparto.framework.sim import youbot
+from reparto.framework.sim.youbot import urdf_path
 from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
 from reparto.framework.view.live import LiveFeed, LiveSource
 from reparto.framework.view.logsource import LogSource
