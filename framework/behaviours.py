@@ -26,6 +26,7 @@ _OPS: dict[str, Callable[[Any, Any], bool]] = {
     "<=": operator.le,
     ">": operator.gt,
     ">=": operator.ge,
+    "in": lambda current, values: isinstance(values, (list, tuple)) and current in values,
 }
 
 

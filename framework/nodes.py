@@ -38,7 +38,7 @@ _MEMORY_SEL = Param(
     doc="remember the running child across ticks; false = reactive (higher-priority children are re-checked every tick)",
 )
 
-COMPARISONS = ("==", "!=", "<", "<=", ">", ">=", "exists", "missing")
+COMPARISONS = ("==", "!=", "<", "<=", ">", ">=", "in", "exists", "missing")
 
 CONTROL_NODES: dict[str, NodeType] = {
     "sequence": NodeType(
@@ -89,8 +89,10 @@ CONTROL_NODES: dict[str, NodeType] = {
         {
             **_NAME,
             "key": Param(str, doc="blackboard key"),
-            "op": Param(str, default="==", choices=COMPARISONS, doc="comparison"),
-            "value": Param((str, int, float, bool, list, dict), default=True, doc="value to compare with"),
+            "op": Param(str, default="==", choices=COMPARISONS, doc="comparison ('in': one of a list of values)"),
+            "value": Param(
+                (str, int, float, bool, list, dict), default=True, doc="value to compare with (a list for 'in')"
+            ),
         },
     ),
     "set": NodeType(

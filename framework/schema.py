@@ -11,7 +11,7 @@ from typing import Any
 from .mission import RUN_SETTINGS, TOP_LEVEL
 from .nodes import ALIASES, CONTROL_NODES
 from .registry import Registry
-from .skill import KEY_PATTERN, REQUIRED, Param, Skill
+from .skill import FAILURE_PORT, KEY_PATTERN, REQUIRED, Param, Skill
 
 _JSON_TYPES = {int: "integer", float: "number", str: "string", bool: "boolean", list: "array", dict: "object"}
 _REF = {"type": "string", "pattern": r"\$\{[A-Za-z_][A-Za-z0-9_./]*\}"}
@@ -41,11 +41,16 @@ def ports_schema(cls: type[Skill]) -> dict[str, Any]:
             port: {
                 "type": "string",
                 "pattern": "^" + KEY_PATTERN.pattern + "$",
-                **({"description": decl.doc} if decl.doc else {}),
+                **({"description": _port_doc(cls, port, decl.doc)} if decl.doc else {}),
             }
             for port, decl in declared.items()
         },
     }
+
+
+def _port_doc(cls: type[Skill], port: str, doc: str) -> str:
+    """A port's doc; the failure port's names the skill's codes."""
+    return f"{doc}: {', '.join(cls.failure_codes())}" if port == FAILURE_PORT else doc
 
 
 def _value_schema(param: Param) -> dict[str, Any]:
@@ -122,7 +127,7 @@ def _node(key: str, body: dict[str, Any]) -> dict[str, Any]:
 
 
 def skill_summary(cls: type[Skill]) -> dict[str, Any]:
-    """Parameters and ports of a skill, as plain data."""
+    """Parameters, ports and failure codes of a skill, as plain data."""
     return {
         "doc": (cls.__doc__ or "").strip(),
         "params": {
@@ -141,6 +146,7 @@ def skill_summary(cls: type[Skill]) -> dict[str, Any]:
         },
         "reads": {k: v.doc for k, v in cls.reads.items()},
         "writes": {k: v.doc for k, v in cls.writes.items()},
+        "failures": cls.failure_codes(),
     }
 
 

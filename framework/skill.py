@@ -22,6 +22,13 @@ and registers with one line in its distribution's ``pyproject.toml``::
     [project.entry-points."reparto.skills"]
     wave = "my_package.wave:Wave"
 
+A skill declares the codes it fails with, ``failures = {"lost": "the
+estimate is not localized"}``, and fails with ``return self.fail("lost",
+detail)``; the code is written to its ``failure_reason`` output port (a
+mission may map it elsewhere with ``ports:``), so a ``check`` in a
+``selector`` can branch on it. ``fail`` with an undeclared code raises: the
+validator and the docs trust the declaration.
+
 Lifecycle (py_trees' own, renamed so the base class can do the book-keeping
 around it): ``setup`` once when the tree is built; ``on_start`` when the node
 goes from not-running to running (``initialise``; ``${...}`` parameters are
@@ -60,6 +67,9 @@ __all__ = [
     "Param",
     "Port",
     "POSE_FIELDS",
+    "FAILURE_PORT",
+    "FRAMEWORK_FAILURES",
+    "UndeclaredFailure",
     "Status",
     "REQUIRED",
     "resolve_references",
@@ -211,6 +221,26 @@ class Port:
             raise ValueError(f"unknown port kind {self.kind!r} (known: {', '.join(KINDS)})")
 
 
+FAILURE_PORT = "failure_reason"
+"""The output port every skill writes its outcome to when it finishes:
+its failure code after FAILURE, None after SUCCESS (as Nav2's action nodes
+set ``error_code_id``, NONE on success); untouched while it runs and when
+it is preempted. A mission maps it (``ports: {failure_reason: plan_error}``)
+so that a ``check`` in a ``selector`` can branch on why a node failed."""
+
+FRAMEWORK_FAILURES = {
+    "exception": "the skill's code raised (the traceback is in the log)",
+    "bad_parameter": "a ${...} parameter's blackboard value broke its declaration when the node started",
+    "unspecified": "the skill returned FAILURE without a code (not self.fail(code))",
+}
+"""Failure codes the base class gives every skill, on top of its own."""
+
+
+class UndeclaredFailure(ValueError):
+    """A skill called ``self.fail(code)`` with a code its class does not
+    declare in ``failures``: a bug in the skill, reported as ``exception``."""
+
+
 def resolve_references(value: Any, lookup) -> Any:
     """Replace ``${name}`` in ``value`` (recursively) using ``lookup(name)``.
 
@@ -257,6 +287,11 @@ def malformed_references(value: Any) -> list[str]:
 _DOLLAR_BRACE = re.compile(r"\$\{[^}]*\}?")
 
 
+_FAILURE_PORT_DECL = Port(
+    str, "failure code after FAILURE (one of the skill's failures), None after SUCCESS", optional=True
+)
+
+
 class Skill(py_trees.behaviour.Behaviour):
     """Base class of every skill. Subclasses set the class attributes and
     override ``on_start`` / ``on_tick`` / ``on_stop`` (and ``setup_skill``)."""
@@ -266,6 +301,21 @@ class Skill(py_trees.behaviour.Behaviour):
     params: ClassVar[dict[str, Param]] = {}
     reads: ClassVar[dict[str, Port]] = {}
     writes: ClassVar[dict[str, Port]] = {}
+    failures: ClassVar[dict[str, str]] = {}
+    """The codes this skill fails with, code -> when (``{"lost": "the
+    estimate is not localized"}``): the contract a mission branches on,
+    like Nav2's error codes. ``self.fail`` refuses any other code; the
+    :data:`FRAMEWORK_FAILURES` come on top."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if FAILURE_PORT not in cls.writes:  # every skill has the failure port, declared once here
+            cls.writes = {**cls.writes, FAILURE_PORT: _FAILURE_PORT_DECL}
+
+    @classmethod
+    def failure_codes(cls) -> dict[str, str]:
+        """Every code a node of this skill may fail with: its own, then the framework's."""
+        return {**cls.failures, **FRAMEWORK_FAILURES}
 
     def __init__(
         self, node_name: str, world: World | None, params: dict[str, Any], ports: dict[str, str] | None = None
@@ -322,7 +372,14 @@ class Skill(py_trees.behaviour.Behaviour):
 
     # --- helpers ----------------------------------------------------------
     def fail(self, reason: str, detail: str = "") -> Status:
-        """Return FAILURE with a machine-readable ``reason`` (``no_path``)."""
+        """Return FAILURE with a machine-readable ``reason`` (``no_path``),
+        one of the class's declared :attr:`failures`; an undeclared one
+        raises :class:`UndeclaredFailure` (the node fails ``exception``)."""
+        if reason not in self.failure_codes():
+            declared = ", ".join(sorted(self.failures)) or "none"
+            raise UndeclaredFailure(
+                f"skill '{self.skill_name}' failed with undeclared code {reason!r} (it declares: {declared})"
+            )
         self.failure_reason = reason
         self.feedback_message = f"{reason}: {detail}" if detail else reason
         return Status.FAILURE
@@ -409,6 +466,15 @@ class Skill(py_trees.behaviour.Behaviour):
         return SimpleNamespace(**{k: self.params[k].coerce(v) if k in self.params else v for k, v in values.items()})
 
     def update(self) -> Status:
+        status = self._update()
+        if status is Status.FAILURE:
+            self.failure_reason = self.failure_reason or "unspecified"
+            self.bb_set(FAILURE_PORT, self.failure_reason)
+        elif status is Status.SUCCESS:
+            self.bb_set(FAILURE_PORT, None)
+        return status
+
+    def _update(self) -> Status:
         if self._error is not None:
             return Status.FAILURE
         try:

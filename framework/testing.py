@@ -15,12 +15,16 @@ the mission is still validated against them) and replays a script: each
 entry is the status of one tick, shared by every node of that skill, the
 last entry repeating. An entry may also be a mapping
 ``{"status": "SUCCESS", "write": {"route": [...]}}`` that writes blackboard
-keys. With the pytest plugin (installed with reparto) the same runner is the
+keys; a FAILURE entry may give ``"reason"``, which must be one of the
+real skill's declared failure codes. With the pytest plugin (installed with reparto) the same runner is the
 ``mission_runner`` fixture.
 """
 
 from __future__ import annotations
 
+import ast
+import inspect
+import textwrap
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,6 +65,13 @@ def mock_skill(real: type[Skill], script: Script, starts: list | None = None) ->
     """A skill class with ``real``'s interface whose ticks follow ``script``;
     each start appends ``(skill, node name, resolved parameters)`` to ``starts``."""
     cursor = _ScriptCursor(script)
+    scripted = {e["reason"] for e in script if isinstance(e, dict) and "reason" in e}
+    undeclared = sorted(scripted - set(real.failure_codes()))
+    if undeclared:
+        raise ValueError(
+            f"mock of '{real.name}' fails with {', '.join(map(repr, undeclared))}, which the skill does not "
+            f"declare (its failures: {', '.join(sorted(real.failures)) or 'none'})"
+        )
     writes = dict(real.writes)
     for entry in script:
         if isinstance(entry, dict):
@@ -70,6 +81,7 @@ def mock_skill(real: type[Skill], script: Script, starts: list | None = None) ->
         name = real.name  # type: ignore[misc]  # as Skill.name
         params = real.params
         reads = real.reads
+        failures = real.failures
         starts: list = []
 
         def on_start(self) -> None:
@@ -88,6 +100,31 @@ def mock_skill(real: type[Skill], script: Script, starts: list | None = None) ->
     Mock.starts = [] if starts is None else starts
     Mock.__name__ = Mock.__qualname__ = f"Mock_{real.__name__}"
     return Mock
+
+
+def undeclared_failures(cls: type[Skill]) -> list[str]:
+    """The literal codes in ``self.fail("code", ...)`` calls of ``cls`` and
+    of its skill base classes that ``cls`` does not declare: a skill's
+    test asserts this is empty, so a code in a branch no test reaches is
+    caught too (``fail`` itself refuses an undeclared code when it runs)."""
+    declared, found = set(cls.failure_codes()), set()
+    for klass in cls.__mro__:
+        if not (isinstance(klass, type) and issubclass(klass, Skill)) or klass is Skill:
+            continue
+        tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        for node in ast.walk(tree):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "fail"
+                and isinstance(node.func.value, ast.Name)
+                and node.func.value.id == "self"
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and isinstance(node.args[0].value, str)
+            ):
+                found.add(node.args[0].value)
+    return sorted(found - declared)
 
 
 @dataclass

@@ -7,6 +7,8 @@ checks the meaning, against the installed skills and the mission's scene:
 * options and skill parameters: unknown, missing, ill-typed, out of range,
 * ``${name}`` references: defined by the mission's blackboard, a ``--set``,
   a ``set`` node, or a blackboard key some skill in the tree writes,
+* a ``check`` on a key only skills' failure ports write compares with
+  failure codes those skills declare,
 * subtrees: unknown, recursive, wrong ``with`` arguments,
 * the scene: it exists and loads, and names the locations, tables and
   marker ids the mission uses.
@@ -28,7 +30,7 @@ from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, port_loc_key
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
 from .resources import scenes_dir
-from .skill import KEY_PATTERN, REF_PATTERN, Param, Skill, find_references, malformed_references
+from .skill import FAILURE_PORT, KEY_PATTERN, REF_PATTERN, Param, Skill, find_references, malformed_references
 from .world import Pose2D
 from .yamlsrc import Loc, read_text
 
@@ -83,6 +85,10 @@ class _Context:
     scene: Any = None
     errors: list[Diagnostic] = field(default_factory=list)
     runtime_keys: set[str] = field(default_factory=set)
+    failure_keys: dict[str, dict[str, set[str]]] = field(default_factory=dict)
+    """Key -> {skill -> its failure codes} for the keys failure ports write."""
+    value_keys: set[str] = field(default_factory=set)
+    """Keys something other than a failure port writes."""
     path: str = ""
     """The file of the node being checked (an included one), "" for the mission's."""
 
@@ -152,6 +158,7 @@ def _check(mission: Mission, registry: Registry | None, check_scene: bool) -> _C
         return ctx
     for node in root.walk():
         ctx.runtime_keys |= _keys_written(node, ctx.registry)
+        _note_failure_port(node, ctx)
     for node in root.walk():
         ctx.path = node.path
         _check_node(node, ctx)
@@ -168,6 +175,46 @@ def _keys_written(node: MissionNode, registry: Registry) -> set[str]:
     if node.type == "set" and isinstance(node.fields.get("key"), str):
         return {node.fields["key"]}
     return set()
+
+
+def _note_failure_port(node: MissionNode, ctx: _Context) -> None:
+    """Record which keys hold failure codes (and whose) and which hold values."""
+    cls = ctx.registry.get(node.type)
+    if cls is None:
+        ctx.value_keys |= _keys_written(node, ctx.registry)
+        return
+    ports = mapped_ports(node, cls)
+    ctx.failure_keys.setdefault(ports[FAILURE_PORT], {}).setdefault(node.type, set(cls.failure_codes()))
+    ctx.value_keys |= {ports[port] for port in cls.writes if port != FAILURE_PORT}
+
+
+def _check_failure_codes(node: MissionNode, ctx: _Context) -> None:
+    """A ``check`` of a key that only failure ports write compares it with
+    codes one of those skills declares (``==``, ``!=``, ``in``): a
+    misspelt code would make the branch silently never (or always) taken."""
+    key = node.fields.get("key")
+    writers = ctx.failure_keys.get(key) if isinstance(key, str) else None
+    if not writers or key in ctx.value_keys or key in ctx.mission.blackboard:
+        return
+    op = node.fields.get("op", "==")
+    loc = node.field_locs.get("value", node.loc)
+    if op not in ("==", "!=", "in"):
+        ctx.err(
+            node.field_locs.get("op", node.loc), f"check: '{key}' holds failure codes: compare it with ==, != or in"
+        )
+        return
+    value = node.fields.get("value", True)
+    codes = set().union(*writers.values())
+    for code in value if op == "in" and isinstance(value, list) else [value]:
+        if isinstance(code, str) and find_references(code):
+            continue  # known only at run time
+        if code not in codes:
+            who = ", ".join(sorted(writers))
+            ctx.err(
+                loc,
+                f"check: {code!r} is not a failure code of any writer of '{key}' ({who})",
+                suggest(str(code), codes) or f"their codes: {', '.join(sorted(codes))}",
+            )
 
 
 def mapped_ports(node: MissionNode, cls: type[Skill]) -> dict[str, str]:
@@ -252,8 +299,17 @@ def _check_node(node: MissionNode, ctx: _Context) -> None:
             ctx.err(node.loc, f"{what} needs parameter '{key}'" + (f" ({param.doc})" if param.doc else ""))
     if node.type == "check" and node.fields.get("op") in ("exists", "missing"):
         return
+    value = node.fields.get("value")
+    if node.type == "check" and node.fields.get("op") == "in" and not isinstance(value, list) and not _is_ref(value):
+        ctx.err(node.field_locs.get("value", node.loc), "check: 'in' compares with a list of values, such as [a, b]")
+    if node.type == "check":
+        _check_failure_codes(node, ctx)
     if node.type == "check" and isinstance(node.fields.get("key"), str):
         _check_ref(node.fields["key"], node.field_locs.get("key", node.loc), ctx)
+
+
+def _is_ref(value: Any) -> bool:
+    return isinstance(value, str) and REF_PATTERN.fullmatch(value) is not None
 
 
 def _check_ref(name: str, loc: Loc, ctx: _Context) -> bool:

@@ -99,6 +99,11 @@ class AlignWithAruco(ScriptedSkill):
         "parcel_pose_base": Port(np.ndarray, "T_base_parcel (4x4, metres) at the last capture"),
         "parcel_pose_est": Port((np.ndarray, type(None)), "T_world_parcel from robot_pose_est, None without it"),
     }
+    failures = {
+        "marker_not_found": "the marker is in none of the look poses' views",
+        "not_aligned": "not graspable after `max_steps` base steps",
+        "timeout": "over `time_limit_s`",
+    }
 
     def setup_skill(self) -> None:
         self.detector = MarkerDetector()

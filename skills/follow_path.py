@@ -93,6 +93,14 @@ class FollowPath(Skill):
         "map_obstacles": Port(None, "K x 2 world points of obstacles the map lacks (appended)", kind="recorded_obstacles"),
         "distance_remaining_m": Port(float, "route length left, metres"),
     }
+    failures = {
+        "no_route": "the blackboard has no route (plan first)",
+        "lost": "`localized` is False or there is no pose estimate (localize again, replan)",
+        "path_blocked": "an unmapped obstacle on the route ahead, recorded in `map_obstacles` (replan)",
+        "collision": "laser points inside the footprint where the base moves (replan; re-localize if lost)",
+        "stalled": "the scans show under half the odometry's motion (replan; re-localize if lost)",
+        "timeout": "`timeout_s` passed before the goal",
+    }
 
     def setup_skill(self) -> None:
         self._dist = None

@@ -210,6 +210,10 @@ class LocalizeGlobal(Skill):
         "particles": Port(np.ndarray, "N x 3 particles (x, y, yaw)", kind="particles"),
         "localized": Port(bool, "the estimate has converged (and is not lost)", kind="localized"),
     }
+    failures = {
+        "timeout": "not converged within `timeout_s`",
+        "unknown_pose": "local mode: `initial_pose` is not a site location or a pose",
+    }
 
     @classmethod
     def preload(cls) -> None:

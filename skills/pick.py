@@ -63,6 +63,13 @@ class Pick(ScriptedSkill):
         "carrying": Port((int, type(None)), "marker id of the parcel on the platform, or None"),
         "parcel_pose_base": Port(np.ndarray, "T_base_parcel: on the platform after a pick"),
     }
+    failures = {
+        "no_parcel_pose": "`parcel_pose_base` is unset (align first)",
+        "unreachable": "no arm solution for the grasp, the descent or the platform slot",
+        "grasp_failed": "the arm was blocked descending or the fingers closed below `min_grasp_fraction`",
+        "dropped": "the finger gap closed after lifting or while carrying",
+        "timeout": "over `time_limit_s`",
+    }
 
     def script(self):
         world = self.world

@@ -71,6 +71,17 @@ class Place(ScriptedSkill):
         "parcel_pose_est": Port((np.ndarray, type(None)), "T_world_parcel as seen after placing"),
         "parcel_pose_base": Port(np.ndarray, "T_base_parcel as seen after placing"),
     }
+    failures = {
+        "not_carrying": "nothing on the platform (`carrying` is None)",
+        "unknown_table": "`target` is not a table of the scene",
+        "no_pose_estimate": "`robot_pose_est` is unset (localize first)",
+        "no_parcel_pose": "`parcel_pose_base` is unset",
+        "unreachable": "the place region or a pose on the way is out of the arm's reach",
+        "grasp_failed": "the fingers closed on nothing on the platform",
+        "dropped": "the finger gap closed while carrying to the table",
+        "not_verified": "the camera does not see the marker within `verify_tol_m` of the drop point",
+        "timeout": "over `time_limit_s`",
+    }
 
     def script(self):
         world = self.world

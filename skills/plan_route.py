@@ -75,6 +75,12 @@ class PlanRoute(Skill):
         "route": Port(list, "list of Pose2D from the start to the goal (goal yaw last)", kind="route"),
         "route_goal": Port(None, "the goal as given (name or pose)"),
     }
+    failures = {
+        "unknown_goal": "`goal` is not a site location, a table or a pose",
+        "no_estimate": "`robot_pose_est` is not set (localize first)",
+        "start_in_obstacle": "the start is off the map or touches an obstacle (recorded ones included)",
+        "no_path": "the goal is off the map, in an obstacle or not connected to the start",
+    }
 
     def setup_skill(self) -> None:
         self.planner: GridPlanner | None = None

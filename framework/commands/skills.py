@@ -1,12 +1,13 @@
-"""``reparto skills``: the installed skills, their parameters and ports."""
+"""``reparto skills``: the installed skills, their parameters, ports and failure codes."""
 
 from __future__ import annotations
 
 import inspect
 import json
 
-from ..registry import installed
+from ..registry import Registry, installed
 from ..schema import skill_summary
+from ..skill import FRAMEWORK_FAILURES
 from ..terminal import printable
 
 
@@ -16,10 +17,14 @@ def add_parser(sub) -> None:
         help="list installed skills with their parameters and blackboard ports",
         description="The skills installed through the 'reparto.skills' entry points: each "
         "one's parameters (type, unit, default, range) and the blackboard keys "
-        "it reads and writes.",
+        "it reads and writes, and the codes it fails with.",
     )
     p.add_argument("name", nargs="?", help="show one skill only")
-    p.add_argument("--json", action="store_true", help="machine-readable output (docs/cli.md)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="machine-readable output (docs/cli.md)")
+    out.add_argument(
+        "--failures", action="store_true", help="the failure codes as a Markdown table (docs/skills.md holds it)"
+    )
     p.set_defaults(func=run)
 
 
@@ -35,6 +40,10 @@ def run(args) -> int:
         )
     if args.json:
         print(json.dumps({n: skill_summary(reg[n]) for n in names}, indent=2, default=str))
+        return 0
+    if args.failures:
+        for line in failure_table(reg, names).splitlines():
+            print(printable(line))
         return 0
     for n in names:
         cls = reg[n]
@@ -55,6 +64,17 @@ def run(args) -> int:
         for kind, ports in (("reads", cls.reads), ("writes", cls.writes)):
             if ports:
                 print(printable(f"    {kind}: " + ", ".join(ports)))
+        print(printable("    fails: " + ", ".join(cls.failure_codes())))
     for n, err in sorted(reg.broken.items()):
         print(printable(f"{n}  BROKEN: {err}"))
     return 0
+
+
+def failure_table(registry: Registry, names: list[str] | None = None) -> str:
+    """The failure codes of ``names`` (default: every installed skill) as a
+    Markdown table, one row per code, then the codes every skill shares."""
+    lines = ["| skill | code | when |", "|---|---|---|"]
+    for n in names or registry.names():
+        lines += [f"| `{n}` | `{code}` | {when} |" for code, when in registry.get(n).failures.items()]
+    lines += [f"| every skill | `{code}` | {when} |" for code, when in FRAMEWORK_FAILURES.items()]
+    return "\n".join(lines) + "\n"

@@ -24,10 +24,13 @@ subtrees:
   recover:
     description: >
       Re-localize, clear recorded obstacles, replan: when the estimator
-      reports itself lost, localize globally first; then plan; when no route
-      exists, forget the obstacles the laser reported (some may have been
-      seen from a wrong pose) and fail, so that the caller's retry plans
-      again: Nav2's "clear costmap" recovery.
+      reports itself lost, localize globally first; then plan; when the
+      planner's failure code (its failure_reason port, mapped to
+      plan_failure) says no route exists or the start is blocked, forget the
+      obstacles the laser reported (some may have been seen from a wrong
+      pose) and fail, so that the caller's retry plans again: Nav2's "clear
+      costmap" recovery, taken only when it can help (Nav2's
+      WouldAPlannerRecoveryHelp).
     params: [goal]
     tree:
       sequence:
@@ -41,9 +44,10 @@ subtrees:
           - selector:
               name: plan_or_clear_obstacles
               children:
-                - plan_route: {goal: "${goal}"}
+                - plan_route: {goal: "${goal}", ports: {failure_reason: plan_failure}}
                 - sequence:
                     name: clear_obstacles
                     children:
+                      - check: {name: clearing_helps, key: plan_failure, op: in, value: [no_path, start_in_obstacle]}
                       - set: {key: map_obstacles, value: []}
                       - fail: {name: replan_after_clearing}

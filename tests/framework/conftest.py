@@ -46,6 +46,7 @@ class Fetch(Skill):
     }
     reads = {"route": Port(list, "a route", optional=True)}
     writes = {"carrying": Port(int, "what we carry")}
+    failures = {"unreachable": "out of the arm's reach", "grasp_failed": "the fingers closed on nothing"}
 
     def on_tick(self):
         self.bb_set("carrying", self.p.marker_id)

@@ -94,7 +94,8 @@ def test_records_carry_structure_writes_and_the_blackboard(registry):
     assert outcome.status == "SUCCESS" and outcome.ticks == 2
     assert [n.kind for n in recorder.structure] == ["wave"]
     first, second = recorder.ticks
-    assert first[0].blackboard == {"times": 2, "waves": 1} and second[0].blackboard == {"waves": 2}
+    assert first[0].blackboard == {"times": 2, "waves": 1}
+    assert second[0].blackboard == {"waves": 2, "failure_reason": None}  # the failure port: None on SUCCESS
     assert second[1]["waves"] == 2 and second[0].root_status == "SUCCESS"
 
 

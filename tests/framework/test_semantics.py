@@ -234,13 +234,13 @@ def test_a_selector_whose_children_all_fail_reports_the_last_one(registry):
         mission(
             "{selector: {name: sel, children: [{fetch: {name: a, marker_id: 1}}, {fetch: {name: b, marker_id: 2}}]}}"
         ),
-        {"fetch": [{"status": "FAILURE", "reason": "first_reason"}, {"status": "FAILURE", "reason": "second_reason"}]},
+        {"fetch": [{"status": "FAILURE", "reason": "unreachable"}, {"status": "FAILURE", "reason": "grasp_failed"}]},
         registry=registry,
     )
     assert trace.result == "FAILURE" and trace.outcomes("a") == ["FAILURE"] and trace.outcomes("b") == ["FAILURE"]
     chain = trace.outcome.failure_chain
     assert [c["name"] for c in chain] == ["sel", "b"]
-    assert chain[-1]["reason"] == "second_reason" and trace.outcome.reason == "second_reason"
+    assert chain[-1]["reason"] == "grasp_failed" and trace.outcome.reason == "grasp_failed"
 
 
 def test_defaults_fill_parameters_the_mission_leaves_out(registry):
