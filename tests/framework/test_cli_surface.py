@@ -70,7 +70,16 @@ def test_skills_json_has_every_builtin(capsys):
     code, out, _ = cli(capsys, "skills", "--json")
     doc = json.loads(out)
     assert code == 0 and {"localize_global", "plan_route", "pick"} <= set(doc)
-    assert set(doc["pick"]) == {"doc", "params", "reads", "writes"}
+    assert set(doc["pick"]) == {"doc", "params", "reads", "writes", "failures"}
+    assert "grasp_failed" in doc["pick"]["failures"] and "failure_reason" in doc["pick"]["writes"]
+
+
+def test_skills_failures_prints_the_table_of_codes(capsys):
+    code, out, _ = cli(capsys, "skills", "--failures")
+    assert code == 0 and out.startswith("| skill | code | when |\n")
+    assert "| `follow_path` | `path_blocked` |" in out and "| every skill | `exception` |" in out
+    code, out, _ = cli(capsys, "skills", "place", "--failures")
+    assert "`not_verified`" in out and "`follow_path`" not in out
 
 
 @pytest.mark.parametrize("at", ["15.5", "1000", "-0.1"])
