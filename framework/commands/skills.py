@@ -75,6 +75,6 @@ def failure_table(registry: Registry, names: list[str] | None = None) -> str:
     Markdown table, one row per code, then the codes every skill shares."""
     lines = ["| skill | code | when |", "|---|---|---|"]
     for n in names or registry.names():
-        lines += [f"| `{n}` | `{code}` | {when} |" for code, when in registry.get(n).failures.items()]
+        lines += [f"| `{n}` | `{code}` | {when} |" for code, when in registry[n].failures.items()]
     lines += [f"| every skill | `{code}` | {when} |" for code, when in FRAMEWORK_FAILURES.items()]
     return "\n".join(lines) + "\n"
