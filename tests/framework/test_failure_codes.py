@@ -205,3 +205,21 @@ def test_a_bad_code_in_a_shipped_style_mission_is_an_error_at_its_line(tmp_path)
     with pytest.raises(InputError) as info:
         load_and_check(path, check_scene=False)
     assert any(":9:" in str(d) and "'blokced'" in str(d) for d in info.value.diagnostics), info.value
+
+
+def test_the_log_and_its_report_name_the_code(tmp_path):
+    from reparto.framework.log import LogReader, McapRecorder
+    from reparto.framework.log.report import analyse, report_json
+    from reparto.framework.runner import Runner
+
+    reg = installed().copy()
+    reg.register(Dock)
+    mission = parse_mission("mission: m\ntree: {retry: {attempts: 2, child: {dock: {code: no_dock}}}}\n", "<m>")
+    path = tmp_path / "log.mcap"
+    outcome = Runner(mission, reg, None, observers=[McapRecorder(path, {}, threaded=False)]).run()
+    assert outcome.status == "FAILURE" and outcome.failure_chain[-1]["reason"] == "no_dock"
+    with LogReader(path) as log:
+        written = [t.blackboard[FAILURE_PORT] for t in log.ticks() if FAILURE_PORT in t.blackboard]
+        report = report_json(analyse(log))
+    assert written and set(written) == {"no_dock"}  # (a write of the same object is logged once)
+    assert report["chain"][-1]["feedback"].startswith("no_dock: ") and report["status"] == "FAILURE"
