@@ -223,3 +223,20 @@ def test_the_log_and_its_report_name_the_code(tmp_path):
         report = report_json(analyse(log))
     assert written and set(written) == {"no_dock"}  # (a write of the same object is logged once)
     assert report["chain"][-1]["feedback"].startswith("no_dock: ") and report["status"] == "FAILURE"
+
+
+def test_plan_route_declares_every_reason_its_planner_returns():
+    """plan_route fails with its planner's reason (a code the static scan
+    cannot see): every reason a PlanResult is built with is declared."""
+    import ast
+
+    source = (ROOT / "skills" / "lib" / "grid_planner.py").read_text()
+    reasons = {
+        call.args[3].value
+        for call in ast.walk(ast.parse(source))
+        if isinstance(call, ast.Call)
+        and getattr(call.func, "id", None) == "PlanResult"
+        and len(call.args) > 3
+        and isinstance(call.args[3], ast.Constant)
+    }
+    assert reasons and reasons <= set(installed()["plan_route"].failures), reasons
