@@ -33,6 +33,7 @@ from pathlib import Path
 import pytest
 from reparto.framework.kinds import KINDS
 from reparto.framework.registry import installed
+from reparto.framework.skill import FAILURE_PORT
 
 ROOT = Path(__file__).resolve().parents[2]
 CORE = ROOT / "framework"
@@ -41,11 +42,12 @@ ROBOT_WORDS = re.compile(r"youbot|aruco|astar|a\*", re.IGNORECASE)
 
 
 def shipped_names() -> set[str]:
-    """The shipped skills' names and every port name they declare."""
+    """The shipped skills' names and every port name they declare (not the
+    framework's own failure port, which the base class gives every skill)."""
     names: set[str] = set()
     for name, cls in installed().skills.items():
         if cls.__module__.startswith("reparto.skills"):
-            names |= {name, *cls.reads, *cls.writes}
+            names |= {name, *cls.reads, *cls.writes} - {FAILURE_PORT}
     return names
 
 
