@@ -301,7 +301,12 @@ def scene_schema() -> dict[str, Any]:
             "type": "array",
             "items": _strict(
                 {
-                    "id": {"type": "integer", "minimum": 0, "maximum": 49, "description": "marker id in DICT_4X4_50 (0..49)"},
+                    "id": {
+                        "type": "integer",
+                        "minimum": 0,
+                        "maximum": 49,
+                        "description": "marker id in DICT_4X4_50 (0..49)",
+                    },
                     "table": name,
                     "offset": _vec(2, doc="[x_m, y_m] from the table's centre"),
                     "yaw_deg": {"type": "number"},

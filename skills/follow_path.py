@@ -90,7 +90,9 @@ class FollowPath(Skill):
         "map_obstacles": Port(None, "obstacle points already known", optional=True),
     }
     writes = {
-        "map_obstacles": Port(None, "K x 2 world points of obstacles the map lacks (appended)", kind="recorded_obstacles"),
+        "map_obstacles": Port(
+            None, "K x 2 world points of obstacles the map lacks (appended)", kind="recorded_obstacles"
+        ),
         "distance_remaining_m": Port(float, "route length left, metres"),
     }
     failures = {
