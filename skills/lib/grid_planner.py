@@ -344,8 +344,8 @@ def drop_sub_cell_ends(start_xy, mid_xy: list, goal_xy, cell_m: float, clear) ->
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A planned route. ``reason`` is None on success, else ``no_path`` or
-    ``start_in_obstacle`` / ``goal_in_obstacle``."""
+    """A planned route. ``reason`` is None on success, else ``no_path`` (a
+    goal off the map or in an obstacle is one too) or ``start_in_obstacle``."""
 
     route: list[Pose2D]
     cost_m: float
