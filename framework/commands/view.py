@@ -115,10 +115,12 @@ class LiveView:
     observer and the server showing it; after the run, the written log."""
 
     def __init__(self, mission_name: str, args):
-        from ..view.live import LiveFeed, LiveSource
+        from ..view.live import CPU_BUDGET, LiveFeed, LiveSource
 
         self.stream = _stream(args)
         self.feed = LiveFeed()
+        if args.speed == "max":  # the mission takes every core it can: the page gets what the budget allows
+            self.feed.cpu_budget = CPU_BUDGET
         self.server = start_server(LiveSource(self.feed, mission_name), args)
         self.feed.notify = self.server.notify
 

@@ -34,9 +34,15 @@ from . import model
 SNAPSHOT_EVERY = 100
 """Ticks between the shallow blackboard copies a state is rebuilt from."""
 NOTIFY_PERIOD_S = 0.1
-"""The server is woken at most this often (wall time): 10 page updates/s,
-each a state built on the server's thread (which shares the GIL with the
-mission)."""
+"""The server is woken at most this often (wall time): at most 10 page
+updates/s, each a state built on the server's thread (which shares the GIL
+with the mission)."""
+CPU_BUDGET = 0.02
+"""On an unpaced run (``--speed max``), the live feed's share of the
+machine: a page update costs a state built and encoded here and a redraw in
+the browser (both measured), and updates are spaced so that their cost is at
+most this fraction of the time between them. A paced run leaves the
+machine idle between ticks and gets every update (``cpu_budget`` None)."""
 CAMERA_FRAMES = 20
 """Wrist-camera frames kept (the newest); the written log has them all."""
 OBJECTS_EVERY = 5
@@ -114,6 +120,9 @@ class LiveFeed(TickObserver):
         self.footprint: list[list[float]] | None = None
         """The robot's footprint in its base frame (:func:`model.footprint` of its model)."""
         self.notify = notify
+        self.cpu_budget: float | None = None
+        """Fraction of the time the page's updates may cost (:data:`CPU_BUDGET`
+        on an unpaced run); None: every update, at most every ``NOTIFY_PERIOD_S``."""
         self.nodes: list[NodeInfo] = []
         self.records: list[TickRecord] = []
         self.worlds: list[_World] = []

@@ -12,9 +12,10 @@ loop's thread pool. Routes::
     GET /api/ports          declared reads/writes of the installed skills
     GET /api/map.png        the occupancy map
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
-    GET /ws                 live: {"type": "head", "state": ...} as ticks come
-                            (at most every LiveFeed.NOTIFY_PERIOD_S), "source"
-                            when the page should reload (the log took over)
+    GET /ws                 live: {"type": "head", "state": ...} as ticks come,
+                            each once the page has answered {"type": "drawn",
+                            "ms": ...} to the last (see :meth:`ViewServer._push`);
+                            "source" when the page should reload (the log took over)
 
 It listens on 127.0.0.1 unless told otherwise.
 """
@@ -26,6 +27,7 @@ import json
 import math
 import sys
 import threading
+import time
 from importlib import resources
 from typing import Any
 
@@ -34,6 +36,11 @@ from aiohttp import WSMsgType, web
 from ..errors import InputError
 from ..terminal import printable
 from . import DEFAULT_HOST, DEFAULT_PORT
+
+ANSWER_TIMEOUT_S = 2.0
+"""A page that has not answered a head for this long gets the next one anyway."""
+MAX_SPACING_S = 1.0
+"""Under a CPU budget, a page still gets a head at least this often."""
 
 
 def _json(data: Any, status: int = 200) -> web.Response:
@@ -73,6 +80,10 @@ class ViewServer:
         self._thread: threading.Thread | None = None
         self._runner: web.AppRunner | None = None
         self._sockets: set[web.WebSocketResponse] = set()
+        self._awaiting: dict[web.WebSocketResponse, float] = {}
+        """Open pages sent a head they have not answered yet: when it was sent (monotonic s)."""
+        self._page_ms = 0.0
+        """How long the pages take to draw a head (their answers, smoothed), ms."""
         self._wake: asyncio.Event | None = None
         self._generation = 0
         self._ports: dict | None = None
@@ -246,13 +257,38 @@ class ViewServer:
             async for msg in ws:
                 if msg.type == WSMsgType.ERROR:
                     break
+                if msg.type == WSMsgType.TEXT:
+                    self._answered(ws, msg.data)
         finally:
             self._sockets.discard(ws)
+            self._awaiting.pop(ws, None)
         return ws
 
+    def _answered(self, ws: web.WebSocketResponse, text: str) -> None:
+        """A page's ``{"type": "drawn", "ms": M}``: it is ready for the next head."""
+        try:
+            msg = json.loads(text)
+            ms = float(msg.get("ms", 0.0)) if isinstance(msg, dict) and msg.get("type") == "drawn" else None
+        except (ValueError, TypeError):
+            ms = None
+        if ms is None:
+            return
+        if math.isfinite(ms) and ms >= 0:
+            self._page_ms = 0.7 * self._page_ms + 0.3 * min(ms, 1000.0)
+        self._awaiting.pop(ws, None)
+        if self._wake is not None:
+            self._wake.set()
+
     async def _push(self) -> None:
-        """Send the newest state to every open page whenever woken: frames
-        the page could not take in time are dropped, never queued."""
+        """Send the newest state to the open pages whenever woken. A page
+        gets a head only after it has answered that it drew the last one
+        (or ``ANSWER_TIMEOUT_S`` passed), so a page that cannot keep up gets
+        fewer frames, never a queue. The state is built and encoded on the
+        loop's pool, once for all pages. With a CPU budget (an unpaced
+        run: :data:`~reparto.framework.view.live.CPU_BUDGET`) the next head
+        waits until the last one's cost (building it here, drawing it
+        there) is that fraction of the time since: the mission never waits
+        for the page, and the page takes no more of the machine than that."""
         sent_generation, sent_tick, sent_running = self._generation, None, None
         assert self._wake is not None
         while True:
@@ -262,24 +298,45 @@ class ViewServer:
                 continue
             if self._generation != sent_generation:
                 sent_generation = self._generation
-                await self._broadcast({"type": "source", "generation": sent_generation})
+                self._awaiting.clear()
+                await self._broadcast({"type": "source", "generation": sent_generation}, self._sockets)
                 continue
             source = self.source
             if not source.live:
                 continue
             head = source.head
             running = source.feed.outcome is None
-            if head is None or (head == sent_tick and running == sent_running):
+            now = time.monotonic()
+            ready = [ws for ws in self._sockets if now - self._awaiting.get(ws, -1e9) >= ANSWER_TIMEOUT_S]
+            if head is None or not ready or (head == sent_tick and running == sent_running):
                 continue
-            state = await self._blocking(source.state, head)
+            text, cost_s = await self._blocking(self._head_text, source, head, running)
             sent_tick, sent_running = head, running
-            await self._broadcast(
-                {"type": "head", "tick": head, "running": running, "outcome": source.feed.outcome, "state": state}
-            )
+            sent_at = time.monotonic()
+            for ws in ready:
+                self._awaiting[ws] = sent_at
+            await self._broadcast(text, ready)
+            budget = source.feed.cpu_budget
+            if budget:  # spaced by their cost: ticks go on meanwhile, the next head is the newest
+                spacing = min(MAX_SPACING_S, (cost_s + self._page_ms / 1000.0) / budget)
+                await asyncio.sleep(max(0.0, spacing - (time.monotonic() - sent_at)))
+                self._wake.set()
 
-    async def _broadcast(self, message: dict) -> None:
-        text = json.dumps(message, separators=(",", ":"), allow_nan=False)
-        for ws in list(self._sockets):
+    @staticmethod
+    def _head_text(source, head: int, running: bool) -> tuple[str, float]:
+        """The head message for ``head``, encoded, and the CPU seconds it took."""
+        t0 = time.thread_time()
+        state = source.state(head)
+        text = json.dumps(
+            {"type": "head", "tick": head, "running": running, "outcome": source.feed.outcome, "state": state},
+            separators=(",", ":"),
+            allow_nan=False,
+        )
+        return text, time.thread_time() - t0
+
+    async def _broadcast(self, message: dict | str, sockets) -> None:
+        text = message if isinstance(message, str) else json.dumps(message, separators=(",", ":"), allow_nan=False)
+        for ws in list(sockets):
             try:
                 await ws.send_str(text)
             except (ConnectionError, RuntimeError):

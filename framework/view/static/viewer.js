@@ -608,17 +608,29 @@ function connect() {
     } else if (msg.type === "source") {
       view.generation = msg.generation;
       await load(view.tick);  // the written log took over from the live feed
-    } else if (msg.type === "head" && view.meta && view.meta.live) {
-      const m = view.meta;
-      m.last_tick = msg.tick; m.t1 = msg.state.t_s;
-      if (!m.ticks) { await load(); return; }
-      setRange();
-      showOutcome(msg.outcome, msg.running);
-      if (view.follow) { ++view.request; render(msg.state); }
-      if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); refreshTimeline(); }
+    } else if (msg.type === "head") {
+      let ms = 0;
+      try {
+        if (view.meta && view.meta.live) ms = await follow(msg);
+      } finally {  // drawn (or not wanted): the server sends the next head only now
+        if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ type: "drawn", ms }));
+      }
     }
   };
   ws.onclose = () => { setTimeout(connect, 1000); };
+
+  async function follow(msg) {  // the head drawn; returns how long drawing it took, ms
+    const m = view.meta;
+    m.last_tick = msg.tick; m.t1 = msg.state.t_s;
+    if (!m.ticks) { await load(); return 0; }
+    setRange();
+    showOutcome(msg.outcome, msg.running);
+    const t0 = performance.now();
+    if (view.follow) { ++view.request; render(msg.state); }
+    const ms = performance.now() - t0;
+    if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); refreshTimeline(); }
+    return ms;
+  }
 }
 
 async function main() {
