@@ -20,6 +20,15 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   ``live_overhead_fraction_no_page``: the same with no page open (the
   feed and the server alone; the difference is the browser's drawing,
   which shares the machine's cores with the mission).
+  ``live_overhead_cpu_fraction``: the same pairs by CPU time, less noisy
+  on a shared machine: the ``reparto run`` process and its log process
+  (user + system, until the run's end: ``/proc`` when ``--view`` prints
+  that the page stays up, ``getrusage(RUSAGE_CHILDREN)`` without a view),
+  with a view and a page against without, least of each kind;
+  ``live_page_cpu_s``: the CPU
+  the browser (every Chromium process of this benchmark) spent during the
+  runs with a page, the least, and ``live_page_heads``: how many states the
+  page drew in that run.
 """
 
 from __future__ import annotations
@@ -28,6 +37,7 @@ import json
 import os
 import random
 import re
+import resource
 import signal
 import subprocess
 import sys
@@ -127,35 +137,98 @@ def bench_log(browser, log: str) -> dict:
     }
 
 
-def mission_wall_s(browser, view: bool, log: str, page_open: bool = True) -> float:
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _process_cpu_s(pid: int) -> float:
+    """CPU seconds of a running process and of its children it has waited for (the log process)."""
+    with open(f"/proc/{pid}/stat") as f:
+        stat = f.read()
+    rest = stat[stat.rindex(")") + 2 :].split()
+    return sum(int(v) for v in rest[11:15]) / os.sysconf("SC_CLK_TCK")
+
+
+def _browser_cpu_s() -> float:
+    """CPU seconds of this process's Chromium descendants (the benchmark's
+    own browser; other programs' Chromiums are not counted)."""
+    parent: dict[int, int] = {}
+    comm: dict[int, str] = {}
+    ticks: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        pid, rest = int(entry), stat[stat.rindex(")") + 2 :].split()
+        parent[pid], comm[pid] = int(rest[1]), stat[stat.index("(") + 1 : stat.rindex(")")]
+        ticks[pid] = int(rest[11]) + int(rest[12])
+    me, total = os.getpid(), 0
+    for pid in ticks:
+        p, seen = pid, 0
+        while p in parent and p != me and seen < 64:
+            p, seen = parent[p], seen + 1
+        if p == me and comm[pid].startswith(("chrom", "headless")):
+            total += ticks[pid]
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def mission_run(browser, view: bool, log: str, page_open: bool = True) -> dict:
+    """One run: its wall time (as it reports it), its CPU time, the browser's CPU time and heads drawn."""
+    cpu0, page0 = _children_cpu_s(), _browser_cpu_s()
     cmd = [REPARTO, "run", str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet"]
     if view:
         cmd += ["--view", "--speed", "max", "--port", "0", "--no-browser"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
     page = None
     out = ""
+    heads = 0
     try:
         if view:
             url = wait_for_url(proc)
             if page_open:
                 page = browser.new_page(viewport={"width": 1400, "height": 900})
+                page.add_init_script(COUNT_HEADS)
                 page.goto(url)  # the page follows the mission as it starts
             for line in proc.stdout:  # type: ignore[union-attr]
                 out += line
                 if "(Ctrl-C to stop)" in line:
                     break
+            cpu = _process_cpu_s(proc.pid)  # the run has ended; not the page's reload of the log after it
+            if page is not None:
+                heads = int(page.evaluate("window.__heads || 0"))
+            page_cpu = _browser_cpu_s() - page0  # until the run ended (the page then reloads the log)
             out += stop(proc)
         else:
             out, _ = proc.communicate(timeout=600)
+            page_cpu, cpu = 0.0, _children_cpu_s() - cpu0
     finally:
         if page is not None:
             page.close()
         if proc.poll() is None:
             proc.kill()
+            proc.wait()
     m = re.search(r"wall time ([0-9.]+) s", out)
     if not m or "SUCCESS" not in out:
         raise RuntimeError(f"mission did not succeed: {out[-500:]}")
-    return float(m.group(1))
+    return {"wall_s": float(m.group(1)), "cpu_s": cpu, "page_cpu_s": page_cpu, "heads": heads}
+
+
+COUNT_HEADS = """(() => {  // counts the live heads the page receives (each one it then draws)
+  const Orig = window.WebSocket;
+  window.__heads = 0;
+  window.WebSocket = function (...a) {
+    const ws = new Orig(...a);
+    ws.addEventListener("message", (e) => { if (e.data.startsWith('{"type":"head"')) window.__heads++; });
+    return ws;
+  };
+  window.WebSocket.prototype = Orig.prototype;
+  Object.assign(window.WebSocket, { OPEN: Orig.OPEN, CLOSED: Orig.CLOSED, CONNECTING: Orig.CONNECTING, CLOSING: Orig.CLOSING });
+})();"""
 
 
 def main(argv: list[str]) -> None:
@@ -170,23 +243,33 @@ def main(argv: list[str]) -> None:
             one_hour_log(log)
             out["make_1h_log_s"] = round(time.perf_counter() - t0, 1)
             out.update(bench_log(browser, log))
-        runs: dict[str, list[float]] = {"plain": [], "view": [], "view_no_page": []}
+        runs: dict[str, list[dict]] = {"plain": [], "view": [], "view_no_page": []}
         for i in range(PAIRS):
             kinds = ["plain", "view", "view_no_page"]
             for kind in kinds if i % 2 == 0 else kinds[::-1]:
                 runs[kind].append(
-                    mission_wall_s(
+                    mission_run(
                         browser, kind != "plain", os.path.join(tmp, f"{kind}{i}.mcap"), page_open=kind == "view"
                     )
                 )
         browser.close()
-    plain, view, no_page = min(runs["plain"]), min(runs["view"]), min(runs["view_no_page"])
+
+    def least(kind: str, key: str) -> float:
+        return min(r[key] for r in runs[kind])
+
+    plain, view, no_page = least("plain", "wall_s"), least("view", "wall_s"), least("view_no_page", "wall_s")
+    plain_cpu, view_cpu = least("plain", "cpu_s"), least("view", "cpu_s")
     out.update(
         live_overhead_fraction=round((view - plain) / plain, 4),
         live_overhead_fraction_no_page=round((no_page - plain) / plain, 4),
-        live_wall_s=runs["view"],
-        live_no_page_wall_s=runs["view_no_page"],
-        plain_wall_s=runs["plain"],
+        live_overhead_cpu_fraction=round((view_cpu - plain_cpu) / plain_cpu, 4),
+        live_page_cpu_s=round(least("view", "page_cpu_s"), 2),
+        live_page_heads=min(r["heads"] for r in runs["view"]),
+        live_wall_s=[r["wall_s"] for r in runs["view"]],
+        live_no_page_wall_s=[r["wall_s"] for r in runs["view_no_page"]],
+        plain_wall_s=[r["wall_s"] for r in runs["plain"]],
+        live_cpu_s=[round(r["cpu_s"], 2) for r in runs["view"]],
+        plain_cpu_s=[round(r["cpu_s"], 2) for r in runs["plain"]],
     )
     print(json.dumps({"view": out}))
 

@@ -627,9 +627,8 @@ function connect() {
     showOutcome(msg.outcome, msg.running);
     const t0 = performance.now();
     if (view.follow) { ++view.request; render(msg.state); }
-    const ms = performance.now() - t0;
-    if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); refreshTimeline(); }
-    return ms;
+    if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); await refreshTimeline(); }
+    return performance.now() - t0;  // the timeline's redraw (once a second) counts too
   }
 }
 

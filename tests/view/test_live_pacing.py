@@ -1,0 +1,53 @@
+"""The live feed drops frames for the page, never queues them: a page gets
+the next head only once it has answered that it drew the last one."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+import aiohttp
+from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
+from reparto.framework.view.live import LiveFeed, LiveSource
+from reparto.framework.view.server import ANSWER_TIMEOUT_S, ViewServer
+
+
+def _tick(feed: LiveFeed, i: int) -> None:
+    feed.on_tick(TickRecord(i, i * 0.05, "RUNNING", (NodeTick(0, "RUNNING"),)), None, {})
+
+
+def test_a_page_gets_the_newest_head_only_after_it_drew_the_last():
+    feed = LiveFeed()
+    server = ViewServer(LiveSource(feed, "pacing"), port=0)
+    url = server.start()
+    feed.notify = server.notify
+    feed.on_structure([NodeInfo(0, "wait", "skill", None, skill="wait")], 0.0)
+
+    async def page() -> list:
+        seen = []
+        async with aiohttp.ClientSession() as s, s.ws_connect(url + "ws") as ws:
+            assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
+            for i in range(5):
+                _tick(feed, i)
+            server.notify()
+            first = json.loads((await ws.receive(timeout=10)).data)
+            seen.append(first["tick"])
+            for i in range(5, 200):  # the mission goes on; the page has not answered
+                _tick(feed, i)
+                server.notify()
+            try:
+                extra = await ws.receive(timeout=ANSWER_TIMEOUT_S / 4)
+                seen.append(json.loads(extra.data)["tick"])  # a head the page did not ask for: fails below
+            except TimeoutError:
+                pass
+            await ws.send_str(json.dumps({"type": "drawn", "ms": 5.0}))
+            second = json.loads((await ws.receive(timeout=10)).data)
+            seen.append(second["tick"])
+            assert second["type"] == "head" and second["state"]["tick"] == second["tick"]
+        return seen
+
+    try:
+        seen = asyncio.run(page())
+    finally:
+        server.stop()
+    assert seen[0] <= 4 and seen[1:] == [199], seen  # the ticks in between were dropped, the newest sent
