@@ -37,8 +37,9 @@ from py_trees.common import Status
 from reparto.framework.scene import load_scene
 from reparto.framework.sim import SimBackend
 from reparto.framework.world import Pose2D
-from reparto.skills.align_with_aruco import LOOK_Q_RAD, AlignWithAruco
+from reparto.skills.align_with_aruco import AlignWithAruco
 from reparto.skills.follow_path import FollowPath
+from reparto.skills.lib.arm_motion import LOOK_Q_RAD
 from reparto.skills.lib.fiducials import MarkerDetector
 from reparto.skills.localize_global import LocalizeGlobal
 from reparto.skills.pick import Pick

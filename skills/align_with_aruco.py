@@ -22,14 +22,11 @@ from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import ArmMotion, ScriptedSkill, square_yaw, yaw_of
+from .lib.arm_motion import LOOK_Q_RAD, ArmMotion, ScriptedSkill, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
+from .lib.parcel import parcel_from_marker
 
-__all__ = ["AlignWithAruco", "LOOK_Q_RAD", "search_views", "parcel_from_marker", "base_step_to"]
-
-LOOK_Q_RAD = (0.0, -0.5, 1.3, 1.7, 0.0)
-"""Look pose (z-up DH convention): the camera 0.16 m from the table-top
-spot 0.21 m ahead of the arm base, looking forward-down."""
+__all__ = ["AlignWithAruco", "search_views", "base_step_to"]
 
 NEAR_LOOK_Q_RAD = (0.0, -0.8, 1.7, 1.7, 0.0)
 """Looks 0.12 m ahead of the arm base from 0.10 m."""
@@ -47,23 +44,6 @@ def search_views(look_q_rad) -> list[np.ndarray]:
             q[0] += dq1
             views.append(q)
     return views
-
-
-def parcel_from_marker(T_base_marker: np.ndarray, parcel_size_m: float) -> np.ndarray:
-    """``T_base_parcel`` (level) from the pose of a marker printed on one of
-    the parcel's faces: the centre lies half a parcel behind the marker,
-    against its outward normal (marker ``z``). The yaw is the marker's ``x``
-    axis for a top-face marker, the face normal's heading for a side face
-    (the parcel is square: either is its yaw modulo a quarter turn)."""
-    normal = T_base_marker[:3, 2]
-    centre = T_base_marker[:3, 3] - normal * (parcel_size_m / 2.0)
-    if abs(normal[2]) >= math.cos(math.radians(45.0)):
-        yaw = yaw_of(T_base_marker)
-    else:
-        yaw = math.atan2(normal[1], normal[0])
-    T = Pose2D(0.0, 0.0, yaw).matrix()
-    T[:3, 3] = centre
-    return T
 
 
 def base_step_to(parcel_in_base: Pose2D, goal_in_base: Pose2D) -> Pose2D:

@@ -23,26 +23,10 @@ import numpy as np
 from reparto.framework.skill import POSE_FIELDS, Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
+from .lib.places import resolve_pose
+
 if TYPE_CHECKING:
     from .lib import mcl  # imported where used: numba's import is for runs only, not 'reparto validate'
-
-
-def resolve_pose(site, value) -> Pose2D | None:
-    """A site location name, a table name (its approach pose) or a mapping
-    ``{x, y, yaw}`` (metres, radians; or ``yaw_deg``) -> Pose2D."""
-    if isinstance(value, str):
-        if value in site.locations:
-            return site.locations[value]
-        if value in site.tables:
-            return site.tables[value].approach
-        return None
-    if isinstance(value, dict) and {"x", "y"} <= set(value):
-        try:
-            yaw = math.radians(float(value["yaw_deg"])) if "yaw_deg" in value else float(value.get("yaw", 0.0))
-            return Pose2D(float(value["x"]), float(value["y"]), yaw)
-        except (TypeError, ValueError):
-            return None
-    return None
 
 
 def wander_twist(

@@ -19,10 +19,10 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
-from .align_with_aruco import LOOK_Q_RAD, parcel_from_marker
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.arm_motion import LOOK_Q_RAD, STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
+from .lib.parcel import parcel_from_marker
 
 __all__ = ["Place", "drop_point_in_region", "choose_drop_point"]
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 from reparto.framework.skill import POSE_FIELDS, Param, Port, Skill, Status
 from reparto.framework.world import Pose2D
 
-from .localize_global import resolve_pose
+from .lib.places import resolve_pose
 
 if TYPE_CHECKING:
     from .lib.grid_planner import GridPlanner  # imported where used: numba is for runs only

@@ -20,6 +20,7 @@ from . import arm_kinematics as ak
 
 __all__ = [
     "STOW_Q_RAD",
+    "LOOK_Q_RAD",
     "CARRY_RADIUS_M",
     "CARRY_HEIGHT_M",
     "MAX_TILT_RAD",
@@ -35,6 +36,10 @@ __all__ = [
 STOW_Q_RAD = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
 """Travel posture: the arm folded back over the base, the camera looking
 forward-down, nothing beyond the footprint."""
+
+LOOK_Q_RAD = (0.0, -0.5, 1.3, 1.7, 0.0)
+"""Look pose (z-up DH convention): the camera 0.16 m from the table-top
+spot 0.21 m ahead of the arm base, looking forward-down."""
 
 CARRY_RADIUS_M, CARRY_HEIGHT_M = 0.15, 0.10
 """Tool position (distance from the arm axis, height above the arm base)

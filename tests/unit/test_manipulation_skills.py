@@ -28,10 +28,11 @@ from reparto.framework.world import (
     SiteInfo,
     TableInfo,
 )
-from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to, parcel_from_marker
+from reparto.skills.align_with_aruco import AlignWithAruco, base_step_to
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.arm_motion import platform_slot_base
 from reparto.skills.lib.fiducials import render_marker_image
+from reparto.skills.lib.parcel import parcel_from_marker
 from reparto.skills.pick import Pick
 from reparto.skills.place import Place, choose_drop_point, drop_point_in_region
 
