@@ -36,6 +36,7 @@ import py_trees
 from py_trees.common import Status
 from reparto.framework.scene import load_scene
 from reparto.framework.sim import SimBackend
+from reparto.framework.testing import make_skill
 from reparto.framework.world import Pose2D
 from reparto.skills.align_with_aruco import AlignWithAruco
 from reparto.skills.follow_path import FollowPath
@@ -63,9 +64,7 @@ class Harness:
         self.ticks = 0
 
     def run(self, cls, max_s: float = 240.0, **params):
-        skill = cls(cls.name, self.b.world, params)
-        skill.services = self.services
-        skill.setup()
+        skill = make_skill(cls, self.b.world, services=self.services, **params)
         for _ in range(int(max_s / DT_S)):
             for callback in list(self.services.values()):
                 callback()

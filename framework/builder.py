@@ -102,6 +102,32 @@ def _leaf(node: MissionNode, name: str, clock) -> py_trees.behaviour.Behaviour:
     raise AssertionError(node.type)
 
 
+def skill_node(
+    cls: type[Skill],
+    name: str,
+    world: World | None,
+    params: dict[str, Any],
+    ports: dict[str, str],
+    services: dict[str, Callable[[], None]],
+    seed: int,
+    node_id: int,
+    skill_factory: SkillFactory | None = None,
+) -> py_trees.behaviour.Behaviour:
+    """The behaviour of one skill node: made by ``skill_factory`` (default:
+    the class itself), its ports bound to the mission's keys, the mission's
+    shared services attached, and its random generator seeded from the
+    mission seed and the node id (so a node draws the same numbers whatever
+    the other nodes do). :func:`reparto.framework.testing.make_skill` makes
+    single skills for unit tests through this same function."""
+    behaviour = (skill_factory or (lambda c, n, p: c(n, world, p)))(cls, name, params)
+    if isinstance(behaviour, Skill):
+        if ports:
+            behaviour.bind_ports(ports)
+        behaviour.services = services
+        behaviour.rng = np.random.default_rng([seed, node_id])
+    return behaviour
+
+
 def build(
     mission: Mission,
     registry: Registry,
@@ -144,12 +170,7 @@ def build(
             cls = registry[node.type]
             skill_name = node.type
             kinds = written_kinds(cls.writes, ports)
-            behaviour = (skill_factory or (lambda c, n, p: c(n, world, p)))(cls, name, params)
-            if isinstance(behaviour, Skill):
-                if ports:
-                    behaviour.bind_ports(ports)
-                behaviour.services = services
-                behaviour.rng = np.random.default_rng([seed, node_id])
+            behaviour = skill_node(cls, name, world, params, ports, services, seed, node_id, skill_factory)
         source = f"{node.path or mission.path}:{node.loc.line}:{node.loc.col}"
         nodes[node_id] = NodeInfo(
             node_id, name, node.type, parent, tuple(child_ids), skill_name, params, source, ports, kinds

@@ -326,6 +326,9 @@ class Skill(py_trees.behaviour.Behaviour):
         self._raw_params = dict(params)
         self.p = SimpleNamespace()
         self.failure_reason: str | None = None
+        self._setup_error: str | None = None
+        """Set when ``setup_skill`` raised: every start of the node then fails."""
+        self._error: str | None = None
         self.bb = self.attach_blackboard_client(name=node_name)
         self.ports: dict[str, str] = {}
         """Port name -> the blackboard key it is stored under (the
@@ -409,7 +412,7 @@ class Skill(py_trees.behaviour.Behaviour):
 
     # --- py_trees lifecycle, guarded --------------------------------------
     def setup(self, **kwargs) -> None:
-        self._setup_error: str | None = None
+        self._setup_error = None
         try:
             self.setup_skill()
         except Exception as exc:  # noqa: BLE001 - the node fails when it starts, the mission carries on
@@ -419,8 +422,8 @@ class Skill(py_trees.behaviour.Behaviour):
     def initialise(self) -> None:
         self.failure_reason = None
         self.feedback_message = ""
-        self._error: str | None = None
-        if getattr(self, "_setup_error", None) is not None:  # every start fails: setup never completed
+        self._error = None
+        if self._setup_error is not None:  # every start fails: setup never completed
             self._error = self._setup_error
             self.failure_reason = "exception"
             self.feedback_message = f"exception in setup_skill: {self._setup_error}"

@@ -18,6 +18,12 @@ last entry repeating. An entry may also be a mapping
 keys; a FAILURE entry may give ``"reason"``, which must be one of the
 real skill's declared failure codes. With the pytest plugin (installed with reparto) the same runner is the
 ``mission_runner`` fixture.
+
+A single skill against a fake world (a unit test of its state machine)
+comes from :func:`make_skill`, built and set up as a mission's node is::
+
+    skill = make_skill(Pick, fake_world, marker_id=7)
+    while skill.status != Status.FAILURE: ...
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from typing import Any
 import pytest
 from py_trees.common import Status
 
+from .builder import skill_node
 from .errors import InputError
 from .mission import Mission, parse_mission
 from .observer import TickObserver
@@ -244,6 +251,42 @@ def run_tree(
     )
     outcome = runner.run()
     return Trace(outcome, ticks.ticks, runner.tree.nodes if runner.tree else [], m, starts)
+
+
+def make_skill(
+    cls: type[Skill],
+    world: Any,
+    *,
+    node_name: str | None = None,
+    mission_seed: int = 0,
+    node_id: int = 0,
+    services: dict | None = None,
+    ports: dict[str, str] | None = None,
+    **params: Any,
+) -> Skill:
+    """One skill, made as the builder makes a mission's node (its random
+    generator from ``mission_seed`` and ``node_id``, ``services`` shared when
+    given, ``ports`` remapped) and set up (``setup_skill`` ran), ready for
+    ``tick_once()``. ``params`` are the mission's parameters; undeclared
+    ones and missing required ones are a TypeError here, as the validator
+    would reject them; the declared defaults fill in the rest when the node
+    starts."""
+    unknown = sorted(set(params) - set(cls.params))
+    missing = sorted(k for k, prm in cls.params.items() if prm.required and k not in params)
+    if unknown or missing:
+        raise TypeError(f"{cls.name}: unknown parameters {unknown}, missing required {missing}")
+    skill = skill_node(
+        cls,
+        node_name or cls.name,
+        world,
+        params,
+        ports or {},
+        {} if services is None else services,
+        mission_seed,
+        node_id,
+    )
+    skill.setup()
+    return skill
 
 
 @pytest.fixture

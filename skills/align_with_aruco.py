@@ -90,8 +90,6 @@ class AlignWithAruco(ScriptedSkill):
 
     def script(self):
         world = self.world
-        if not hasattr(self, "detector"):
-            self.detector = MarkerDetector()
         robot, site = world.robot(), world.site()
         model = ak.arm_model_from_robot_info(robot)
         motion = ArmMotion(world, model)

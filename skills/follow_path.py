@@ -108,7 +108,7 @@ class FollowPath(Skill):
         self._dist = None
 
     def _map_distance(self) -> np.ndarray:
-        if getattr(self, "_dist", None) is None:
+        if self._dist is None:
             m = self.world.site().map
             self._dist = (
                 cv2.distanceTransform((~m.occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)

@@ -90,7 +90,7 @@ class PlanRoute(Skill):
         importlib.import_module(".lib.grid_planner", __package__)  # numba, before the first tick
 
     def _planner(self) -> GridPlanner:
-        if getattr(self, "planner", None) is None:
+        if self.planner is None:
             self.planner = planner_for(self.world.site().map, self.world.robot().footprint_xy_m, self.p)
         return self.planner
 

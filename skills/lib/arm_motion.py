@@ -89,12 +89,9 @@ class ScriptedSkill(Skill):
     like the procedure it is, and ticks like the state machine it must be."""
 
     def on_start(self) -> None:
-        # The builder resolves only the parameters a mission gives: the rest take their defaults here.
-        for key, prm in self.params.items():
-            if not hasattr(self.p, key) and not prm.required:
-                setattr(self.p, key, prm.coerce(prm.default))
         self._script = self.script()
-        self._deadline_s = self.world.time_s() + getattr(self.p, "time_limit_s", math.inf)
+        limit_s = self.p.time_limit_s if "time_limit_s" in self.params else math.inf
+        self._deadline_s = self.world.time_s() + limit_s
 
     def on_tick(self) -> Status:
         if self.world.time_s() > self._deadline_s:

@@ -17,6 +17,7 @@ import numpy as np
 import py_trees
 import pytest
 from py_trees.common import Status
+from reparto.framework.testing import make_skill
 from reparto.framework.world import (
     BodyTwist,
     CameraFrame,
@@ -192,13 +193,6 @@ def _approach_parcel_xy():
     return TABLES["table_A"].place_center_xy_m
 
 
-def _make(cls, world, **params):
-    """The skill as the builder makes it: declared defaults + given params."""
-    full = {k: p.default for k, p in cls.params.items() if not p.required}
-    full.update(params)
-    return cls(cls.name, world, full)
-
-
 def _run(skill, world, max_ticks=3000, bb=None):
     for _ in range(max_ticks):
         if bb is not None:
@@ -270,7 +264,7 @@ def test_platform_slot_is_on_the_platform_and_reachable():
 @pytest.mark.parametrize("dx,dy,dyaw", [(0.0, 0.0, 0.0), (-0.1, 0.08, 0.12), (0.05, -0.12, -0.15)])
 def test_align_reaches_tolerance_from_offsets(dx, dy, dyaw):
     world = _world(1, dx, dy, dyaw)
-    skill = _make(AlignWithAruco, world, marker_id=7)
+    skill = make_skill(AlignWithAruco, world, marker_id=7)
     assert _run(skill, world) == Status.SUCCESS, skill.feedback_message
     T_base_parcel = np.linalg.inv(world.base.matrix()) @ world.T_world_parcel
     # Graded against the fake's truth: within the skill's tolerances (+ estimate error).
@@ -283,33 +277,33 @@ def test_align_reaches_tolerance_from_offsets(dx, dy, dyaw):
 def test_align_reports_marker_not_found():
     world = _world(2)
     world.T_world_parcel[:3, 3] += [5.0, 0.0, 0.0]  # nowhere near the robot
-    skill = _make(AlignWithAruco, world, marker_id=7)
+    skill = make_skill(AlignWithAruco, world, marker_id=7)
     assert _run(skill, world) == Status.FAILURE
     assert skill.failure_reason == "marker_not_found"
 
 
 def test_pick_without_alignment_fails_cleanly():
     world = _world(3)
-    skill = _make(Pick, world, marker_id=7)
+    skill = make_skill(Pick, world, marker_id=7)
     assert _run(skill, world) == Status.FAILURE
     assert skill.failure_reason == "no_parcel_pose"
 
 
 def test_pick_reports_a_missed_grasp():
     world = _world(4)
-    align = _make(AlignWithAruco, world, marker_id=7)
+    align = make_skill(AlignWithAruco, world, marker_id=7)
     assert _run(align, world) == Status.SUCCESS
     world.T_world_parcel[:3, 3] += [0.0, 0.0, -1.0]  # someone took it: nothing between the fingers
-    pick = _make(Pick, world, marker_id=7)
+    pick = make_skill(Pick, world, marker_id=7)
     assert _run(pick, world) == Status.FAILURE
     assert pick.failure_reason == "grasp_failed"
 
 
 def test_align_pick_place_moves_the_parcel():
     world = _world(5, 0.06, -0.05, 0.08)
-    align = _make(AlignWithAruco, world, marker_id=7)
+    align = make_skill(AlignWithAruco, world, marker_id=7)
     assert _run(align, world) == Status.SUCCESS, align.feedback_message
-    pick = _make(Pick, world, marker_id=7)
+    pick = make_skill(Pick, world, marker_id=7)
     assert _run(pick, world) == Status.SUCCESS, pick.feedback_message
     plat = world.base.matrix() @ world.info.T_base_platform
     assert np.linalg.norm(world.T_world_parcel[:2, 3] - plat[:2, 3]) < 0.13
@@ -319,7 +313,7 @@ def test_align_pick_place_moves_the_parcel():
     world.drive_to(TABLES["table_C"].approach)
     bb = py_trees.blackboard.Client(name="localizer")
     bb.register_key("robot_pose_est", access=py_trees.common.Access.WRITE)
-    place = _make(Place, world, target="table_C")
+    place = make_skill(Place, world, target="table_C")
     status = _run(place, world, bb=lambda: bb.set("robot_pose_est", world.base))
     assert status == Status.SUCCESS, place.feedback_message
     t = TABLES["table_C"]
@@ -332,8 +326,8 @@ def _carrying_to_table_c(seed):
     """A world where pick has put parcel 7 on the platform and the base
     stands at table_C's approach pose; and the pose feed place reads."""
     world = _world(seed, 0.03, 0.02, -0.04)
-    assert _run(_make(AlignWithAruco, world, marker_id=7), world) == Status.SUCCESS
-    assert _run(_make(Pick, world, marker_id=7), world) == Status.SUCCESS
+    assert _run(make_skill(AlignWithAruco, world, marker_id=7), world) == Status.SUCCESS
+    assert _run(make_skill(Pick, world, marker_id=7), world) == Status.SUCCESS
     world.drive_to(TABLES["table_C"].approach)
     bb = py_trees.blackboard.Client(name="localizer")
     bb.register_key("robot_pose_est", access=py_trees.common.Access.WRITE)
@@ -343,7 +337,7 @@ def _carrying_to_table_c(seed):
 def test_place_reports_not_verified_when_the_marker_is_not_seen_after_placing():
     world, feed = _carrying_to_table_c(6)
     world.after_drop = lambda w: w.T_world_parcel.__setitem__((slice(0, 3), 3), [9.0, 9.0, 0.02])  # knocked away
-    place = _make(Place, world, target="table_C")
+    place = make_skill(Place, world, target="table_C")
     assert _run(place, world, bb=feed) == Status.FAILURE
     assert place.failure_reason == "not_verified" and "not seen" in place.feedback_message
 
@@ -361,7 +355,7 @@ def test_place_verify_tolerance_decides(tol_m, status):
     tolerance that is not_verified, inside a 9 cm one it is placed."""
     world, feed = _carrying_to_table_c(7)
     world.after_drop = _shift_after_drop(-0.06)
-    place = _make(Place, world, target="table_C", verify_tol_m=tol_m)
+    place = make_skill(Place, world, target="table_C", verify_tol_m=tol_m)
     assert _run(place, world, bb=feed) == status, place.feedback_message
     if status == Status.FAILURE:
         assert place.failure_reason == "not_verified" and "from the drop point" in place.feedback_message
@@ -372,5 +366,5 @@ def test_place_verify_tolerance_decides(tol_m, status):
 def test_place_without_verify_does_not_look():
     world, feed = _carrying_to_table_c(8)
     world.after_drop = lambda w: w.T_world_parcel.__setitem__((slice(0, 3), 3), [9.0, 9.0, 0.02])
-    place = _make(Place, world, target="table_C", verify=False)
+    place = make_skill(Place, world, target="table_C", verify=False)
     assert _run(place, world, bb=feed) == Status.SUCCESS, place.feedback_message

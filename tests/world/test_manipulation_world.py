@@ -14,6 +14,7 @@ from reparto.framework.mission import parse_mission
 from reparto.framework.runner import Runner
 from reparto.framework.sim import SimBackend, make_backend
 from reparto.framework.sim import youbot as yb
+from reparto.framework.testing import make_skill
 from reparto.framework.world import Pose2D
 from reparto.skills.lib import arm_kinematics as ak
 from reparto.skills.lib.fiducials import MarkerDetector
@@ -187,10 +188,10 @@ def test_pick_reports_grasp_failed_when_the_parcel_is_gone(office):
     b = SimBackend(
         office, seed=31, start=office.site_info().tables["table_A"].approach.compose(Pose2D(-0.05, -0.04, 0.05))
     )
-    align = AlignWithAruco("align", b.world, {"marker_id": 7})
+    align = make_skill(AlignWithAruco, b.world, node_name="align", marker_id=7)
     assert _tick(b, align) == py_trees.common.Status.SUCCESS, align.feedback_message
     b._parcels["parcel_7"].set_pose(sapien.Pose([1.2, 0.3, 0.02]))  # on the floor, out of reach
-    pick = Pick("pick", b.world, {"marker_id": 7})
+    pick = make_skill(Pick, b.world, marker_id=7)
     assert _tick(b, pick) == py_trees.common.Status.FAILURE
     assert pick.failure_reason == "grasp_failed", pick.feedback_message
     assert pick.bb_get("carrying") is None
