@@ -246,6 +246,8 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
 
 
 def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
+    from _planner_baselines import networkx_pixel_graph, networkx_pixel_graph_plan  # networkx imported before timing
+
     planner = gp.GridPlanner(site.map, 0.5 * math.hypot(*robot.footprint_xy_m) + 0.05)
     start, goal = site.tables["table_C"].approach, site.tables["table_D"].approach
     pairs = [
@@ -261,12 +263,12 @@ def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
             planner.plan(a, b)
             times.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
-    graph = gp.networkx_pixel_graph(planner.blocked)
+    graph = networkx_pixel_graph(planner.blocked)
     build_s = time.perf_counter() - t0
     nx_times, nx_cost = [], None
     for _ in range(3 if quick else 10):
         t0 = time.perf_counter()
-        _, nx_cost = gp.networkx_pixel_graph_plan(graph, s_rc, g_rc)
+        _, nx_cost = networkx_pixel_graph_plan(graph, s_rc, g_rc)
         nx_times.append(time.perf_counter() - t0)
     a_times = []
     for _ in range(50):

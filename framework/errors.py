@@ -49,10 +49,6 @@ class UsageError(Exception):
         super().__init__(message + (f" ({hint})" if hint else ""))
 
 
-class InternalError(Exception):
-    """A bug or an environment failure (CLI exit code 3)."""
-
-
 class LogWriteError(Exception):
     """The run's log could not be written (disk full, file too large, the
     writer process died). The runner stops the mission with outcome ERROR

@@ -103,9 +103,6 @@ class Mission:
     recorded with the run so that it can be reproduced."""
     run_locs: dict[str, Loc] = field(default_factory=dict)
 
-    def where(self, loc: Loc) -> str:
-        return f"{self.path}:{loc.line}:{loc.col}"
-
     def with_overrides(self, overrides: dict[str, Any]) -> Mission:
         """A copy whose blackboard has ``--set`` values applied."""
         copy = Mission(**{k: getattr(self, k) for k in self.__dataclass_fields__})

@@ -14,9 +14,6 @@ import numpy as np
 
 from .world import CameraFrame, JointStates, LaserScan, Odometry, Pose2D
 
-STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
-
-
 @dataclass(frozen=True)
 class NodeInfo:
     """One node of the built tree.

@@ -14,23 +14,18 @@ same search runs directly on the grid array, compiled with numba:
   segments whose supercover stays in unblocked cells, so the clearance of
   the inflation is kept.
 
-:func:`networkx_pixel_graph_plan` is the thesis' method, kept as the
-benchmark baseline.
+The thesis' method (networkx on the pixel graph) is the benchmark's
+baseline, in bench/_planner_baselines.py.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import cv2
 import numba
 import numpy as np
 from reparto.framework.world import OccupancyMap, Pose2D
-
-if TYPE_CHECKING:
-    import networkx as nx
 
 SQRT2 = math.sqrt(2.0)
 
@@ -279,42 +274,6 @@ def shortcut(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
         keep.append(j)
         i = j
     return path[keep]
-
-
-# --------------------------------------------------------------------------
-# the thesis' baseline
-
-
-def networkx_pixel_graph(blocked: np.ndarray) -> nx.Graph:
-    """One node per free cell, 8-connected edges (same corner rule).
-
-    networkx is imported here, not with the module: only benchmarks and
-    tests use the baseline, and the import costs every run ~0.3 s.
-    """
-    import networkx as nx
-
-    g = nx.Graph()
-    rows, cols = blocked.shape
-    free = ~blocked
-    for r, c in zip(*np.nonzero(free)):
-        r, c = int(r), int(c)
-        for dr, dc, w in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, SQRT2), (1, -1, SQRT2)):
-            nr, nc = r + dr, c + dc
-            if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc]:
-                if dr and dc and (blocked[r, nc] or blocked[nr, c]):
-                    continue
-                g.add_edge((r, c), (nr, nc), weight=w)
-    return g
-
-
-def networkx_pixel_graph_plan(graph: nx.Graph, start_rc, goal_rc) -> tuple[list, float]:
-    """networkx A* with the Euclidean heuristic on the pixel graph."""
-    import networkx as nx
-
-    h = lambda a, b: math.hypot(a[0] - b[0], a[1] - b[1])  # noqa: E731
-    path = nx.astar_path(graph, tuple(start_rc), tuple(goal_rc), heuristic=h, weight="weight")
-    cost = sum(graph[a][b]["weight"] for a, b in zip(path, path[1:]))
-    return path, cost
 
 
 # --------------------------------------------------------------------------

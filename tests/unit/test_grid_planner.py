@@ -2,12 +2,17 @@
 shortcuts keep line of sight, failures carry their reason."""
 
 import math
+import sys
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
 import pytest
 from reparto.framework.world import OccupancyMap, Pose2D
 from reparto.skills.lib import grid_planner as gp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+import _planner_baselines as bl  # noqa: E402
 
 
 def random_grid(seed: int, shape=(40, 50), density=0.3) -> np.ndarray:
@@ -20,7 +25,7 @@ def test_astar_cost_equals_dijkstra_on_random_grids(seed):
     blocked = random_grid(seed)
     rng = np.random.default_rng(100 + seed)
     free = np.argwhere(~blocked)
-    graph = gp.networkx_pixel_graph(blocked)
+    graph = bl.networkx_pixel_graph(blocked)
     checked = 0
     for _ in range(10):
         s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2, replace=False))
@@ -45,7 +50,7 @@ def test_networkx_baseline_matches():
     free = np.argwhere(~blocked)
     s, g = tuple(map(int, free[0])), tuple(map(int, free[-1]))
     path, cost = gp.astar(blocked, s, g)
-    _, ref = gp.networkx_pixel_graph_plan(gp.networkx_pixel_graph(blocked), s, g)
+    _, ref = bl.networkx_pixel_graph_plan(bl.networkx_pixel_graph(blocked), s, g)
     assert abs(cost - ref) < 1e-6
 
 
