@@ -35,7 +35,7 @@ def _clean_blackboard():
 
 
 def test_made_skill_is_set_up_with_defaults_and_the_builders_generator():
-    mission = parse_mission("mission: m\ntree: {sequence: [{draw: {label: a}}]}\n")
+    mission = parse_mission("mission: m\ntree: {sequence: {children: [{draw: {label: a}}]}}\n")
     reg = Registry()
     reg.register(Draw)
     runner = Runner(mission, reg, None, seed=5, time_limit_s=1.0)
