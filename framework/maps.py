@@ -1,36 +1,30 @@
-"""Occupancy maps built from scenes, in ROS map_server format.
+"""Occupancy maps built from scenes.
 
 :func:`build_map` rasterizes the scene's static geometry (walls, furniture,
 tables: what the map "knows") where it cuts the laser's beam plane, at 0.05 m
 per cell: a cell is occupied when its centre lies inside a box's footprint.
 Cells reachable from ``home`` without crossing an obstacle are free; cells
 outside the building are unknown, so a global localizer does not spread
-particles there. :func:`save_map` writes ``NAME.png`` + ``NAME.yaml``
-(trinary mode: 0 occupied, 254 free, 205 unknown; PNG row 0 is the top,
-i.e. the largest y); :func:`load_map` reads any such pair back into a
-:class:`~reparto.framework.world.OccupancyMap`.
+particles there. The map files themselves (ROS map_server's PNG + YAML) are
+:mod:`.mapfile`'s.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import cv2
 import numpy as np
-import yaml
 
 from .errors import Diagnostic, InputError
 from .scene import Box, Scene
 from .world import OccupancyMap, Pose2D
-from .yamlsrc import load_yaml
 
 RESOLUTION_M = 0.05
 MARGIN_M = 0.25
 LASER_HEIGHT_M = 0.04
 """Height of the youBot laser's beam plane above the floor (see sim.youbot)."""
 
-FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 MAX_MAP_CELLS = 5_000_000
 """Most cells :func:`build_map` rasterizes (a 100 m floor at 0.05 m has 4.1 M):
 a finer resolution over a large floor is refused, not allocated."""
@@ -81,76 +75,3 @@ def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
     cv2.floodFill(reach, mask, (c, r), 2, flags=4)
     unknown = reach == 0
     return OccupancyMap(occupied=occ, resolution_m=resolution_m, origin=origin, unknown=unknown)
-
-
-def map_image(m: OccupancyMap) -> np.ndarray:
-    """The trinary PNG image (row 0 = top = largest y)."""
-    img = np.full(m.shape, FREE, np.uint8)
-    if m.unknown is not None:
-        img[m.unknown] = UNKNOWN
-    img[m.occupied] = OCCUPIED
-    return np.flipud(img).copy()
-
-
-def save_map(m: OccupancyMap, yaml_path: str | Path, built_from: str | None = None) -> tuple[Path, Path]:
-    """Write ``<stem>.png`` and ``<stem>.yaml`` (ROS map_server); returns
-    both paths. ``built_from`` (a scene's name) is kept in the YAML, so a
-    later build knows the file is that scene's map (map_server ignores it)."""
-    yaml_path = Path(yaml_path)
-    png_path = yaml_path.with_suffix(".png")
-    yaml_path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(png_path), map_image(m), [cv2.IMWRITE_PNG_COMPRESSION, 9]):
-        raise OSError(f"cannot write {png_path}")
-    meta = {
-        "image": png_path.name,
-        "mode": "trinary",
-        "resolution": float(m.resolution_m),
-        "origin": [float(m.origin.x), float(m.origin.y), float(m.origin.yaw)],
-        "negate": 0,
-        "occupied_thresh": 0.65,
-        "free_thresh": 0.196,
-    }
-    if built_from is not None:
-        meta["built_from"] = built_from
-    yaml_path.write_text(yaml.safe_dump(meta, sort_keys=False))
-    return png_path, yaml_path
-
-
-def load_map(yaml_path: str | Path) -> OccupancyMap:
-    """Read a ROS map_server YAML + image into an :class:`OccupancyMap`."""
-    yaml_path = Path(yaml_path)
-    meta = load_yaml(yaml_path)
-    p = str(yaml_path)
-
-    def need(key):
-        if not isinstance(meta, dict) or key not in meta:
-            raise InputError(Diagnostic(p, 1, 1, f"map YAML is missing '{key}'"))
-        return meta[key]
-
-    image = yaml_path.parent / str(need("image"))
-    res = need("resolution")
-    origin = need("origin")
-    if not isinstance(res, (int, float)) or res <= 0:
-        raise InputError(Diagnostic(p, meta.loc_of("resolution").line, 1, "resolution must be a positive number"))
-    if not isinstance(origin, list) or len(origin) != 3:
-        raise InputError(Diagnostic(p, meta.loc_of("origin").line, 1, "origin must be [x, y, yaw]"))
-    img = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        raise InputError(Diagnostic(p, meta.loc_of("image").line, 1, f"cannot read map image {image}"))
-    occ_t, free_t = float(meta.get("occupied_thresh", 0.65)), float(meta.get("free_thresh", 0.196))
-    prob = (255.0 - img.astype(float)) / 255.0
-    if int(meta.get("negate", 0)):
-        prob = 1.0 - prob
-    prob = np.flipud(prob)
-    occupied = prob > occ_t
-    unknown = ~occupied & ~(prob < free_t)
-    return OccupancyMap(
-        occupied=occupied.copy(),
-        resolution_m=float(res),
-        origin=Pose2D(float(origin[0]), float(origin[1]), float(origin[2])),
-        unknown=unknown.copy(),
-    )
-
-
-def map_path_for(scene: Scene) -> Path:
-    return scene.map_path

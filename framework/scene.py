@@ -17,15 +17,17 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostic, InputError
+from .mapfile import load_map
 from .planar import convex_overlap, rect_corners
 from .resources import maps_dir, scenes_dir
 from .world import Pose2D, SiteInfo, TableInfo
-from .yamlsrc import Loc, YList, YMap, load_yaml, loc_of
+from .yamlsrc import Loc, YList, YMap, load_yaml, loc_of, read_text
 
 SIDES = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": (-1.0, 0.0)}
 """Table sides: the outward normal of each edge."""
@@ -187,8 +189,6 @@ class Scene:
 
     def site_info(self) -> SiteInfo:
         """Prior knowledge for the robot: the committed map and the named places."""
-        from .maps import load_map
-
         return SiteInfo(
             map=load_map(self.map_path),
             locations=dict(self.locations),
@@ -197,6 +197,71 @@ class Scene:
             parcel_size_m=self.parcel_size_m,
             extras={"scene": self.name},
         )
+
+
+# --------------------------------------------------------------------------- finding scenes
+
+
+def scene_search_path(mission_path: str | None) -> list[Path]:
+    """Where ``scene: NAME`` is looked for, in order: next to the mission,
+    ``../scenes`` from it, ``./scenes``, then ``$REPARTO_SCENE_PATH``."""
+    dirs: list[Path] = []
+    if mission_path and not mission_path.startswith("<"):
+        here = Path(mission_path).resolve().parent
+        dirs += [here, here.parent / "scenes"]
+    dirs.append(Path.cwd() / "scenes")
+    dirs += [Path(p) for p in os.environ.get("REPARTO_SCENE_PATH", "").split(os.pathsep) if p]
+    dirs.append(scenes_dir())
+    return dirs
+
+
+def find_scene(name: str, mission_path: str | None) -> Path | None:
+    """Resolve a mission's ``scene:`` value to a scene file, or None."""
+    if name.endswith((".yaml", ".yml")) or "/" in name:
+        base = Path(mission_path).resolve().parent if mission_path and not mission_path.startswith("<") else Path.cwd()
+        for candidate in (base / name, Path(name)):
+            if candidate.is_file():
+                return candidate  # a path the user wrote: load_scene says if it is no scene
+        return None
+    for d in scene_search_path(mission_path):
+        candidate = d / f"{name}.yaml"
+        if candidate.is_file() and is_scene_file(candidate):
+            return candidate
+    return None
+
+
+_SCENE_KEY = re.compile(r"^scene\s*:", re.M)
+_MISSION_KEY = re.compile(r"^(mission|tree)\s*:", re.M)
+
+
+def is_scene_file(path: Path) -> bool:
+    """Whether a YAML file found by name is a scene (a top-level ``scene:``
+    and no ``mission:``/``tree:``), so that ``scene: deliver_parcel`` never
+    loads the mission of that name beside it."""
+    try:
+        text = read_text(path)
+    except InputError:
+        return False
+    return bool(_SCENE_KEY.search(text)) and not _MISSION_KEY.search(text)
+
+
+def load_scene_checked(path: str | Path):
+    """Load a scene a mission will run in: its format and geometry
+    (:func:`~reparto.framework.scene.load_scene`) and its map file exists,
+    so that ``run`` does not fail after start-up for want of it."""
+    scene = load_scene(path)
+    if not scene.map_path.is_file():
+        line, col = scene.map_loc
+        raise InputError(
+            Diagnostic(
+                scene.map_source,
+                line,
+                col,
+                f"scene '{scene.name}' has no map file {scene.map_path}",
+                f"build it: reparto map build {path}",
+            )
+        )
+    return scene
 
 
 # --------------------------------------------------------------------------- loading
@@ -450,40 +515,103 @@ def _raw_sections(path: Path, depth: int = 0) -> tuple[dict[str, Any], dict[str,
     return sections, origin
 
 
+class _Sections:
+    """A scene's sections merged over its ``extends`` chain, and the
+    checkers their problems go to: each section is reported in the file it
+    came from, in the order the sections are read."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.sections, self.origin = _raw_sections(path)
+        self.checkers: list[_Checker] = []
+        self.where: dict[tuple, tuple[_Checker, Loc]] = {}
+        """What the geometry checks may complain about -> (its checker, its position)."""
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.sections
+
+    def checker(self, key: str) -> _Checker:
+        ck = _Checker(str(self.origin.get(key, self.path)))
+        self.checkers.append(ck)
+        return ck
+
+    def get(self, key: str):
+        return self.sections[key][0] if key in self.sections else None
+
+    def loc(self, key: str) -> Loc:
+        return self.sections[key][1] if key in self.sections else Loc(1, 1)
+
+    def failed(self) -> bool:
+        return any(c.diags for c in self.checkers)
+
+    def diagnostics(self) -> list[Diagnostic]:
+        return [d for c in self.checkers for d in c.diags]
+
+
 def load_scene(path: str | Path) -> Scene:
     """Load and check a scene file; every problem is a located :class:`InputError`."""
     path = Path(path)
     if path.suffix not in (".yaml", ".yml") and not path.exists():
         cand = scenes_dir() / f"{path}.yaml"
         path = cand if cand.exists() else path
-    sections, origin = _raw_sections(path)
-    diags: list[Diagnostic] = []
+    s = _Sections(path)
+    name, description = _name(s)
+    floor = _floor(s)
+    ck = s.checker("walls")
+    walls, wall_h = _walls(ck, s.get("walls"), s.loc("walls")) if "walls" in s else ([], 0.8)
+    furniture = _boxes(s, "furniture", (0.55, 0.58, 0.62))
+    obstacles = _boxes(s, "obstacles", (0.2, 0.55, 0.3))
+    if isinstance(s.get("obstacles"), list) and len(obstacles) == len(s.get("obstacles")):
+        for i, box in enumerate(obstacles):
+            s.where[("obstacle", box.name)] = (s.checkers[-1], s.get("obstacles").loc_of(i))
+    tables = _tables(s)
+    locations = _locations(s, tables)
+    marker_len, parcel_size, parcel_mass = _markers(s)
+    parcels = _parcels(s, tables, parcel_size, parcel_mass)
+    events = _events(s, obstacles)
+    map_path = _map_path(s, name)
+    scene = Scene(
+        name=name,
+        path=path,
+        description=description,
+        floor_size_xy_m=floor,
+        wall_height_m=wall_h,
+        walls=walls,
+        furniture=furniture,
+        obstacles=obstacles,
+        tables=tables,
+        parcels=parcels,
+        locations=locations,
+        events=events,
+        map_path=map_path.resolve(),
+        marker_length_m=marker_len,
+        parcel_size_m=parcel_size,
+        map_source=str(s.origin.get("map", path)),
+        map_loc=(s.loc("map").line, s.loc("map").col),
+    )
+    if not s.failed():
+        _check_geometry(scene, s.where)
+    diags = s.diagnostics()
+    if diags:
+        raise InputError(diags)
+    return scene
 
-    def checker(key: str) -> _Checker:
-        ck = _Checker(str(origin.get(key, path)))
-        checkers.append(ck)
-        return ck
 
-    checkers: list[_Checker] = []
-    where: dict[tuple, tuple[_Checker, Loc]] = {}
-    """What the geometry checks may complain about -> (its checker, its position)."""
-
-    def get(key: str):
-        return sections[key][0] if key in sections else None
-
-    def loc(key: str) -> Loc:
-        return sections[key][1] if key in sections else Loc(1, 1)
-
-    ck = checker("scene")
-    name = ck.name(get("scene"), loc("scene"), "scene") if "scene" in sections else None
-    if "scene" not in sections:
+def _name(s: _Sections) -> tuple[str | None, str]:
+    """``scene:`` (required) and ``description:``."""
+    ck = s.checker("scene")
+    name = ck.name(s.get("scene"), s.loc("scene"), "scene") if "scene" in s else None
+    if "scene" not in s:
         ck.err(Loc(1, 1), "scene file is missing 'scene: <name>'")
-    description = str(get("description") or "")
+    return name, str(s.get("description") or "")
 
-    ck = checker("floor")
+
+def _floor(s: _Sections) -> tuple[float, float]:
+    """``floor: {size: [x_m, y_m]}``, at most MAX_FLOOR_M a side."""
+    ck = s.checker("floor")
     floor = (10.0, 8.0)
-    if "floor" in sections:
-        fm = ck.mapping(get("floor"), loc("floor"), "floor")
+    if "floor" in s:
+        fm = ck.mapping(s.get("floor"), s.loc("floor"), "floor")
         if fm is not None:
             ck.keys(fm, {"size"}, {"size"}, "floor")
             size = ck.vector(fm.get("size"), fm.loc_of("size"), 2, "floor size", lo=1.0)
@@ -495,47 +623,49 @@ def load_scene(path: str | Path) -> Scene:
                 )
             elif size is not None:
                 floor = size
+    return floor
 
-    ck = checker("walls")
-    walls, wall_h = _walls(ck, get("walls"), loc("walls")) if "walls" in sections else ([], 0.8)
 
-    def boxes(key: str, color) -> list[Box]:
-        ck = checker(key)
-        raw = get(key)
-        if raw is None:
-            return []
-        if not isinstance(raw, list):
-            ck.err(loc(key), f"{key} must be a list")
-            return []
-        out = []
-        for i, item in enumerate(raw):
-            b = _box(ck, item, raw.loc_of(i), f"{key} {i}", f"{key}_{i}", color)
-            if b is not None:
-                out.append(b)
-        return out
+def _boxes(s: _Sections, key: str, color) -> list[Box]:
+    """A list section of boxes (``furniture``, ``obstacles``)."""
+    ck = s.checker(key)
+    raw = s.get(key)
+    if raw is None:
+        return []
+    if not isinstance(raw, list):
+        ck.err(s.loc(key), f"{key} must be a list")
+        return []
+    out = []
+    for i, item in enumerate(raw):
+        b = _box(ck, item, raw.loc_of(i), f"{key} {i}", f"{key}_{i}", color)
+        if b is not None:
+            out.append(b)
+    return out
 
-    furniture = boxes("furniture", (0.55, 0.58, 0.62))
-    obstacles = boxes("obstacles", (0.2, 0.55, 0.3))
-    if isinstance(get("obstacles"), list) and len(obstacles) == len(get("obstacles")):
-        for i, box in enumerate(obstacles):
-            where[("obstacle", box.name)] = (checkers[-1], get("obstacles").loc_of(i))
 
-    ck = checker("tables")
+def _tables(s: _Sections) -> dict[str, Table]:
+    """``tables: {NAME: {...}}``."""
+    ck = s.checker("tables")
     tables: dict[str, Table] = {}
-    if "tables" in sections:
-        tm = ck.mapping(get("tables"), loc("tables"), "tables")
+    if "tables" in s:
+        tm = ck.mapping(s.get("tables"), s.loc("tables"), "tables")
         for tname, traw in (tm or {}).items():
             if ck.name(tname, tm.key_loc(tname), "table name") is None:
                 continue
             t = _table(ck, tname, traw, tm.loc_of(tname))
             if t is not None:
                 tables[tname] = t
-                where[("table", tname)] = (ck, tm.loc_of(tname))
+                s.where[("table", tname)] = (ck, tm.loc_of(tname))
+    return tables
 
-    ck = checker("locations")
+
+def _locations(s: _Sections, tables: dict[str, Table]) -> dict[str, Pose2D]:
+    """``locations: {NAME: [x_m, y_m, yaw_deg]}`` (``home`` required), then
+    each table's approach pose under the table's name."""
+    ck = s.checker("locations")
     locations: dict[str, Pose2D] = {}
-    if "locations" in sections:
-        lm = ck.mapping(get("locations"), loc("locations"), "locations")
+    if "locations" in s:
+        lm = ck.mapping(s.get("locations"), s.loc("locations"), "locations")
         for lname, lraw in (lm or {}).items():
             if ck.name(lname, lm.key_loc(lname), "location name") is None:
                 continue
@@ -549,16 +679,20 @@ def load_scene(path: str | Path) -> Scene:
             p = ck.pose(lraw, lm.loc_of(lname), f"location '{lname}'")
             if p is not None:
                 locations[lname] = p
-                where[("location", lname)] = (ck, lm.loc_of(lname))
+                s.where[("location", lname)] = (ck, lm.loc_of(lname))
     if "home" not in locations and not ck.diags:
-        ck.err(loc("locations"), "locations must define 'home'")
+        ck.err(s.loc("locations"), "locations must define 'home'")
     for tname, t in tables.items():
         locations[tname] = t.approach
+    return locations
 
-    ck = checker("markers")
+
+def _markers(s: _Sections) -> tuple[float, float, float]:
+    """``markers:``: marker side, parcel side (m) and parcel mass (kg)."""
+    ck = s.checker("markers")
     marker_len, parcel_size, parcel_mass = 0.03, 0.04, 0.05
-    if "markers" in sections:
-        mm = ck.mapping(get("markers"), loc("markers"), "markers")
+    if "markers" in s:
+        mm = ck.mapping(s.get("markers"), s.loc("markers"), "markers")
         if mm is not None:
             ck.keys(mm, {"marker_length_m", "parcel_size_m", "parcel_mass_kg"}, set(), "markers")
             parcel_size = (
@@ -581,12 +715,16 @@ def load_scene(path: str | Path) -> Scene:
                 )
                 or parcel_mass
             )
+    return marker_len, parcel_size, parcel_mass
 
-    ck = checker("parcels")
+
+def _parcels(s: _Sections, tables: dict[str, Table], parcel_size: float, parcel_mass: float) -> dict[int, Parcel]:
+    """``parcels: [{id, table, offset, yaw_deg}]``: each on top of its table."""
+    ck = s.checker("parcels")
     parcels: dict[int, Parcel] = {}
-    raw = get("parcels")
+    raw = s.get("parcels")
     if raw is not None and not isinstance(raw, list):
-        ck.err(loc("parcels"), "parcels must be a list")
+        ck.err(s.loc("parcels"), "parcels must be a list")
         raw = []
     for i, item in enumerate(raw or []):
         m = ck.mapping(item, raw.loc_of(i), f"parcel {i}")
@@ -624,12 +762,17 @@ def load_scene(path: str | Path) -> Scene:
         parcels[pid] = Parcel(
             pid, tname, (x, y, t.height_m + parcel_size / 2), math.radians(yaw), parcel_size, parcel_mass
         )
+    return parcels
 
-    ck = checker("events")
+
+def _events(s: _Sections, obstacles: list[Box]) -> list[SceneEvent]:
+    """``events:`` sorted by time; a ``remove_obstacle`` must name an
+    obstacle of the scene or one an earlier event added."""
+    ck = s.checker("events")
     events: list[SceneEvent] = []
-    raw = get("events")
+    raw = s.get("events")
     if raw is not None and not isinstance(raw, list):
-        ck.err(loc("events"), "events must be a list")
+        ck.err(s.loc("events"), "events must be a list")
         raw = []
     obstacle_names = {b.name for b in obstacles}
     for i, item in enumerate(raw or []):
@@ -639,7 +782,7 @@ def load_scene(path: str | Path) -> Scene:
         if ev.kind == "add_obstacle":
             obstacle_names.add(ev.obstacle.name)
         if ev.kind == "kidnap":
-            where[("kidnap", ev.pose)] = (ck, item.loc_of("kidnap"))
+            s.where[("kidnap", ev.pose)] = (ck, item.loc_of("kidnap"))
         if ev.kind == "remove_obstacle" and ev.name not in obstacle_names:
             ck.err(
                 item.loc_of("remove_obstacle"),
@@ -649,41 +792,20 @@ def load_scene(path: str | Path) -> Scene:
             continue
         events.append(ev)
     events.sort(key=lambda e: e.at_s)
+    return events
 
-    ck = checker("map")
-    map_path = maps_dir() / f"{name or path.stem}.yaml"
-    if "map" in sections:
-        if isinstance(get("map"), str):
-            map_path = origin["map"].parent / get("map")
+
+def _map_path(s: _Sections, name: str | None) -> Path:
+    """``map:`` relative to the file that says it; by default the shipped
+    maps' ``NAME.yaml``."""
+    ck = s.checker("map")
+    map_path = maps_dir() / f"{name or s.path.stem}.yaml"
+    if "map" in s:
+        if isinstance(s.get("map"), str):
+            map_path = s.origin["map"].parent / s.get("map")
         else:
-            ck.err(loc("map"), "map must be a path to a map YAML (relative to the scene file)")
-
-    scene = Scene(
-        name=name,
-        path=path,
-        description=description,
-        floor_size_xy_m=floor,
-        wall_height_m=wall_h,
-        walls=walls,
-        furniture=furniture,
-        obstacles=obstacles,
-        tables=tables,
-        parcels=parcels,
-        locations=locations,
-        events=events,
-        map_path=map_path.resolve(),
-        marker_length_m=marker_len,
-        parcel_size_m=parcel_size,
-        map_source=str(origin.get("map", path)),
-        map_loc=(loc("map").line, loc("map").col),
-    )
-    if not any(c.diags for c in checkers):
-        _check_geometry(scene, where)
-    for c in checkers:
-        diags.extend(c.diags)
-    if diags:
-        raise InputError(diags)
-    return scene
+            ck.err(s.loc("map"), "map must be a path to a map YAML (relative to the scene file)")
+    return map_path
 
 
 def _check_geometry(scene: Scene, where: dict[tuple, tuple[_Checker, Loc]]) -> None:

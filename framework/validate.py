@@ -19,8 +19,6 @@ raises one :class:`InputError` with all of them.
 
 from __future__ import annotations
 
-import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,53 +27,10 @@ from .errors import Diagnostic, InputError
 from .mission import DEFAULT_TICK_HZ, Mission, MissionNode, expand, port_loc_key, read_mission_file, suggest
 from .nodes import CONTROL_NODES
 from .registry import Registry, installed
-from .resources import scenes_dir
+from .scene import find_scene, is_scene_file, load_scene_checked, scene_search_path
 from .skill import FAILURE_PORT, KEY_PATTERN, REF_PATTERN, Param, Skill, find_references, malformed_references
 from .world import Pose2D
-from .yamlsrc import Loc, read_text
-
-
-def scene_search_path(mission_path: str | None) -> list[Path]:
-    """Where ``scene: NAME`` is looked for, in order: next to the mission,
-    ``../scenes`` from it, ``./scenes``, then ``$REPARTO_SCENE_PATH``."""
-    dirs: list[Path] = []
-    if mission_path and not mission_path.startswith("<"):
-        here = Path(mission_path).resolve().parent
-        dirs += [here, here.parent / "scenes"]
-    dirs.append(Path.cwd() / "scenes")
-    dirs += [Path(p) for p in os.environ.get("REPARTO_SCENE_PATH", "").split(os.pathsep) if p]
-    dirs.append(scenes_dir())
-    return dirs
-
-
-def find_scene(name: str, mission_path: str | None) -> Path | None:
-    """Resolve a mission's ``scene:`` value to a scene file, or None."""
-    if name.endswith((".yaml", ".yml")) or "/" in name:
-        base = Path(mission_path).resolve().parent if mission_path and not mission_path.startswith("<") else Path.cwd()
-        for candidate in (base / name, Path(name)):
-            if candidate.is_file():
-                return candidate  # a path the user wrote: load_scene says if it is no scene
-        return None
-    for d in scene_search_path(mission_path):
-        candidate = d / f"{name}.yaml"
-        if candidate.is_file() and is_scene_file(candidate):
-            return candidate
-    return None
-
-
-_SCENE_KEY = re.compile(r"^scene\s*:", re.M)
-_MISSION_KEY = re.compile(r"^(mission|tree)\s*:", re.M)
-
-
-def is_scene_file(path: Path) -> bool:
-    """Whether a YAML file found by name is a scene (a top-level ``scene:``
-    and no ``mission:``/``tree:``), so that ``scene: deliver_parcel`` never
-    loads the mission of that name beside it."""
-    try:
-        text = read_text(path)
-    except InputError:
-        return False
-    return bool(_SCENE_KEY.search(text)) and not _MISSION_KEY.search(text)
+from .yamlsrc import Loc
 
 
 @dataclass
@@ -108,27 +63,6 @@ def load_scene_for(mission: Mission):
             Diagnostic(mission.path, loc.line, loc.col, f"unknown scene '{mission.scene}'", _scene_hint(mission))
         )
     return load_scene_checked(path)
-
-
-def load_scene_checked(path: str | Path):
-    """Load a scene a mission will run in: its format and geometry
-    (:func:`~reparto.framework.scene.load_scene`) and its map file exists,
-    so that ``run`` does not fail after start-up for want of it."""
-    from .scene import load_scene
-
-    scene = load_scene(path)
-    if not scene.map_path.is_file():
-        line, col = scene.map_loc
-        raise InputError(
-            Diagnostic(
-                scene.map_source,
-                line,
-                col,
-                f"scene '{scene.name}' has no map file {scene.map_path}",
-                f"build it: reparto map build {path}",
-            )
-        )
-    return scene
 
 
 def _scene_hint(mission: Mission) -> str | None:

@@ -72,7 +72,8 @@ def scene_text() -> str:
 
 def run(args) -> int:
     from ..errors import Diagnostic, InputError
-    from ..maps import build_map, save_map
+    from ..mapfile import save_map
+    from ..maps import build_map
     from ..registry import installed
     from ..scene import load_scene
     from ..schema import mission_schema, scene_schema

@@ -35,7 +35,8 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from ..errors import Diagnostic, InputError
-    from ..maps import build_map, save_map
+    from ..mapfile import save_map
+    from ..maps import build_map
     from ..scene import load_scene
 
     if not 0.005 <= args.resolution <= 1.0:

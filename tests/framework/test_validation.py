@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from reparto.framework.errors import InputError
 from reparto.framework.registry import Registry, installed
-from reparto.framework.validate import load_and_check, load_scene_checked
+from reparto.framework.scene import load_scene_checked
+from reparto.framework.validate import load_and_check
 
 BAD = Path(__file__).parent / "bad_missions"
 BAD_SCENES = Path(__file__).parent / "bad_scenes"

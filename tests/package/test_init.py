@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 from reparto.framework.cli import main
-from reparto.framework.maps import load_map
+from reparto.framework.mapfile import load_map
 from reparto.framework.resources import maps_dir
 from reparto.framework.scene import load_scene
 

@@ -4,7 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from reparto.framework.maps import build_map, load_map, map_image, rasterize_boxes, save_map
+from reparto.framework.mapfile import load_map, map_image, save_map
+from reparto.framework.maps import build_map, rasterize_boxes
 from reparto.framework.scene import Box, load_scene
 from reparto.framework.world import Pose2D
 
