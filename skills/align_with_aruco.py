@@ -21,8 +21,7 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
-from .lib import arm_kinematics as ak
-from .lib.arm_motion import LOOK_Q_RAD, ArmMotion, ScriptedSkill, square_yaw, yaw_of
+from .lib.arm_motion import LOOK_Q_RAD, ScriptedSkill, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
@@ -90,14 +89,11 @@ class AlignWithAruco(ScriptedSkill):
 
     def script(self):
         world = self.world
-        robot, site = world.robot(), world.site()
-        model = ak.arm_model_from_robot_info(robot)
-        motion = ArmMotion(world, model)
+        robot, site, _model, motion = self.begin_arm_work()
         T_bA = robot.T_base_armbase
         goal = Pose2D(float(T_bA[0, 3] + self.p.reach_m), float(T_bA[1, 3]), 0.0)
         yaw_tol = math.radians(self.p.yaw_tol_deg)
         views = search_views(self.p.look_q_rad)
-        world.set_base_twist(BodyTwist())
         steps, search = 0, 0
         while True:
             yield from motion.move(views[search])

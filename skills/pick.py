@@ -19,12 +19,9 @@ import math
 
 import numpy as np
 from reparto.framework.skill import Param, Port, Status
-from reparto.framework.world import BodyTwist
 
-from .lib import arm_kinematics as ak
 from .lib.arm_motion import (
     STOW_Q_RAD,
-    ArmMotion,
     ScriptedSkill,
     carry_pose,
     grasp_ik,
@@ -34,8 +31,6 @@ from .lib.arm_motion import (
 )
 
 __all__ = ["Pick"]
-
-_ZERO_TWIST = BodyTwist()
 
 
 class Pick(ScriptedSkill):
@@ -73,12 +68,8 @@ class Pick(ScriptedSkill):
 
     def script(self):
         world = self.world
-        robot = world.robot()
-        site = world.site()
-        model = ak.arm_model_from_robot_info(robot)
-        motion = ArmMotion(world, model, self.p.arm_speed_rad_s)
+        robot, site, model, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
         size = site.parcel_size_m
-        world.set_base_twist(_ZERO_TWIST)
 
         T_base_parcel = self.bb_get("parcel_pose_base")
         if T_base_parcel is None:
@@ -107,9 +98,7 @@ class Pick(ScriptedSkill):
             )
         if not (yield from motion.move(*descend)):
             return self.fail("grasp_failed", "arm blocked while descending")
-        world.set_gripper_width(0.0)
-        yield from self.wait_s(self.p.close_time_s)
-        gap = world.joint_states().gripper_width_m
+        gap = yield from self.close_gripper(self.p.close_time_s)
         if gap < self.p.min_grasp_fraction * size:
             world.set_gripper_width(robot.gripper_max_width_m)
             yield from motion.move(pre.q_rad)
@@ -129,9 +118,7 @@ class Pick(ScriptedSkill):
         if not (lift.ok and over.ok and down.ok and carry_a.ok and carry_b.ok):
             why = next(r.reason for r in (lift, over, down, carry_a, carry_b) if not r.ok)
             return self.fail("unreachable", f"platform slot {np.round(p_slot, 3).tolist()}: {why}")
-        yield from motion.move(
-            *(motion.line(grasp.q_rad, p_grasp + [0, 0, self.p.pregrasp_height_m], yaw) or [lift.q_rad])
-        )
+        yield from motion.move_line(grasp.q_rad, p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, lift.q_rad)
         gap = world.joint_states().gripper_width_m
         if gap < self.p.min_grasp_fraction * size:
             return self.fail("dropped", f"finger gap {gap * 1000:.0f} mm after lifting")
@@ -139,7 +126,7 @@ class Pick(ScriptedSkill):
         gap = world.joint_states().gripper_width_m
         if gap < self.p.min_grasp_fraction * size:
             return self.fail("dropped", f"finger gap {gap * 1000:.0f} mm while carrying")
-        yield from motion.move(*(motion.line(over.q_rad, p_slot, slot_yaw) or [down.q_rad]))
+        yield from motion.move_line(over.q_rad, p_slot, slot_yaw, down.q_rad)
         world.set_gripper_width(min(robot.gripper_max_width_m, size + self.p.open_margin_m))
         yield from self.wait_s(0.6)
         yield from motion.move(over.q_rad, carry_b.q_rad, STOW_Q_RAD)

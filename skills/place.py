@@ -17,10 +17,10 @@ import math
 
 import numpy as np
 from reparto.framework.skill import Param, Port, Status
-from reparto.framework.world import BodyTwist, Pose2D
+from reparto.framework.world import Pose2D
 
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import LOOK_Q_RAD, STOW_Q_RAD, ArmMotion, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.arm_motion import LOOK_Q_RAD, STOW_Q_RAD, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
@@ -85,11 +85,8 @@ class Place(ScriptedSkill):
 
     def script(self):
         world = self.world
-        robot, site = world.robot(), world.site()
-        model = ak.arm_model_from_robot_info(robot)
-        motion = ArmMotion(world, model, self.p.arm_speed_rad_s)
+        robot, site, model, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
         size = site.parcel_size_m
-        world.set_base_twist(BodyTwist())
         marker_id = self.bb_get("carrying")
         if marker_id is None:
             return self.fail("not_carrying", "nothing on the platform (carrying is None)")
@@ -145,26 +142,20 @@ class Place(ScriptedSkill):
         open_w = min(robot.gripper_max_width_m, size + 0.02)
         world.set_gripper_width(open_w)
         yield from motion.move(sols["carry_a"].q_rad, sols["over_pick"].q_rad)
-        yield from motion.move(*(motion.line(sols["over_pick"].q_rad, p_pick, pick_yaw) or [sols["pick"].q_rad]))
-        world.set_gripper_width(0.0)
-        yield from self.wait_s(1.0)
-        gap = world.joint_states().gripper_width_m
+        yield from motion.move_line(sols["over_pick"].q_rad, p_pick, pick_yaw, sols["pick"].q_rad)
+        gap = yield from self.close_gripper(1.0)
         if gap < 0.6 * size:
             world.set_gripper_width(open_w)
             yield from motion.move(sols["over_pick"].q_rad, sols["carry_a"].q_rad, STOW_Q_RAD)
             return self.fail("grasp_failed", f"fingers closed to {gap * 1000:.0f} mm on the platform")
-        yield from motion.move(
-            *(motion.line(sols["pick"].q_rad, p_pick + [0, 0, 0.05], pick_yaw) or [sols["over_pick"].q_rad])
-        )
+        yield from motion.move_line(sols["pick"].q_rad, p_pick + [0, 0, 0.05], pick_yaw, sols["over_pick"].q_rad)
         yield from motion.move(sols["carry_a"].q_rad, sols["carry_b"].q_rad, sols["over_drop"].q_rad)
         if world.joint_states().gripper_width_m < 0.6 * size:
             return self.fail("dropped", "finger gap closed while carrying to the table")
-        yield from motion.move(*(motion.line(sols["over_drop"].q_rad, p_drop, drop_yaw) or [sols["drop"].q_rad]))
+        yield from motion.move_line(sols["over_drop"].q_rad, p_drop, drop_yaw, sols["drop"].q_rad)
         world.set_gripper_width(open_w)
         yield from self.wait_s(0.6)
-        yield from motion.move(
-            *(motion.line(sols["drop"].q_rad, p_drop + [0, 0, 0.03], drop_yaw) or [sols["over_drop"].q_rad])
-        )
+        yield from motion.move_line(sols["drop"].q_rad, p_drop + [0, 0, 0.03], drop_yaw, sols["over_drop"].q_rad)
         self.bb_set("carrying", None)
 
         if self.p.verify:

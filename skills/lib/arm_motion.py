@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 from reparto.framework.skill import Skill, Status
+from reparto.framework.world import BodyTwist, RobotInfo, SiteInfo
 
 from . import arm_kinematics as ak
 
@@ -111,6 +112,24 @@ class ScriptedSkill(Skill):
         raise NotImplementedError
         yield  # pragma: no cover
 
+    def begin_arm_work(self, speed_rad_s: float = 1.2) -> tuple[RobotInfo, SiteInfo, ak.ArmModel, ArmMotion]:
+        """What every manipulation script starts with: the base held still,
+        and the robot, the site, the arm model and an arm motion at
+        ``speed_rad_s``."""
+        robot, site = self.world.robot(), self.world.site()
+        model = ak.arm_model_from_robot_info(robot)
+        motion = ArmMotion(self.world, model, speed_rad_s)
+        self.world.set_base_twist(BodyTwist())
+        return robot, site, model, motion
+
+    def close_gripper(self, seconds: float):
+        """Generator: close the fingers and wait ``seconds``; returns the
+        finger gap then, metres (about 0 on nothing, the parcel's width on
+        a parcel)."""
+        self.world.set_gripper_width(0.0)
+        yield from self.wait_s(seconds)
+        return self.world.joint_states().gripper_width_m
+
     def wait_s(self, seconds: float):
         """Yield for ``seconds`` of world time."""
         end = self.world.time_s() + seconds
@@ -164,6 +183,13 @@ class ArmMotion:
                 if now > t + self.settle_timeout:
                     return False
             yield
+
+    def move_line(self, q_from, p_to_armbase, yaw_rad: float, q_fallback):
+        """Generator: the tool along the straight line from FK(``q_from``) to
+        ``p_to_armbase`` (top-down, tool x at ``yaw_rad``) or, where that line
+        leaves the workspace, a joint-space move to ``q_fallback``; returns
+        as :meth:`move`."""
+        return (yield from self.move(*(self.line(q_from, p_to_armbase, yaw_rad) or [q_fallback])))
 
     def line(self, q_from, p_to_armbase, yaw_rad: float, steps: int = 6):
         """Waypoints along a straight tool line from FK(q_from) to
