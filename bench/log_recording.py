@@ -1,9 +1,10 @@
 """Benchmark of the MCAP log: size, write cost per tick, seek time in a long log.
 
-Prints one JSON object: {"log": {...}}. Synthetic ticks shaped like a
-delivery mission (38 nodes, 20 Hz ticks, 240-beam scans at 10 Hz, 1000
-particles refreshed at 10 Hz for the whole run, joints, 7 arm links and 3
-parcels on /tf), no camera images. Same input for every variant, side by
+Prints one JSON object: {"log": {...}}. The ticks are the scripted
+delivery's (bench/_scripted_delivery.py: the real runner ticking scripted
+skills on a world stub; 38 nodes, 20 Hz ticks, 240-beam scans at 10 Hz,
+1000 particles refreshed at 10 Hz for the whole run, joints, 7 arm links and
+3 parcels on /tf), no camera images. Same input for every variant, side by
 side in one run:
 
 * ``write_us_per_tick``: main-thread cost of write_tick with the default
@@ -11,8 +12,8 @@ side in one run:
   the tick's thread; ``write_us_per_tick_threaded_incl_drain``: the
   threaded variant's wall time including waiting for the writer at close.
 * ``overhead_fraction_synthetic``: (mission with logging - mission without)
-  / mission without, where "mission" is the synthetic py_trees mission
-  itself; a real mission (physics, MCL, rendering) costs far more per tick,
+  / mission without, where "mission" is the scripted delivery run by the
+  runner (without observers it builds no tick records); a real mission (physics, MCL, rendering) costs far more per tick,
   so this is a pessimistic bound. The real-mission figure is
   ``log.overhead_fraction`` (added by the runner's benchmark).
 * ``mb_per_min_no_images``: file size per minute of sim time.
@@ -42,28 +43,62 @@ import time
 
 import numpy as np  # noqa: E402
 from reparto.framework.log import LogReader, McapRecorder
-from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
+from reparto.framework.observer import TickObserver
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__))))
+from _scripted_delivery import Step, delivery_site, run_delivery  # noqa: E402
 from _stats import figure  # noqa: E402
 
 
-def steps(n_ticks: int, seed: int = 0):
-    """Synthetic steps with particles refreshed at 10 Hz throughout (as a tracking MCL would)."""
-    rng = np.random.default_rng(seed)
-    m = SyntheticMission(seed=seed, parcels=3, drive_ticks=max(50, n_ticks // 7))
-    for i, step in zip(range(n_ticks), m.steps()):
-        if i % 2 == 0:
-            m.bb["particles"] = rng.normal(5.0, 0.2, (1000, 3))
-        step.blackboard["particles"] = m.bb["particles"]
-        yield m, step
+class Tracking(TickObserver):
+    """Hands ``observer`` each tick with particles refreshed at 10 Hz
+    throughout (as a tracking MCL would), not only while localizing; keeps
+    the steps when ``keep``."""
+
+    def __init__(self, observer: TickObserver | None, seed: int, keep: bool = False):
+        self.observer, self.keep = observer, keep
+        self.needs_telemetry = observer is not None or keep
+        self.rng = np.random.default_rng(seed)
+        self.particles = None
+        self.nodes: list = []
+        self.steps: list[Step] = []
+
+    def on_structure(self, nodes, t_s) -> None:
+        self.nodes = list(nodes)
+        if self.observer is not None:
+            self.observer.on_structure(nodes, t_s)
+
+    def on_tick(self, record, telemetry, blackboard) -> None:
+        if record.tick % 2 == 0:
+            self.particles = self.rng.normal(5.0, 0.2, (1000, 3))
+        bb = dict(blackboard.items())
+        bb["particles"] = self.particles
+        if self.observer is not None:
+            self.observer.on_tick(record, telemetry, bb)
+        if self.keep:
+            self.steps.append(Step(record, telemetry, bb))
+
+    def on_close(self, outcome) -> None:
+        if self.observer is not None:
+            self.observer.on_close(outcome)
 
 
-def write_cost(path: str, pre: list, threaded: bool) -> tuple[float, float]:
-    rec = McapRecorder(path, {"bench": "1"}, synthetic_site(0), threaded=threaded)
-    rec.write_structure(pre[0][0].nodes(), 0.0)
+def drive_ticks(n_ticks: int) -> int:
+    return max(50, n_ticks // 7)
+
+
+def steps(n_ticks: int, seed: int = 0) -> tuple[list, list[Step]]:
+    """The tree and the first ``n_ticks`` steps of the scripted delivery, particles at 10 Hz."""
+    kept = Tracking(None, seed, keep=True)
+    run_delivery([kept], seed, max_ticks=n_ticks, parcels=3, drive_ticks=drive_ticks(n_ticks))
+    return kept.nodes, kept.steps
+
+
+def write_cost(path: str, nodes: list, pre: list[Step], threaded: bool) -> tuple[float, float]:
+    rec = McapRecorder(path, {"bench": "1"}, delivery_site(0), threaded=threaded)
+    rec.write_structure(nodes, 0.0)
     t0 = time.perf_counter()
-    for _m, s in pre:
+    for s in pre:
         rec.write_tick(s.record, s.telemetry, s.blackboard)
     t1 = time.perf_counter()
     rec.close({"status": "SUCCESS", "reason": "bench"})
@@ -72,17 +107,12 @@ def write_cost(path: str, pre: list, threaded: bool) -> tuple[float, float]:
 
 
 def mission_wall(path: str | None, n: int) -> float:
-    rec = McapRecorder(path, {"bench": "1"}, synthetic_site(0)) if path else None
+    """Wall time of ``n`` ticks of the scripted delivery run by the runner,
+    logged to ``path`` or (None) with no observer at all."""
+    rec = McapRecorder(path, {"bench": "1"}, delivery_site(0)) if path else None
+    observers = [Tracking(rec, seed=1)] if rec is not None else []
     t0 = time.perf_counter()
-    first = True
-    for m, s in steps(n, seed=1):
-        if rec is not None:
-            if first:
-                rec.write_structure(m.nodes(), 0.0)
-                first = False
-            rec.write_tick(s.record, s.telemetry, s.blackboard)
-    if rec is not None:
-        rec.close({"status": "SUCCESS", "reason": "bench"})
+    run_delivery(observers, 1, max_ticks=n, parcels=3, drive_ticks=drive_ticks(n))
     return time.perf_counter() - t0
 
 
@@ -95,7 +125,7 @@ def send_cost(pre: list) -> dict:
 
     def whole():
         sent: dict = {}
-        for _m, s in pre:
+        for s in pre:
             part = {"robot_pose_est": s.blackboard.get("robot_pose_est")}
             for key in ("particles", "route"):
                 v = s.blackboard.get(key)
@@ -105,7 +135,7 @@ def send_cost(pre: list) -> dict:
 
     def selected():
         select = TickSelector()
-        for _m, s in pre:
+        for s in pre:
             yield pickle.dumps(("tick", select(s.record, s.telemetry, s.blackboard)), protocol=pickle.HIGHEST_PROTOCOL)
 
     out = {}
@@ -184,12 +214,13 @@ def encoder_cost(n: int = 2000) -> dict:
 def main() -> None:
     out: dict = {}
     with tempfile.TemporaryDirectory() as d:
-        pre = list(steps(4000))
-        out["write_us_per_tick"], out["write_us_per_tick_threaded_incl_drain"] = write_cost(f"{d}/a.mcap", pre, True)
-        out["write_us_per_tick_unthreaded"], _ = write_cost(f"{d}/b.mcap", pre, False)
+        nodes, pre = steps(4000)
+        a = write_cost(f"{d}/a.mcap", nodes, pre, True)
+        out["write_us_per_tick"], out["write_us_per_tick_threaded_incl_drain"] = a
+        out["write_us_per_tick_unthreaded"], _ = write_cost(f"{d}/b.mcap", nodes, pre, False)
         out.update(send_cost(pre[:2000]))
         out.update(encoder_cost())
-        minutes = pre[-1][1].record.t_s / 60.0
+        minutes = pre[-1].record.t_s / 60.0
         out["mb_per_min_no_images"] = os.path.getsize(f"{d}/b.mcap") / 1e6 / minutes
         del pre
 
@@ -201,15 +232,11 @@ def main() -> None:
 
         hour = 72000
         path = f"{d}/hour.mcap"
-        rec = McapRecorder(path, {"bench": "1h"}, synthetic_site(0))
-        first = True
-        for m, s in steps(hour, seed=2):
-            if first:
-                rec.write_structure(m.nodes(), 0.0)
-                first = False
-            rec.write_tick(s.record, s.telemetry, s.blackboard)
-            last = s.record
-        rec.close({"status": "SUCCESS", "reason": "bench"})
+        rec = McapRecorder(path, {"bench": "1h"}, delivery_site(0))
+        outcome = run_delivery([Tracking(rec, seed=2)], 2, max_ticks=hour, parcels=3, drive_ticks=drive_ticks(hour))
+        with LogReader(path) as log:
+            last = log.tick(log.last_tick())
+        assert last.tick == outcome.ticks - 1 == hour - 1, (last.tick, outcome.ticks)
         out["hour_log_mb"] = os.path.getsize(path) / 1e6
         out["mb_per_min_no_images_1h"] = out["hour_log_mb"] / (last.t_s / 60.0)
         t0 = time.perf_counter()

@@ -3,8 +3,9 @@ the cost of a live view on a mission.
 
 Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
 
-* ``open_s_1h``: a one-hour log (72 000 ticks at 20 Hz, a synthetic
-  delivery written through the real recorder, with camera frames) served by
+* ``open_s_1h``: a one-hour log (72 000 ticks at 20 Hz of the scripted
+  delivery, bench/_scripted_delivery.py: the real runner ticking scripted
+  skills on a world stub; written through the real recorder, with camera frames) served by
   ``reparto view`` in its own process; from the page's request to the first
   tick drawn (every panel), in headless Chromium. ``server_ready_s_1h``:
   from starting ``reparto view`` to its printing the URL (imports, opening
@@ -63,9 +64,9 @@ MISSION = ROOT / "missions" / "deliver_parcel.yaml"
 
 
 def one_hour_log(path: str) -> int:
-    from reparto.framework.log.synthetic import record_synthetic
+    from _scripted_delivery import record_delivery  # the runner ticking scripted skills on a world stub
 
-    _nodes, records = record_synthetic(path, seed=1, parcels=6, drive_ticks=5900, frames=True)
+    _nodes, records = record_delivery(path, seed=1, parcels=6, drive_ticks=5900, frames=True)
     return len(records)
 
 

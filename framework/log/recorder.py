@@ -2,7 +2,7 @@
 
 A recorder is a :class:`~reparto.framework.observer.TickObserver` of the
 runner (``on_structure`` / ``on_tick`` / ``on_close``). Written directly
-(synthetic logs, benchmarks), the same calls are
+(a test feeding recorded ticks, a benchmark), the same calls are
 :meth:`~McapRecorder.write_structure` once (and again if the tree changes),
 :meth:`~McapRecorder.write_tick` after every tick and
 :meth:`~McapRecorder.close` exactly when the run ends (idempotent; safe to

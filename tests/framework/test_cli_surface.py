@@ -15,10 +15,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def log_file(tmp_path_factory) -> Path:
-    from reparto.framework.log.synthetic import record_synthetic
+    from _scripted_delivery import record_delivery
 
     path = tmp_path_factory.mktemp("log") / "log.mcap"
-    record_synthetic(str(path), max_ticks=300)  # 20 Hz: ticks 0..299, 0..14.95 s
+    record_delivery(str(path), max_ticks=300)  # 20 Hz: ticks 0..299, 0..14.95 s
     return path
 
 
@@ -117,7 +117,7 @@ def test_report_json(capsys, log_file):
     code, out, _ = cli(capsys, "report", log_file, "--json")
     doc = json.loads(out)
     assert code == 0 and doc["ticks"] == 300 and doc["duration_s"] == pytest.approx(14.95)
-    assert doc["retries"] >= 1  # the synthetic mission's first align fails once
+    assert doc["retries"] >= 1  # the scripted delivery's first align fails once
     assert {"log", "status", "reason", "run", "warnings", "chain", "skills", "localization_error", "errors"} <= set(doc)
     assert all(set(s) == {"node", "skill", "attempts", "failures", "time_s"} for s in doc["skills"])
     from reparto.framework.log.paths import report_path_for

@@ -121,7 +121,7 @@ def forbidden_in(path: Path) -> set[str]:
     return shipped_names() | set(KINDS)
 
 
-PENDING = {CORE / "log" / "synthetic.py": "test scaffolding that re-implements the runner; issue 14 deletes it"}
+PENDING: dict[Path, str] = {}
 """Files the rule does not hold for yet, each with why (delete the entry with the file)."""
 
 

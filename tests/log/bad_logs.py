@@ -1,4 +1,4 @@
-"""The corpus of bad logs, generated from a synthetic mission's log: each
+"""The corpus of bad logs, generated from the scripted delivery's log: each
 entry damages or spoofs a copy in one way, as disks, killed writers and
 hostile files do. ``BAD_LOGS`` maps a name to (maker, expectation): an
 expectation ``("read", text)`` means the log is read around the damage with

@@ -1,14 +1,14 @@
-"""Shared fixtures: a synthetic delivery mission recorded into a log."""
+"""Shared fixtures: the scripted delivery (bench/_scripted_delivery.py), run by the real runner, recorded into a log."""
 
 from __future__ import annotations
 
 import pytest
-from reparto.framework.log.synthetic import record_synthetic as record_mission
+from _scripted_delivery import record_delivery as record_mission
 
 
 @pytest.fixture(scope="session")
 def mission_log(tmp_path_factory):
-    """A finished log of the default synthetic mission (with a few camera frames)."""
+    """A finished log of the default scripted delivery (with a few camera frames)."""
     path = tmp_path_factory.mktemp("log") / "log.mcap"
     nodes, records = record_mission(path, frames=True)
     return path, nodes, records

@@ -198,10 +198,10 @@ def test_every_frame_an_image_scan_pose_or_entity_names_has_a_transform(decoded)
 
 
 def test_the_3d_scene_shows_the_site_robot_parcels_and_events(decoded):
-    from reparto.framework.log.synthetic import synthetic_scene
+    from _scripted_delivery import delivery_scene
 
     _, out, _ = decoded
-    scene = synthetic_scene(1)
+    scene = delivery_scene(1)
     first = {e.id: e for _, m in out["/scene"] if _ == 0 for e in m.entities}
     assert {"walls/wall_s", "furniture/cabinet", "tables/table_A", "unmapped/box_0", "parcels/0"} <= set(first)
     assert first["parcels/0"].frame_locked and first["parcels/0"].frame_id == "parcel_0"

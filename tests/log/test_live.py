@@ -15,9 +15,9 @@ import pytest
 
 websocket = pytest.importorskip("websocket")
 
+from _scripted_delivery import ROBOT_URDF, delivery_scene, delivery_site, delivery_steps  # noqa: E402
 from reparto.framework.log.live import FoxgloveLive  # noqa: E402
 from reparto.framework.log.schemas import CHANNELS  # noqa: E402
-from reparto.framework.log.synthetic import ROBOT_URDF, SyntheticMission, synthetic_scene, synthetic_site  # noqa: E402
 
 
 def _next_json(ws, op: str) -> dict:
@@ -28,7 +28,7 @@ def _next_json(ws, op: str) -> dict:
 
 
 def test_a_websocket_client_sees_the_channels_and_the_ticks():
-    live = FoxgloveLive(synthetic_site(1), scene=synthetic_scene(1), robot_urdf=ROBOT_URDF, port=0)
+    live = FoxgloveLive(delivery_site(1), scene=delivery_scene(1), robot_urdf=ROBOT_URDF, port=0)
     try:
         assert live.host == "127.0.0.1" and live.port > 0  # loopback by default
         ws = websocket.create_connection(
@@ -54,10 +54,10 @@ def test_a_websocket_client_sees_the_channels_and_the_ticks():
                     }
                 )
             )
-            m = SyntheticMission(seed=1)
-            live.on_structure(m.nodes(), 0.0)
+            nodes, steps = delivery_steps(seed=1, max_ticks=40)
+            live.on_structure(nodes, 0.0)
             got: dict[str, list] = {}
-            for step in m.steps(40):
+            for step in steps:
                 live.on_tick(step.record, step.telemetry, step.blackboard)
             while "/tree/ticks" not in got or "/scene" not in got:
                 frame = ws.recv()

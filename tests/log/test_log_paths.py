@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from _scripted_delivery import record_delivery
 from reparto.framework.errors import InputError
 from reparto.framework.log.paths import check_log_path, default_log_path, report_path_for
-from reparto.framework.log.synthetic import record_synthetic
 
 REPO = Path(__file__).parents[2]
 
@@ -42,7 +42,7 @@ def test_an_existing_file_is_never_truncated_and_a_log_only_with_force(tmp_path)
     assert "not a Reparto log" in _error(mission) and "not a Reparto log" in _error(mission, force=True)
     assert mission.read_text() == "mission: m\n"
     log = tmp_path / "log.mcap"
-    record_synthetic(log, max_ticks=5)
+    record_delivery(log, max_ticks=5)
     size = log.stat().st_size
     assert "a log already exists here (--force overwrites it)" in _error(log)
     assert check_log_path(log, force=True) == log and log.stat().st_size == size  # untouched until the run

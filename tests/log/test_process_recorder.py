@@ -9,9 +9,9 @@ import sys
 import textwrap
 from collections import defaultdict
 
+from _scripted_delivery import BENCH, record_delivery
 from mcap.reader import make_reader
 from reparto.framework.log import LogReader
-from reparto.framework.log.synthetic import record_synthetic
 
 
 def messages_by_topic(path) -> dict[str, list[tuple[int, bytes]]]:
@@ -23,8 +23,8 @@ def messages_by_topic(path) -> dict[str, list[tuple[int, bytes]]]:
 
 
 def test_process_recorder_writes_the_same_messages_as_the_in_process_one(tmp_path):
-    _, records = record_synthetic(tmp_path / "in.mcap", threaded=False, frames=True)
-    _, records2 = record_synthetic(tmp_path / "child.mcap", process=True, frames=True)
+    _, records = record_delivery(tmp_path / "in.mcap", threaded=False, frames=True)
+    _, records2 = record_delivery(tmp_path / "child.mcap", process=True, frames=True)
     assert records2 == records
     here, there = messages_by_topic(tmp_path / "in.mcap"), messages_by_topic(tmp_path / "child.mcap")
     assert set(here) == set(there) and len(here["/tree/ticks"]) == len(records)
@@ -36,23 +36,28 @@ def test_process_recorder_writes_the_same_messages_as_the_in_process_one(tmp_pat
 
 PARENT = textwrap.dedent("""
     import sys
+    sys.path.insert(0, sys.argv[2])
+    from _scripted_delivery import delivery_site, run_delivery
     from reparto.framework.log import ProcessRecorder
-    from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
-    if __name__ == "__main__":
-        m = SyntheticMission(seed=2, drive_ticks=100000)
-        rec = ProcessRecorder(sys.argv[1], {"seed": 2}, synthetic_site(2))
-        rec.write_structure(m.nodes(), 0.0)
-        for step in m.steps():
-            rec.write_tick(step.record, step.telemetry, step.blackboard)
-            if step.record.tick == 500:
+    from reparto.framework.observer import TickObserver
+
+    class Ready(TickObserver):
+        needs_telemetry = False
+
+        def on_tick(self, record, telemetry, blackboard):
+            if record.tick == 500:
                 print("ready", flush=True)
+
+    if __name__ == "__main__":
+        rec = ProcessRecorder(sys.argv[1], {"seed": 2}, delivery_site(2))
+        run_delivery([rec, Ready()], seed=2, drive_ticks=100000)
 """)
 
 
 def test_a_killed_mission_process_still_leaves_a_finalized_log(tmp_path):
     path, script = tmp_path / "killed.mcap", tmp_path / "parent.py"
     script.write_text(PARENT)
-    proc = subprocess.Popen([sys.executable, str(script), str(path)], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, str(script), str(path), str(BENCH)], stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "ready"
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)

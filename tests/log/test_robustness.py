@@ -10,49 +10,48 @@ import textwrap
 
 import numpy as np
 import pytest
+from _scripted_delivery import BENCH, delivery_site, delivery_steps, run_delivery
 from mcap.writer import Writer
 from reparto.framework.commands import replay as replay_cmd
 from reparto.framework.commands import report as report_cmd
 from reparto.framework.errors import InputError
 from reparto.framework.log import LogReader, McapRecorder
-from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
 
 WRITER = textwrap.dedent("""
-    import signal, sys, time
+    import sys, time
+    sys.path.insert(0, sys.argv[4])
+    from _scripted_delivery import delivery_site, run_delivery
     from reparto.framework.log import McapRecorder
-    from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
+    from reparto.framework.observer import TickObserver
     mode, path, n_ready = sys.argv[1], sys.argv[2], int(sys.argv[3])
-    m = SyntheticMission(seed=2, drive_ticks=100000)
-    rec = McapRecorder(path, {"seed": 2}, synthetic_site(2))
-    if mode == "term":
-        def on_term(sig, frame):
-            rec.close({"status": "INTERRUPTED", "reason": "SIGTERM"})
-            sys.exit(0)
-        signal.signal(signal.SIGTERM, on_term)
-    with rec:
-        rec.write_structure(m.nodes(), 0.0)
-        for step in m.steps():
-            rec.write_tick(step.record, step.telemetry, step.blackboard)
-            if step.record.tick == n_ready:
+
+    class Pace(TickObserver):
+        needs_telemetry = False
+
+        def on_tick(self, record, telemetry, blackboard):
+            if record.tick == n_ready:
                 time.sleep(0.5)  # let the writer thread drain
                 print("ready", flush=True)
-            if step.record.tick > n_ready:
+            if record.tick > n_ready:
                 time.sleep(0.001)
+
+    rec = McapRecorder(path, {"seed": 2}, delivery_site(2))
+    # "int": SIGINT raises KeyboardInterrupt in the runner; "term": the runner's signal handlers stop the run
+    run_delivery([rec, Pace()], seed=2, drive_ticks=100000, handle_signals=mode == "term")
 """)
 
 
 def _start_writer(tmp_path, mode, n_ready=3000):
     path = tmp_path / f"{mode}.mcap"
     proc = subprocess.Popen(
-        [sys.executable, "-c", WRITER, mode, str(path), str(n_ready)], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", WRITER, mode, str(path), str(n_ready), str(BENCH)], stdout=subprocess.PIPE, text=True
     )
     assert proc.stdout.readline().strip() == "ready"
     return proc, path
 
 
 def _expected_records(n):
-    m = SyntheticMission(seed=2, drive_ticks=100000)
-    return [s.record for _, s in zip(range(n), m.steps())]
+    return [s.record for s in delivery_steps(seed=2, max_ticks=n, drive_ticks=100000)[1]]
 
 
 def test_sigkill_leaves_every_finished_chunk_readable(tmp_path):
@@ -74,7 +73,8 @@ def test_sigkill_leaves_every_finished_chunk_readable(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "mode,sig,reason", [("int", signal.SIGINT, "KeyboardInterrupt"), ("term", signal.SIGTERM, "SIGTERM")]
+    "mode,sig,reason",
+    [("int", signal.SIGINT, "KeyboardInterrupt in tick "), ("term", signal.SIGTERM, "stopped by SIGTERM")],
 )
 def test_signal_finalizes_the_file(tmp_path, mode, sig, reason):
     proc, path = _start_writer(tmp_path, mode, n_ready=200)
@@ -82,20 +82,31 @@ def test_signal_finalizes_the_file(tmp_path, mode, sig, reason):
     proc.wait(20)
     with LogReader(path) as log:
         assert log.indexed and log.warnings == []
-        assert log.outcome == {"status": "INTERRUPTED", "reason": reason}
+        assert log.outcome["status"] == "INTERRUPTED" and log.outcome["reason"].startswith(reason)
         assert log.last_tick() >= 200
 
 
 def test_exception_finalizes_the_file(tmp_path):
     path = tmp_path / "e.mcap"
-    m = SyntheticMission(seed=3)
+    rec = McapRecorder(path, {"seed": 3}, delivery_site(3), threaded=False)
+    with pytest.raises(RuntimeError):  # the world fails after tick 49: the runner closes the log, then re-raises
+        run_delivery([rec], seed=3, explode_after_tick=49)
+    rec.close({"status": "SUCCESS"})  # idempotent: the first outcome stays
+    with LogReader(path) as log:
+        assert log.indexed and log.outcome["status"] == "ERROR"
+        assert log.outcome["reason"] == "RuntimeError: simulator exploded"
+        assert log.last_tick() == 49
+
+
+def test_a_context_managed_recorder_finalizes_on_an_exception(tmp_path):
+    path = tmp_path / "c.mcap"
+    nodes, steps = delivery_steps(seed=3, max_ticks=50)
     with pytest.raises(RuntimeError):
-        with McapRecorder(path, {"seed": 3}, synthetic_site(3), threaded=False) as rec:
-            rec.write_structure(m.nodes(), 0.0)
-            for step in m.steps(50):
+        with McapRecorder(path, {"seed": 3}, delivery_site(3), threaded=False) as rec:
+            rec.write_structure(nodes, 0.0)
+            for step in steps:
                 rec.write_tick(step.record, step.telemetry, step.blackboard)
             raise RuntimeError("skill exploded")
-    rec.close({"status": "SUCCESS"})  # idempotent: the first outcome stays
     with LogReader(path) as log:
         assert log.indexed and log.outcome == {"status": "ERROR", "reason": "RuntimeError: skill exploded"}
         assert log.last_tick() == 49

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from _scripted_delivery import record_delivery as record_mission
 from reparto.framework.log import LogReader
-from reparto.framework.log.synthetic import record_synthetic as record_mission
 from reparto.framework.world import Pose2D
 
 
@@ -20,7 +20,7 @@ def test_every_tick_reads_back_identical(mission_log):
         for want, got in zip(records, back):
             assert got == want, f"tick {want.tick} differs"
         assert log.structure_at() == nodes
-        assert log.outcome == {"status": "SUCCESS", "reason": "synthetic"}
+        assert log.outcome["status"] == "SUCCESS" and log.outcome["ticks"] == str(len(records))
         assert log.run_info["seed"] == "1" and log.run_info["scene"] == "synthetic"
 
 

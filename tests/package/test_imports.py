@@ -50,10 +50,10 @@ def loaded_after(body: str, watched: tuple[str, ...], tmp_path: Path, timeout: f
 
 @pytest.fixture(scope="module")
 def log_file(tmp_path_factory) -> Path:
-    from reparto.framework.log.synthetic import record_synthetic
+    from _scripted_delivery import record_delivery
 
     path = tmp_path_factory.mktemp("log") / "log.mcap"
-    record_synthetic(str(path), max_ticks=200)
+    record_delivery(str(path), max_ticks=200)
     return path
 
 

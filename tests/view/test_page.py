@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
+from _scripted_delivery import record_delivery
 from reparto.framework.log.recorder import McapRecorder
-from reparto.framework.log.synthetic import record_synthetic
 from reparto.framework.mission import parse_mission
 from reparto.framework.registry import Registry
 from reparto.framework.runner import Runner
@@ -47,9 +47,9 @@ def shots(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def failing_log(tmp_path_factory):
-    """A synthetic delivery whose align fails once (retried) and whose place fails."""
+    """A scripted delivery whose align fails once (retried) and whose place fails."""
     path = tmp_path_factory.mktemp("page") / "log.mcap"
-    nodes, records = record_synthetic(path, seed=3, parcels=1, drive_ticks=120, frames=True, fail_last_place=True)
+    nodes, records = record_delivery(path, seed=3, parcels=1, drive_ticks=120, frames=True, fail_last_place=True)
     return str(path), nodes, records
 
 

@@ -8,47 +8,41 @@ import socket
 import urllib.request
 
 import pytest
+from _scripted_delivery import delivery_site, run_delivery
 from reparto.framework.cli import main
 from reparto.framework.log.analysis import attempts
 from reparto.framework.log.recorder import McapRecorder
-from reparto.framework.log.synthetic import SyntheticMission, synthetic_site
+from reparto.framework.observer import TickObserver
 from reparto.framework.view.live import LiveFeed, LiveSource
 from reparto.framework.view.logsource import LogSource, timeline_of
 from reparto.framework.view.model import Timeline
 from reparto.framework.view.server import ViewServer
 
 
-class _Done:
-    """What the runner hands on_close."""
+class _Records(TickObserver):
+    needs_telemetry = False
 
-    def __init__(self, status):
-        self.status = status
+    def __init__(self):
+        self.nodes, self.records = [], []
 
-    def as_dict(self):
-        return {"status": self.status, "reason": "synthetic"}
+    def on_structure(self, nodes, t_s):
+        self.nodes = list(nodes)
+
+    def on_tick(self, record, telemetry, blackboard):
+        self.records.append(record)
 
 
 @pytest.fixture(scope="module")
 def recorded_and_live(tmp_path_factory):
-    """One synthetic mission fed at once to the recorder and to a LiveFeed."""
+    """One run of the scripted delivery watched at once by the recorder and a LiveFeed."""
     path = tmp_path_factory.mktemp("view") / "log.mcap"
-    m = SyntheticMission(seed=2, parcels=1, drive_ticks=400, frames=True, fail_last_place=True)
-    site = synthetic_site(2)
+    site = delivery_site(2)
     rec = McapRecorder(path, {"mission_name": "synthetic", "seed": "2"}, site, threaded=False)
     feed = LiveFeed(site)
-    nodes = m.nodes()
-    rec.on_structure(nodes, 0.0)
-    feed.on_structure(nodes, 0.0)
-    records = []
-    for step in m.steps():
-        rec.on_tick(step.record, step.telemetry, step.blackboard)
-        feed.on_tick(step.record, step.telemetry, step.blackboard)
-        records.append(step.record)
-    status = records[-1].root_status
-    rec.on_close(_Done(status))
-    feed.on_close(_Done(status))
+    kept = _Records()
+    run_delivery([rec, feed, kept], seed=2, parcels=1, drive_ticks=400, frames=True, fail_last_place=True)
     source = LogSource(str(path))
-    yield path, nodes, records, source, LiveSource(feed, "synthetic")
+    yield path, kept.nodes, kept.records, source, LiveSource(feed, "synthetic")
     source.close()
 
 
