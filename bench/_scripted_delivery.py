@@ -158,6 +158,7 @@ class _Scripted(Skill):
     """RUNNING for ``ticks`` ticks, then the next of ``results`` (the last
     repeating across the node's starts)."""
 
+    failures = {"marker_not_found": "the scripted result was FAILURE"}
     params = {
         "ticks": Param(int, 1, "ticks before the result", min=1),
         "results": Param(list, ["SUCCESS"], "result of each start", items=Param(str)),
