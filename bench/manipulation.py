@@ -40,7 +40,7 @@ from reparto.framework.testing import make_skill
 from reparto.framework.world import Pose2D
 from reparto.skills.align_with_aruco import AlignWithAruco
 from reparto.skills.follow_path import FollowPath
-from reparto.skills.lib.arm_motion import LOOK_Q_RAD
+from reparto.skills.lib.arm_motion import look_pose_rad
 from reparto.skills.lib.fiducials import MarkerDetector
 from reparto.skills.localize_global import LocalizeGlobal
 from reparto.skills.pick import Pick
@@ -173,7 +173,7 @@ def vision(scene, frames, K_by_shape) -> dict:
         figure(out, "detect_ms", times, higher_is_better=False)
     for w, hgt in ((640, 480), (320, 240)):
         b = SimBackend(scene, 0, "table_A", camera_size=(w, hgt))
-        b.world.set_arm_targets(np.asarray(LOOK_Q_RAD))
+        b.world.set_arm_targets(look_pose_rad(b.world.robot()))
         for _ in range(30):
             b.step(DT_S)
         b.world.capture_frame()  # the first frame of a process compiles shaders (seconds)

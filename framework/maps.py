@@ -22,8 +22,6 @@ from .world import OccupancyMap, Pose2D
 
 RESOLUTION_M = 0.05
 MARGIN_M = 0.25
-LASER_HEIGHT_M = 0.04
-"""Height of the youBot laser's beam plane above the floor (see sim.youbot)."""
 
 MAX_MAP_CELLS = 5_000_000
 """Most cells :func:`build_map` rasterizes (a 100 m floor at 0.05 m has 4.1 M):
@@ -31,7 +29,7 @@ a finer resolution over a large floor is refused, not allocated."""
 
 
 def rasterize_boxes(
-    boxes: list[Box], shape: tuple[int, int], origin: Pose2D, resolution_m: float, height_m: float = LASER_HEIGHT_M
+    boxes: list[Box], shape: tuple[int, int], origin: Pose2D, resolution_m: float, height_m: float
 ) -> np.ndarray:
     """Boolean grid (row 0 = lowest y): cells whose centre is inside a box
     footprint, for boxes that cut the plane ``z = height_m``."""
@@ -51,7 +49,10 @@ def rasterize_boxes(
 
 
 def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
-    """Rasterize the scene's known static geometry (not its obstacles)."""
+    """Rasterize the scene's known static geometry (not its obstacles) at
+    the height of its robot's laser (what the laser can see)."""
+    if scene.robot is None:
+        raise ValueError(f"scene '{scene.name}' names no robot: its laser height sets the map")
     fx, fy = scene.floor_size_xy_m
     origin = Pose2D(-MARGIN_M, -MARGIN_M, 0.0)
     shape = (int(round((fy + 2 * MARGIN_M) / resolution_m)), int(round((fx + 2 * MARGIN_M) / resolution_m)))
@@ -65,7 +66,7 @@ def build_map(scene: Scene, resolution_m: float = RESOLUTION_M) -> OccupancyMap:
                 "use a coarser --resolution",
             )
         )
-    occ = rasterize_boxes(scene.static_boxes(), shape, origin, resolution_m)
+    occ = rasterize_boxes(scene.static_boxes(), shape, origin, resolution_m, scene.robot.laser_height_m)
     seed = scene.locations["home"]
     r, c = (int(v) for v in OccupancyMap(occ, resolution_m, origin).world_to_cell(seed.x, seed.y))
     if not (0 <= r < shape[0] and 0 <= c < shape[1]) or occ[r, c]:

@@ -26,6 +26,7 @@ from .errors import Diagnostic, InputError
 from .mapfile import load_map
 from .planar import convex_overlap, rect_corners
 from .resources import maps_dir, scenes_dir
+from .robot import RobotDescription, load_robot, shipped_robots
 from .world import Pose2D, SiteInfo, TableInfo
 from .yamlsrc import Loc, YList, YMap, load_yaml, loc_of, read_text
 
@@ -34,11 +35,6 @@ SIDES = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": 
 
 TABLE_TOP_THICKNESS_M = 0.03
 TABLE_PEDESTAL_INSET_M = 0.04
-ROBOT_FRONT_M = 0.29
-"""Base centre to front bumper of the youBot, for approach poses."""
-ROBOT_FOOTPRINT_XY_M = (0.58, 0.38)
-"""The youBot base's footprint, length x width (as ``sim.youbot.FOOTPRINT_XY_M``;
-a test keeps them equal), for the checks of the poses a scene names."""
 MAX_FLOOR_M = 100.0
 """Longest floor side: at the map's 0.05 m per cell a floor of at most
 100 x 100 m makes a map of at most 2020 x 2020 cells (4.1 M)."""
@@ -145,6 +141,9 @@ class Scene:
     """The scene file whose ``map:`` names the map (or the scene itself)."""
     map_loc: tuple[int, int] = (1, 1)
     """Line and column of that ``map:`` value."""
+    robot: RobotDescription | None = None
+    """The robot the scene names (``robot:``): its footprint and front set
+    the approach poses and the pose checks, its laser height the map."""
 
     @property
     def marker_ids(self) -> set[int]:
@@ -158,11 +157,16 @@ class Scene:
         return out
 
     def pose_problem(
-        self, pose: Pose2D, *, obstacles: bool = True, footprint_xy_m: tuple[float, float] = ROBOT_FOOTPRINT_XY_M
+        self, pose: Pose2D, *, obstacles: bool = True, footprint_xy_m: tuple[float, float] | None = None
     ) -> str | None:
         """Why the robot cannot stand at ``pose`` (off the floor, or its
         footprint overlaps a wall, furniture, a table or, with ``obstacles``,
-        an obstacle), or None. Answered from the geometry, no simulator."""
+        an obstacle), or None. Answered from the geometry, no simulator.
+        ``footprint_xy_m``: the base's length x width (default: the scene's robot's)."""
+        if footprint_xy_m is None:
+            if self.robot is None:
+                raise ValueError(f"scene '{self.name}' names no robot: give footprint_xy_m")
+            footprint_xy_m = self.robot.footprint_xy_m
         fx, fy = self.floor_size_xy_m
         if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
             return "is not a finite pose"
@@ -270,6 +274,7 @@ SCENE_KEYS = {
     "scene",
     "description",
     "extends",
+    "robot",
     "map",
     "floor",
     "walls",
@@ -388,7 +393,22 @@ def _walls(ck: _Checker, raw, loc: Loc) -> tuple[list[Box], float]:
     return out, height
 
 
-def _table(ck: _Checker, name: str, raw, loc: Loc) -> Table | None:
+def _robot(ck: _Checker, raw, loc: Loc, given: bool) -> RobotDescription | None:
+    """The robot a scene names (a shipped description under scenes/robots/);
+    a scene that names none has the only one shipped."""
+    known = shipped_robots()
+    if not given:
+        if len(known) == 1:
+            return load_robot(known[0])
+        ck.err(Loc(1, 1), "scene names no robot", f"add 'robot: NAME' (one of {', '.join(known)})")
+        return None
+    if not isinstance(raw, str) or raw not in known:
+        ck.err(loc, f"unknown robot {raw!r}", f"known: {', '.join(known)}")
+        return None
+    return load_robot(raw)
+
+
+def _table(ck: _Checker, name: str, raw, loc: Loc, front_m: float) -> Table | None:
     what = f"table '{name}'"
     m = ck.mapping(raw, loc, what)
     if m is None:
@@ -423,7 +443,7 @@ def _table(ck: _Checker, name: str, raw, loc: Loc) -> Table | None:
     nx, ny = SIDES[side]
     half_depth = size[1] / 2 if ny else size[0] / 2
     ex, ey = center[0] + nx * half_depth, center[1] + ny * half_depth  # approach edge midpoint
-    dist = ROBOT_FRONT_M + gap
+    dist = front_m + gap
     approach = Pose2D(ex + nx * dist, ey + ny * dist, math.atan2(-ny, -nx))
     place_c = (ex - nx * DEFAULT_PARCEL_DEPTH_M, ey - ny * DEFAULT_PARCEL_DEPTH_M)
     place_sz = (psize[0], psize[1]) if ny else (psize[1], psize[0])
@@ -556,6 +576,7 @@ def load_scene(path: str | Path) -> Scene:
         path = cand if cand.exists() else path
     s = _Sections(path)
     name, description = _name(s)
+    robot = _robot(s.checker("robot"), s.get("robot"), s.loc("robot"), "robot" in s)
     floor = _floor(s)
     ck = s.checker("walls")
     walls, wall_h = _walls(ck, s.get("walls"), s.loc("walls")) if "walls" in s else ([], 0.8)
@@ -564,7 +585,7 @@ def load_scene(path: str | Path) -> Scene:
     if isinstance(s.get("obstacles"), list) and len(obstacles) == len(s.get("obstacles")):
         for i, box in enumerate(obstacles):
             s.where[("obstacle", box.name)] = (s.checkers[-1], s.get("obstacles").loc_of(i))
-    tables = _tables(s)
+    tables = _tables(s, robot.front_m if robot else 0.0)
     locations = _locations(s, tables)
     marker_len, parcel_size, parcel_mass = _markers(s)
     parcels = _parcels(s, tables, parcel_size, parcel_mass)
@@ -588,6 +609,7 @@ def load_scene(path: str | Path) -> Scene:
         parcel_size_m=parcel_size,
         map_source=str(s.origin.get("map", path)),
         map_loc=(s.loc("map").line, s.loc("map").col),
+        robot=robot,
     )
     if not s.failed():
         _check_geometry(scene, s.where)
@@ -643,8 +665,8 @@ def _boxes(s: _Sections, key: str, color) -> list[Box]:
     return out
 
 
-def _tables(s: _Sections) -> dict[str, Table]:
-    """``tables: {NAME: {...}}``."""
+def _tables(s: _Sections, front_m: float) -> dict[str, Table]:
+    """``tables: {NAME: {...}}``; ``front_m``: the robot's base centre to bumper (the approach poses)."""
     ck = s.checker("tables")
     tables: dict[str, Table] = {}
     if "tables" in s:
@@ -652,7 +674,7 @@ def _tables(s: _Sections) -> dict[str, Table]:
         for tname, traw in (tm or {}).items():
             if ck.name(tname, tm.key_loc(tname), "table name") is None:
                 continue
-            t = _table(ck, tname, traw, tm.loc_of(tname))
+            t = _table(ck, tname, traw, tm.loc_of(tname), front_m)
             if t is not None:
                 tables[tname] = t
                 s.where[("table", tname)] = (ck, tm.loc_of(tname))
@@ -845,7 +867,8 @@ def _check_geometry(scene: Scene, where: dict[tuple, tuple[_Checker, Loc]]) -> N
         elif kind == "obstacle" and "home" in scene.locations:
             home = scene.locations["home"]
             box = next(b for b in scene.obstacles if b.name == name)
-            if convex_overlap(rect_corners((home.x, home.y), ROBOT_FOOTPRINT_XY_M, home.yaw), box.corners_xy()):
+            footprint = scene.robot.footprint_xy_m if scene.robot else (0.0, 0.0)
+            if convex_overlap(rect_corners((home.x, home.y), footprint, home.yaw), box.corners_xy()):
                 ck.err(loc, f"obstacle '{name}' stands where the robot starts, on location 'home' ({_pose_text(home)})")
         elif kind == "kidnap":
             problem = scene.pose_problem(name)

@@ -240,6 +240,7 @@ def scene_schema() -> dict[str, Any]:
     (keys, types, ranges); what needs the whole scene (a parcel's table
     exists, an obstacle removed was added, geometry) only the loader checks.
     """
+    from .robot import shipped_robots
     from .scene import EVENT_KINDS, SIDES
 
     name = {"type": "string", "pattern": "^[A-Za-z0-9_]+$"}
@@ -276,6 +277,12 @@ def scene_schema() -> dict[str, Any]:
         "scene": name | {"description": "the scene's name (missions refer to it)"},
         "description": {"type": "string"},
         "extends": {"type": "string", "description": "a scene name or path this one changes"},
+        "robot": {
+            "type": "string",
+            "enum": shipped_robots(),
+            "description": "the robot that works in the scene (scenes/robots/NAME/robot.yaml); "
+            "default: the only one shipped",
+        },
         "map": {"type": "string", "description": "map YAML, relative to this file"},
         "floor": _strict({"size": _vec(2, 1.0, "[x_m, y_m]")}, ("size",)),
         "walls": _strict(

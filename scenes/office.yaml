@@ -5,6 +5,7 @@
 scene: office
 description: Four rooms off one corridor; parcels 7 on table_A and 12 on table_B.
 map: ../maps/office.yaml
+robot: youbot        # scenes/robots/youbot/robot.yaml: footprint, front, laser height
 floor:
   size: [10.0, 8.0]
 walls:

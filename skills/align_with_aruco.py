@@ -21,7 +21,7 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
-from .lib.arm_motion import LOOK_Q_RAD, ScriptedSkill, square_yaw, yaw_of
+from .lib.arm_motion import ScriptedSkill, look_pose_rad, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
@@ -69,7 +69,12 @@ class AlignWithAruco(ScriptedSkill):
         "yaw_rate_rad_s": Param(float, 0.35, "base turn rate during a step", min=0.01, max=1.5, unit="rad/s"),
         "settle_s": Param(float, 0.3, "wait after stopping before a capture", min=0.0, max=3.0, unit="s"),
         "look_q_rad": Param(
-            list, list(LOOK_Q_RAD), "arm look pose (5 joint values)", unit="rad", items=Param(float), length=5
+            list,
+            None,
+            "arm look pose (5 joint values); default: the robot's (its description's look pose)",
+            unit="rad",
+            items=Param(float),
+            length=5,
         ),
         "time_limit_s": Param(float, 90.0, "give up after this long", min=1.0, unit="s"),
     }
@@ -93,7 +98,7 @@ class AlignWithAruco(ScriptedSkill):
         T_bA = robot.T_base_armbase
         goal = Pose2D(float(T_bA[0, 3] + self.p.reach_m), float(T_bA[1, 3]), 0.0)
         yaw_tol = math.radians(self.p.yaw_tol_deg)
-        views = search_views(self.p.look_q_rad)
+        views = search_views(self.p.look_q_rad if self.p.look_q_rad is not None else look_pose_rad(robot))
         steps, search = 0, 0
         while True:
             yield from motion.move(views[search])

@@ -20,7 +20,7 @@ from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import Pose2D
 
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import LOOK_Q_RAD, STOW_Q_RAD, ScriptedSkill, carry_pose, grasp_ik, square_yaw, yaw_of
+from .lib.arm_motion import STOW_Q_RAD, ScriptedSkill, carry_pose, grasp_ik, look_pose_rad, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
@@ -159,7 +159,7 @@ class Place(ScriptedSkill):
         self.bb_set("carrying", None)
 
         if self.p.verify:
-            yield from motion.move(np.asarray(LOOK_Q_RAD))
+            yield from motion.move(look_pose_rad(robot))
             yield from self.wait_s(0.3)
             frame = world.capture_frame()
             det = MarkerDetector().find(frame.rgb, int(marker_id), frame.K, site.marker_length_m)

@@ -417,7 +417,9 @@ def random_free_pose(scene: Scene, occupancy, rng: np.random.Generator, clearanc
     dist = cv2.distanceTransform(np.where(occupancy.occupied | ~free, 0, 255).astype(np.uint8), cv2.DIST_L2, 5)
     ok = dist * occupancy.resolution_m >= clearance_m
     if scene.obstacles:
-        unk = rasterize_boxes(scene.obstacles, occupancy.shape, occupancy.origin, occupancy.resolution_m)
+        unk = rasterize_boxes(
+            scene.obstacles, occupancy.shape, occupancy.origin, occupancy.resolution_m, yb.LASER_XYZ_M[2]
+        )
         d2 = cv2.distanceTransform(np.where(unk, 0, 255).astype(np.uint8), cv2.DIST_L2, 5)
         ok &= d2 * occupancy.resolution_m >= clearance_m
     rows, cols = np.nonzero(ok)

@@ -1,6 +1,10 @@
 """Kinematics of the youBot's 5-DOF arm: Denavit-Hartenberg forward
 kinematics and the thesis' geometric inverse kinematics, extended.
 
+The arm's numbers (DH rows, joint limits) are not here: they are the
+robot's, declared once in its description and read from
+``World.robot()`` (:func:`arm_model_from_robot_info`).
+
 The thesis (section 4.2.2, Table 1) describes the arm by five standard DH
 rows ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with
 ``theta_i = q_i + theta_offset_i``. Its inverse kinematics fixed ``q1 = 0``
@@ -25,7 +29,7 @@ skills use (approach straight down, fingers at a yaw around the vertical).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,10 +37,6 @@ __all__ = [
     "DHRow",
     "ArmModel",
     "IKResult",
-    "YOUBOT_DH",
-    "YOUBOT_ARM",
-    "YOUBOT_DH_ZUP",
-    "YOUBOT_ARM_ZUP",
     "arm_model_from_robot_info",
     "dh_transform",
     "forward_kinematics",
@@ -63,16 +63,6 @@ class DHRow:
     alpha_rad: float
 
 
-YOUBOT_DH: tuple[DHRow, ...] = (
-    DHRow(0.0, 0.147, -0.033, -math.pi / 2),
-    DHRow(math.pi / 2, 0.0, 0.155, 0.0),
-    DHRow(0.0, 0.0, 0.135, 0.0),
-    DHRow(math.pi / 2, 0.0, 0.0, math.pi / 2),
-    DHRow(0.0, 0.218, 0.0, 0.0),
-)
-"""The thesis' Table 1."""
-
-
 @dataclass(frozen=True)
 class ArmModel:
     """A 5-DOF arm of the youBot family: its DH table and joint limits.
@@ -83,9 +73,9 @@ class ArmModel:
     offsets of that structure work.
     """
 
-    dh: tuple[DHRow, ...] = YOUBOT_DH
-    lower_rad: np.ndarray = field(default_factory=lambda: np.radians([-169.0, -65.0, -151.0, -102.5, -167.5]))
-    upper_rad: np.ndarray = field(default_factory=lambda: np.radians([169.0, 90.0, 146.0, 102.5, 167.5]))
+    dh: tuple[DHRow, ...]
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
 
     def with_limits(self, lower_rad, upper_rad) -> ArmModel:
         return replace(self, lower_rad=np.asarray(lower_rad, float), upper_rad=np.asarray(upper_rad, float))
@@ -103,30 +93,15 @@ class ArmModel:
         return self.dh[4].d_m
 
 
-YOUBOT_ARM = ArmModel()
-"""Table 1 with the published youBot joint ranges (A1 +-169 deg, A2 -65/+90,
-A3 -151/+146, A4 +-102.5, A5 +-167.5)."""
-
-YOUBOT_DH_ZUP: tuple[DHRow, ...] = (
-    DHRow(0.0, 0.147, 0.033, -math.pi / 2),
-    DHRow(-math.pi / 2, 0.0, 0.155, 0.0),
-    DHRow(0.0, 0.0, 0.135, 0.0),
-    DHRow(math.pi / 2, 0.0, 0.0, math.pi / 2),
-    DHRow(0.0, 0.218, 0.0, 0.0),
-)
-"""Table 1 written for a z-up frame 0 (``a1 = +0.033``, ``theta2 = q2 -
-pi/2``): ``q = 0`` is the arm straight up and positive ``q2..q4`` bend it
-forward. The simulated youBot uses this form."""
-
-YOUBOT_ARM_ZUP = ArmModel(dh=YOUBOT_DH_ZUP)
-
-
 def arm_model_from_robot_info(info) -> ArmModel:
     """The arm model a robot declares in its :class:`RobotInfo`: the DH rows
-    in ``extras["dh_theta_offset_d_a_alpha"]`` (default: the z-up Table 1)
-    and its joint limits."""
+    in ``extras["dh_theta_offset_d_a_alpha"]`` and its joint limits (the
+    robot's own geometry, prior knowledge like the map: no copy of it here).
+    ValueError if the robot declares no DH table."""
     rows = info.extras.get("dh_theta_offset_d_a_alpha") if info.extras else None
-    dh = tuple(DHRow(*map(float, r)) for r in rows) if rows else YOUBOT_DH_ZUP
+    if not rows:
+        raise ValueError("the robot declares no arm DH table (RobotInfo.extras['dh_theta_offset_d_a_alpha'])")
+    dh = tuple(DHRow(*map(float, r)) for r in rows)
     return ArmModel(
         dh=dh, lower_rad=np.asarray(info.arm_lower_rad, float), upper_rad=np.asarray(info.arm_upper_rad, float)
     )
@@ -166,7 +141,7 @@ def dh_transform(theta_rad: float, d_m: float, a_m: float, alpha_rad: float) -> 
     )
 
 
-def link_frames(q_rad, model: ArmModel = YOUBOT_ARM) -> list[np.ndarray]:
+def link_frames(q_rad, model: ArmModel) -> list[np.ndarray]:
     """``[T_0_1, T_0_2, ..., T_0_5]``: every DH frame in the arm base frame."""
     T = np.eye(4)
     frames = []
@@ -176,12 +151,12 @@ def link_frames(q_rad, model: ArmModel = YOUBOT_ARM) -> list[np.ndarray]:
     return frames
 
 
-def forward_kinematics(q_rad, model: ArmModel = YOUBOT_ARM) -> np.ndarray:
+def forward_kinematics(q_rad, model: ArmModel) -> np.ndarray:
     """``T_armbase_tool`` for joint values ``q_rad`` (the product A1..A5)."""
     return link_frames(q_rad, model)[-1]
 
 
-def within_limits(q_rad, model: ArmModel = YOUBOT_ARM, tol_rad: float = 1e-9) -> bool:
+def within_limits(q_rad, model: ArmModel, tol_rad: float = 1e-9) -> bool:
     q = np.asarray(q_rad, float)
     return bool(np.all(q >= model.lower_rad - tol_rad) and np.all(q <= model.upper_rad + tol_rad))
 
@@ -218,8 +193,8 @@ def _plane_axes(q1: float, model: ArmModel):
 def solve_ik_all(
     p_armbase_tool,
     pitch_rad: float,
-    roll_axis=None,
-    model: ArmModel = YOUBOT_ARM,
+    roll_axis,
+    model: ArmModel,
     q1_rad: float | None = None,
 ) -> tuple[list[IKResult], str]:
     """Every joint solution placing the tool at a point with a given pitch.
@@ -296,8 +271,8 @@ def solve_ik_all(
 def solve_ik(
     p_armbase_tool,
     pitch_rad: float,
-    roll_axis=None,
-    model: ArmModel = YOUBOT_ARM,
+    roll_axis,
+    model: ArmModel,
     q_near_rad=None,
     elbow: str | None = None,
     q1_rad: float | None = None,
@@ -318,7 +293,7 @@ def solve_ik(
     return sols[0]
 
 
-def ik_pose(T_armbase_tool, model: ArmModel = YOUBOT_ARM, q_near_rad=None, tol_rad: float = 1e-6) -> IKResult:
+def ik_pose(T_armbase_tool, model: ArmModel, q_near_rad=None, tol_rad: float = 1e-6) -> IKResult:
     """Solve for a full tool pose; ``orientation`` if its approach axis
     cannot lie in the arm plane through its position."""
     T = np.asarray(T_armbase_tool, float)
@@ -337,7 +312,7 @@ def ik_pose(T_armbase_tool, model: ArmModel = YOUBOT_ARM, q_near_rad=None, tol_r
 def top_down_grasp(
     p_armbase_tool,
     yaw_rad: float,
-    model: ArmModel = YOUBOT_ARM,
+    model: ArmModel,
     q_near_rad=None,
     symmetric: bool = True,
     max_tilt_rad: float = 0.0,

@@ -21,7 +21,7 @@ from . import arm_kinematics as ak
 
 __all__ = [
     "STOW_Q_RAD",
-    "LOOK_Q_RAD",
+    "look_pose_rad",
     "CARRY_RADIUS_M",
     "CARRY_HEIGHT_M",
     "MAX_TILT_RAD",
@@ -38,9 +38,17 @@ STOW_Q_RAD = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
 """Travel posture: the arm folded back over the base, the camera looking
 forward-down, nothing beyond the footprint."""
 
-LOOK_Q_RAD = (0.0, -0.5, 1.3, 1.7, 0.0)
-"""Look pose (z-up DH convention): the camera 0.16 m from the table-top
-spot 0.21 m ahead of the arm base, looking forward-down."""
+
+def look_pose_rad(robot) -> np.ndarray:
+    """The robot's look pose (``RobotInfo.extras["camera_look_pose_rad"]``):
+    the wrist camera looking down at a table's place region from its
+    approach pose. The robot's own geometry, declared once in its
+    description; ValueError if the robot declares none."""
+    q = (robot.extras or {}).get("camera_look_pose_rad")
+    if q is None or len(q) != 5:
+        raise ValueError("the robot declares no camera look pose (RobotInfo.extras['camera_look_pose_rad'])")
+    return np.asarray(q, dtype=float)
+
 
 CARRY_RADIUS_M, CARRY_HEIGHT_M = 0.15, 0.10
 """Tool position (distance from the arm axis, height above the arm base)

@@ -1,10 +1,28 @@
-"""Arm kinematics: DH forward kinematics and the geometric inverse."""
+"""Arm kinematics: DH forward kinematics and the geometric inverse.
+
+The arm is the robot's, as its description declares it (``World.robot()``);
+the thesis' form of the same table (frame 0 upside down) is derived from it,
+so the solver is tested on both conventions without a copy of the numbers."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from reparto.framework.sim.youbot import robot_info
 from reparto.skills.lib import arm_kinematics as ak
+
+ZUP = ak.arm_model_from_robot_info(robot_info())
+"""The simulated robot's arm: Table 1 written for a z-up frame 0."""
+THESIS = replace(
+    ZUP,
+    dh=(
+        replace(ZUP.dh[0], a_m=-ZUP.dh[0].a_m),
+        replace(ZUP.dh[1], theta_offset_rad=-ZUP.dh[1].theta_offset_rad),
+        *ZUP.dh[2:],
+    ),
+)
+"""The thesis' Table 1 (``a1 = -0.033``, ``theta2 = q2 + pi/2``): the same arm, frame 0 upside down."""
 
 
 def test_dh_transform_is_rigid():
@@ -17,12 +35,12 @@ def test_dh_transform_is_rigid():
 def test_zero_pose_matches_the_table():
     # q = 0 with Table 1: the chain points along -z of the arm base,
     # 0.147 - 0.155 - 0.135 - 0.218 below it, offset -0.033 along x.
-    T = ak.forward_kinematics(np.zeros(5))
+    T = ak.forward_kinematics(np.zeros(5), THESIS)
     assert np.allclose(T[:3, 3], [-0.033, 0.0, 0.147 - 0.155 - 0.135 - 0.218], atol=1e-12)
     assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-12)
 
 
-@pytest.mark.parametrize("model", [ak.YOUBOT_ARM, ak.YOUBOT_ARM_ZUP], ids=["thesis", "zup"])
+@pytest.mark.parametrize("model", [THESIS, ZUP], ids=["thesis", "zup"])
 def test_fk_of_ik_recovers_thousands_of_poses(model):
     rng = np.random.default_rng(42)
     worst = 0.0
@@ -40,7 +58,7 @@ def test_fk_of_ik_recovers_thousands_of_poses(model):
 
 def test_position_pitch_ik_round_trip_both_elbows():
     rng = np.random.default_rng(7)
-    model = ak.YOUBOT_ARM.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
+    model = THESIS.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
     seen = set()
     n = 0
     while n < 2000:
@@ -64,16 +82,16 @@ def test_position_pitch_ik_round_trip_both_elbows():
 
 
 def test_unreachable_is_reported_not_nan():
-    far = ak.solve_ik([1.0, 0.0, 0.2], -math.pi / 2)
+    far = ak.solve_ik([1.0, 0.0, 0.2], -math.pi / 2, None, THESIS)
     assert not far.ok and far.reason == "out_of_reach" and far.q_rad is None
-    res = ak.top_down_grasp([0.0, 0.0, 3.0], 0.0)
+    res = ak.top_down_grasp([0.0, 0.0, 3.0], 0.0, THESIS)
     assert not res.ok and res.reason == "out_of_reach"
 
 
 def test_joint_limits_are_reported():
-    tight = ak.YOUBOT_ARM.with_limits(np.full(5, -0.01), np.full(5, 0.01))
+    tight = THESIS.with_limits(np.full(5, -0.01), np.full(5, 0.01))
     # Reachable geometrically (inside the workspace) but not within +-0.01 rad.
-    res = ak.solve_ik([0.2, 0.1, 0.1], 0.0, model=tight)
+    res = ak.solve_ik([0.2, 0.1, 0.1], 0.0, None, tight)
     assert not res.ok and res.reason == "joint_limits"
 
 
@@ -82,13 +100,13 @@ def test_orientation_out_of_the_arm_plane_is_reported():
     T[:3, 3] = [0.25, 0.0, 0.0]
     # Approach along +y: perpendicular to the vertical plane through the target.
     T[:3, :3] = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)
-    res = ak.ik_pose(T)
+    res = ak.ik_pose(T, THESIS)
     assert not res.ok and res.reason == "orientation"
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.4, -1.2, 2.5])
 def test_top_down_grasp_points_down_with_yaw(yaw):
-    model = ak.YOUBOT_ARM.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
+    model = THESIS.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
     p = np.array([0.05, 0.22, -0.05])
     res = ak.top_down_grasp(p, yaw, model)
     assert res.ok, res.reason
@@ -101,7 +119,7 @@ def test_top_down_grasp_points_down_with_yaw(yaw):
 
 
 def test_ik_prefers_the_nearest_solution():
-    model = ak.YOUBOT_ARM.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
+    model = THESIS.with_limits(np.full(5, -math.pi), np.full(5, math.pi))
     p = np.array([0.2, 0.0, 0.1])
     sols, _ = ak.solve_ik_all(p, 0.0, None, model)
     assert len(sols) >= 2
@@ -112,19 +130,20 @@ def test_ik_prefers_the_nearest_solution():
 
 def test_zup_table_is_the_thesis_arm_upside_down_frame0():
     # Same link lengths; q = 0 points straight up in the z-up form.
-    T = ak.forward_kinematics(np.zeros(5), ak.YOUBOT_ARM_ZUP)
+    T = ak.forward_kinematics(np.zeros(5), ZUP)
     assert np.allclose(T[:3, 3], [0.033, 0.0, 0.147 + 0.155 + 0.135 + 0.218], atol=1e-12)
     # Positive q2 bends forward (+x).
-    assert ak.forward_kinematics([0, 0.3, 0, 0, 0], ak.YOUBOT_ARM_ZUP)[0, 3] > 0.033
+    assert ak.forward_kinematics([0, 0.3, 0, 0, 0], ZUP)[0, 3] > 0.033
 
 
 def test_model_from_robot_info_reads_dh_and_limits():
     from types import SimpleNamespace
 
+    rows = [[0.1, 0.2, 0.3, 0.4]] * 5
     info = SimpleNamespace(
-        extras={"dh_theta_offset_d_a_alpha": [list(r.__dict__.values()) for r in ak.YOUBOT_DH_ZUP]},
-        arm_lower_rad=np.full(5, -1.0),
-        arm_upper_rad=np.full(5, 1.0),
+        extras={"dh_theta_offset_d_a_alpha": rows}, arm_lower_rad=np.full(5, -1.0), arm_upper_rad=np.full(5, 1.0)
     )
     m = ak.arm_model_from_robot_info(info)
-    assert m.dh == ak.YOUBOT_DH_ZUP and np.all(m.lower_rad == -1.0)
+    assert m.dh == (ak.DHRow(0.1, 0.2, 0.3, 0.4),) * 5 and np.all(m.lower_rad == -1.0)
+    with pytest.raises(ValueError, match="declares no arm DH table"):
+        ak.arm_model_from_robot_info(SimpleNamespace(extras={}, arm_lower_rad=(), arm_upper_rad=()))

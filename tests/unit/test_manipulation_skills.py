@@ -17,6 +17,7 @@ import numpy as np
 import py_trees
 import pytest
 from py_trees.common import Status
+from reparto.framework.sim.youbot import robot_info
 from reparto.framework.testing import make_skill
 from reparto.framework.world import (
     BodyTwist,
@@ -37,7 +38,7 @@ from reparto.skills.lib.parcel import parcel_from_marker
 from reparto.skills.pick import Pick
 from reparto.skills.place import Place, choose_drop_point, drop_point_in_region
 
-MODEL = ak.YOUBOT_ARM_ZUP
+MODEL = ak.arm_model_from_robot_info(robot_info())
 PARCEL = 0.04
 MARKER = 0.03
 TABLE_TOP = 0.20
@@ -78,7 +79,10 @@ class FakeWorld:
             arm_upper_rad=MODEL.upper_rad,
             gripper_max_width_m=0.07,
             footprint_xy_m=(0.58, 0.38),
-            extras={"dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh]},
+            extras={
+                "dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh],
+                "camera_look_pose_rad": robot_info().extras["camera_look_pose_rad"],
+            },
         )
         grid = OccupancyMap(np.zeros((10, 10), bool), 0.1, Pose2D(0, 0, 0))
         self._site = SiteInfo(grid, {}, tables, MARKER, PARCEL)

@@ -15,7 +15,7 @@ OFFICE = ROOT / "scenes" / "office.yaml"
 
 def test_rasterize_one_box_exactly():
     box = Box("b", (1.0, 1.0), (0.5, 0.3, 1.0))
-    occ = rasterize_boxes([box], (40, 40), Pose2D(0, 0, 0), 0.05)
+    occ = rasterize_boxes([box], (40, 40), Pose2D(0, 0, 0), 0.05, height_m=0.04)
     assert occ.sum() == 10 * 6  # 0.5 / 0.05 by 0.3 / 0.05 cells
     rows, cols = np.nonzero(occ)
     assert (rows.min(), rows.max(), cols.min(), cols.max()) == (17, 22, 15, 24)
@@ -23,7 +23,7 @@ def test_rasterize_one_box_exactly():
 
 def test_boxes_above_the_laser_plane_are_not_in_the_map():
     high = Box("shelf", (1.0, 1.0), (0.5, 0.5, 0.2), base_z_m=0.5)
-    assert not rasterize_boxes([high], (40, 40), Pose2D(0, 0, 0), 0.05).any()
+    assert not rasterize_boxes([high], (40, 40), Pose2D(0, 0, 0), 0.05, height_m=0.04).any()
 
 
 def test_round_trip(tmp_path):

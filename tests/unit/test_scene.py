@@ -155,11 +155,21 @@ def test_committed_robot_and_marker_assets_are_the_generators_output():
         assert ids is not None and ids.ravel().tolist() == [mid]
 
 
-def test_robot_footprint_matches_the_robot_model():
-    from reparto.framework.scene import ROBOT_FOOTPRINT_XY_M
-    from reparto.framework.sim.youbot import FOOTPRINT_XY_M
+def test_the_scene_takes_its_robots_geometry_from_the_description_it_names(tmp_path):
+    from reparto.framework.robot import load_robot
+    from reparto.framework.sim import youbot as yb
 
-    assert ROBOT_FOOTPRINT_XY_M == FOOTPRINT_XY_M
+    s = load_scene(OFFICE)
+    assert s.robot == load_robot("youbot") == yb.DESCRIPTION  # one description: the scene's and the simulator's
+    t = s.tables["table_A"]  # served from the north, at the default gap of 0.03 m
+    north_edge_y = t.center_xy_m[1] + t.size_xy_m[1] / 2
+    assert t.approach_from == "north"
+    assert math.isclose(t.approach.y - north_edge_y, s.robot.front_m + 0.03, abs_tol=1e-9)  # the bumper 3 cm off
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scene: bad\nextends: office\nrobot: r2d2\n")
+    with pytest.raises(InputError) as e:
+        load_scene(bad)
+    assert "bad.yaml:3:8: error: unknown robot 'r2d2'" in str(e.value)
 
 
 def test_pose_problem_answers_from_the_geometry():

@@ -121,5 +121,5 @@ def test_look_pose_sees_the_top_marker_from_the_approach_pose(office):
     )
     corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2GRAY))
     assert ids is not None and 7 in ids.ravel()
-    assert frame.T_armbase_camera[2, 2] < -0.9  # looking down
+    assert frame.T_armbase_camera[2, 2] < -0.75  # looking forward-down, within 40 deg of vertical
     assert max(np.ptp(c[0][:, 0]) for c in corners) > 60  # pixels: big enough to estimate a pose

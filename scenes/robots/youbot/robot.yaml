@@ -1,0 +1,14 @@
+# The KUKA youBot, as the scene format and the skills know it: one place for
+# its geometry (the simulator's model, framework/sim/youbot.py, and its URDF
+# are built from these numbers). Figures from the thesis (seed notes 4.2) and
+# the published youBot datasheet.
+robot: youbot
+urdf: youbot.urdf
+footprint_xy_m: [0.58, 0.38]   # base length x width, centred on the base frame
+front_m: 0.29                  # base centre to the front bumper (a table's approach pose)
+laser_xyz_m: [0.30, 0.0, 0.04] # the laser in the base frame; its beam plane is the map's height
+arm:
+  # standard DH rows for a z-up frame 0: [theta offset deg, d m, a m, alpha deg], theta_i = q_i + offset
+  dh: [[0.0, 0.147, 0.033, -90.0], [-90.0, 0.0, 0.155, 0.0], [0.0, 0.0, 0.135, 0.0], [90.0, 0.0, 0.0, 90.0], [0.0, 0.218, 0.0, 0.0]]
+  # the wrist camera looks down at a table's place region from its approach pose
+  look_pose_rad: [0.0, -0.5, 1.3, 1.7, 0.0]
