@@ -299,7 +299,7 @@ class _Checker:
         self.diags.append(Diagnostic(self.path, loc.line, loc.col, message, hint))
 
     def mapping(self, value, loc: Loc, what: str) -> YMap | None:
-        if not isinstance(value, dict):
+        if not isinstance(value, YMap):
             self.err(loc, f"{what} must be a mapping")
             return None
         return value
@@ -354,9 +354,11 @@ def _box(ck: _Checker, raw, loc: Loc, what: str, default_name: str, color) -> Bo
     size = ck.vector(m.get("size"), m.loc_of("size"), 3, f"{what} size", lo=0.01) if "size" in m else None
     yaw = ck.number(m.get("yaw_deg", 0.0), m.loc_of("yaw_deg"), f"{what} yaw_deg")
     col = ck.vector(m["color"], m.loc_of("color"), 3, f"{what} color", lo=0.0) if "color" in m else tuple(color)
-    if None in (name, center, size, yaw, col):
+    if name is None or center is None or size is None or yaw is None or col is None:
         return None
-    return Box(name, center, size, math.radians(yaw), 0.0, col)
+    return Box(
+        name, (center[0], center[1]), (size[0], size[1], size[2]), math.radians(yaw), 0.0, (col[0], col[1], col[2])
+    )
 
 
 def _walls(ck: _Checker, raw, loc: Loc) -> tuple[list[Box], float]:
@@ -368,7 +370,7 @@ def _walls(ck: _Checker, raw, loc: Loc) -> tuple[list[Box], float]:
     thick = ck.number(m.get("thickness_m", 0.1), m.loc_of("thickness_m"), "walls thickness_m", lo=0.02, hi=1.0) or 0.1
     segs = m.get("segments")
     out: list[Box] = []
-    if not isinstance(segs, list):
+    if not isinstance(segs, YList):
         ck.err(m.loc_of("segments"), "walls segments must be a list of [x0, y0, x1, y1]")
         return out, height
     for i, seg in enumerate(segs):
@@ -438,7 +440,7 @@ def _table(ck: _Checker, name: str, raw, loc: Loc, front_m: float) -> Table | No
         ck.err(m.loc_of("approach_from"), f"{what} approach_from must be one of {', '.join(SIDES)}, got {side!r}")
         side = None
     psize = ck.vector(m.get("place_size", [0.16, 0.08]), m.loc_of("place_size"), 2, f"{what} place_size", lo=0.02)
-    if None in (center, size, height, gap, side, psize):
+    if center is None or size is None or height is None or gap is None or side is None or psize is None:
         return None
     nx, ny = SIDES[side]
     half_depth = size[1] / 2 if ny else size[0] / 2
@@ -447,7 +449,7 @@ def _table(ck: _Checker, name: str, raw, loc: Loc, front_m: float) -> Table | No
     approach = Pose2D(ex + nx * dist, ey + ny * dist, math.atan2(-ny, -nx))
     place_c = (ex - nx * DEFAULT_PARCEL_DEPTH_M, ey - ny * DEFAULT_PARCEL_DEPTH_M)
     place_sz = (psize[0], psize[1]) if ny else (psize[1], psize[0])
-    return Table(name, center, size, height, side, approach, place_c, place_sz)
+    return Table(name, (center[0], center[1]), (size[0], size[1]), height, side, approach, place_c, place_sz)
 
 
 def _event(ck: _Checker, raw, loc: Loc, i: int) -> SceneEvent | None:
@@ -592,7 +594,7 @@ def load_scene(path: str | Path) -> Scene:
     events = _events(s, obstacles)
     map_path = _map_path(s, name)
     scene = Scene(
-        name=name,
+        name=name or "",  # a missing name is already an error: the scene is not returned
         path=path,
         description=description,
         floor_size_xy_m=floor,
@@ -644,7 +646,7 @@ def _floor(s: _Sections) -> tuple[float, float]:
                     "the limit of a scene, whose map would be too large",
                 )
             elif size is not None:
-                floor = size
+                floor = (size[0], size[1])
     return floor
 
 
@@ -654,7 +656,7 @@ def _boxes(s: _Sections, key: str, color) -> list[Box]:
     raw = s.get(key)
     if raw is None:
         return []
-    if not isinstance(raw, list):
+    if not isinstance(raw, YList):
         ck.err(s.loc(key), f"{key} must be a list")
         return []
     out = []
@@ -670,8 +672,8 @@ def _tables(s: _Sections, front_m: float) -> dict[str, Table]:
     ck = s.checker("tables")
     tables: dict[str, Table] = {}
     if "tables" in s:
-        tm = ck.mapping(s.get("tables"), s.loc("tables"), "tables")
-        for tname, traw in (tm or {}).items():
+        tm = ck.mapping(s.get("tables"), s.loc("tables"), "tables") or YMap()
+        for tname, traw in tm.items():
             if ck.name(tname, tm.key_loc(tname), "table name") is None:
                 continue
             t = _table(ck, tname, traw, tm.loc_of(tname), front_m)
@@ -687,8 +689,8 @@ def _locations(s: _Sections, tables: dict[str, Table]) -> dict[str, Pose2D]:
     ck = s.checker("locations")
     locations: dict[str, Pose2D] = {}
     if "locations" in s:
-        lm = ck.mapping(s.get("locations"), s.loc("locations"), "locations")
-        for lname, lraw in (lm or {}).items():
+        lm = ck.mapping(s.get("locations"), s.loc("locations"), "locations") or YMap()
+        for lname, lraw in lm.items():
             if ck.name(lname, lm.key_loc(lname), "location name") is None:
                 continue
             if lname in tables:
@@ -801,7 +803,7 @@ def _events(s: _Sections, obstacles: list[Box]) -> list[SceneEvent]:
         ev = _event(ck, item, raw.loc_of(i), i)
         if ev is None:
             continue
-        if ev.kind == "add_obstacle":
+        if ev.kind == "add_obstacle" and ev.obstacle is not None:
             obstacle_names.add(ev.obstacle.name)
         if ev.kind == "kidnap":
             s.where[("kidnap", ev.pose)] = (ck, item.loc_of("kidnap"))

@@ -285,6 +285,7 @@ def make_skill(
         mission_seed,
         node_id,
     )
+    assert isinstance(skill, Skill)  # no skill_factory: the class itself made it
     skill.setup()
     return skill
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from .world import CameraFrame, JointStates, LaserScan, Odometry, Pose2D
 
+
 @dataclass(frozen=True)
 class NodeInfo:
     """One node of the built tree.

@@ -209,8 +209,9 @@ class LogReader:
             topic = topics.get(cid)
             if topic is not None:
                 seq.messages.append((topic, ns, sq, data))
-        for cid in set(topics) - set(self._channels):
-            self._channels[cid] = Channel(cid, 0, topics[cid], "", {})
+        found_ids = {cid for cid, _ns, _sq, _data in found}
+        for cid in (set(topics) - set(self._channels)) & found_ids:  # a lost channel record whose messages were found
+            self._channels[cid] = Channel(id=cid, topic=topics[cid], message_encoding="", metadata={}, schema_id=0)
         seq.messages.sort(key=lambda m: m[1])  # stable: keeps file order within one time
         seq.times = [m[1] for m in seq.messages]
         self._seq = seq

@@ -64,7 +64,7 @@ class _Big(NamedTuple):
     summarising each on the tick's thread would cost the mission time. The
     newest write of each key is kept whole (:attr:`LiveFeed.latest`)."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field, not tuple.index
     value_type: str
     shape: tuple
 
@@ -134,7 +134,7 @@ class LiveFeed(TickObserver):
         """Key -> (tick index, value) of the newest large value written."""
         self._last_notify = 0.0
         self._objects: tuple = ((), None)
-        self._scan = None
+        self._scan: Any = None  # the last LaserScan
         self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
         self._kinds = kinds.KindKeys()
         self._lock = threading.Lock()
@@ -193,6 +193,7 @@ class LiveFeed(TickObserver):
         due = self.events.pop_due(record.t_s) if self.events else ()
         with self._lock:
             self.records.append(record)
+            assert self.timeline is not None  # made by on_structure, before the first tick
             self.timeline.add(record)
             for ev in due:
                 self.timeline.add_event(event_record(record.tick, record.t_s, ev))
@@ -217,7 +218,9 @@ class LiveSource:
     def __init__(self, feed: LiveFeed, mission: str = "", path: str = ""):
         self.feed, self.mission, self.path = feed, mission, path
         self._for_site: SiteInfo | None = None
-        self._grid = self._site = self._map_png = None
+        self._grid: Any = None  # (cells, info) of the map grid
+        self._site: dict[str, Any] | None = None
+        self._map_png: bytes | None = None
         self._shown: dict[str, tuple[Any, str]] = {}  # key -> (value object, its line): arrays are summarised once
 
     def _load_site(self) -> None:
