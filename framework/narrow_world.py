@@ -10,7 +10,7 @@ callables themselves reach is the backend's business: the simulated one
 (:mod:`.sim.port`) hands over methods of an object that holds only sensor
 readings and pending commands, so that no chain of attributes, closures or
 bound ``__self__`` leads from a skill to the simulator or to
-:class:`~.world.GroundTruth` (``tests/world/test_world.py`` walks them all).
+:class:`~.world.GroundTruth` (``tests/sim/test_world.py`` walks them all).
 """
 
 from __future__ import annotations

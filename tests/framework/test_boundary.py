@@ -1,7 +1,7 @@
 """The ground-truth boundary, without the simulator: what a skill holds
 reaches neither the runner nor the backend nor its truth, and no skill's
 source reaches into private attributes. (The SAPIEN world's side is
-``tests/world/test_world.py::test_no_reference_chain_leads_from_the_world_to_the_simulator``.)"""
+``tests/sim/test_world.py::test_no_reference_chain_leads_from_the_world_to_the_simulator``.)"""
 
 from __future__ import annotations
 

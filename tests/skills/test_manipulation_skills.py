@@ -6,7 +6,7 @@ OpenCV (projectPoints + warpPerspective) into the wrist camera, and holds
 the parcel while the fingers are closed on it (a closing gripper stops at
 the parcel's width when the parcel is between the pads). It checks the
 skills' state machines and geometry without SAPIEN; the physics is tested
-in tests/world/.
+in tests/sim/.
 """
 
 from __future__ import annotations
