@@ -119,7 +119,7 @@ def connect(address: str | None, workers: int) -> None:
 
     if ray.is_initialized():
         return
-    quiet = {
+    quiet: dict[str, Any] = {
         "include_dashboard": False,
         "logging_level": logging.WARNING,
         "log_to_driver": False,
@@ -206,9 +206,9 @@ class _Pool:
     def __init__(self, n: int, out: Path, version: str, warm_spec: dict[str, Any], worker_class: type):
         import ray
 
-        self._cls = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(worker_class)
+        self._cls: Any = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(worker_class)
         self.out, self.version, self.warm_spec = out, version, warm_spec
-        self.actors = [self._cls.remote(str(out), version) for _ in range(n)]
+        self.actors: list[Any] = [self._cls.remote(str(out), version) for _ in range(n)]
         # warm-up errors (a scene that does not build) surface here, before any run
         self.warm_up_s = ray.get([a.warm_up.remote(warm_spec) for a in self.actors])
         self.warming: dict[Any, int] = {}
@@ -248,21 +248,22 @@ def _drive(
                 ref = pool.actors[i].run.remote(s.as_dict(), spec.keep_logs, spec.expect)
                 inflight[ref] = (i, s, time.monotonic())
             ready, _ = ray.wait(list(inflight) + list(pool.warming), num_returns=1, timeout=0.5)
-            finished = []
+            finished: list[tuple[int | None, RunSpec, dict[str, Any]]] = []
             for ref in ready:
                 if ref in pool.warming:  # a replacement actor is ready (or broken: its first run tells)
                     idle.append(pool.warming.pop(ref))
                     continue
                 i, s, _t = inflight.pop(ref)
+                slot: int | None = i  # None: its worker is replaced, the new one joins when warm
                 try:
                     row = ray.get(ref)
                 except ray.exceptions.RayActorError as exc:
                     row = _broken(s, version, out, "CRASHED", f"the worker died: {_first_line(exc)}")
                     pool.replace(i)
-                    i = None
+                    slot = None
                 except ray.exceptions.RayTaskError as exc:
                     row = _broken(s, version, out, "ERROR", _first_line(exc))
-                finished.append((i, s, row))
+                finished.append((slot, s, row))
             now = time.monotonic()
             for ref, (i, s, t_start) in list(inflight.items()):
                 if s.mission not in limits:
@@ -274,13 +275,13 @@ def _drive(
                     finished.append(
                         (None, s, _broken(s, version, out, "HUNG", f"still running after {limit:g} s of wall time"))
                     )
-            for i, s, row in finished:
+            for slot, s, row in finished:
                 row = _with_spec(row, s)
                 rows_file.write(json.dumps(row, default=str) + "\n")
                 rows_file.flush()
                 result.rows.append(row)
-                if i is not None:  # else its replacement joins when warm
-                    idle.append(i)
+                if slot is not None:  # else its replacement joins when warm
+                    idle.append(slot)
                 if on_row is not None:
                     on_row(row, len(result.rows), total, sum(1 for r in result.rows if r.get("success")))
     finally:

@@ -308,12 +308,12 @@ class SimBackend:
         camera = self._wrist_camera()  # before update_render: a new camera needs one
         self._scene.update_render()
         camera.take_picture()
-        rgba = self._camera.get_picture("Color")
+        rgba = camera.get_picture("Color")
         if self.first_frame_s is None:
             self.first_frame_s = time.perf_counter() - t0
         rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
         q = self._robot.qpos()[self._robot.arm_idx]
-        frame = CameraFrame(self._t, rgb, self._camera.get_intrinsic_matrix().astype(float), yb.T_armbase_camera(q))
+        frame = CameraFrame(self._t, rgb, camera.get_intrinsic_matrix().astype(float), yb.T_armbase_camera(q))
         self._new_frames.append(frame)
         return frame
 
@@ -327,11 +327,11 @@ class SimBackend:
         j["base_yaw"].set_drive_velocity_target(tw.wz)
 
     def _fire(self, ev: SceneEvent) -> None:
-        if ev.kind == "kidnap":
+        if ev.kind == "kidnap" and ev.pose is not None:
             self._robot.set_base_pose(ev.pose)
-        elif ev.kind == "add_obstacle":
+        elif ev.kind == "add_obstacle" and ev.obstacle is not None:
             self._obstacles[ev.obstacle.name] = add_box(self._scene, ev.obstacle)
-        elif ev.kind == "remove_obstacle":
+        elif ev.kind == "remove_obstacle" and ev.name is not None:
             ent = self._obstacles.pop(ev.name, None)
             if ent is not None:
                 self._scene.remove_entity(ent)
@@ -377,7 +377,7 @@ class SimBackend:
 
     def close(self) -> None:
         self._render_thread.stop()
-        self._scene = None  # type: ignore[assignment]
+        self._scene = None
 
 
 _KEEP_RENDER_CONTEXT: list = []

@@ -20,6 +20,7 @@ import queue
 import threading
 import weakref
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -89,7 +90,7 @@ class RenderThread:
     ends when ``owner`` is gone or :meth:`stop` is called. Errors reach the
     caller as text only (a traceback's frames would lead back to the scene)."""
 
-    def __init__(self, owner: object, render: Callable[[object], CameraFrame]):
+    def __init__(self, owner: Any, render: Callable[[Any], CameraFrame]):
         self._requests: queue.SimpleQueue = queue.SimpleQueue()
         self._replies: queue.SimpleQueue = queue.SimpleQueue()
         self._alive = threading.Event()
