@@ -11,7 +11,7 @@ BROWSER := $(VENV)/.browser-stamp
 MISSION ?= missions/deliver_parcel.yaml
 ARGS    ?=
 
-.PHONY: setup run test bench renderer browser clean
+.PHONY: setup run test bench renderer browser ts-reader clean
 
 setup: $(STAMP) $(RENDER)
 
@@ -62,14 +62,27 @@ $(BROWSER): $(STAMP)
 
 browser: $(BROWSER)
 
+# The independent TypeScript log reader (tests/log/test_ts_reader.py): its
+# npm packages at the versions pinned in package-lock.json. Without npm the
+# test skips and says why.
+TSREADER := tests/ts_reader/node_modules/.package-lock.json
+$(TSREADER): tests/ts_reader/package-lock.json
+	@if command -v npm >/dev/null 2>&1; then \
+	  cd tests/ts_reader && npm ci --no-audit --no-fund --loglevel=error; \
+	else \
+	  echo "ts-reader: npm not found: the TypeScript reader test will be skipped"; \
+	fi
+
+ts-reader: $(TSREADER)
+
 run: setup
 	$(BIN)/reparto run $(MISSION) $(ARGS)
 
-test: setup $(BROWSER)
+test: setup $(BROWSER) $(TSREADER)
 	$(BIN)/python -m pytest -q $(ARGS)
 
 bench: setup
 	$(BIN)/python bench/run_all.py
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache tests/ts_reader/node_modules
