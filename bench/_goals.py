@@ -46,7 +46,7 @@ GOALS = [
     ("startup.cold_first_tick_s", None, None, ""),
     ("startup.renderer_s", None, None, ""),
     ("startup.first_tick_warmed_renderer_s", None, None, ""),
-    ("mission.rtf", ">=", 10, "350 s for one route at 100 particles"),
+    ("mission.rtf", ">=", 25, "350 s for one route at 100 particles"),
     ("delivery.success_rate", ">=", 0.95, ""),
     ("delivery.median_mission_s", None, None, ""),
     ("batch.speedup_vs_sequential_cli", ">=", 2.5, ""),
