@@ -22,7 +22,9 @@ side in one run:
   before (the tick record with its blackboard writes, the telemetry, and
   the blackboard values the recorder reads: 1000-particle arrays, scans,
   link poses every tick), ``send_us_per_tick_selected`` runs the selector
-  and pickles its :class:`LoggedTick` (what it sends now);
+  and pickles its :class:`LoggedTick` (what it sent until now),
+  ``send_us_per_tick_selected_wire`` the same through
+  ``reparto.framework.log.wire`` (what it sends now);
   ``send_bytes_per_tick_*`` the pickled sizes.
 * the two protobuf encoders, side by side: ``encode_us_protobuf`` (Python
   protobuf classes of foxglove-schemas-protobuf, as written through
@@ -121,6 +123,7 @@ def send_cost(pre: list) -> dict:
     process: the whole tick (as before) vs the selection (now)."""
     import pickle
 
+    from reparto.framework.log import wire
     from reparto.framework.log.selection import TickSelector
 
     def whole():
@@ -138,9 +141,14 @@ def send_cost(pre: list) -> dict:
         for s in pre:
             yield pickle.dumps(("tick", select(s.record, s.telemetry, s.blackboard)), protocol=pickle.HIGHEST_PROTOCOL)
 
+    def selected_wire():
+        select = TickSelector()
+        for s in pre:
+            yield wire.dumps(("tick", select(s.record, s.telemetry, s.blackboard)))
+
     out = {}
     for _round in range(2):  # alternated, the faster of two rounds each
-        for name, fn in (("whole_tick", whole), ("selected", selected)):
+        for name, fn in (("whole_tick", whole), ("selected", selected), ("selected_wire", selected_wire)):
             t0 = time.perf_counter()
             n_bytes = sum(len(b) for b in fn())
             us = (time.perf_counter() - t0) / len(pre) * 1e6

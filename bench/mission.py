@@ -5,8 +5,10 @@
   on this machine; ``mission.rtf_no_log`` is the same run without the log, so
   ``log.overhead_fraction`` = wall(log) / wall(no log) - 1 comes from the
   same seed side by side (three rounds, medians, spread beside; the log written by
-  a ProcessRecorder as ``reparto run`` does, and for comparison by the
-  in-process threaded recorder). Start-up (imports, building the world, and the
+  a ProcessRecorder as ``reparto run`` does; for comparison the
+  ProcessRecorder as it was before, each tick pickled by plain ``pickle`` and
+  sent alone, ``log.overhead_fraction_process_plain``, and the in-process
+  threaded recorder). Start-up (imports, building the world, and the
   one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
   is outside the loop and reported apart.
 * ``delivery.success_rate``: the batch ``bench/batches/delivery.yaml``
@@ -62,9 +64,18 @@ class GradingBackend:
 
 def run_one(seed: int, log: bool | str) -> dict:
     """One mission; ``log``: False, True / "process" (ProcessRecorder, as
-    ``reparto run``) or "thread" (the in-process McapRecorder)."""
+    ``reparto run``), "thread" (the in-process McapRecorder) or
+    "process_plain" (the ProcessRecorder as it was before: every tick sent
+    alone, pickled by plain ``pickle``; patched here, in this fresh process)."""
+    import pickle
+
     from reparto.framework.launch import log_world, prepare
-    from reparto.framework.log import McapRecorder, ProcessRecorder
+    from reparto.framework.log import McapRecorder, ProcessRecorder, wire
+
+    options = {}
+    if log == "process_plain":
+        wire.dumps = lambda msg: pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        options = {"send_every_ticks": 1}
 
     run = prepare(MISSION, seed=seed)
     mission, scene = run.mission, run.scene
@@ -76,7 +87,11 @@ def run_one(seed: int, log: bool | str) -> dict:
         if log:
             cls = McapRecorder if log == "thread" else ProcessRecorder
             recorder = cls(
-                str(Path(tmp) / "log.mcap"), {"seed": str(seed)}, site=backend.world.site(), **log_world(scene, inner)
+                str(Path(tmp) / "log.mcap"),
+                {"seed": str(seed)},
+                site=backend.world.site(),
+                **log_world(scene, inner),
+                **options,
             )
         cpu0, child0 = time.process_time(), _children_cpu_s()
         outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
@@ -139,9 +154,10 @@ def main(argv: list[str] | None = None) -> None:
     # recorder, one after the other, each in a fresh process, nothing else
     # running; PAIRS rounds, the medians of each kind compared (the fastest
     # beside them in the spread).
-    runs = {kind: [] for kind in ("none", "process", "thread")}
+    kinds = (("none", False), ("process", True), ("process_plain", "process_plain"), ("thread", "thread"))
+    runs: dict[str, list] = {kind: [] for kind, _log in kinds}
     for _ in range(PAIRS):
-        for kind, log in (("none", False), ("process", True), ("thread", "thread")):
+        for kind, log in kinds:
             runs[kind].append(_fresh(spawn, run_one, 0, log))
     seed0 = runs["process"][0]
     mission_out: dict = {}
@@ -158,13 +174,19 @@ def main(argv: list[str] | None = None) -> None:
     log_out["overhead_fraction_in_process_thread"] = round(
         statistics.median(wall["thread"]) / statistics.median(wall["none"]) - 1.0, 3
     )
+    log_out["overhead_fraction_process_plain"] = round(
+        statistics.median(wall["process_plain"]) / statistics.median(wall["none"]) - 1.0, 3
+    )
     log_out["overhead_walls_s"] = {k: [round(w, 3) for w in ws] for k, ws in wall.items()}
     # CPU time is steadier than wall time on a shared machine: the mission
     # process's CPU with the log over without (what the tick pays), and the
     # writer process's CPU (what the other core pays), of the medians
     cpu_none = statistics.median(r["cpu_s"] for r in runs["none"])
-    log_out["overhead_cpu_fraction"] = round(statistics.median(r["cpu_s"] for r in runs["process"]) / cpu_none - 1.0, 3)
-    log_out["writer_cpu_fraction"] = round(statistics.median(r["writer_cpu_s"] for r in runs["process"]) / cpu_none, 3)
+    for kind, suffix in (("process", ""), ("process_plain", "_process_plain")):
+        cpu = statistics.median(r["cpu_s"] for r in runs[kind])
+        log_out["overhead_cpu_fraction" + suffix] = round(cpu / cpu_none - 1.0, 3)
+        writer = statistics.median(r["writer_cpu_s"] for r in runs[kind])
+        log_out["writer_cpu_fraction" + suffix] = round(writer / cpu_none, 3)
     trials = delivery_batch()
     ok = [t for t in trials if t["success"]]
     failures = [

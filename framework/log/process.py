@@ -7,15 +7,17 @@ GIL, so a thread cannot take it off the tick). :class:`ProcessRecorder` has
 the interface of :class:`~reparto.framework.log.recorder.McapRecorder`; it
 selects on the mission's thread and pickles only the selection
 (:class:`~.selection.LoggedTick`, about 1 kB a tick: no particle arrays, no
-unchanged scans) down a pipe to a child process (on the other core, at
-nice 10) that encodes and writes it. The halves are the in-process
+unchanged scans; pickled with :mod:`.wire`'s cheap reducers, and
+:data:`SEND_EVERY_TICKS` ticks a write) down a pipe to a child process (on
+the other core, at nice 10) that encodes and writes it. The halves are the in-process
 recorder's, so the file is byte-identical. ``bench/mission.py`` measures
 the difference (``log.overhead_fraction``).
 
 The child ignores SIGINT/SIGTERM (the parent stops the mission and closes
 the log); if the parent dies, even by SIGKILL, the child reads end-of-file
 and finalizes the log with outcome INTERRUPTED, so a killed run leaves a
-complete, indexed file.
+complete, indexed file (without the at most ``SEND_EVERY_TICKS - 1`` ticks
+not yet sent).
 """
 
 from __future__ import annotations
@@ -33,10 +35,16 @@ from ..errors import LogWriteError
 from ..observer import TickObserver
 from ..ticks import LogMessage, NodeInfo, Telemetry, TickRecord
 from ..world import SiteInfo
+from . import wire
 from .selection import LoggedTick, TickSelector
 from .values import repr_value
 
 _SELECT_OPTIONS = ("particles_hz", "max_particles", "tf_hz", "snapshot_period_s")
+
+SEND_EVERY_TICKS = 5
+"""Selected ticks go to the log process this many at a time (one pickle,
+one write to the pipe): a killed mission process loses at most the last
+``SEND_EVERY_TICKS - 1`` ticks (0.2 s at 20 Hz); the log is finalized all the same."""
 
 
 def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set[str]) -> dict[str, Any] | None:
@@ -45,7 +53,7 @@ def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set
     out = {}
     for key, value in values.items():
         try:
-            pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+            wire.dumps(value)
             out[key] = value
         except Exception as exc:  # noqa: BLE001
             out[key] = repr_value(value)
@@ -95,8 +103,9 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
                 break
             kind = msg[0]
             try:
-                if kind == "tick":
-                    sink.write_tick(msg[1])
+                if kind == "ticks":
+                    for lt in msg[1]:
+                        sink.write_tick(lt)
                 elif kind == "structure":
                     sink.write_structure(msg[1], msg[2])
                 elif kind == "close":
@@ -125,9 +134,19 @@ class ProcessRecorder(TickObserver):
     """:class:`McapRecorder`'s interface (a tick observer, or written
     directly); the work happens in a child process."""
 
-    def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any], site: SiteInfo | None = None, **options):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        metadata: Mapping[str, Any],
+        site: SiteInfo | None = None,
+        *,
+        send_every_ticks: int = SEND_EVERY_TICKS,
+        **options,
+    ):
         self.path = os.fspath(path)
         options.pop("threaded", None)
+        self._batch: list[LoggedTick] = []
+        self._batch_ticks = max(1, int(send_every_ticks))
         self._select = TickSelector(**{k: options.pop(k) for k in _SELECT_OPTIONS if k in options})
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=True)
@@ -153,17 +172,29 @@ class ProcessRecorder(TickObserver):
         self._closed = False
 
     def write_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
+        self._flush()
         self._select.structure(nodes)
         self._send(("structure", list(nodes), t_s))
 
     def write_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
-        self._send(("tick", self._select(record, telemetry, blackboard)))
+        if self._closed:
+            raise RuntimeError("log already closed")
+        self._batch.append(self._select(record, telemetry, blackboard))
+        if len(self._batch) >= self._batch_ticks:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Send the ticks selected since the last send."""
+        if self._batch:
+            batch, self._batch = self._batch, []
+            self._send(("ticks", batch))
 
     def close(self, outcome: Mapping[str, Any] | None = None) -> None:
         """Finish the log (idempotent); waits until the child has written it.
         Raises :class:`LogWriteError` when the child could not write it."""
         if self._closed:
             return
+        self._flush()  # a child that died raises LogWriteError here, with why
         self._closed = True
         try:
             self._conn.send_bytes(pickle.dumps(("close", dict(outcome or {"status": "SUCCESS"}))))
@@ -212,9 +243,9 @@ class ProcessRecorder(TickObserver):
         if self._closed:
             raise RuntimeError("log already closed")
         try:
-            data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+            data = wire.dumps(msg)
         except Exception:  # noqa: BLE001 - a lock, a custom object: logged as its repr
-            data = pickle.dumps(self._picklable(msg), protocol=pickle.HIGHEST_PROTOCOL)
+            data = wire.dumps(self._picklable(msg))
         try:
             self._conn.send_bytes(data)
         except OSError:  # the child died: it said why before it went
@@ -228,10 +259,12 @@ class ProcessRecorder(TickObserver):
         """``msg`` with every blackboard value that cannot be pickled
         replaced by its repr (what the recorder writes for any value it
         cannot encode), and a warning in the log the first time for a key."""
-        if msg[0] != "tick" or not isinstance(msg[1], LoggedTick):
+        if msg[0] != "ticks":
             return msg
-        lt = msg[1]
+        return ("ticks", [self._picklable_tick(lt) for lt in msg[1]])
+
+    def _picklable_tick(self, lt: LoggedTick) -> LoggedTick:
         notes: list[LogMessage] = []
         writes = _picklable_values(lt.writes, notes, self.warnings_given)
         snapshot = _picklable_values(lt.snapshot, notes, self.warnings_given)
-        return ("tick", dataclasses.replace(lt, writes=writes, snapshot=snapshot, messages=lt.messages + tuple(notes)))
+        return dataclasses.replace(lt, writes=writes, snapshot=snapshot, messages=lt.messages + tuple(notes))

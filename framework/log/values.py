@@ -106,7 +106,9 @@ def _array_to_json(a: np.ndarray) -> dict:
     if a.size <= MAX_EXACT_ELEMENTS:
         out["data"] = to_json(a.tolist())
     elif a.dtype.kind in "biuf" and a.size:
-        finite = a[np.isfinite(a)] if a.dtype.kind == "f" else a
+        finite = a
+        if a.dtype.kind == "f" and not (a.flags.c_contiguous and np.isfinite(a.min()) and np.isfinite(a.max())):
+            finite = a[np.isfinite(a)]  # (a finite min and max: no inf and no nan, the whole array counts)
         if finite.size:
             out["min"] = to_json(float(finite.min()))
             out["max"] = to_json(float(finite.max()))

@@ -368,7 +368,7 @@ class SimBackend:
             t_s=self._t,
             odometry=self._odom.reading(),
             scan=self._scan,
-            joints=self._joint_states(),
+            joints=self._port.last_joints,  # read at the last step's end; nothing moved since
             new_frames=frames,
             robot_pose_true=self.truth.robot_pose(),
             object_poses_true=self.truth.object_poses(),

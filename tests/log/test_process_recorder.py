@@ -12,6 +12,7 @@ from collections import defaultdict
 from _scripted_delivery import BENCH, record_delivery
 from mcap.reader import make_reader
 from reparto.framework.log import LogReader
+from reparto.framework.log.process import SEND_EVERY_TICKS
 
 
 def messages_by_topic(path) -> dict[str, list[tuple[int, bytes]]]:
@@ -77,4 +78,4 @@ def test_a_killed_mission_process_still_leaves_a_finalized_log(tmp_path):
     with LogReader(path) as log:
         assert log.indexed
         assert log.outcome["status"] == "INTERRUPTED" and "died" in log.outcome["reason"]
-        assert log.last_tick() >= 500
+        assert log.last_tick() >= 500 - SEND_EVERY_TICKS  # the ticks not yet sent when it died are lost

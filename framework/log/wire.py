@@ -1,0 +1,64 @@
+"""The bytes a selected tick travels in to the log process: pickle, made cheap.
+
+:class:`~.process.ProcessRecorder` pickles every
+:class:`~.selection.LoggedTick` on the mission's thread, so the pickling is
+part of the log's cost per tick. Python's default pickling of a dataclass
+(``copyreg.__reduce_ex__``: a ``__newobj__`` call and a state dict) and of
+a small numpy array (its ``__reduce__``, dtype and flags) dominates that cost;
+the reducers here send each as its constructor and its fields, and a
+numeric array as its raw bytes, dtype and shape. The values that come out
+are equal to those that went in (an array comes back as a read-only view of
+the received bytes), so the log's bytes do not change. bench/log_recording.py
+measures both (``send_us_per_tick_*``).
+"""
+
+from __future__ import annotations
+
+import copyreg
+import dataclasses
+import io
+import operator
+import pickle
+from typing import Any
+
+import numpy as np
+
+from ..ticks import LogMessage
+from ..world import JointStates, LaserScan, Pose2D
+from .selection import LoggedTick
+
+
+def _array(data: bytes, dtype: str, shape: tuple) -> np.ndarray:
+    return np.frombuffer(data, dtype=dtype).reshape(shape)
+
+
+def _reduce_array(a: np.ndarray):
+    if a.dtype.kind not in "biufc" or a.dtype.byteorder not in "=|<":
+        return a.__reduce_ex__(pickle.HIGHEST_PROTOCOL)  # objects, strings, records: numpy's own way
+    return _array, (a.tobytes(), a.dtype.str, a.shape)
+
+
+def _by_fields(cls: type):
+    """A dataclass as ``cls(*fields)`` (every field is an ``__init__`` argument)."""
+    get = operator.attrgetter(*(f.name for f in dataclasses.fields(cls)))
+    return lambda obj: (cls, get(obj))
+
+
+_REDUCERS = copyreg.dispatch_table.copy()
+_REDUCERS.update({cls: _by_fields(cls) for cls in (LoggedTick, Pose2D, LaserScan, JointStates, LogMessage)})
+_REDUCERS.update(
+    {
+        np.ndarray: _reduce_array,
+        np.float64: lambda x: (np.float64, (float(x),)),
+        np.float32: lambda x: (np.float32, (float(x),)),
+    }
+)
+
+
+def dumps(obj: Any) -> bytes:
+    """``pickle.dumps(obj)`` with the reducers above (``pickle.loads`` reads it)."""
+    buf = io.BytesIO()
+    pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.dispatch_table = _REDUCERS
+    pickler.dump(obj)
+    return buf.getvalue()
