@@ -26,7 +26,7 @@ import sapien
 from ..errors import Diagnostic, InputError
 from ..scene import Scene, SceneEvent
 from ..ticks import Telemetry
-from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
+from ..world import BodyTwist, CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
@@ -318,8 +318,8 @@ class SimBackend:
         return frame
 
     # ------------------------------------------------------------ stepping
-    def _apply_base_velocity(self, yaw: float) -> None:
-        tw = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)
+    def _apply_base_velocity(self, yaw: float, tw: BodyTwist) -> None:
+        """The commanded body twist ``tw`` as world-frame drive targets at heading ``yaw``."""
         c, s = math.cos(yaw), math.sin(yaw)
         j = self._robot.joints
         j["base_x"].set_drive_velocity_target(c * tw.vx - s * tw.vy)
@@ -345,10 +345,11 @@ class SimBackend:
         self._take_commands()
         h = 1.0 / self.physics_hz
         base_idx = self._robot.base_idx[2]
+        twist = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)  # the wheels' command holds for the step
         for _ in range(n):
             while self._events and self._events[0].at_s <= self._t + 1e-9:
                 self._fire(self._events.pop(0))
-            self._apply_base_velocity(float(self._robot.qpos()[base_idx]))
+            self._apply_base_velocity(float(self._robot.qpos()[base_idx]), twist)
             self._scene.step()
             self._wheel_angle += self._wheel_cmd * h
             self._substeps += 1
