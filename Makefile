@@ -11,7 +11,7 @@ BROWSER := $(VENV)/.browser-stamp
 MISSION ?= missions/deliver_parcel.yaml
 ARGS    ?=
 
-.PHONY: setup run test bench renderer browser ts-reader clean
+.PHONY: setup run test lint bench renderer browser ts-reader clean
 
 setup: $(STAMP) $(RENDER)
 
@@ -78,7 +78,13 @@ ts-reader: $(TSREADER)
 run: setup
 	$(BIN)/reparto run $(MISSION) $(ARGS)
 
-test: setup $(BROWSER) $(TSREADER)
+# ruff (lint and format) and mypy on framework/, configured in pyproject.toml
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+test: lint $(BROWSER) $(TSREADER)
 	$(BIN)/python -m pytest -q $(ARGS)
 
 bench: setup

@@ -148,19 +148,8 @@ class Runner:
         return outcome
 
     def _run(self) -> Outcome:
-        writer = py_trees.blackboard.Client(name="mission")
-        for key, value in self.mission.blackboard.items():
-            writer.register_key(key=key, access=py_trees.common.Access.WRITE)
-            writer.set(key, value)
-        world = self.backend.world if self.backend is not None else None
-        self.tree = tree = build(self.mission, self.registry, world, self.clock, self.seed, self.skill_factory)
-        tree.root.setup_with_descendants()
+        tree = self._start()
         observers = self.observers
-        for observer in observers:
-            try:
-                observer.on_structure(tree.nodes, 0.0)
-            except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
-                raise ObserverError(observer, "on_structure", exc) from exc
         storage = py_trees.blackboard.Blackboard.storage
         blackboard = _BlackboardView(storage)
         last_values: dict[str, Any] = {}
@@ -177,27 +166,14 @@ class Runner:
             visited = list(root.tick())
             if observers:
                 record = self._record(tree, visited, running, storage, last_values)
-                running = {b.reparto_id for b in visited if b.status is Status.RUNNING}
-                sensed = telemetry() if telemetry else None
-                self._observing = True  # a second signal waits for the observers (a log record is never cut)
-                for observer in observers:
-                    try:
-                        observer.on_tick(record, sensed, blackboard)
-                    except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
-                        raise ObserverError(observer, "on_tick", exc) from exc
-                self._observing = False
-                if self._hard_stop is not None:
-                    raise self._hard_stop
+                running = {b.reparto_id for b in visited if b.status is Status.RUNNING}  # type: ignore[attr-defined]
+                self._notify(record, telemetry() if telemetry else None, blackboard)
             else:
                 for skill in tree.skills:
                     skill.messages.clear()
-            status = root.status
-            if status is Status.SUCCESS or status is Status.FAILURE:
-                return self._finish(tree, status.value)
-            if self._stop_reason is not None:
-                return self._finish(tree, "INTERRUPTED", self._stop_reason)
-            if self.tick >= last_tick:
-                return self._finish(tree, "TIMEOUT", f"mission time limit of {self.time_limit_s:g} s reached")
+            ended = self._ended(tree, last_tick)
+            if ended is not None:
+                return ended
             if self.backend is not None:
                 self.backend.step(self.dt_s)
             self.tick += 1
@@ -205,6 +181,48 @@ class Runner:
                 ahead = self.now_s() / float(self.realtime) - (time.perf_counter() - wall_start)
                 if ahead > 0:
                     time.sleep(ahead)
+
+    def _start(self) -> BuiltTree:
+        """The mission's blackboard written, the tree built and set up, and
+        the observers told its structure."""
+        writer = py_trees.blackboard.Client(name="mission")
+        for key, value in self.mission.blackboard.items():
+            writer.register_key(key=key, access=py_trees.common.Access.WRITE)
+            writer.set(key, value)
+        world = self.backend.world if self.backend is not None else None
+        self.tree = tree = build(self.mission, self.registry, world, self.clock, self.seed, self.skill_factory)
+        tree.root.setup_with_descendants()
+        for observer in self.observers:
+            try:
+                observer.on_structure(tree.nodes, 0.0)
+            except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
+                raise ObserverError(observer, "on_structure", exc) from exc
+        return tree
+
+    def _notify(self, record: TickRecord, sensed: Any, blackboard: Any) -> None:
+        """Every observer's ``on_tick``; a second signal waits for them (a
+        log record is never cut) and is raised after."""
+        self._observing = True
+        for observer in self.observers:
+            try:
+                observer.on_tick(record, sensed, blackboard)
+            except Exception as exc:  # noqa: BLE001 - ends the run as ERROR
+                raise ObserverError(observer, "on_tick", exc) from exc
+        self._observing = False
+        if self._hard_stop is not None:
+            raise self._hard_stop
+
+    def _ended(self, tree: BuiltTree, last_tick: int) -> Outcome | None:
+        """The outcome when this tick ends the run: the root done, a stop
+        asked for, or the time limit reached."""
+        status = tree.root.status
+        if status is Status.SUCCESS or status is Status.FAILURE:
+            return self._finish(tree, status.value)
+        if self._stop_reason is not None:
+            return self._finish(tree, "INTERRUPTED", self._stop_reason)
+        if self.tick >= last_tick:
+            return self._finish(tree, "TIMEOUT", f"mission time limit of {self.time_limit_s:g} s reached")
+        return None
 
     def _record(
         self, tree: BuiltTree, visited: list, running_before: set[int], storage: dict, last_values: dict
@@ -269,7 +287,8 @@ def _reason(failure: ObserverError) -> str:
 
 def failure_chain(tree: BuiltTree) -> list[dict[str, Any]]:
     """Follow FAILURE from the root down to the leaf that caused it."""
-    chain, node = [], tree.root
+    chain: list[dict[str, Any]] = []
+    node: py_trees.behaviour.Behaviour | None = tree.root
     while node is not None and node.status == Status.FAILURE:
         info = tree.nodes[tree.ids[node.id]]
         entry = {"id": info.id, "name": info.name, "kind": info.kind, "feedback": node.feedback_message}

@@ -118,29 +118,9 @@ class TickEncoder:
             self._add("/scene", ns, scene3d.event_update(t, ev).SerializeToString(), seq)
             self._add("/events", ns, dumps(event_record(tick, t, ev)), seq)
 
-    def tick(self, lt: LoggedTick) -> None:
-        lt = self._refine(lt)
-        t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
+    def _robot(self, lt: LoggedTick, t: float, ns: int, seq: int) -> None:
+        """The robot's channels: poses, scan, joints, camera and /tf."""
         add = self._add
-        body = {
-            "tick": lt.tick,
-            "t_s": t,
-            "root_status": lt.root_status,
-            "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes],
-        }
-        add("/tree/ticks", ns, dumps(body), seq)
-        if self._n_ticks % TICK_INDEX_EVERY == 0:
-            self.tick_index.append((lt.tick, ns))
-        self._n_ticks += 1
-        if lt.writes:
-            add("/blackboard", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.writes)}), seq)
-        if lt.snapshot is not None:
-            add("/blackboard/snapshot", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.snapshot)}), seq)
-        for m in lt.messages:
-            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
-            add("/log", ns, fx.log(t, m).SerializeToString(), seq)
-        if self._events:
-            self._scene_events(lt.tick, t, ns, seq)
         if lt.pose_est is not None:
             add("/robot/pose", ns, fx.pose_in_frame(t, lt.pose_est).SerializeToString(), seq)
         if lt.pose_true is not None:
@@ -177,6 +157,31 @@ class TickEncoder:
                 self._tf_key_t = t
                 tfs += [fx.frame_transform(t, p, c, T) for p, c, T in self._fixed_tf]
             add("/tf", ns, fx.frame_transforms(tfs).SerializeToString(), seq)
+
+    def tick(self, lt: LoggedTick) -> None:
+        lt = self._refine(lt)
+        t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
+        add = self._add
+        body = {
+            "tick": lt.tick,
+            "t_s": t,
+            "root_status": lt.root_status,
+            "nodes": [{"id": n[0], "status": n[1], "feedback": n[2]} for n in lt.nodes],
+        }
+        add("/tree/ticks", ns, dumps(body), seq)
+        if self._n_ticks % TICK_INDEX_EVERY == 0:
+            self.tick_index.append((lt.tick, ns))
+        self._n_ticks += 1
+        if lt.writes:
+            add("/blackboard", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.writes)}), seq)
+        if lt.snapshot is not None:
+            add("/blackboard/snapshot", ns, dumps({"tick": lt.tick, "t_s": t, "values": to_json(lt.snapshot)}), seq)
+        for m in lt.messages:
+            m = LogMessage(m.level, utf8_text(m.source), utf8_text(m.text))  # protobuf strings must be UTF-8
+            add("/log", ns, fx.log(t, m).SerializeToString(), seq)
+        if self._events:
+            self._scene_events(lt.tick, t, ns, seq)
+        self._robot(lt, t, ns, seq)
         if lt.particles is not None:
             add("/particles", ns, fx.poses_in_frame(t, lt.particles).SerializeToString(), seq)
         if lt.route is not None:

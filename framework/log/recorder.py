@@ -50,7 +50,7 @@ from .schemas import CHANNELS, FORMAT_VERSION, LIBRARY, PROFILE, schema_bytes
 from .selection import LoggedTick, TickSelector
 from .values import dumps, to_json, utf8_text
 
-_PROTO_CLASSES = {
+_PROTO_CLASSES: dict[str, Any] = {
     "foxglove.Grid": fx.Grid,
     "foxglove.FrameTransforms": fx.FrameTransforms,
     "foxglove.PoseInFrame": fx.PoseInFrame,
@@ -74,7 +74,7 @@ class _UnbufferedFile:
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._pos = 0
 
-    def write(self, b) -> int:  # type: ignore[override]
+    def write(self, b) -> int:
         view = memoryview(b)
         while view:
             n = os.write(self._fd, view)
@@ -121,7 +121,7 @@ class LogWriter:
     ):
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self._file = _UnbufferedFile(path)
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)  # type: ignore[arg-type]  # raw on purpose
         self._writer.start(profile=PROFILE, library=f"{LIBRARY} reparto")
         self._ids: dict[str, int] = {}
         for ch in CHANNELS:
@@ -260,10 +260,12 @@ class McapRecorder(TickObserver):
             self._thread = threading.Thread(target=self._drain, name="reparto-log-writer", daemon=True)
             self._thread.start()
         ref = weakref.ref(self)
-        self._atexit = lambda: (
-            (r := ref()) is not None
-            and r.close({"status": "INTERRUPTED", "reason": "process exited without closing the log"})
-        )
+
+        def close_at_exit() -> None:
+            if (r := ref()) is not None:
+                r.close({"status": "INTERRUPTED", "reason": "process exited without closing the log"})
+
+        self._atexit = close_at_exit
         atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ API

@@ -202,7 +202,7 @@ class TickSelector:
             if truth is not None and n_links:
                 T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]
             last_names, last_T = self._last_tf
-            if keyframe or last_names != names:
+            if keyframe or last_names != names or last_T is None:
                 moved = np.ones(len(names), dtype=bool)
             else:
                 moved = np.abs(T_all - last_T).reshape(len(names), -1).max(axis=1) > TF_EPS
