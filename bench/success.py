@@ -43,6 +43,13 @@ def batch_files() -> dict[str, Path]:
     return {p.stem[len(PREFIX) :]: p for p in sorted(BATCHES.glob(f"{PREFIX}*.yaml"))}
 
 
+def _mission_scene(mission_path: str) -> str:
+    """The scene a mission names (a batch without ``scenes:`` keeps it)."""
+    from reparto.framework.mission import load_mission
+
+    return str(load_mission(mission_path).scene or "?")
+
+
 def result_record(summary: dict, spec, batch_file: Path, *, workers: int, wall_s: float, load: list) -> dict:
     """What bench/results/success/NAME.json holds: the batch's summary and
     where, when and from what it was measured."""
@@ -54,7 +61,7 @@ def result_record(summary: dict, spec, batch_file: Path, *, workers: int, wall_s
         "batch": spec.name,
         "batch_file": shown_file,
         "missions": [Path(m).name for m in spec.missions],
-        "scenes": [s or "(the mission's)" for s in spec.scenes],
+        "scenes": sorted({s or _mission_scene(m) for m in spec.missions for s in spec.scenes}),
         "seeds": [min(spec.seeds), max(spec.seeds)] if spec.seeds else [],
         "summary": summary,
         "_meta": {

@@ -111,6 +111,19 @@ def loopback_only():
             os.environ[LOOPBACK_ENV] = saved_env
 
 
+def _is_loopback(address: str) -> bool:
+    """``HOST:PORT`` with a loopback HOST (127.x, ::1, localhost)."""
+    import ipaddress
+
+    host = address.rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 def connect(address: str | None, workers: int) -> None:
     """Start a local Ray instance (its own, on loopback only: never one that
     another program started on this machine), or join ``address``; an
@@ -126,7 +139,10 @@ def connect(address: str | None, workers: int) -> None:
         "configure_logging": True,
     }
     try:
-        if address:
+        if address and _is_loopback(address):  # a cluster on loopback: this driver's address is loopback too
+            with loopback_only():
+                ray.init(address=address, **quiet)
+        elif address:
             ray.init(address=address, **quiet)
         else:
             with loopback_only():

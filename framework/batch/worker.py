@@ -82,7 +82,9 @@ class RunWorker:
         """Pay the once-per-process costs now (imports, render pipelines,
         the first world build), outside every run's time; returns seconds."""
         t0 = time.perf_counter()
+        from ..log import McapRecorder  # noqa: F401 - imported now, not in the first run that keeps a log
         from ..registry import installed
+        from . import grade  # noqa: F401
 
         installed().names()
         self.prepare(RunSpec(**_spec_args(spec))).make_backend(warm_renderer=True).close()

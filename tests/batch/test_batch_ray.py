@@ -17,7 +17,7 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from reparto.framework.batch.engine import read_rows, run_batch  # noqa: E402
+from reparto.framework.batch.engine import loopback_only, read_rows, run_batch  # noqa: E402
 from reparto.framework.batch.worker import RunWorker  # noqa: E402
 from reparto.framework.log import LogReader  # noqa: E402
 
@@ -95,6 +95,17 @@ def listening_sockets(root_pid: int) -> list[tuple[str, int, int]]:
     return found
 
 
+def noting_sockets(into: list):
+    """An ``on_row`` callback that notes this process tree's listening
+    sockets once, while Ray's processes are up."""
+
+    def note(*_row):
+        if not into:
+            into.extend(listening_sockets(os.getpid()))
+
+    return note
+
+
 @pytest.fixture(scope="module")
 def local(tmp_path_factory):
     """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs.
@@ -103,16 +114,12 @@ def local(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("local")
     sockets: list = []
 
-    def note_sockets(*_row):
-        if not sockets:
-            sockets.extend(listening_sockets(os.getpid()))
-
     result = run_batch(
         batch_file(tmp, "0..5", hang_timeout_s=20),
         tmp / "out",
         workers=2,
         worker_class=FaultyWorker,
-        on_row=note_sockets,
+        on_row=noting_sockets(sockets),
     )
     result.sockets = sockets
     return result
@@ -225,19 +232,33 @@ def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):
 
 
 def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_path):
+    """Two nodes on this machine, both on loopback (the test sends no
+    traffic to the machine's address), joined with ``address=``."""
     from ray.cluster_utils import Cluster
 
-    cluster = Cluster(
-        initialize_head=True,
-        head_node_args={"num_cpus": 1, "include_dashboard": False, "object_store_memory": 80 * 1024 * 1024},
-    )
+    with loopback_only():
+        cluster = Cluster(
+            initialize_head=True,
+            head_node_args={"num_cpus": 1, "include_dashboard": False, "object_store_memory": 80 * 1024 * 1024},
+        )
+    sockets: list = []
+
     try:
-        cluster.add_node(num_cpus=1, object_store_memory=80 * 1024 * 1024)
+        with loopback_only():
+            cluster.add_node(num_cpus=1, object_store_memory=80 * 1024 * 1024)
         cluster.wait_for_nodes()
-        result = run_batch(batch_file(tmp_path, "0..3"), tmp_path / "out", workers=2, address=cluster.address)
+        assert cluster.address.startswith("127.0.0.1:")
+        result = run_batch(
+            batch_file(tmp_path, "0..3"),
+            tmp_path / "out",
+            workers=2,
+            address=cluster.address,
+            on_row=noting_sockets(sockets),
+        )
     finally:
         ray.shutdown()
         cluster.shutdown()
+    assert sockets and {addr for addr, _port, _pid in sockets} == {"127.0.0.1"}, sockets
     assert len({r["node_id"] for r in result.rows}) == 2  # both nodes ran runs
     fields = ("status", "ticks", "sim_time_s", "min_clearance_m")
     here = {r["key"]: tuple(r[f] for f in fields) for r in local.rows if r["seed"] < 4}

@@ -137,7 +137,12 @@ def test_the_success_table_shows_each_batch_with_its_wilson_interval(tmp_path, c
     spec = type(
         "Spec",
         (),
-        {"name": "success_office", "missions": ["/x/deliver_parcel.yaml"], "scenes": [None], "seeds": list(range(20))},
+        {
+            "name": "success_office",
+            "missions": [str(BENCH.parent / "missions" / "deliver_parcel.yaml")],
+            "scenes": [None],
+            "seeds": list(range(20)),
+        },
     )()
     rec = success.result_record(
         summarize(rows, "success_office"),
@@ -151,9 +156,7 @@ def test_the_success_table_shows_each_batch_with_its_wilson_interval(tmp_path, c
     (tmp_path / "office.json").write_text(json.dumps(rec))
     table = make_page.success_table(tmp_path)
     row = table.splitlines()[2]
-    assert row.startswith(
-        "| `bench/batches/success_office.yaml` | deliver_parcel.yaml in (the mission's), seeds 0-19 |"
-    )
+    assert row.startswith("| `bench/batches/success_office.yaml` | deliver_parcel.yaml in office, seeds 0-19 |")
     assert "| 20 | 18 | 90.0 % | 69.9-97.2 % | pick: grasp_missed (2) |" in row  # Wilson, as scipy gives it
     assert "2 workers, 12.5 s" in row
     assert "not measured" in make_page.success_table(tmp_path / "none")
