@@ -86,7 +86,9 @@ class Tracking(TickObserver):
 
 
 def drive_ticks(n_ticks: int) -> int:
-    return max(50, n_ticks // 7)
+    """Ticks of each drive leg, so that the three-parcel delivery (six legs
+    and its other steps) outlasts ``n_ticks``: the log is cut at ``n_ticks``."""
+    return max(50, n_ticks // 6)
 
 
 def steps(n_ticks: int, seed: int = 0) -> tuple[list, list[Step]]:
