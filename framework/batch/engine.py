@@ -32,7 +32,7 @@ from typing import Any
 
 from ..errors import Diagnostic, InputError
 from .spec import BatchSpec, RunSpec, load_batch
-from .worker import RunWorker, stderr_path
+from .worker import RunWorker, no_outcome, stderr_path
 
 OBJECT_STORE_BYTES = 100 * 1024 * 1024
 """Ray's object store on a local instance: rows are small, nothing big travels."""
@@ -334,17 +334,7 @@ def _broken(s: RunSpec, version: str, out: Path, status: str, reason: str) -> di
         "node_id": "",
         "pid": 0,
         "log": "",
-        "status": status,
-        "reason": reason,
-        "leaf": "",
-        "leaf_kind": "",
-        "leaf_reason": "",
-        "sim_time_s": 0.0,
-        "tick_wall_s": 0.0,
-        "ticks": 0,
-        "success": False,
-        "failed": status.lower(),
-        "stderr_tail": tail,
+        **no_outcome(status, reason, status.lower(), tail),
         "wall_s": 0.0,
     }
 

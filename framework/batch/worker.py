@@ -42,6 +42,24 @@ def log_path(out_dir: str, run_id: str) -> Path:
     return Path(out_dir) / "logs" / f"{run_id}.mcap"
 
 
+def no_outcome(status: str, reason: str, failed: str, stderr_tail: str) -> dict[str, Any]:
+    """The outcome fields of a row for a run that gave no outcome (it
+    raised, its worker died or it hung): ``failed`` names why it counts as failed."""
+    return {
+        "status": status,
+        "reason": reason,
+        "leaf": "",
+        "leaf_kind": "",
+        "leaf_reason": "",
+        "sim_time_s": 0.0,
+        "tick_wall_s": 0.0,
+        "ticks": 0,
+        "success": False,
+        "failed": failed,
+        "stderr_tail": stderr_tail,
+    }
+
+
 class RunWorker:
     """Runs :class:`RunSpec` s; see the module docstring."""
 
@@ -154,19 +172,7 @@ class RunWorker:
                 "ticks": outcome.ticks,
             } | grades.as_dict()
         except Exception as exc:  # noqa: BLE001 - a broken run is a row, the batch goes on
-            row |= {
-                "status": "ERROR",
-                "reason": f"{type(exc).__name__}: {exc}",
-                "leaf": "",
-                "leaf_kind": "",
-                "leaf_reason": "",
-                "sim_time_s": 0.0,
-                "tick_wall_s": 0.0,
-                "ticks": 0,
-                "success": False,
-                "failed": "outcome",
-                "stderr_tail": traceback.format_exc()[-2000:],
-            }
+            row |= no_outcome("ERROR", f"{type(exc).__name__}: {exc}", "outcome", traceback.format_exc()[-2000:])
         if log is not None and log.exists():
             if keep_logs == "failures" and row.get("success"):
                 log.unlink()
