@@ -259,22 +259,33 @@ def line_of_sight(blocked: np.ndarray, a_rc, b_rc) -> bool:
     )
 
 
+@numba.njit(cache=True)
+def _shortcut_keep(blocked, path):
+    # indices of the kept cells: from each kept cell, the farthest later
+    # cell in line of sight (a compiled loop: in Python, the ~400 calls of
+    # _segment_clear a route across the office makes cost ~1 ms)
+    n = path.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    k = 1
+    i = 0
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1 and not _segment_clear(blocked, path[i, 0], path[i, 1], path[j, 0], path[j, 1]):
+            j -= 1
+        keep[k] = j
+        k += 1
+        i = j
+    return keep[:k]
+
+
 def shortcut(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Greedy line-of-sight reduction: from each kept cell, jump to the
     farthest later cell of the path it can see. Keeps first and last."""
     if len(path) <= 2:
         return path.copy()
     b = np.ascontiguousarray(blocked, dtype=np.bool_)
-    keep = [0]
-    i = 0
-    n = len(path)
-    while i < n - 1:
-        j = n - 1
-        while j > i + 1 and not _segment_clear(b, path[i, 0], path[i, 1], path[j, 0], path[j, 1]):
-            j -= 1
-        keep.append(j)
-        i = j
-    return path[keep]
+    return path[_shortcut_keep(b, np.ascontiguousarray(path, dtype=np.int64))]
 
 
 # --------------------------------------------------------------------------
