@@ -201,7 +201,8 @@ class LocalizeGlobal(Skill):
 
     @classmethod
     def preload(cls) -> None:
-        importlib.import_module(".lib.mcl", __package__)  # numba and the kernels' cache, before the first tick
+        # numba, and every kernel's code loaded from its cache, before the first tick
+        importlib.import_module(".lib.mcl", __package__).warm_up()
 
     def on_start(self) -> None:
         from .lib import mcl

@@ -87,7 +87,9 @@ class PlanRoute(Skill):
 
     @classmethod
     def preload(cls) -> None:
-        importlib.import_module(".lib.grid_planner", __package__)  # numba, before the first tick
+        importlib.import_module(
+            ".lib.grid_planner", __package__
+        ).warm_up()  # numba and its kernels, before the first tick
 
     def _planner(self) -> GridPlanner:
         if self.planner is None:

@@ -573,3 +573,22 @@ class GridPlanner:
             route.append(Pose2D(b[0], b[1], yaw))
         route.append(Pose2D(goal.x, goal.y, goal.yaw))
         return route
+
+
+def warm_up() -> float:
+    """Dispatch the planner's kernels once (A* with and without a step
+    cost, the line of sight, the shortcut) on a tiny map with the dtypes of
+    a real plan, and return the wall seconds it took: numba loads a
+    kernel's machine code on its first call in a process, which set-up
+    (``plan_route``'s preload) pays instead of the first plan."""
+    import time
+
+    t0 = time.perf_counter()
+    occ = np.zeros((24, 24), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[8:16, 11:13] = True
+    m = OccupancyMap(occ, 0.1, Pose2D(0.0, 0.0, 0.0))
+    for narrow in (None, 0.2):
+        planner = GridPlanner(m, 0.3, 0.15, narrow_radius_m=narrow)
+        planner.plan(Pose2D(0.5, 1.2, 0.0), Pose2D(1.9, 1.2, math.pi))
+    return time.perf_counter() - t0

@@ -81,9 +81,7 @@ def weighted_median(v: np.ndarray, w: np.ndarray) -> float:
 def low_variance_resample(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """Indices of ``n`` draws by systematic (low-variance) resampling of the
     normalized weights ``w`` (Thrun et al., Table 4.4)."""
-    c = np.cumsum(w)
-    c /= c[-1]
-    return _systematic_indices(c, float(rng.random()), int(n))
+    return _low_variance_indices(np.ascontiguousarray(w, dtype=np.float64), float(rng.random()), int(n))
 
 
 def scan_endpoints_base(
@@ -121,16 +119,34 @@ def _systematic_indices(c, u0, n):
     return out
 
 
+@numba.njit(cache=True)
+def _low_variance_indices(w, u0, n):
+    # np.cumsum(w) / its last value (the same sequential sum, the same
+    # divisions), then the systematic draws: one call instead of three
+    c = np.empty(w.shape[0])
+    acc = 0.0
+    for i in range(w.shape[0]):
+        acc += w[i]
+        c[i] = acc
+    for i in range(w.shape[0]):
+        c[i] /= acc
+    return _systematic_indices(c, u0, n)
+
+
 @numba.njit(cache=True, fastmath=True)
-def _apply_motion(p, ddx, ddy, ddt):
+def _moved(p, ddx, ddy, ddt):
+    # a new array: the particles moved by per-particle increments in their
+    # own frames, yaw wrapped (readers of the old array keep theirs)
     two_pi = 2.0 * math.pi
+    out = np.empty_like(p)
     for i in range(p.shape[0]):
         c = math.cos(p[i, 2])
         s = math.sin(p[i, 2])
-        p[i, 0] += c * ddx[i] - s * ddy[i]
-        p[i, 1] += s * ddx[i] + c * ddy[i]
+        out[i, 0] = p[i, 0] + (c * ddx[i] - s * ddy[i])
+        out[i, 1] = p[i, 1] + (s * ddx[i] + c * ddy[i])
         a = (p[i, 2] + ddt[i] + math.pi) % two_pi
-        p[i, 2] = a - math.pi
+        out[i, 2] = a - math.pi
+    return out
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -141,6 +157,24 @@ def _jitter(p, jx, jy, jt):
         p[i, 0] += jx[i]
         p[i, 1] += jy[i]
         p[i, 2] = (p[i, 2] + jt[i] + math.pi) % two_pi - math.pi
+
+
+@numba.njit(cache=True)
+def _gather(p, idx, extra):
+    # rows idx of p, then the rows of extra, as one new C array
+    # (numpy's fancy indexing and vstack cost more than the copy itself)
+    m = idx.shape[0]
+    out = np.empty((m + extra.shape[0], 3))
+    for i in range(m):
+        k = idx[i]
+        out[i, 0] = p[k, 0]
+        out[i, 1] = p[k, 1]
+        out[i, 2] = p[k, 2]
+    for i in range(extra.shape[0]):
+        out[m + i, 0] = extra[i, 0]
+        out[m + i, 1] = extra[i, 1]
+        out[m + i, 2] = extra[i, 2]
+    return out
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -428,6 +462,9 @@ class MCLConfig:
     """Uniform samples keep this far from obstacles (the robot's body)."""
 
 
+_NO_POSES = np.zeros((0, 3))
+
+
 class ParticleFilter:
     """MCL over an :class:`OccupancyMap` with a likelihood-field sensor model.
 
@@ -508,8 +545,8 @@ class ParticleFilter:
         if trans < 1e-6 and abs(dth) < 1e-6:
             st, sr = cfg.min_trans_std_m * 0.2, cfg.min_rot_std_rad * 0.2
         noise = self.rng.standard_normal((3, n))
-        self.particles = np.array(self.particles, dtype=np.float64, order="C")  # a new array: readers keep theirs
-        _apply_motion(self.particles, dx + st * noise[0], dy + st * noise[1], dth + sr * noise[2])
+        p = np.ascontiguousarray(self.particles, dtype=np.float64)
+        self.particles = _moved(p, dx + st * noise[0], dy + st * noise[1], dth + sr * noise[2])
         self._changed()
 
     # --- correction
@@ -583,10 +620,8 @@ class ParticleFilter:
         n = n or self.cfg.particles
         n_inj = int(round(self.inject_fraction() * n)) if bx is not None else 0
         idx = low_variance_resample(self.weights, n - n_inj, self.rng)
-        kept = self.particles[idx]
-        if n_inj > 0:
-            kept = np.vstack([kept, self.seeded_poses(n_inj, bx, by, sigma or self.cfg.sigma_spread_m)])
-        kept = np.ascontiguousarray(kept, dtype=np.float64)
+        extra = self.seeded_poses(n_inj, bx, by, sigma or self.cfg.sigma_spread_m) if n_inj > 0 else _NO_POSES
+        kept = _gather(np.ascontiguousarray(self.particles, dtype=np.float64), idx, extra)
         if self.cfg.roughen > 0.0:
             r = self.cfg.roughen * (sigma or self.cfg.sigma_track_m)
             jitter = r * self.rng.standard_normal((3, n))
@@ -680,6 +715,37 @@ def scan_fit(
         d2 = (wx[miss, None] - k[None, :, 0]) ** 2 + (wy[miss, None] - k[None, :, 1]) ** 2
         ok[miss] = d2.min(axis=1) < tol_m**2
     return float(ok.mean())
+
+
+# --------------------------------------------------------------------------
+# warm-up
+
+
+def warm_up() -> float:
+    """Dispatch every kernel a filter's run uses once, on a tiny map with
+    the dtypes and layouts of a real run, and return the wall seconds it
+    took.
+
+    numba resolves a kernel's type signature and loads its machine code
+    from the cache (or compiles it) on the first call in a process: ~0.4 s
+    over these kernels, which would otherwise fall on the first tick of
+    the skill that localizes. Set-up calls this (``localize_global``'s
+    preload), so the run's ticks find them loaded. Each path is taken:
+    prediction, correction, resampling with injection, the statistics."""
+    import time
+
+    t0 = time.perf_counter()
+    occ = np.zeros((16, 16), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    pf = ParticleFilter(OccupancyMap(occ, 0.1, Pose2D(0.0, 0.0, 0.0)), MCLConfig(particles=8), seed=0)
+    pf.init_local(Pose2D(0.8, 0.8, 0.0), 0.05, 0.05)
+    bx, by = np.array([0.6, 0.0, -0.6]), np.array([0.0, 0.6, 0.0])
+    pf.predict(np.array([0.01, 0.0, 0.01]))
+    pf.correct(bx, by, force_resample=True)
+    pf.w_slow, pf.w_fast = 1.0, 0.5  # lost: the resampling injects scan-seeded poses
+    pf.resample(bx, by, 0.1)
+    pf.estimate()
+    return time.perf_counter() - t0
 
 
 # --------------------------------------------------------------------------

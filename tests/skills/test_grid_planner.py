@@ -259,3 +259,28 @@ def test_drop_sub_cell_ends():
     assert gp.drop_sub_cell_ends((0.0, 0.0), mid, (3.0, 0.0), 0.05, lambda p, q: False) == mid
     # far enough: kept
     assert gp.drop_sub_cell_ends((0.0, 0.0), [(0.06, 0.0)], (1.0, 0.0), 0.05, clear) == [(0.06, 0.0)]
+
+
+def test_warm_up_leaves_a_plan_no_kernel_to_load():
+    from numba_warm import kernels_before_and_after
+
+    run = """
+    import math
+    import numpy as np
+    from reparto.framework.world import OccupancyMap, Pose2D
+    occ = np.zeros((120, 150), bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True
+    occ[50:54, 0:100] = True
+    occ[80:90, 110:115] = True
+    m = OccupancyMap(occ, 0.05, Pose2D(-1.0, -1.0, 0.0))
+    for narrow in (None, 0.2):
+        p = mod.GridPlanner(m, 0.35, 0.2, narrow_radius_m=narrow)
+        for goal in (Pose2D(5.0, 4.0, 1.0), Pose2D(0.5, 3.5, -2.0), Pose2D(-0.5, 1.1, math.pi)):
+            assert p.plan(Pose2D(0.0, 0.0, 0.3), goal).reason is None
+        p.set_obstacles(np.array([[3.0, 3.0]]))
+        p.plan(Pose2D(0.0, 0.0, 0.3), Pose2D(5.0, 4.0, 1.0))
+    """
+    k = kernels_before_and_after("reparto.skills.lib.grid_planner", run)
+    used = {name for name, sigs in k["after"].items() if sigs}
+    assert {"_astar", "_segment_clear", "_shortcut_keep"} <= used
+    assert {name: sigs for name, sigs in k["after"].items() if sigs != k["before"].get(name)} == {}

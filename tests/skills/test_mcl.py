@@ -204,3 +204,40 @@ def test_convergence_needs_both_position_and_heading_tight(std_xy_m, std_yaw_rad
     sxy, syaw = pf.spread()
     assert (sxy < cfg.conv_xy_m) == (std_xy_m < 0.05) and (syaw < cfg.conv_yaw_rad) == (std_yaw_rad < 0.05)
     assert pf.converged() is converges
+
+
+def test_warm_up_leaves_a_run_no_kernel_to_load():
+    from numba_warm import kernels_before_and_after
+
+    run = """
+    import numpy as np
+    from reparto.framework.world import OccupancyMap, Pose2D
+    occ = np.zeros((80, 100), bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True
+    occ[30:34, 0:60] = True
+    m = OccupancyMap(occ, 0.05, Pose2D(-2.0, -1.0, 0.0))
+    angles = np.linspace(-2.0, 2.0, 120)
+    pf = mod.ParticleFilter(m, mod.MCLConfig(particles=300, particles_spread=3000), seed=1)
+    pf.init_global(3000)
+    truth = Pose2D(1.0, 2.0, 0.3)
+    for k in range(30):
+        truth = truth.compose(Pose2D(0.02, 0.0, 0.01))
+        pf.predict(np.array([0.02, 0.0, 0.01]))
+        r = mod.simulate_scan(m, truth, angles, 5.0)
+        sel = mod.select_beams(len(angles), 40)
+        bx, by = mod.scan_endpoints_base(r[sel], angles[sel], Pose2D(0.1, 0.0, 0.0), 0.05, 5.0)
+        pf.correct(bx, by, force_resample=k % 5 == 0)
+        if k == 20:
+            pf.w_slow, pf.w_fast = 1.0, 0.6
+            pf.resample(bx, by, 0.1)
+        est, cov = pf.estimate()
+        pf.cluster_weight()
+        pf.converged()
+        mod.scan_fit(pf.field, est, bx, by)
+    """
+    k = kernels_before_and_after("reparto.skills.lib.mcl", run)
+    used = {name for name, sigs in k["after"].items() if sigs}
+    assert {"_loglik_numba", "_moved", "_gather", "_jitter", "_low_variance_indices", "_main_cluster"} <= used
+    new = {name: sorted(set(k["after"][name]) - set(k["before"].get(name, []))) for name in k["after"]}
+    # the scan simulation is the test's, not the filter's: warm_up leaves it alone
+    assert {name: s for name, s in new.items() if s and name != "_raycast_numba"} == {}
