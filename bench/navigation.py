@@ -11,6 +11,7 @@ the SAPIEN world (PhysX base and laser, graded by its ground truth), fewer
 trials, two worker processes. Usage::
 
     python bench/navigation.py [--quick] [--no-sapien]
+    python bench/navigation.py --speed    # only mcl.* and plan.* (a few minutes)
 """
 
 from __future__ import annotations
@@ -193,7 +194,13 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     """Update rate of the skills' filter (steady state, in blocks of updates:
     median and spread over the blocks) and of the thesis' method written
     three ways (bench/_mcl_baselines.py), all on the same scan, timed warm;
-    speedups are ratios of medians."""
+    speedups are ratios of medians.
+
+    The filter's rates are updates per CPU second of this process
+    (``time.process_time``: on a shared machine a wall clock counts the
+    neighbours' work too); ``*_wall`` beside them are the same blocks by
+    the wall clock. The numba and numpy filters' blocks alternate, so both
+    see the same machine."""
     from _mcl_baselines import naive_update, plain_update, vectorized_update
     from _stats import figure, time_calls
 
@@ -206,6 +213,7 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     bx, by = bx[:60], by[:60]
     out: dict = {}
     for n in (1000, 10000):
+        filters = {}
         for impl in ("numba", "numpy"):
             pf = mcl.ParticleFilter(site.map, mcl.MCLConfig(particles=n), seed=1)
             pf.field.impl = impl
@@ -213,16 +221,22 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
             for _ in range(20):  # warm-up: JIT and the per-sigma tables (steady state is measured)
                 pf.predict(np.array([0.01, 0.0, 0.005]))
                 pf.correct(bx, by, force_resample=True)
-            block = 3 if quick else (30 if n == 1000 else 10)
-
-            def updates(pf=pf, block=block):
+            filters[impl] = pf
+        block = 3 if quick else (30 if n == 1000 else 10)
+        cpu: dict = {impl: [] for impl in filters}
+        wall: dict = {impl: [] for impl in filters}
+        for _ in range(10):
+            for impl, pf in filters.items():
+                c0, w0 = time.process_time(), time.perf_counter()
                 for _ in range(block):
                     pf.predict(np.array([0.01, 0.0, 0.005]))
                     pf.correct(bx, by, force_resample=True)
-
-            rates = [block / t for t in time_calls(updates, 10, warmup=0)]
+                cpu[impl].append(block / (time.process_time() - c0))
+                wall[impl].append(block / (time.perf_counter() - w0))
+        for impl in filters:
             key = f"update_hz_{n}x60" if impl == "numba" else f"numpy_update_hz_{n}x60"
-            figure(out, key, rates, higher_is_better=True)
+            figure(out, key, cpu[impl], higher_is_better=True)
+            figure(out, key + "_wall", wall[impl], higher_is_better=True)
     # the thesis' method: per-particle ray casting of every beam, three ways
     parts = mcl.ParticleFilter(site.map, seed=2)
     parts.init_local(truth, 0.3, 0.3, n=1000)
@@ -235,7 +249,9 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
     }  # (timed, warm-up); the naive one has nothing to warm
     for name, fn in (("plain", plain_update), ("numpy", vectorized_update), ("naive_repo", naive_update)):
         timed, warm = repeats[name]
-        times = time_calls(lambda fn=fn: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm)
+        times = time_calls(
+            lambda fn=fn: fn(site.map, p0, z, a, 5.6, 0.1, delta, rng), timed, warmup=warm, clock=time.process_time
+        )  # CPU seconds, as the filter's rates: the speedups are ratios of like measures
         figure(out, f"baseline_{name}_hz_1000x60", [1.0 / t for t in times], higher_is_better=True)
     ours = out["update_hz_1000x60"]
     out["speedup_vs_plain_raycast"] = round(ours / out["baseline_plain_hz_1000x60"], 1)
@@ -246,39 +262,53 @@ def bench_mcl(site: SiteInfo, quick: bool) -> dict:
 
 
 def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
+    """Planning time of plan_route's planner (:func:`planner_for`: narrow
+    passages on) between every ordered pair of the office's table approach
+    poses, per CPU second of this process (``*_wall`` beside it: the same
+    plans by the wall clock), the slowest pair's median, and the grid A*
+    against the thesis' networkx search on the pixel graph (the same
+    optimal cost)."""
     from _planner_baselines import networkx_pixel_graph, networkx_pixel_graph_plan  # networkx imported before timing
+    from reparto.skills.plan_route import planner_for
 
-    planner = gp.GridPlanner(site.map, 0.5 * math.hypot(*robot.footprint_xy_m) + 0.05)
+    planner = planner_for(site.map, robot.footprint_xy_m)
     start, goal = site.tables["table_C"].approach, site.tables["table_D"].approach
-    pairs = [
-        (site.tables[a].approach, site.tables[b].approach)
-        for a, b in (("table_C", "table_D"), ("table_A", "table_B"), ("table_B", "table_C"))
-    ]
+    names = sorted(site.tables)
+    pairs = [(a, b) for a in names for b in names if a != b]
     res = planner.plan(start, goal)
     s_rc, g_rc = planner._snap(planner.cell_of(start.x, start.y)), planner._snap(planner.cell_of(goal.x, goal.y))
-    times = []
-    for _ in range(10 if quick else 50):
+    times, walls = [], []
+    per_pair: dict = {p: [] for p in pairs}
+    for _ in range(5 if quick else 20):
         for a, b in pairs:
-            t0 = time.perf_counter()
-            planner.plan(a, b)
-            times.append(time.perf_counter() - t0)
+            c0, w0 = time.process_time(), time.perf_counter()
+            planner.plan(site.tables[a].approach, site.tables[b].approach)
+            times.append(time.process_time() - c0)
+            walls.append(time.perf_counter() - w0)
+            per_pair[(a, b)].append(times[-1])
+    slowest = max(per_pair, key=lambda p: float(np.median(per_pair[p])))
     t0 = time.perf_counter()
     graph = networkx_pixel_graph(planner.blocked)
     build_s = time.perf_counter() - t0
     nx_times, nx_cost = [], None
-    for _ in range(3 if quick else 10):
-        t0 = time.perf_counter()
+    for _ in range(3 if quick else 10):  # CPU seconds, as the A* below
+        t0 = time.process_time()
         _, nx_cost = networkx_pixel_graph_plan(graph, s_rc, g_rc)
-        nx_times.append(time.perf_counter() - t0)
+        nx_times.append(time.process_time() - t0)
     a_times = []
     for _ in range(50):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         _, cost = gp.astar(planner.blocked, s_rc, g_rc)
-        a_times.append(time.perf_counter() - t0)
+        a_times.append(time.process_time() - t0)
     from _stats import figure
 
     out: dict = {}
     figure(out, "ms_office", [1e3 * t for t in times], higher_is_better=False)
+    figure(out, "ms_office_wall", [1e3 * t for t in walls], higher_is_better=False)
+    out["ms_office_slowest_pair"] = {
+        "pair": "-".join(slowest),
+        "ms": round(1e3 * float(np.median(per_pair[slowest])), 3),
+    }
     figure(out, "astar_ms_office_C_to_D", [1e3 * t for t in a_times], higher_is_better=False)
     figure(out, "networkx_ms_office_C_to_D", [1e3 * t for t in nx_times], higher_is_better=False)
     return {
@@ -288,6 +318,7 @@ def bench_plan(site: SiteInfo, robot: RobotInfo, quick: bool) -> dict:
         "cost_diff_vs_networkx_cells": abs(cost - nx_cost),
         "route_length_m_C_to_D": round(res.cost_m, 3),
         "grid_shape": list(site.map.shape),
+        "planner": "plan_route's (narrow passages), every ordered pair of table approaches",
     }
 
 
@@ -709,6 +740,11 @@ def main(argv=None) -> int:
         help="SAPIEN routes (arrival and collision-free figures; default 100, --quick 6)",
     )
     ap.add_argument("--only-routes", action="store_true", help="only the first-hop figure and the SAPIEN routes")
+    ap.add_argument(
+        "--speed",
+        action="store_true",
+        help="only the speed figures (mcl.*, plan.*: a few minutes; with --quick, a smoke run)",
+    )
     args = ap.parse_args(argv)
     if args.routes is not None and args.routes < 1:
         ap.error("--routes must be at least 1")
@@ -726,6 +762,10 @@ def main(argv=None) -> int:
         print()
         return 0
     result = {"mcl": bench_mcl(site, args.quick), "plan": bench_plan(site, robot, args.quick)}
+    if args.speed:
+        json.dump(result, sys.stdout)
+        print()
+        return 0
     g_trials = 10 if args.quick else 100
     t0 = time.perf_counter()
     result["localization"] = bench_global(site, robot, g_trials, 2000, 20000)
