@@ -9,6 +9,12 @@ distance plus ``watch_m``: the base stops, the points are appended to
 ``path_blocked`` so the mission can replan. Points near obstacles already
 in ``map_obstacles`` do not count again: the replanned route knows them.
 
+The base turns toward its travel heading only as far as its footprint
+rectangle keeps ``footprint_clearance_m`` from the map's obstacles and the
+recorded ones (:mod:`.lib.footprint`): in a passage the planner's circle
+does not fit, a heading along a slanted segment would put a corner into the
+wall; the holonomic base drives on facing the way it safely can.
+
 The base not moving as commanded (:mod:`.lib.motion_watch`) stops it too:
 laser points inside the footprint (plus ``contact_margin_m``) on the side it
 moves toward fail the skill with ``collision``; scans that show less than
@@ -26,6 +32,7 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Skill, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
+from .lib import footprint as fp
 from .lib import motion_watch as mw
 from .lib import path_tracking as pt
 
@@ -74,6 +81,14 @@ class FollowPath(Skill):
             unit="m",
         ),
         "contact_points": Param(int, 3, "points needed to call it a collision", min=1, max=100),
+        "footprint_clearance_m": Param(
+            float,
+            0.04,
+            "the base turns toward its travel heading only as far as its footprint keeps this from the map's and the recorded obstacles (0: off)",
+            min=0.0,
+            max=0.5,
+            unit="m",
+        ),
         "stall_window_s": Param(
             float,
             1.0,
@@ -130,6 +145,12 @@ class FollowPath(Skill):
                 turn_in_place_rad=self.p.turn_in_place_rad,
             )
             self.tracker = pt.PathTracker(list(route), cfg)
+            if self.p.footprint_clearance_m > 0.0:
+                occ = self.world.site().map
+                dist = fp.obstacle_distance_m(occ, self.bb_get("map_obstacles"))
+                self.tracker.heading_guard = fp.HeadingGuard(
+                    occ, dist, tuple(self.world.robot().footprint_xy_m), self.p.footprint_clearance_m
+                )
         self.t0 = self.world.time_s()
         self.t_prev = self.t0
         self.last_scan_stamp = None

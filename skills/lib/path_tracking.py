@@ -136,6 +136,11 @@ class PathTracker:
         self.w = 0.0
         self.done = False
         self.within_tol_s = 0.0
+        self.heading_guard = None
+        """Optional ``guard(pose, yaw, route_xy, route_s_m, s_m, s_max_m) ->
+        yaw``: the heading to face instead of the travel heading, looking
+        along the route no further than ``s_max_m`` (the next stop vertex)
+        (:class:`.footprint.HeadingGuard`)."""
 
     def remaining_m(self) -> float:
         """Distance left along the route from the last projection, metres."""
@@ -248,6 +253,10 @@ class PathTracker:
         speed = min(speed, self._corner_limit(p))
         # heading: turn in place first where the error is large
         target_yaw, travel = self._heading_target(pose, remaining)
+        if travel and self.heading_guard is not None:
+            nxt = self.seg + 1
+            s_max = float(self.cum[nxt] if self.is_stop_vertex(nxt) else self.cum[-1])  # it turns at a stop
+            target_yaw = self.heading_guard(pose, target_yaw, self.pts, self.cum, self.s, s_max)
         e_yaw = wrap_angle(target_yaw - pose.yaw)
         if travel:
             speed *= self.turn_gate(e_yaw)

@@ -1,0 +1,201 @@
+"""The base's rectangular footprint against the obstacles it knows of: its
+clearance at a pose, and the heading it may turn to without touching them.
+
+The planner inflates obstacles by a circle; in a narrow passage (a crate
+leaving 0.6 m of a corridor for a 0.58 x 0.38 m base) it accepts cells
+where only a base that faces along the passage fits. The tracker faces the
+route's segment, and a segment that crosses the passage at 18 deg puts a
+front corner into the wall (issue: office_blocked, 12 of 50 deliveries).
+A holonomic base need not face its travel: :func:`safe_heading` keeps the
+heading it turns toward where the oriented footprint keeps its clearance,
+as Nav2's controllers score a trajectory by the footprint, not a circle.
+
+Obstacles are the map's occupied cells and the points the laser recorded
+(``map_obstacles``), as one distance grid (:func:`obstacle_distance_m`).
+Nothing here reads ground truth.
+
+Frames: poses ``(x_m, y_m, yaw_rad)`` in the world frame; the footprint is
+centred on the base frame, ``footprint_xy_m`` = (length along x, width
+along y).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from reparto.framework.world import OccupancyMap, wrap_angle
+
+
+def footprint_outline_base(footprint_xy_m: tuple[float, float], step_m: float = 0.03) -> np.ndarray:
+    """Points on the footprint rectangle's perimeter, at most ``step_m``
+    apart, corners included: ``K x 2`` metres in the base frame."""
+    hx, hy = 0.5 * footprint_xy_m[0], 0.5 * footprint_xy_m[1]
+    nx = max(1, math.ceil(2 * hx / step_m))
+    ny = max(1, math.ceil(2 * hy / step_m))
+    xs = np.linspace(-hx, hx, nx + 1)
+    ys = np.linspace(-hy, hy, ny + 1)
+    sides = [
+        np.column_stack([xs, np.full_like(xs, -hy)]),
+        np.column_stack([xs, np.full_like(xs, hy)]),
+        np.column_stack([np.full_like(ys[1:-1], -hx), ys[1:-1]]),
+        np.column_stack([np.full_like(ys[1:-1], hx), ys[1:-1]]),
+    ]
+    return np.vstack(sides)
+
+
+def obstacle_distance_m(occ: OccupancyMap, points_xy=None) -> np.ndarray:
+    """Distance (metres) from each cell's centre to the nearest occupied
+    cell's edge: the map's occupied (and unknown) cells and the cells of
+    ``points_xy`` (``K x 2`` world metres, e.g. ``map_obstacles``); 0 in
+    an occupied cell."""
+    occupied = occ.occupied.copy()
+    if occ.unknown is not None:
+        occupied |= occ.unknown
+    pts = np.asarray(points_xy if points_xy is not None else [], dtype=float).reshape(-1, 2)
+    if len(pts):
+        r, c = occ.world_to_cell(pts[:, 0], pts[:, 1])
+        ok = (r >= 0) & (r < occupied.shape[0]) & (c >= 0) & (c < occupied.shape[1])
+        occupied[r[ok], c[ok]] = True
+    d = cv2.distanceTransform((~occupied).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.maximum(0.0, d * occ.resolution_m - 0.5 * occ.resolution_m)
+
+
+def distance_at_m(occ: OccupancyMap, dist_m: np.ndarray, x_m, y_m) -> np.ndarray:
+    """``dist_m`` (a grid on ``occ``'s cells) interpolated bilinearly
+    between cell centres at world points; 0 off the map."""
+    fr = (np.asarray(y_m, dtype=float) - occ.origin.y) / occ.resolution_m - 0.5
+    fc = (np.asarray(x_m, dtype=float) - occ.origin.x) / occ.resolution_m - 0.5
+    rows, cols = dist_m.shape
+    inside = (fr >= -0.5) & (fr <= rows - 0.5) & (fc >= -0.5) & (fc <= cols - 0.5)
+    fr = np.clip(fr, 0.0, rows - 1.0)
+    fc = np.clip(fc, 0.0, cols - 1.0)
+    r0 = np.minimum(np.floor(fr).astype(int), rows - 2)
+    c0 = np.minimum(np.floor(fc).astype(int), cols - 2)
+    tr, tc = fr - r0, fc - c0
+    d = (
+        dist_m[r0, c0] * (1 - tr) * (1 - tc)
+        + dist_m[r0 + 1, c0] * tr * (1 - tc)
+        + dist_m[r0, c0 + 1] * (1 - tr) * tc
+        + dist_m[r0 + 1, c0 + 1] * tr * tc
+    )
+    return np.where(inside, d, 0.0)
+
+
+def footprint_clearances_m(
+    x_m: float, y_m: float, yaws_rad: np.ndarray, outline_base: np.ndarray, occ: OccupancyMap, dist_m: np.ndarray
+) -> np.ndarray:
+    """Least obstacle distance (metres) of the footprint's outline at
+    ``(x_m, y_m)`` for each of ``yaws_rad``; 0 where a point of it is in an
+    obstacle or off the map."""
+    yaws = np.atleast_1d(np.asarray(yaws_rad, dtype=float))
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    px = x_m + c * outline_base[None, :, 0] - s * outline_base[None, :, 1]
+    py = y_m + s * outline_base[None, :, 0] + c * outline_base[None, :, 1]
+    return distance_at_m(occ, dist_m, px, py).min(axis=1)
+
+
+def sweep_clear(clear_by_yaw: np.ndarray, i_from: int, i_to: int, min_clearance_m: float) -> bool:
+    """Whether turning over a yaw grid (``clear_by_yaw[i]``: the footprint's
+    clearance at yaw ``i`` of ``n`` equally spaced around the circle, metres)
+    from index ``i_from`` to ``i_to`` the short way keeps ``min_clearance_m``,
+    or at least never comes closer where it is already closer (a base
+    already too close may turn away)."""
+    n = len(clear_by_yaw)
+    d = (i_to - i_from) % n
+    step = 1 if d <= n // 2 else -1
+    k, prev = i_from, clear_by_yaw[i_from]
+    while k != i_to:
+        k = (k + step) % n
+        c = clear_by_yaw[k]
+        if c < min_clearance_m and c < prev:
+            return False
+        prev = c
+    return True
+
+
+def choose_heading(
+    yaw_now_rad: float,
+    yaw_travel_rad: float,
+    clear_ahead,
+    clear_here_by_yaw: np.ndarray,
+    min_clearance_m: float,
+    max_offset_rad: float = math.radians(45.0),
+) -> float:
+    """The heading to face: the yaw closest to ``yaw_travel_rad`` (within
+    ``max_offset_rad``; then the same around the opposite heading, driving
+    backwards) whose footprint keeps ``min_clearance_m`` where the base is
+    going (``clear_ahead(yaws) -> clearances``, metres) and that the base
+    can turn to where it is without coming closer than that
+    (:func:`sweep_clear` on ``clear_here_by_yaw``, the clearance at ``n``
+    yaws ``2 pi i / n``). None fits: ``yaw_travel_rad``, as without a guard."""
+    n = len(clear_here_by_yaw)
+    step = 2.0 * math.pi / n
+    k = int(max_offset_rad / step)
+    offsets = np.array([0] + [j * sign for j in range(1, k + 1) for sign in (1, -1)], dtype=float) * step
+    cands = np.concatenate([yaw_travel_rad + offsets, yaw_travel_rad + math.pi + offsets])
+    ok = clear_ahead(cands) >= min_clearance_m
+    i_now = int(round((yaw_now_rad % (2 * math.pi)) / step)) % n
+    for j in np.flatnonzero(ok):
+        i = int(round((cands[j] % (2 * math.pi)) / step)) % n
+        if sweep_clear(clear_here_by_yaw, i_now, i, min_clearance_m):
+            return yaw_travel_rad if j == 0 else float(wrap_angle(cands[j]))
+    return yaw_travel_rad
+
+
+class HeadingGuard:
+    """:func:`choose_heading` for the tracker, on one obstacle distance
+    grid: the places checked are the base's position and the route's points
+    ``ahead_m`` further (where it will be while it turns). Where the
+    circumscribed circle keeps the clearance at all of them (most of a
+    route) the travel heading stands and nothing is computed."""
+
+    def __init__(
+        self,
+        occ: OccupancyMap,
+        dist_m: np.ndarray,
+        footprint_xy_m: tuple[float, float],
+        min_clearance_m: float,
+        ahead_m: tuple[float, ...] = (0.15, 0.3),
+        yaw_steps: int = 120,
+    ):
+        self.occ, self.dist_m = occ, dist_m
+        self.outline = footprint_outline_base(footprint_xy_m)
+        self.radius_m = 0.5 * math.hypot(*footprint_xy_m)
+        self.min_clearance_m = float(min_clearance_m)
+        self.ahead_m = tuple(ahead_m)
+        self.yaw_grid = 2.0 * math.pi * np.arange(yaw_steps) / yaw_steps
+
+    def _clearance(self, xs, ys, yaws) -> np.ndarray:
+        return np.min(
+            [footprint_clearances_m(x, y, yaws, self.outline, self.occ, self.dist_m) for x, y in zip(xs, ys)], axis=0
+        )
+
+    def __call__(
+        self,
+        pose,
+        yaw_travel_rad: float,
+        route_xy: np.ndarray,
+        route_s_m: np.ndarray,
+        s_m: float,
+        s_max_m: float = math.inf,
+    ) -> float:
+        """The heading to face at ``pose`` (world ``Pose2D``) instead of
+        ``yaw_travel_rad``, the base being at arc length ``s_m`` of the
+        route (``route_xy``: its vertices, ``route_s_m``: their arc
+        lengths), looking no further along it than ``s_max_m``."""
+        s_ahead = np.minimum(s_m + np.asarray(self.ahead_m), s_max_m)
+        xs = np.concatenate([[pose.x], np.interp(s_ahead, route_s_m, route_xy[:, 0])])
+        ys = np.concatenate([[pose.y], np.interp(s_ahead, route_s_m, route_xy[:, 1])])
+        near = distance_at_m(self.occ, self.dist_m, xs, ys) < self.radius_m + self.min_clearance_m
+        if not near.any():
+            return yaw_travel_rad
+        here = self._clearance([pose.x], [pose.y], self.yaw_grid)
+        return choose_heading(
+            pose.yaw,
+            yaw_travel_rad,
+            lambda yaws: self._clearance(xs[near], ys[near], yaws),
+            here,
+            self.min_clearance_m,
+        )
