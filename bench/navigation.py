@@ -10,8 +10,9 @@ the benchmark budget. The ``*_sapien`` keys come from the same skills in
 the SAPIEN world (PhysX base and laser, graded by its ground truth), fewer
 trials, two worker processes. Usage::
 
-    python bench/navigation.py [--quick] [--no-sapien]
+    python bench/navigation.py [--quick] [--no-sapien | --sapien-routes-only] [--routes N]
     python bench/navigation.py --speed    # only mcl.* and plan.* (a few minutes)
+    python bench/navigation.py --only-routes --routes 8   # first_hop_fraction, collision_free_rate: minutes
 """
 
 from __future__ import annotations
@@ -674,6 +675,21 @@ def sapien_routes(n: int) -> list[dict]:
         return list(pool.map(_sapien_route_trial, range(n)))
 
 
+def sapien_route_figures(n: int) -> dict:
+    """The SAPIEN routes' figures alone (``--only-routes``,
+    ``--sapien-routes-only``): collision-free share, clearance, arrival."""
+    t0 = time.perf_counter()
+    routes = sapien_routes(n)
+    return {
+        **route_grades(routes),
+        "arrival_success_rate_sapien": round(sum(r["ok"] for r in routes) / len(routes), 3),
+        "arrival_trials_sapien": len(routes),
+        "collisions_sapien": sum(r["collided"] for r in routes),
+        "failures_sample_sapien": [r["status"] for r in routes if not r["ok"]][:5],
+        "sapien_wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
 def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
     """SAPIEN figures, trials two at a time (one per core) in fresh worker
     processes; ``*_sapien`` keys so they are never confused with MapWorld's."""
@@ -739,7 +755,16 @@ def main(argv=None) -> int:
         metavar="N",
         help="SAPIEN routes (arrival and collision-free figures; default 100, --quick 6)",
     )
-    ap.add_argument("--only-routes", action="store_true", help="only the first-hop figure and the SAPIEN routes")
+    ap.add_argument(
+        "--only-routes",
+        action="store_true",
+        help="only the first-hop figure and the SAPIEN routes (with --routes 8: a few minutes)",
+    )
+    ap.add_argument(
+        "--sapien-routes-only",
+        action="store_true",
+        help="every MapWorld figure, and of the SAPIEN ones only the routes' (no global trials, no missions)",
+    )
     ap.add_argument(
         "--speed",
         action="store_true",
@@ -748,16 +773,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.routes is not None and args.routes < 1:
         ap.error("--routes must be at least 1")
+    if args.no_sapien and (args.only_routes or args.sapien_routes_only):
+        ap.error("--no-sapien skips the SAPIEN routes that --only-routes / --sapien-routes-only measure")
+    if args.speed and (args.only_routes or args.sapien_routes_only):
+        ap.error("--speed measures no routes: leave out --only-routes / --sapien-routes-only")
     n_routes = args.routes if args.routes is not None else (6 if args.quick else 100)
     site, robot = office()
     if args.only_routes:
-        result = {"navigation": bench_first_hop(site, robot, 1000)}
-        t0 = time.perf_counter()
-        routes = sapien_routes(n_routes)
-        result["navigation"].update(route_grades(routes))
-        result["navigation"]["arrival_success_rate_sapien"] = round(sum(r["ok"] for r in routes) / len(routes), 3)
-        result["navigation"]["failures_sample_sapien"] = [r["status"] for r in routes if not r["ok"]][:5]
-        result["navigation"]["sapien_wall_s"] = round(time.perf_counter() - t0, 1)
+        result = {"navigation": {**bench_first_hop(site, robot, 1000), **sapien_route_figures(n_routes)}}
         json.dump(result, sys.stdout)
         print()
         return 0
@@ -785,7 +808,9 @@ def main(argv=None) -> int:
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     result["navigation"].update(bench_first_hop(site, robot, 1000))
-    if not args.no_sapien:
+    if args.sapien_routes_only:
+        result["navigation"].update(sapien_route_figures(n_routes))
+    elif not args.no_sapien:
         sap = bench_sapien(6 if args.quick else 100, n_routes, 2 if args.quick else 5)
         result["localization"].update(sap["localization"])
         result["navigation"].update(sap["navigation"])
