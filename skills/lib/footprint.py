@@ -21,6 +21,7 @@ along y).
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import cv2
@@ -129,19 +130,42 @@ def choose_heading(
     going (``clear_ahead(yaws) -> clearances``, metres) and that the base
     can turn to where it is without coming closer than that
     (:func:`sweep_clear` on ``clear_here_by_yaw``, the clearance at ``n``
-    yaws ``2 pi i / n``). None fits: ``yaw_travel_rad``, as without a guard."""
+    yaws ``2 pi i / n``). None fits: the reachable one with the most
+    clearance ahead if that is more than the travel heading's, else
+    ``yaw_travel_rad``, as without a guard."""
     n = len(clear_here_by_yaw)
     step = 2.0 * math.pi / n
     k = int(max_offset_rad / step)
     offsets = np.array([0] + [j * sign for j in range(1, k + 1) for sign in (1, -1)], dtype=float) * step
     cands = np.concatenate([yaw_travel_rad + offsets, yaw_travel_rad + math.pi + offsets])
-    ok = clear_ahead(cands) >= min_clearance_m
+    ahead = clear_ahead(cands)
     i_now = int(round((yaw_now_rad % (2 * math.pi)) / step)) % n
-    for j in np.flatnonzero(ok):
-        i = int(round((cands[j] % (2 * math.pi)) / step)) % n
-        if sweep_clear(clear_here_by_yaw, i_now, i, min_clearance_m):
-            return yaw_travel_rad if j == 0 else float(wrap_angle(cands[j]))
-    return yaw_travel_rad
+
+    def reachable(j: int) -> bool:
+        return sweep_clear(clear_here_by_yaw, i_now, int(round((cands[j] % (2 * math.pi)) / step)) % n, min_clearance_m)
+
+    best = None
+    for j in np.flatnonzero(ahead >= min_clearance_m):
+        if reachable(int(j)):
+            best = int(j)
+            break
+    if best is None:  # nothing keeps the clearance: the most clearance there is, if more than the travel heading's
+        for j in np.argsort(-ahead, kind="stable"):
+            if ahead[j] <= ahead[0]:
+                break
+            if reachable(int(j)):
+                best = int(j)
+                break
+    return yaw_travel_rad if best is None or best == 0 else float(wrap_angle(cands[best]))
+
+
+def _point_at(route_xy: np.ndarray, route_s_m: np.ndarray, s_m: float) -> tuple[float, float]:
+    """The route's point at arc length ``s_m`` (clamped), as floats."""
+    i = min(max(bisect.bisect_right(route_s_m, s_m) - 1, 0), len(route_s_m) - 2)
+    span = float(route_s_m[i + 1] - route_s_m[i])
+    t = 0.0 if span <= 0.0 else min(1.0, max(0.0, (s_m - float(route_s_m[i])) / span))
+    a, b = route_xy[i], route_xy[i + 1]
+    return float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1]))
 
 
 class HeadingGuard:
@@ -166,6 +190,19 @@ class HeadingGuard:
         self.min_clearance_m = float(min_clearance_m)
         self.ahead_m = tuple(ahead_m)
         self.yaw_grid = 2.0 * math.pi * np.arange(yaw_steps) / yaw_steps
+        # cells whose centre is within the circle's reach (plus the half
+        # diagonal of a cell, for a point anywhere in it): a scalar look-up
+        # per place on the route's open stretches, nothing else
+        slack = occ.resolution_m * math.sqrt(0.5)
+        self.near_cells = dist_m < self.radius_m + self.min_clearance_m + slack
+
+    def _near(self, x_m: float, y_m: float) -> bool:
+        """Whether the circle at ``(x_m, y_m)`` may come within the
+        clearance of an obstacle (off the map: yes)."""
+        r = math.floor((y_m - self.occ.origin.y) / self.occ.resolution_m)
+        c = math.floor((x_m - self.occ.origin.x) / self.occ.resolution_m)
+        rows, cols = self.near_cells.shape
+        return not (0 <= r < rows and 0 <= c < cols) or bool(self.near_cells[r, c])
 
     def _clearance(self, xs, ys, yaws) -> np.ndarray:
         return np.min(
@@ -185,17 +222,16 @@ class HeadingGuard:
         ``yaw_travel_rad``, the base being at arc length ``s_m`` of the
         route (``route_xy``: its vertices, ``route_s_m``: their arc
         lengths), looking no further along it than ``s_max_m``."""
-        s_ahead = np.minimum(s_m + np.asarray(self.ahead_m), s_max_m)
-        xs = np.concatenate([[pose.x], np.interp(s_ahead, route_s_m, route_xy[:, 0])])
-        ys = np.concatenate([[pose.y], np.interp(s_ahead, route_s_m, route_xy[:, 1])])
-        near = distance_at_m(self.occ, self.dist_m, xs, ys) < self.radius_m + self.min_clearance_m
-        if not near.any():
+        places = [(pose.x, pose.y)] + [_point_at(route_xy, route_s_m, min(s_m + a, s_max_m)) for a in self.ahead_m]
+        tight = [p for p in places if self._near(*p)]
+        if not tight:
             return yaw_travel_rad
+        xs, ys = np.array(tight).T
         here = self._clearance([pose.x], [pose.y], self.yaw_grid)
         return choose_heading(
             pose.yaw,
             yaw_travel_rad,
-            lambda yaws: self._clearance(xs[near], ys[near], yaws),
+            lambda yaws: self._clearance(xs, ys, yaws),
             here,
             self.min_clearance_m,
         )

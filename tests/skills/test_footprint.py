@@ -111,8 +111,15 @@ def test_choose_heading_keeps_clear_headings_and_turns_off_slanted_ones():
 
     yaw = fp.choose_heading(3.1, 0.0, along_only, blocked_turn, 0.04)
     assert abs(abs(yaw) - math.pi) < 1e-6
-    # nothing fits: the travel heading, as without a guard
+    # nothing fits: the travel heading, as without a guard, or the heading with the most clearance
     assert fp.choose_heading(0.2, 0.2, lambda y: np.zeros(len(y)), all_clear, 0.04) == 0.2
+
+    def most_at_zero(yaws):
+        return 0.03 - 0.01 * np.abs((np.asarray(yaws) + math.pi) % (2 * math.pi) - math.pi)
+
+    assert abs(fp.choose_heading(0.2, 0.2, most_at_zero, all_clear, 0.04)) <= math.radians(
+        1.5
+    )  # the candidate nearest 0
 
 
 @pytest.mark.parametrize("guarded", [False, True])
