@@ -15,21 +15,24 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   page with ``performance.now()``), 95th percentile; ``seek_ms_p50`` the
   median. Measured after the timeline (read in the background) arrived.
 * ``live_overhead_fraction``: ``reparto run missions/deliver_parcel.yaml
-  --view --speed max`` with a page following it, against the same run
-  without ``--view``, mission wall time; ``PAIRS`` alternating rounds, the
-  fastest of each kind (noise on a shared machine only adds time).
-  ``live_overhead_fraction_no_page``: the same with no page open (the
-  feed and the server alone; the difference is the browser's drawing,
-  which shares the machine's cores with the mission).
-  ``live_overhead_cpu_fraction``: the same pairs by CPU time, less noisy
-  on a shared machine: the ``reparto run`` process and its log process
-  (user + system, until the run's end: ``/proc`` when ``--view`` prints
-  that the page stays up, ``getrusage(RUSAGE_CHILDREN)`` without a view),
-  with a view and a page against without, least of each kind;
-  ``live_page_cpu_s``: the CPU
-  the browser (every Chromium process of this benchmark) spent during the
-  runs with a page, the least, and ``live_page_heads``: how many states the
-  page drew in that run.
+  --seed 0 --view --speed max`` with a page following it, against the same
+  run without ``--view``: the run's own wall time (``--json``, to the ms),
+  median over median - 1, beside it ``_spread`` over the rounds' own pairs.
+  ``--rounds N`` (default ``ROUNDS``) rounds, each one run of every kind
+  (plain, page, feed) in a rotated order, so that the machine's drift
+  falls on every kind alike. ``live_overhead_fraction_no_page``: the feed
+  and the server with no page open. ``..._less_first_frame``: the same
+  with the renderer's first frame (lavapipe compiling its pipelines, the
+  same work in every kind and the noisiest part of a run on a busy
+  machine) taken out of each wall. ``live_overhead_cpu_fraction``: the
+  same pairs by CPU (user + system) of the run's process and its log
+  process until the run's end. ``live_cpu_s``: the medians of the parts
+  of a run with a page: the run's process, its log process, the view
+  server's threads and the feed's ``on_tick`` inside it (``/api/stats``),
+  and the browser (every Chromium process of this benchmark, from the
+  page's opening to the run's end); ``live_page_heads``: the states the
+  page was sent and drew. The page is opened from a blank loopback page
+  in the same tab (:class:`BlankTab`), as a page already open is.
 """
 
 from __future__ import annotations
@@ -40,13 +43,18 @@ import random
 import re
 import resource
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
+import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _stats import spread  # noqa: E402
+
 REPARTO = str(Path(sys.executable).with_name("reparto"))
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -59,7 +67,7 @@ ARGS = [
     "--no-first-run",
 ]
 SEEKS = 60
-PAIRS = 2
+ROUNDS = 5
 MISSION = ROOT / "missions" / "deliver_parcel.yaml"
 
 
@@ -143,12 +151,14 @@ def _children_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _process_cpu_s(pid: int) -> float:
-    """CPU seconds of a running process and of its children it has waited for (the log process)."""
+def _process_cpu_s(pid: int) -> tuple[float, float]:
+    """CPU seconds of a running process itself and of its children it has
+    waited for (the log process): (own, children)."""
     with open(f"/proc/{pid}/stat") as f:
         stat = f.read()
     rest = stat[stat.rindex(")") + 2 :].split()
-    return sum(int(v) for v in rest[11:15]) / os.sysconf("SC_CLK_TCK")
+    hz = os.sysconf("SC_CLK_TCK")
+    return (int(rest[11]) + int(rest[12])) / hz, (int(rest[13]) + int(rest[14])) / hz
 
 
 def _browser_cpu_s() -> float:
@@ -178,45 +188,98 @@ def _browser_cpu_s() -> float:
     return total / os.sysconf("SC_CLK_TCK")
 
 
-def mission_run(browser, view: bool, log: str, page_open: bool = True) -> dict:
-    """One run: its wall time (as it reports it), its CPU time, the browser's CPU time and heads drawn."""
-    cpu0, page0 = _children_cpu_s(), _browser_cpu_s()
-    cmd = [REPARTO, "run", str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet"]
-    if view:
+def _outcome(out: str) -> dict:
+    """The run's ``--json`` outcome (its wall time in ms) from its output."""
+    start = out.find('{\n  "status"')
+    if start < 0:
+        raise RuntimeError(f"the run printed no outcome: {out[-500:]}")
+    outcome, _end = json.JSONDecoder().raw_decode(out[start:])
+    if outcome["status"] != "SUCCESS":
+        raise RuntimeError(f"mission did not succeed: {out[-500:]}")
+    return outcome
+
+
+class BlankTab:
+    """A loopback page the benchmark's tab shows between runs, so that
+    opening the viewer is a navigation within the site 127.0.0.1 (the
+    renderer process is kept), not to a new site: a new site costs Chromium
+    a renderer process (0.6-0.9 s of CPU here for a one-line page), the
+    browser's price for a new tab, paid once, not the live view's."""
+
+    def __init__(self):
+        import http.server
+        import threading
+
+        class Blank(http.server.BaseHTTPRequestHandler):
+            def do_GET(self):  # noqa: N802 - the library's name
+                body = b"<!doctype html><title>blank</title>"
+                self.send_response(200)
+                self.send_header("Content-Type", "text/html")
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):
+                pass
+
+        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Blank)
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}/"
+        self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
+        self.thread.start()
+
+    def close(self) -> None:
+        self.httpd.shutdown()
+        self.httpd.server_close()
+        self.thread.join()
+
+
+def mission_run(page, kind: str, log: str, blank_url: str) -> dict:
+    """One ``reparto run`` of the delivery, seed 0: ``kind`` "plain" (no
+    view), "page" (``--view --speed max`` with the page following it) or
+    "feed" (``--view --speed max``, no page open). Its wall time (the run's
+    own, to the ms), the CPU of its process and of its log process, the
+    server's and the feed's CPU (``/api/stats``), the browser's CPU and the
+    heads the page drew, all until the run's end."""
+    cmd = [REPARTO, "run", str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet", "--json"]
+    if kind != "plain":
         cmd += ["--view", "--speed", "max", "--port", "0", "--no-browser"]
+        if kind == "page":
+            page.goto(blank_url)
+    cpu0 = _children_cpu_s()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
-    page = None
+    row: dict = {"heads": 0, "browser_cpu_s": 0.0}
     out = ""
-    heads = 0
     try:
-        if view:
+        if kind == "plain":
+            out, _ = proc.communicate(timeout=600)
+            row["cpu_s"] = _children_cpu_s() - cpu0  # the run and its log process
+        else:
             url = wait_for_url(proc)
-            if page_open:
-                page = browser.new_page(viewport={"width": 1400, "height": 900})
-                page.add_init_script(COUNT_HEADS)
+            if kind == "page":
+                browser0 = _browser_cpu_s()
                 page.goto(url)  # the page follows the mission as it starts
             for line in proc.stdout:  # type: ignore[union-attr]
                 out += line
                 if "(Ctrl-C to stop)" in line:
                     break
-            cpu = _process_cpu_s(proc.pid)  # the run has ended; not the page's reload of the log after it
-            if page is not None:
-                heads = int(page.evaluate("window.__heads || 0"))
-            page_cpu = _browser_cpu_s() - page0  # until the run ended (the page then reloads the log)
+            # the run has ended (not counted: the page's reload of the log after it)
+            own, log_cpu = _process_cpu_s(proc.pid)
+            row.update(cpu_s=own + log_cpu, mission_cpu_s=own, log_cpu_s=log_cpu)
+            if kind == "page":
+                row["browser_cpu_s"] = _browser_cpu_s() - browser0
+                row["heads"] = int(page.evaluate("window.__heads || 0"))
+            with urllib.request.urlopen(url + "api/stats", timeout=30) as r:
+                row.update(json.load(r))
             out += stop(proc)
-        else:
-            out, _ = proc.communicate(timeout=600)
-            page_cpu, cpu = 0.0, _children_cpu_s() - cpu0
+            if kind == "page":
+                page.goto(blank_url)
     finally:
-        if page is not None:
-            page.close()
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    m = re.search(r"wall time ([0-9.]+) s", out)
-    if not m or "SUCCESS" not in out:
-        raise RuntimeError(f"mission did not succeed: {out[-500:]}")
-    return {"wall_s": float(m.group(1)), "cpu_s": cpu, "page_cpu_s": page_cpu, "heads": heads}
+    outcome = _outcome(out)
+    row.update(wall_s=outcome["wall_time_s"], first_frame_s=outcome["first_frame_s"] or 0.0)
+    return row
 
 
 COUNT_HEADS = """(() => {  // counts the live heads the page receives (each one it then draws)
@@ -231,47 +294,84 @@ COUNT_HEADS = """(() => {  // counts the live heads the page receives (each one 
   Object.assign(window.WebSocket, { OPEN: Orig.OPEN, CLOSED: Orig.CLOSED, CONNECTING: Orig.CONNECTING, CLOSING: Orig.CLOSING });
 })();"""
 
+KINDS = ("plain", "page", "feed")
+
+
+def live_figures(runs: dict[str, list[dict]]) -> dict:
+    """The live figures from the rounds of each kind: each an overhead
+    against the plain runs, of the medians, with its spread over the
+    rounds' own pairs (``_stats.spread``)."""
+    out: dict = {"live_rounds": len(runs["plain"])}
+
+    def overhead(kind: str, name: str, value) -> None:
+        view = [value(r) for r in runs[kind]]
+        plain = [value(r) for r in runs["plain"]]
+        out[name] = round(statistics.median(view) / statistics.median(plain) - 1.0, 4)
+        out[name + "_spread"] = spread([v / p - 1.0 for v, p in zip(view, plain)], higher_is_better=False, digits=3)
+
+    overhead("page", "live_overhead_fraction", lambda r: r["wall_s"])
+    overhead("feed", "live_overhead_fraction_no_page", lambda r: r["wall_s"])
+    overhead("page", "live_overhead_fraction_less_first_frame", lambda r: r["wall_s"] - r["first_frame_s"])
+    overhead("page", "live_overhead_cpu_fraction", lambda r: r["cpu_s"])
+    overhead("feed", "live_overhead_cpu_fraction_no_page", lambda r: r["cpu_s"])
+    med = lambda kind, key: round(statistics.median(r[key] for r in runs[kind]), 3)  # noqa: E731
+    out["live_cpu_s"] = {  # medians, each part until the run's end
+        "plain_run": med("plain", "cpu_s"),
+        "run": med("page", "cpu_s"),
+        "mission_process": med("page", "mission_cpu_s"),
+        "log_process": med("page", "log_cpu_s"),
+        "server_threads": med("page", "server_cpu_s"),
+        "feed_on_tick": med("page", "feed_tick_cpu_s"),
+        "browser": med("page", "browser_cpu_s"),
+        "no_page_server_threads": med("feed", "server_cpu_s"),
+        "no_page_feed_on_tick": med("feed", "feed_tick_cpu_s"),
+    }
+    out["live_page_heads"] = med("page", "heads")
+    out["live_walls_s"] = {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}
+    out["live_first_frame_s"] = {k: [round(r["first_frame_s"], 2) for r in rs] for k, rs in runs.items()}
+    out["live_measured"] = (
+        "reparto run missions/deliver_parcel.yaml --seed 0 --json: plain, with --view --speed max and a "
+        "page following it, with --view --speed max and no page; rounds interleaved (kinds rotated); "
+        "wall: the run's own wall time (ms); overhead: median over median - 1, spread over the rounds' pairs; "
+        "CPU: user+system until the run's end of the run's process, its log process, the view server's threads "
+        "and the feed's on_tick (both inside the run's process), the browser's processes"
+    )
+    return out
+
 
 def main(argv: list[str]) -> None:
+    import argparse
+
     from playwright.sync_api import sync_playwright
 
+    ap = argparse.ArgumentParser(description="reparto view: opening and seeking a one-hour log; the live view's cost.")
+    ap.add_argument("--live-only", action="store_true", help="the live figures only")
+    ap.add_argument("--rounds", type=int, default=ROUNDS, help=f"live rounds of each kind (default {ROUNDS})")
+    args = ap.parse_args(argv)
+    if args.rounds < 1:
+        ap.error("--rounds must be at least 1")
     out: dict = {}
-    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        if "--live-only" not in argv:
-            log = os.path.join(tmp, "hour.mcap")
-            t0 = time.perf_counter()
-            one_hour_log(log)
-            out["make_1h_log_s"] = round(time.perf_counter() - t0, 1)
-            out.update(bench_log(browser, log))
-        runs: dict[str, list[dict]] = {"plain": [], "view": [], "view_no_page": []}
-        for i in range(PAIRS):
-            kinds = ["plain", "view", "view_no_page"]
-            for kind in kinds if i % 2 == 0 else kinds[::-1]:
-                runs[kind].append(
-                    mission_run(
-                        browser, kind != "plain", os.path.join(tmp, f"{kind}{i}.mcap"), page_open=kind == "view"
-                    )
-                )
-        browser.close()
-
-    def least(kind: str, key: str) -> float:
-        return min(r[key] for r in runs[kind])
-
-    plain, view, no_page = least("plain", "wall_s"), least("view", "wall_s"), least("view_no_page", "wall_s")
-    plain_cpu, view_cpu = least("plain", "cpu_s"), least("view", "cpu_s")
-    out.update(
-        live_overhead_fraction=round((view - plain) / plain, 4),
-        live_overhead_fraction_no_page=round((no_page - plain) / plain, 4),
-        live_overhead_cpu_fraction=round((view_cpu - plain_cpu) / plain_cpu, 4),
-        live_page_cpu_s=round(least("view", "page_cpu_s"), 2),
-        live_page_heads=min(r["heads"] for r in runs["view"]),
-        live_wall_s=[r["wall_s"] for r in runs["view"]],
-        live_no_page_wall_s=[r["wall_s"] for r in runs["view_no_page"]],
-        plain_wall_s=[r["wall_s"] for r in runs["plain"]],
-        live_cpu_s=[round(r["cpu_s"], 2) for r in runs["view"]],
-        plain_cpu_s=[round(r["cpu_s"], 2) for r in runs["plain"]],
-    )
+    blank = BlankTab()
+    try:
+        with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            if not args.live_only:
+                log = os.path.join(tmp, "hour.mcap")
+                t0 = time.perf_counter()
+                one_hour_log(log)
+                out["make_1h_log_s"] = round(time.perf_counter() - t0, 1)
+                out.update(bench_log(browser, log))
+            page = browser.new_page(viewport={"width": 1400, "height": 900})
+            page.add_init_script(COUNT_HEADS)
+            runs: dict[str, list[dict]] = {kind: [] for kind in KINDS}
+            for i in range(args.rounds):
+                for kind in KINDS[i % 3 :] + KINDS[: i % 3]:
+                    runs[kind].append(mission_run(page, kind, os.path.join(tmp, f"{kind}{i}.mcap"), blank.url))
+            page.close()
+            browser.close()
+    finally:
+        blank.close()
+    out.update(live_figures(runs))
     print(json.dumps({"view": out}))
 
 

@@ -132,6 +132,8 @@ class LiveFeed(TickObserver):
         self.outcome: dict[str, Any] | None = None
         self.latest: dict[str, tuple[int, Any]] = {}
         """Key -> (tick index, value) of the newest large value written."""
+        self.tick_cpu_s = 0.0
+        """CPU seconds ``on_tick`` has spent on the tick's thread (what the mission pays the feed)."""
         self._last_notify = 0.0
         self._objects: tuple = ((), None)
         self._scan: Any = None  # the last LaserScan
@@ -155,6 +157,12 @@ class LiveFeed(TickObserver):
         self._wake(force=True)
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
+        cpu0 = time.thread_time()
+        self._keep(record, telemetry, blackboard)
+        self._wake()
+        self.tick_cpu_s += time.thread_time() - cpu0
+
+    def _keep(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
         index = len(self.records)
         if index % SNAPSHOT_EVERY == 0:
             self.snapshots[index] = _slim(dict(blackboard.items()), index, self.latest)
@@ -197,7 +205,6 @@ class LiveFeed(TickObserver):
             self.timeline.add(record)
             for ev in due:
                 self.timeline.add_event(event_record(record.tick, record.t_s, ev))
-        self._wake()
 
     def on_close(self, outcome) -> None:
         self.outcome = outcome.as_dict()

@@ -12,6 +12,8 @@ loop's thread pool. Routes::
     GET /api/ports          declared reads/writes of the installed skills
     GET /api/map.png        the occupancy map
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
+    GET /api/stats          what serving has cost: the server's CPU seconds, heads
+                            sent, the live feed's CPU on the tick's thread
     GET /ws                 live: {"type": "head", "state": ...} as ticks come,
                             each once the page has answered {"type": "drawn",
                             "ms": ...} to the last (see :meth:`ViewServer._push`);
@@ -25,9 +27,11 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import os
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
 from typing import Any
 
@@ -41,6 +45,21 @@ ANSWER_TIMEOUT_S = 2.0
 """A page that has not answered a head for this long gets the next one anyway."""
 MAX_SPACING_S = 1.0
 """Under a CPU budget, a page still gets a head at least this often."""
+
+
+def threads_cpu_s(native_ids) -> float | None:
+    """CPU seconds (user + system) of this process's threads ``native_ids``
+    (``threading.get_native_id``), from ``/proc``; None where there is none."""
+    total = 0
+    for tid in native_ids:
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                stat = f.read()
+        except OSError:
+            return None
+        rest = stat[stat.rindex(")") + 2 :].split()
+        total += int(rest[11]) + int(rest[12])
+    return total / os.sysconf("SC_CLK_TCK")
 
 
 def _json(data: Any, status: int = 200) -> web.Response:
@@ -89,6 +108,11 @@ class ViewServer:
         self._ports: dict | None = None
         self._warned = len(getattr(source, "warnings", []))
         """The source's warnings already printed (``reparto view`` prints those of opening)."""
+        self._feed = getattr(source, "feed", None)
+        """The live feed served (kept after the written log takes over: its cost is in /api/stats)."""
+        self._thread_ids: set[int] = set()
+        """Native ids of the threads serving (the loop's and its pool's): their CPU is the server's cost."""
+        self.heads_sent = 0
 
     @property
     def url(self) -> str:
@@ -103,7 +127,13 @@ class ViewServer:
         failure: list[BaseException] = []
 
         def serve() -> None:
+            self._thread_ids.add(threading.get_native_id())
             loop = asyncio.new_event_loop()
+            loop.set_default_executor(
+                ThreadPoolExecutor(
+                    4, "reparto-view", initializer=lambda: self._thread_ids.add(threading.get_native_id())
+                )
+            )
             self.loop = loop
             asyncio.set_event_loop(loop)
             try:
@@ -136,6 +166,7 @@ class ViewServer:
         app.router.add_get("/api/ports", self._ports_handler)
         app.router.add_get("/api/map.png", self._map)
         app.router.add_get("/api/camera", self._camera)
+        app.router.add_get("/api/stats", self._stats)
         app.router.add_get("/ws", self._ws)
         self._wake = asyncio.Event()
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
@@ -169,6 +200,7 @@ class ViewServer:
         """Serve ``source`` from now on; open pages reload."""
         self.source = source
         self._warned = len(getattr(source, "warnings", []))
+        self._feed = getattr(source, "feed", self._feed)
         self._generation += 1
         self.notify()
 
@@ -248,6 +280,17 @@ class ViewServer:
             return _error("no camera frame at that time", 404)
         return web.Response(body=jpeg, content_type="image/jpeg")
 
+    async def _stats(self, request: web.Request) -> web.Response:
+        feed = self._feed
+        return _json(
+            {
+                "server_cpu_s": threads_cpu_s(list(self._thread_ids)),
+                "heads_sent": self.heads_sent,
+                "feed_tick_cpu_s": round(feed.tick_cpu_s, 4) if feed is not None else None,
+                "feed_ticks": len(feed.records) if feed is not None else None,
+            }
+        )
+
     async def _ws(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=20)
         await ws.prepare(request)
@@ -316,6 +359,7 @@ class ViewServer:
             for ws in ready:
                 self._awaiting[ws] = sent_at
             await self._broadcast(text, ready)
+            self.heads_sent += 1
             budget = source.feed.cpu_budget
             if budget:  # spaced by their cost: ticks go on meanwhile, the next head is the newest
                 spacing = min(MAX_SPACING_S, (cost_s + self._page_ms / 1000.0) / budget)

@@ -44,10 +44,53 @@ def test_a_page_gets_the_newest_head_only_after_it_drew_the_last():
             second = json.loads((await ws.receive(timeout=10)).data)
             seen.append(second["tick"])
             assert second["type"] == "head" and second["state"]["tick"] == second["tick"]
+            async with s.get(url + "api/stats") as r:
+                stats.update(await r.json())
         return seen
+
+    stats: dict = {}
 
     try:
         seen = asyncio.run(page())
     finally:
         server.stop()
     assert seen[0] <= 4 and seen[1:] == [199], seen  # the ticks in between were dropped, the newest sent
+    # what serving cost: the two heads sent, the server's threads' CPU, the feed's on the tick's thread
+    assert stats["heads_sent"] == 2 and stats["feed_ticks"] == 200, stats
+    assert stats["server_cpu_s"] >= 0 and stats["feed_tick_cpu_s"] > 0, stats
+
+
+def test_threads_cpu_counts_the_threads_named():
+    import threading
+    import time
+
+    from reparto.framework.view.server import threads_cpu_s
+
+    ids: dict[str, int] = {}
+    spun, done = threading.Event(), threading.Event()
+
+    def busy() -> None:
+        ids["busy"] = threading.get_native_id()
+        end = time.thread_time() + 0.3
+        while time.thread_time() < end:
+            pass
+        spun.set()
+        done.wait()
+
+    def idle() -> None:
+        ids["idle"] = threading.get_native_id()
+        done.wait()
+
+    threads = [threading.Thread(target=busy), threading.Thread(target=idle)]
+    for t in threads:
+        t.start()
+    try:
+        assert spun.wait(30)
+        busy_s, idle_s = threads_cpu_s([ids["busy"]]), threads_cpu_s([ids["idle"]])
+        both = threads_cpu_s([ids["busy"], ids["idle"]])
+    finally:
+        done.set()
+        for t in threads:
+            t.join()
+    assert busy_s is not None and idle_s is not None and both is not None
+    assert busy_s >= 0.25 and idle_s < 0.05 and abs(both - (busy_s + idle_s)) < 1e-9, (busy_s, idle_s, both)
