@@ -129,6 +129,11 @@ class LiveFeed(TickObserver):
         self.snapshots: dict[int, dict[str, Any]] = {}
         self.frames: deque = deque(maxlen=CAMERA_FRAMES)
         self.timeline: model.Timeline | None = None
+        """Built from ``records`` on the server's thread (:meth:`timeline_json`)."""
+        self.event_records: list[tuple[int, dict[str, Any]]] = []
+        """(tick index, its ``/events`` record) of the scene's events that happened."""
+        self._timeline_done = 0  # records in the timeline
+        self._events_done = 0  # event records in the timeline
         self.outcome: dict[str, Any] | None = None
         self.latest: dict[str, tuple[int, Any]] = {}
         """Key -> (tick index, value) of the newest large value written."""
@@ -152,7 +157,9 @@ class LiveFeed(TickObserver):
     # ------------------------------------------------------ the observer
     def on_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         self.nodes = list(nodes)
-        self.timeline = model.Timeline(self.nodes)
+        with self._lock:
+            self.timeline = model.Timeline(self.nodes)
+            self._timeline_done, self._events_done = len(self.records), len(self.event_records)
         self._kinds = kinds.KindKeys(self.nodes)
         self._wake(force=True)
 
@@ -198,13 +205,25 @@ class LiveFeed(TickObserver):
             self.frames.extend(telemetry.new_frames)
         if record.blackboard and any(_big(v) for v in record.blackboard.values()):
             record = dataclasses.replace(record, blackboard=_slim(record.blackboard, index, self.latest))
-        due = self.events.pop_due(record.t_s) if self.events else ()
+        for ev in self.events.pop_due(record.t_s) if self.events else ():
+            self.event_records.append((index, event_record(record.tick, record.t_s, ev)))
+        self.records.append(record)  # after its events: the timeline, catching up, takes both
+
+    def timeline_json(self) -> dict[str, Any]:
+        """The timeline of the ticks so far (:class:`model.Timeline`),
+        brought up to date here, on the server's thread, when a page asks:
+        the tick's thread only appends the records."""
         with self._lock:
-            self.records.append(record)
-            assert self.timeline is not None  # made by on_structure, before the first tick
-            self.timeline.add(record)
-            for ev in due:
-                self.timeline.add_event(event_record(record.tick, record.t_s, ev))
+            if self.timeline is None:
+                return {"bars": [], "markers": [], "ticks": 0}
+            records, events, n = self.records, self.event_records, len(self.records)
+            for i in range(self._timeline_done, n):
+                self.timeline.add(records[i])
+                while self._events_done < len(events) and events[self._events_done][0] == i:
+                    self.timeline.add_event(events[self._events_done][1])
+                    self._events_done += 1
+            self._timeline_done = n
+            return self.timeline.json()
 
     def on_close(self, outcome) -> None:
         self.outcome = outcome.as_dict()
@@ -357,5 +376,4 @@ class LiveSource:
         return None
 
     def timeline(self) -> dict[str, Any]:
-        with self.feed._lock:
-            return self.feed.timeline.json() if self.feed.timeline else {"bars": [], "markers": [], "ticks": 0}
+        return self.feed.timeline_json()

@@ -14,7 +14,8 @@ loop's thread pool. Routes::
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
     GET /api/stats          what serving has cost: the server's CPU seconds, heads
                             sent, the live feed's CPU on the tick's thread
-    GET /ws                 live: {"type": "head", "state": ...} as ticks come,
+    GET /ws                 live: {"type": "head", "state": ..., "timeline": ...} as ticks come
+                            (the timeline at most every TIMELINE_PERIOD_S),
                             each once the page has answered {"type": "drawn",
                             "ms": ...} to the last (see :meth:`ViewServer._push`);
                             "source" when the page should reload (the log took over)
@@ -45,6 +46,10 @@ ANSWER_TIMEOUT_S = 2.0
 """A page that has not answered a head for this long gets the next one anyway."""
 MAX_SPACING_S = 1.0
 """Under a CPU budget, a page still gets a head at least this often."""
+TIMELINE_PERIOD_S = 1.0
+"""A head carries the whole timeline at most this often (and the last one
+always): the page redraws it with the head, in the same frame, rather than
+asking for it apart (a second request, a second redraw)."""
 
 
 def threads_cpu_s(native_ids) -> float | None:
@@ -333,6 +338,7 @@ class ViewServer:
         there) is that fraction of the time since: the mission never waits
         for the page, and the page takes no more of the machine than that."""
         sent_generation, sent_tick, sent_running = self._generation, None, None
+        timeline_at = -1e9
         assert self._wake is not None
         while True:
             await self._wake.wait()
@@ -353,9 +359,12 @@ class ViewServer:
             ready = [ws for ws in self._sockets if now - self._awaiting.get(ws, -1e9) >= ANSWER_TIMEOUT_S]
             if head is None or not ready or (head == sent_tick and running == sent_running):
                 continue
-            text, cost_s = await self._blocking(self._head_text, source, head, running)
+            with_timeline = not running or now - timeline_at >= TIMELINE_PERIOD_S
+            text, cost_s = await self._blocking(self._head_text, source, head, running, with_timeline)
             sent_tick, sent_running = head, running
             sent_at = time.monotonic()
+            if with_timeline:
+                timeline_at = sent_at
             for ws in ready:
                 self._awaiting[ws] = sent_at
             await self._broadcast(text, ready)
@@ -367,15 +376,15 @@ class ViewServer:
                 self._wake.set()
 
     @staticmethod
-    def _head_text(source, head: int, running: bool) -> tuple[str, float]:
-        """The head message for ``head``, encoded, and the CPU seconds it took."""
+    def _head_text(source, head: int, running: bool, with_timeline: bool) -> tuple[str, float]:
+        """The head message for ``head`` (with the timeline so far, if
+        asked), encoded, and the CPU seconds it took."""
         t0 = time.thread_time()
-        state = source.state(head)
-        text = json.dumps(
-            {"type": "head", "tick": head, "running": running, "outcome": source.feed.outcome, "state": state},
-            separators=(",", ":"),
-            allow_nan=False,
-        )
+        message = {"type": "head", "tick": head, "running": running, "outcome": source.feed.outcome}
+        message["state"] = source.state(head)
+        if with_timeline:
+            message["timeline"] = source.timeline()
+        text = json.dumps(message, separators=(",", ":"), allow_nan=False)
         return text, time.thread_time() - t0
 
     async def _broadcast(self, message: dict | str, sockets) -> None:

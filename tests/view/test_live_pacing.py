@@ -94,3 +94,37 @@ def test_threads_cpu_counts_the_threads_named():
             t.join()
     assert busy_s is not None and idle_s is not None and both is not None
     assert busy_s >= 0.25 and idle_s < 0.05 and abs(both - (busy_s + idle_s)) < 1e-9, (busy_s, idle_s, both)
+
+
+def test_the_first_and_the_last_head_carry_the_timeline():
+    """The page redraws the timeline from the heads (no request of its own
+    while live): the first head and the run's last carry it whole."""
+    from reparto.framework.runner import Outcome
+
+    feed = LiveFeed()
+    server = ViewServer(LiveSource(feed, "timeline"), port=0)
+    url = server.start()
+    feed.notify = server.notify
+    feed.on_structure([NodeInfo(0, "wait", "skill", None, skill="wait")], 0.0)
+
+    async def page() -> list:
+        heads = []
+        async with aiohttp.ClientSession() as s, s.ws_connect(url + "ws") as ws:
+            assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
+            for i in range(10):
+                _tick(feed, i)
+            server.notify()
+            heads.append(json.loads((await ws.receive(timeout=10)).data))
+            await ws.send_str(json.dumps({"type": "drawn", "ms": 1.0}))
+            feed.on_tick(TickRecord(10, 0.5, "SUCCESS", (NodeTick(0, "SUCCESS"),)), None, {})
+            feed.on_close(Outcome("SUCCESS", ticks=11))
+            heads.append(json.loads((await ws.receive(timeout=10)).data))
+        return heads
+
+    try:
+        first, last = asyncio.run(page())
+    finally:
+        server.stop()
+    assert first["running"] and first["timeline"]["ticks"] == first["tick"] + 1
+    assert not last["running"] and last["tick"] == 10 and last["timeline"]["ticks"] == 11
+    assert last["timeline"]["bars"] == [[0, 0, 10, 0.0, 0.5, "SUCCESS"]], last["timeline"]

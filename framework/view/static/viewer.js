@@ -12,6 +12,7 @@ const view = {
   meta: null, timeline: { bars: [], markers: [] }, ports: {}, state: null, tick: 0,
   playing: false, speed: 1, follow: false, live: false, collapsed: new Set(), selected: null,
   mapImage: null, cam: { scale: 40, x: 0, y: 0, user: false }, request: 0, generation: null,
+  sizes: new Map(), staticMap: null, bbKeys: null,
 };
 
 // ------------------------------------------------------------------ data
@@ -41,6 +42,7 @@ async function load(keepTick) {
   $("follow").hidden = !meta.live;
   layoutTree();
   view.mapImage = null;
+  view.staticMap = null;
   if (meta.site && meta.site.map) {
     const img = new Image();
     img.onload = () => { view.mapImage = img; drawMap(); };
@@ -121,7 +123,11 @@ function render(state) {
   $("scrubber").value = state.tick;
   $("tick-label").textContent = `tick ${state.tick}`;
   $("clock").textContent = `t = ${state.t_s.toFixed(2)} s`;
-  history.replaceState(null, "", `#t=${state.t_s.toFixed(2)}`);
+  const now = performance.now();  // following a live run: the URL's time at most once a second
+  if (!(view.live && view.follow) || now - (view.hashAt || 0) > 1000) {
+    view.hashAt = now;
+    history.replaceState(null, "", `#t=${state.t_s.toFixed(2)}`);
+  }
   drawTree();
   drawBlackboard();
   drawMap();
@@ -216,7 +222,7 @@ function buildTreeSvg() {
       if (view.collapsed.has(n.id)) view.collapsed.delete(n.id); else view.collapsed.add(n.id);
       layoutTree(); drawTree();
     });
-    view.svgNodes.set(n.id, { g, fb, tip, title });
+    view.svgNodes.set(n.id, { g, fb, tip, title, drawn: {} });
   }
 }
 
@@ -242,12 +248,16 @@ function drawTree() {
       const k = attemptsSoFar(n.children[0], view.tick) - attemptsSoFar(id, view.tick) + 1;
       if (k > 1) extra = `attempt ${k}`;
     }
-    el.g.setAttribute("class", `node ${cls}${view.selected === id ? " selected" : ""}`);
-    el.g.dataset.status = cls;
-    el.fb.textContent = clip([extra, fbText].filter(Boolean).join(" \u00B7 "), 30);
-    el.tip.textContent = `${n.name} [${cls}]${fbText ? `\n${fbText}` : ""}`;
+    const d = el.drawn;  // what this node shows now: the DOM is touched only where it changes
+    const klass = `node ${cls}${view.selected === id ? " selected" : ""}`;
+    if (d.klass !== klass) { d.klass = klass; el.g.setAttribute("class", klass); el.g.dataset.status = cls; }
+    const fb = clip([extra, fbText].filter(Boolean).join(" \u00B7 "), 30);
+    if (d.fb !== fb) { d.fb = fb; el.fb.textContent = fb; }
+    const tip = `${n.name} [${cls}]${fbText ? `\n${fbText}` : ""}`;
+    if (d.tip !== tip) { d.tip = tip; el.tip.textContent = tip; }
     const e = view.svgEdges.get(id);
-    if (e) e.setAttribute("class", `edge ${v && (v.status === "FAILURE" || v.status === "RUNNING") ? v.status : ""}`);
+    const edge = `edge ${v && (v.status === "FAILURE" || v.status === "RUNNING") ? v.status : ""}`;
+    if (e && d.edge !== edge) { d.edge = edge; e.setAttribute("class", edge); }
   }
   keepActiveInView();
 }
@@ -312,11 +322,22 @@ function table(rows, written) {
 }
 
 // ------------------------------------------------------------ blackboard
-function drawBlackboard() {
-  const s = view.state;
-  const t = table(Object.entries(s.blackboard), new Set(s.writes));
-  t.id = "blackboard";
-  $("blackboard").replaceWith(t);
+function drawBlackboard() {  // the same keys as drawn: only the changed cells and highlights are touched
+  const s = view.state, entries = Object.entries(s.blackboard), written = new Set(s.writes);
+  const keys = entries.map((e) => e[0]).join("\n");
+  const drawn = $("blackboard");
+  if (view.bbKeys !== keys) {
+    const t = table(entries, written);
+    t.id = "blackboard";
+    drawn.replaceWith(t);
+    view.bbKeys = keys;
+    return;
+  }
+  entries.forEach(([k, v], i) => {
+    const row = drawn.rows[i], cls = written.has(k) ? "written" : "";
+    if (row.className !== cls) row.className = cls;
+    if (row.cells[1].textContent !== v) row.cells[1].textContent = v;
+  });
 }
 
 // ------------------------------------------------------------------- map
@@ -333,17 +354,72 @@ function fitMap(canvas) {  // the whole map, until the user pans or zooms
     x: m.origin[0] + w / 2, y: m.origin[1] + h / 2, user: false };
 }
 
+function canvasSize(canvas) {  // CSS size, kept by a ResizeObserver: drawing reads no layout
+  let size = view.sizes.get(canvas);
+  if (!size) {
+    const r = canvas.getBoundingClientRect();
+    size = { width: Math.round(r.width), height: Math.round(r.height) };
+    view.sizes.set(canvas, size);
+  }
+  return size;
+}
+
 function drawMap() {
   const canvas = $("map");
-  const r = canvas.getBoundingClientRect();
-  if (canvas.width !== Math.round(r.width) || canvas.height !== Math.round(r.height)) {
-    canvas.width = Math.round(r.width); canvas.height = Math.round(r.height);
+  const size = canvasSize(canvas);
+  if (canvas.width !== size.width || canvas.height !== size.height) {
+    canvas.width = size.width; canvas.height = size.height;
   }
   const ctx = canvas.getContext("2d");
   ctx.clearRect(0, 0, canvas.width, canvas.height);
-  if (!view.meta) return;
+  if (!view.meta || !canvas.width || !canvas.height) return;
   fitMap(canvas);
   const { sx, sy } = mapTransform(canvas), k = view.cam.scale;
+  ctx.drawImage(staticMap(canvas), 0, 0);
+  ctx.font = "11px system-ui";
+  const w = view.state && view.state.world;
+  if (!w) return;
+  const dots = (points, size, style) => {  // one path, one fill
+    ctx.fillStyle = style;
+    ctx.beginPath();
+    for (const p of points) ctx.rect(sx(p[0]) - size / 2, sy(p[1]) - size / 2, size, size);
+    ctx.fill();
+  };
+  if (w.obstacles) dots(w.obstacles, 4, "#e8590c");
+  if (w.route && w.route.length) {
+    ctx.strokeStyle = "#2563eb"; ctx.lineWidth = 2; ctx.setLineDash([]);
+    ctx.beginPath(); w.route.forEach((p, i) => (i ? ctx.lineTo(sx(p[0]), sy(p[1])) : ctx.moveTo(sx(p[0]), sy(p[1])))); ctx.stroke();
+  }
+  if (w.particles) dots(w.particles, 2, "rgba(124, 58, 237, .55)");
+  for (const [name, p] of Object.entries(w.objects || {})) {
+    ctx.fillStyle = "#c2410c"; ctx.fillRect(sx(p[0]) - 4, sy(p[1]) - 4, 8, 8);
+    ctx.fillText(name, sx(p[0]) + 6, sy(p[1]) - 4);
+  }
+  if (w.scan && w.est) {
+    const s = w.scan, b = w.est, L = s.T_base_laser;
+    const lx = b[0] + Math.cos(b[2]) * L[0] - Math.sin(b[2]) * L[1], ly = b[1] + Math.sin(b[2]) * L[0] + Math.cos(b[2]) * L[1];
+    const hits = [];
+    s.ranges.forEach((r, i) => {
+      if (r === null || r < 0) return;  // no return
+      const a = b[2] + L[2] + s.angle_min + i * s.angle_inc;
+      hits.push([lx + r * Math.cos(a), ly + r * Math.sin(a)]);
+    });
+    dots(hits, 2, "rgba(220, 38, 38, .8)");
+  }
+  if (w.truth) footprint(ctx, sx, sy, k, w.truth, "#111", true);
+  if (w.est) footprint(ctx, sx, sy, k, w.est, "#16a34a", false);
+  canvas.dataset.robot = w.est ? `${sx(w.est[0]).toFixed(1)},${sy(w.est[1]).toFixed(1)}` : "";
+}
+
+function staticMap(canvas) {
+  // the occupancy map, tables and places, drawn once for this size, pan and
+  // zoom into an offscreen canvas; a state's redraw copies it
+  const c = view.cam, key = [canvas.width, canvas.height, c.scale, c.x, c.y, view.mapImage !== null].join();
+  if (view.staticMap && view.staticMap.key === key) return view.staticMap.canvas;
+  const off = document.createElement("canvas");
+  off.width = canvas.width; off.height = canvas.height;
+  const ctx = off.getContext("2d");
+  const { sx, sy } = mapTransform(canvas), k = c.scale;
   const site = view.meta.site;
   if (site && site.map && view.mapImage) {
     const m = site.map;
@@ -363,37 +439,8 @@ function drawMap() {
       ctx.fillText(name, sx(p[0]) + 5, sy(p[1]) + 12);
     }
   }
-  const w = view.state && view.state.world;
-  if (!w) return;
-  if (w.obstacles) {
-    ctx.fillStyle = "#e8590c";
-    for (const p of w.obstacles) ctx.fillRect(sx(p[0]) - 2, sy(p[1]) - 2, 4, 4);
-  }
-  if (w.route && w.route.length) {
-    ctx.strokeStyle = "#2563eb"; ctx.lineWidth = 2; ctx.setLineDash([]);
-    ctx.beginPath(); w.route.forEach((p, i) => (i ? ctx.lineTo(sx(p[0]), sy(p[1])) : ctx.moveTo(sx(p[0]), sy(p[1])))); ctx.stroke();
-  }
-  if (w.particles) {
-    ctx.fillStyle = "rgba(124, 58, 237, .55)";
-    for (const p of w.particles) ctx.fillRect(sx(p[0]) - 1, sy(p[1]) - 1, 2, 2);
-  }
-  for (const [name, p] of Object.entries(w.objects || {})) {
-    ctx.fillStyle = "#c2410c"; ctx.fillRect(sx(p[0]) - 4, sy(p[1]) - 4, 8, 8);
-    ctx.fillText(name, sx(p[0]) + 6, sy(p[1]) - 4);
-  }
-  if (w.scan && w.est) {
-    const s = w.scan, b = w.est, L = s.T_base_laser;
-    const lx = b[0] + Math.cos(b[2]) * L[0] - Math.sin(b[2]) * L[1], ly = b[1] + Math.sin(b[2]) * L[0] + Math.cos(b[2]) * L[1];
-    ctx.fillStyle = "rgba(220, 38, 38, .8)";
-    s.ranges.forEach((r, i) => {
-      if (r === null || r < 0) return;  // no return
-      const a = b[2] + L[2] + s.angle_min + i * s.angle_inc;
-      ctx.fillRect(sx(lx + r * Math.cos(a)) - 1, sy(ly + r * Math.sin(a)) - 1, 2, 2);
-    });
-  }
-  if (w.truth) footprint(ctx, sx, sy, k, w.truth, "#111", true);
-  if (w.est) footprint(ctx, sx, sy, k, w.est, "#16a34a", false);
-  canvas.dataset.robot = w.est ? `${sx(w.est[0]).toFixed(1)},${sy(w.est[1]).toFixed(1)}` : "";
+  view.staticMap = { key, canvas: off };
+  return off;
 }
 
 function footprint(ctx, sx, sy, k, p, color, dashed) {
@@ -462,9 +509,8 @@ function timelineRows() {
 
 function drawTimeline() {
   const canvas = $("timeline");
-  const r = canvas.getBoundingClientRect();
-  if (canvas.width !== Math.round(r.width)) canvas.width = Math.round(r.width);
-  canvas.height = 150;
+  const width = canvasSize(canvas).width;
+  if (canvas.width !== width || canvas.height !== 150) { canvas.width = width; canvas.height = 150; }
   const ctx = canvas.getContext("2d");
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   if (!view.meta) return;
@@ -593,13 +639,43 @@ function initControls() {
     const t = parseHash();
     if (t !== null && view.state && Math.abs(t - view.state.t_s) > 1e-3) { stopFollow(); seekTime(t); }
   });
-  window.addEventListener("resize", () => { drawMap(); drawTimeline(); });
+  const resized = new ResizeObserver((entries) => {
+    for (const e of entries) {
+      const r = e.target.getBoundingClientRect();
+      view.sizes.set(e.target, { width: Math.round(r.width), height: Math.round(r.height) });
+    }
+    drawMap(); drawTimeline();
+  });
+  resized.observe($("map"));
+  resized.observe($("timeline"));
 }
 
 // ------------------------------------------------------------------ live
 function connect() {
+  // A head is drawn in the next animation frame and answered once that
+  // frame is painted, with how long that took: the server sends the next
+  // head only then (the newest state; those in between are dropped). A
+  // hidden page draws nothing and does not answer until it is shown.
   const ws = new WebSocket(`ws://${location.host}/ws`);
-  let lastTimeline = 0;
+  let pending = null, drawing = false;
+  const frame = () => new Promise((resolve) => requestAnimationFrame(() => resolve()));
+  const painted = () => new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
+  async function pump() {
+    if (drawing || pending === null || document.hidden) return;
+    drawing = true;
+    const msg = pending, t0 = performance.now();
+    pending = null;
+    try {
+      await frame();
+      if (view.meta && view.meta.live) await follow(msg);
+      await painted();
+    } finally {  // drawn (or not wanted): the server sends the next head only now
+      drawing = false;
+      if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ type: "drawn", ms: performance.now() - t0 }));
+      pump();
+    }
+  }
+  document.addEventListener("visibilitychange", pump);
   ws.onmessage = async (ev) => {
     const msg = JSON.parse(ev.data);
     if (msg.type === "hello") {
@@ -609,26 +685,21 @@ function connect() {
       view.generation = msg.generation;
       await load(view.tick);  // the written log took over from the live feed
     } else if (msg.type === "head") {
-      let ms = 0;
-      try {
-        if (view.meta && view.meta.live) ms = await follow(msg);
-      } finally {  // drawn (or not wanted): the server sends the next head only now
-        if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ type: "drawn", ms }));
-      }
+      pending = msg;  // a newer head replaces one not drawn yet
+      pump();
     }
   };
   ws.onclose = () => { setTimeout(connect, 1000); };
 
-  async function follow(msg) {  // the head drawn; returns how long drawing it took, ms
+  async function follow(msg) {  // the head drawn
     const m = view.meta;
     m.last_tick = msg.tick; m.t1 = msg.state.t_s;
-    if (!m.ticks) { await load(); return 0; }
+    if (!m.ticks) { await load(); return; }
     setRange();
     showOutcome(msg.outcome, msg.running);
-    const t0 = performance.now();
+    if (msg.timeline) view.timeline = msg.timeline;  // (at most once a second, and with the last head)
     if (view.follow) { ++view.request; render(msg.state); }
-    if (performance.now() - lastTimeline > 1000 || !msg.running) { lastTimeline = performance.now(); await refreshTimeline(); }
-    return performance.now() - t0;  // the timeline's redraw (once a second) counts too
+    else if (msg.timeline) { drawTimeline(); drawTree(); }
   }
 }
 
