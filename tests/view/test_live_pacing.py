@@ -16,21 +16,32 @@ def _tick(feed: LiveFeed, i: int) -> None:
     feed.on_tick(TickRecord(i, i * 0.05, "RUNNING", (NodeTick(0, "RUNNING"),)), None, {})
 
 
-def test_a_page_gets_the_newest_head_only_after_it_drew_the_last():
+def _serve(name: str) -> tuple[LiveFeed, ViewServer, str]:
+    """A live feed of a one-node tree, served on a free loopback port."""
     feed = LiveFeed()
-    server = ViewServer(LiveSource(feed, "pacing"), port=0)
+    server = ViewServer(LiveSource(feed, name), port=0)
     url = server.start()
     feed.notify = server.notify
     feed.on_structure([NodeInfo(0, "wait", "skill", None, skill="wait")], 0.0)
+    return feed, server, url
+
+
+async def _first_head(ws, feed: LiveFeed, server: ViewServer, ticks: int) -> dict:
+    """The hello, then ``ticks`` ticks of the mission, then the head the page gets."""
+    assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
+    for i in range(ticks):
+        _tick(feed, i)
+    server.notify()
+    return json.loads((await ws.receive(timeout=10)).data)
+
+
+def test_a_page_gets_the_newest_head_only_after_it_drew_the_last():
+    feed, server, url = _serve("pacing")
 
     async def page() -> list:
         seen = []
         async with aiohttp.ClientSession() as s, s.ws_connect(url + "ws") as ws:
-            assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
-            for i in range(5):
-                _tick(feed, i)
-            server.notify()
-            first = json.loads((await ws.receive(timeout=10)).data)
+            first = await _first_head(ws, feed, server, 5)
             seen.append(first["tick"])
             for i in range(5, 200):  # the mission goes on; the page has not answered
                 _tick(feed, i)
@@ -101,20 +112,12 @@ def test_the_first_and_the_last_head_carry_the_timeline():
     while live): the first head and the run's last carry it whole."""
     from reparto.framework.runner import Outcome
 
-    feed = LiveFeed()
-    server = ViewServer(LiveSource(feed, "timeline"), port=0)
-    url = server.start()
-    feed.notify = server.notify
-    feed.on_structure([NodeInfo(0, "wait", "skill", None, skill="wait")], 0.0)
+    feed, server, url = _serve("timeline")
 
     async def page() -> list:
         heads = []
         async with aiohttp.ClientSession() as s, s.ws_connect(url + "ws") as ws:
-            assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
-            for i in range(10):
-                _tick(feed, i)
-            server.notify()
-            heads.append(json.loads((await ws.receive(timeout=10)).data))
+            heads.append(await _first_head(ws, feed, server, 10))
             await ws.send_str(json.dumps({"type": "drawn", "ms": 1.0}))
             feed.on_tick(TickRecord(10, 0.5, "SUCCESS", (NodeTick(0, "SUCCESS"),)), None, {})
             feed.on_close(Outcome("SUCCESS", ticks=11))
