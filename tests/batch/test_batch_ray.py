@@ -1,15 +1,25 @@
 """``reparto batch`` on Ray: a local batch with faults, the tick stream
 against ``reparto run``, Ctrl-C and --resume, and a two-node cluster on
 loopback. The runs are a two-second mission in the office (the real world,
-seeded start and sensor noise), so the Ray and SAPIEN start-up dominate."""
+seeded start and sensor noise), so the Ray and SAPIEN start-up dominate.
+
+Another Ray on the machine (a neighbour's batch, a ``ray start``) can
+neither break these tests nor be joined by them: the module keeps Ray's
+files (sessions, sockets, the "current cluster" address file) in a
+directory of its own (``RAY_TMPDIR``), its clusters take no fixed port, and
+a stranger runs beside it the whole time, named by ``RAY_ADDRESS`` and by
+the address file, which the local batches must not join. Whatever the
+module started is gone when it ends (checked)."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -51,12 +61,8 @@ def batch_file(tmp_path: Path, seeds: str, **extra) -> Path:
     return p
 
 
-def listening_sockets(root_pid: int) -> list[tuple[str, int, int]]:
-    """(address, port, pid) of every listening TCP socket of ``root_pid``
-    and its descendants, from /proc (no ``ss`` needed); IPv4-mapped IPv6
-    addresses are given as IPv4."""
-    import ipaddress
-
+def process_tree(root_pid: int) -> set[int]:
+    """``root_pid`` and its descendants, from /proc."""
     children: dict[int, list[int]] = {}
     for d in os.listdir("/proc"):
         if d.isdigit():
@@ -70,6 +76,16 @@ def listening_sockets(root_pid: int) -> list[tuple[str, int, int]]:
         pid = todo.pop()
         pids.add(pid)
         todo += children.get(pid, [])
+    return pids
+
+
+def listening_sockets(root_pid: int, besides: int | None = None) -> list[tuple[str, int, int]]:
+    """(address, port, pid) of every listening TCP socket of ``root_pid``
+    and its descendants but ``besides``' tree, from /proc (no ``ss``
+    needed); IPv4-mapped IPv6 addresses are given as IPv4."""
+    import ipaddress
+
+    pids = process_tree(root_pid) - (process_tree(besides) if besides is not None else set())
     owner = {}
     for pid in pids:
         try:
@@ -95,21 +111,82 @@ def listening_sockets(root_pid: int) -> list[tuple[str, int, int]]:
     return found
 
 
-def noting_sockets(into: list):
+def ours(marker: str) -> list[int]:
+    """The processes whose command line names ``marker`` (this module's Ray directory)."""
+    found = []
+    for d in os.listdir("/proc"):
+        if d.isdigit() and int(d) != os.getpid():
+            try:
+                if marker.encode() in Path(f"/proc/{d}/cmdline").read_bytes():
+                    found.append(int(d))
+            except OSError:
+                continue
+    return found
+
+
+STRANGER = """
+import sys
+from ray.cluster_utils import Cluster
+from reparto.framework.batch.engine import loopback_only
+with loopback_only():
+    c = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False,
+        "object_store_memory": 80 * 1024 * 1024, "dashboard_agent_listen_port": 0})
+print(c.address, c.head_node.node_id, flush=True)
+sys.stdin.read()
+c.shutdown()
+"""
+"""Another program's Ray: a head node that stays up until its stdin closes."""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def stranger():
+    """This module's own Ray directory, and a stranger's Ray instance in it
+    that the environment points at (``RAY_ADDRESS``, and the "current
+    cluster" file its ``Cluster`` writes): ``ray.init()`` without an
+    address would join it. Yields ``(process, address, node_id)``; at the
+    end the stranger is stopped and nothing this module started may be left."""
+    ray_dir = tempfile.mkdtemp(prefix="rb-", dir="/tmp")  # short: Ray's socket paths must fit in 107 bytes
+    env = pytest.MonkeyPatch()
+    env.setenv("RAY_TMPDIR", ray_dir)
+    env.delenv("RAY_ADDRESS", raising=False)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", STRANGER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=REPO
+    )
+    try:
+        address, node_id = proc.stdout.readline().split()
+        env.setenv("RAY_ADDRESS", address)
+        yield proc, address, node_id
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=60)
+        env.undo()
+        deadline = time.monotonic() + 30
+        while ours(ray_dir) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        left = ours(ray_dir)
+        for pid in left:  # so that nothing is left, even when the check below fails
+            os.kill(pid, signal.SIGKILL)
+        shutil.rmtree(ray_dir, ignore_errors=True)
+        assert not left, f"processes of this module's Ray left running: {left}"
+
+
+def noting_sockets(into: list, besides: int | None = None):
     """An ``on_row`` callback that notes this process tree's listening
-    sockets once, while Ray's processes are up."""
+    sockets once, while Ray's processes are up (not those of the
+    ``besides`` process tree: the stranger)."""
 
     def note(*_row):
         if not into:
-            into.extend(listening_sockets(os.getpid()))
+            into.extend(listening_sockets(os.getpid(), besides))
 
     return note
 
 
 @pytest.fixture(scope="module")
-def local(tmp_path_factory):
-    """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs.
-    While it runs, the listening sockets of Ray's processes are noted."""
+def local(tmp_path_factory, stranger):
+    """Seeds 0-5 on a local instance with 2 workers; 4 crashes, 5 hangs,
+    while the stranger runs and the environment names it. While it runs,
+    the listening sockets of Ray's processes are noted."""
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     tmp = tmp_path_factory.mktemp("local")
     sockets: list = []
@@ -119,10 +196,21 @@ def local(tmp_path_factory):
         tmp / "out",
         workers=2,
         worker_class=FaultyWorker,
-        on_row=noting_sockets(sockets),
+        on_row=noting_sockets(sockets, besides=stranger[0].pid),
     )
     result.sockets = sockets
     return result
+
+
+def test_a_local_batch_never_joins_a_stranger_ray(local, stranger):
+    """The environment names the stranger (``RAY_ADDRESS``, the "current
+    cluster" file) and yet the local batch ran on an instance of its own,
+    and stopped it."""
+    _proc, address, node_id = stranger
+    assert os.environ["RAY_ADDRESS"] == address
+    nodes = {r["node_id"] for r in local.rows if r.get("node_id")}
+    assert nodes and node_id not in nodes, (nodes, node_id)
+    assert not ray.is_initialized()
 
 
 def test_a_local_instance_listens_on_loopback_only(local):
@@ -209,7 +297,7 @@ def test_a_batch_run_has_the_tick_stream_of_reparto_run(local, tmp_path):
     assert [m[-1] for m in other.raw("/robot/pose_true")] != [m[-1] for m in LogReader(log).raw("/robot/pose_true")]
 
 
-def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):
+def test_ctrl_c_writes_partial_results_and_resume_finishes_them(stranger, tmp_path):
     batch = batch_file(tmp_path, "0..5")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "reparto.framework.cli", "batch", str(batch), "-o", str(out), "--workers", "1"]
@@ -229,9 +317,10 @@ def test_ctrl_c_writes_partial_results_and_resume_finishes_them(tmp_path):
     rows = read_rows(out)
     assert sorted(r["seed"] for r in rows) == [0, 1, 2, 3, 4, 5]  # each once: the done ones were skipped
     assert f"{done} already done" in res.stdout
+    assert stranger[2] not in {r["node_id"] for r in rows}  # the CLI, given RAY_ADDRESS, started its own Ray too
 
 
-def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_path):
+def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, stranger, tmp_path):
     """Two nodes on this machine, both on loopback (the test sends no
     traffic to the machine's address), joined with ``address=``."""
     from ray.cluster_utils import Cluster
@@ -239,7 +328,12 @@ def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_pa
     with loopback_only():
         cluster = Cluster(
             initialize_head=True,
-            head_node_args={"num_cpus": 1, "include_dashboard": False, "object_store_memory": 80 * 1024 * 1024},
+            head_node_args={
+                "num_cpus": 1,
+                "include_dashboard": False,
+                "object_store_memory": 80 * 1024 * 1024,
+                "dashboard_agent_listen_port": 0,  # not Ray's fixed default, which a neighbour's instance may hold
+            },
         )
     sockets: list = []
 
@@ -253,7 +347,7 @@ def test_two_node_cluster_spreads_runs_and_matches_the_local_batch(local, tmp_pa
             tmp_path / "out",
             workers=2,
             address=cluster.address,
-            on_row=noting_sockets(sockets),
+            on_row=noting_sockets(sockets, besides=stranger[0].pid),
         )
     finally:
         ray.shutdown()
