@@ -45,6 +45,7 @@ import time
 
 import numpy as np  # noqa: E402
 from reparto.framework.log import LogReader, McapRecorder
+from reparto.framework.log.frames import robot_frames
 from reparto.framework.observer import TickObserver
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__))))
@@ -172,7 +173,7 @@ def encoder_cost(n: int = 2000) -> dict:
     pose = Pose2D(1.0, 2.0, 0.3)
 
     def with_protobuf():
-        fx.laser_scan(scan).SerializeToString()
+        fx.laser_scan(scan, robot_frames().laser).SerializeToString()
         fx.frame_transforms(
             [fx.frame_transform(1.0, "base_link", f"link_{i}", T) for i, T in enumerate(Ts)]
         ).SerializeToString()

@@ -182,8 +182,13 @@ class MissionRun:
 def log_world(scene, backend) -> dict[str, Any]:
     """What the log draws in 3D besides the map: the scene (walls,
     furniture, tables, parcels, events) and the robot's URDF, if the
-    backend has one."""
-    return {"scene": scene, "robot_urdf": getattr(backend, "robot_urdf", None)}
+    backend has one, with the names of its frames (the scene's robot's)."""
+    robot = getattr(scene, "robot", None)
+    return {
+        "scene": scene,
+        "robot_urdf": getattr(backend, "robot_urdf", None),
+        "robot_frames": robot.frames if robot is not None else None,
+    }
 
 
 def preload_skills(mission: Mission, registry: Registry) -> None:

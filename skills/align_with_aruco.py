@@ -21,24 +21,21 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import BodyTwist, Pose2D
 
-from .lib.arm_motion import ScriptedSkill, look_pose_rad, square_yaw, yaw_of
+from .lib.arm_motion import ScriptedSkill, look_pose_rad, search_poses_rad, square_yaw, yaw_of
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
 __all__ = ["AlignWithAruco", "search_views", "base_step_to"]
 
-NEAR_LOOK_Q_RAD = (0.0, -0.8, 1.7, 1.7, 0.0)
-"""Looks 0.12 m ahead of the arm base from 0.10 m."""
-FAR_LOOK_Q_RAD = (0.0, 0.0, 0.8, 1.7, 0.0)
-"""Looks 0.30 m ahead of the arm base from 0.18 m."""
 
-
-def search_views(look_q_rad) -> list[np.ndarray]:
-    """The bounded search: the look pose, then nearer and farther, then
-    each of them swept sideways with the first joint (+-0.45, +-0.9 rad)."""
+def search_views(look_q_rad, other_looks_rad=()) -> list[np.ndarray]:
+    """The bounded search: the look pose, then the robot's other looks
+    (``other_looks_rad``, the youBot's: nearer and farther, from its
+    description), then each of them swept sideways with the first joint
+    (+-0.45, +-0.9 rad)."""
     views = []
     for dq1 in (0.0, 0.45, -0.45, 0.9, -0.9):
-        for base in (look_q_rad, NEAR_LOOK_Q_RAD, FAR_LOOK_Q_RAD):
+        for base in (look_q_rad, *other_looks_rad):
             q = np.array(base, float)
             q[0] += dq1
             views.append(q)
@@ -98,7 +95,9 @@ class AlignWithAruco(ScriptedSkill):
         T_bA = robot.T_base_armbase
         goal = Pose2D(float(T_bA[0, 3] + self.p.reach_m), float(T_bA[1, 3]), 0.0)
         yaw_tol = math.radians(self.p.yaw_tol_deg)
-        views = search_views(self.p.look_q_rad if self.p.look_q_rad is not None else look_pose_rad(robot))
+        views = search_views(
+            self.p.look_q_rad if self.p.look_q_rad is not None else look_pose_rad(robot), search_poses_rad(robot)
+        )
         steps, search = 0, 0
         while True:
             yield from motion.move(views[search])

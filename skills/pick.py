@@ -21,12 +21,12 @@ import numpy as np
 from reparto.framework.skill import Param, Port, Status
 
 from .lib.arm_motion import (
-    STOW_Q_RAD,
     ScriptedSkill,
     carry_pose,
     grasp_ik,
     platform_slot_base,
     square_yaw,
+    stow_pose_rad,
     yaw_of,
 )
 
@@ -129,7 +129,7 @@ class Pick(ScriptedSkill):
         yield from motion.move_line(over.q_rad, p_slot, slot_yaw, down.q_rad)
         world.set_gripper_width(min(robot.gripper_max_width_m, size + self.p.open_margin_m))
         yield from self.wait_s(0.6)
-        yield from motion.move(over.q_rad, carry_b.q_rad, STOW_Q_RAD)
+        yield from motion.move(over.q_rad, carry_b.q_rad, stow_pose_rad(robot))
 
         T_base_on_platform = np.eye(4)
         c, s = math.cos(yaw_of(robot.T_base_armbase) + slot_yaw), math.sin(yaw_of(robot.T_base_armbase) + slot_yaw)

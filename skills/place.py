@@ -20,7 +20,15 @@ from reparto.framework.skill import Param, Port, Status
 from reparto.framework.world import Pose2D
 
 from .lib import arm_kinematics as ak
-from .lib.arm_motion import STOW_Q_RAD, ScriptedSkill, carry_pose, grasp_ik, look_pose_rad, square_yaw, yaw_of
+from .lib.arm_motion import (
+    ScriptedSkill,
+    carry_pose,
+    grasp_ik,
+    look_pose_rad,
+    square_yaw,
+    stow_pose_rad,
+    yaw_of,
+)
 from .lib.fiducials import MarkerDetector
 from .lib.parcel import parcel_from_marker
 
@@ -146,7 +154,7 @@ class Place(ScriptedSkill):
         gap = yield from self.close_gripper(1.0)
         if gap < 0.6 * size:
             world.set_gripper_width(open_w)
-            yield from motion.move(sols["over_pick"].q_rad, sols["carry_a"].q_rad, STOW_Q_RAD)
+            yield from motion.move(sols["over_pick"].q_rad, sols["carry_a"].q_rad, stow_pose_rad(robot))
             return self.fail("grasp_failed", f"fingers closed to {gap * 1000:.0f} mm on the platform")
         yield from motion.move_line(sols["pick"].q_rad, p_pick + [0, 0, 0.05], pick_yaw, sols["over_pick"].q_rad)
         yield from motion.move(sols["carry_a"].q_rad, sols["carry_b"].q_rad, sols["over_drop"].q_rad)
@@ -164,7 +172,7 @@ class Place(ScriptedSkill):
             frame = world.capture_frame()
             det = MarkerDetector().find(frame.rgb, int(marker_id), frame.K, site.marker_length_m)
             if det is None or det.T_camera_marker is None:
-                yield from motion.move(STOW_Q_RAD)
+                yield from motion.move(stow_pose_rad(robot))
                 return self.fail("not_verified", f"marker {marker_id} not seen after placing")
             T_base_parcel = parcel_from_marker(
                 robot.T_base_armbase @ frame.T_armbase_camera @ det.T_camera_marker, size
@@ -174,8 +182,8 @@ class Place(ScriptedSkill):
             self.bb_set("parcel_pose_est", T_world_parcel)
             err = float(np.linalg.norm(T_world_parcel[:2, 3] - drop_xy))
             if err > self.p.verify_tol_m:
-                yield from motion.move(STOW_Q_RAD)
+                yield from motion.move(stow_pose_rad(robot))
                 return self.fail("not_verified", f"marker seen {err * 100:.1f} cm from the drop point")
             self.log(f"placed {marker_id} on {self.p.target}: seen {err * 1000:.0f} mm from the drop point")
-        yield from motion.move(STOW_Q_RAD)
+        yield from motion.move(stow_pose_rad(robot))
         return Status.SUCCESS

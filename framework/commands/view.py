@@ -131,7 +131,12 @@ class LiveView:
         from ..launch import log_world
 
         world = log_world(scene, backend)
-        self.feed.watch(backend.world.site(), world["robot_urdf"], scene.events if scene is not None else ())
+        self.feed.watch(
+            backend.world.site(),
+            world["robot_urdf"],
+            scene.events if scene is not None else (),
+            robot_frames=world["robot_frames"],
+        )
 
     def after_run(self, log_path) -> None:
         """Serve the written log (seekable through its index) until Ctrl-C."""

@@ -26,9 +26,6 @@ from .values import dumps, to_json, utf8_text
 TICK_INDEX_EVERY = 100
 """Every this many ticks the (tick, log time) pair goes into the seek index."""
 
-_MOVED_LINKS = ("arm_", "gripper_")
-"""URDF links whose /tf the robot's telemetry gives (``link_poses_true``)."""
-
 STATIC_TOPICS = ("/map", "/scene", "/robot/model", "/tree/structure")
 """Topics written once (or at events): a live client that joins late needs them again."""
 
@@ -40,29 +37,35 @@ class TickEncoder:
 
     ``scene``: the :class:`~reparto.framework.scene.Scene` (walls, furniture,
     tables, parcels, events) drawn on ``/scene``; ``robot_urdf``: the
-    robot's URDF, drawn on ``/robot/model`` (both optional).
+    robot's URDF, drawn on ``/robot/model`` (both optional);
+    ``robot_frames``: the names of the robot's frames (default:
+    :func:`~.frames.robot_frames`).
     """
 
     def __init__(
-        self, emit: Emit, site: SiteInfo | None = None, *, scene=None, robot_urdf=None, jpeg_quality: int = 85
+        self,
+        emit: Emit,
+        site: SiteInfo | None = None,
+        *,
+        scene=None,
+        robot_urdf=None,
+        robot_frames: fr.RobotFrames | None = None,
+        jpeg_quality: int = 85,
     ):
         self._add = emit
         self._site, self._scene, self._urdf = site, scene, robot_urdf
+        self._frames = frames = fr.robot_frames(robot_frames)
         self._jpeg_quality = jpeg_quality
         self._events = DueEvents(scene.events if scene is not None else ())
-        self._fixed_tf: list = []
+        self._urdf_joints: list = []
+        self._fixed_tf: list | None = None
         self._laser_z = 0.0
         if robot_urdf is not None:
-            # the URDF's joints the log does not move itself: fixed mounts
-            # (the camera body) and the wheels (drawn unspun); the base, the
-            # laser, the arm and the gripper come from the robot's telemetry
-            for kind, parent, child, T in scene3d.urdf_joint_frames(robot_urdf):
-                if child == fr.LASER:
+            self._urdf_joints = scene3d.urdf_joint_frames(robot_urdf)
+            for _kind, _parent, child, T in self._urdf_joints:
+                if child == frames.laser:
                     self._laser_z = float(T[2, 3])
-                elif kind in ("fixed", "continuous") and child != fr.BASE and not child.startswith(_MOVED_LINKS):
-                    self._fixed_tf.append((parent, child, T))
-            self._fixed_tf.append((fr.BASE_EST, "est/" + fr.BASE, np.eye(4)))
-        self._refine = TickSelector().refine
+        self._refine = TickSelector(robot_frames=frames).refine
         self._tf_key_t = -np.inf
         self.tick_index: list[tuple[int, int]] = []
         self._n_ticks = 0
@@ -84,9 +87,9 @@ class TickEncoder:
                     0.0,
                     robot_urdf,
                     ns="robot_est",
-                    frame_prefix="est/",
+                    frame_prefix=fr.EST_PREFIX,
                     rgba_override=scene3d.EST_RGBA,
-                    links=[fr.BASE],
+                    links=[self._frames.base],
                 ).SerializeToString(),
                 0,
             )
@@ -118,9 +121,26 @@ class TickEncoder:
             self._add("/scene", ns, scene3d.event_update(t, ev).SerializeToString(), seq)
             self._add("/events", ns, dumps(event_record(tick, t, ev)), seq)
 
+    def _fixed_joints(self, links) -> list:
+        """The URDF's joints the log does not move itself, found at the
+        first /tf: the fixed mounts and the wheels (drawn unspun), but for
+        the links the log places (the base, the laser, and ``links``: those
+        the robot's telemetry gives, the arm and the gripper); and the
+        estimate's ghost on the estimated base."""
+        placed = {self._frames.base, self._frames.laser, *links}
+        out = [
+            (parent, child, T)
+            for kind, parent, child, T in self._urdf_joints
+            if kind in ("fixed", "continuous") and child not in placed
+        ]
+        if self._urdf is not None:
+            out.append((self._frames.base_est, fr.EST_PREFIX + self._frames.base, np.eye(4)))
+        return out
+
     def _robot(self, lt: LoggedTick, t: float, ns: int, seq: int) -> None:
         """The robot's channels: poses, scan, joints, camera and /tf."""
         add = self._add
+        frames = self._frames
         if lt.pose_est is not None:
             add("/robot/pose", ns, fx.pose_in_frame(t, lt.pose_est).SerializeToString(), seq)
         if lt.pose_true is not None:
@@ -133,7 +153,7 @@ class TickEncoder:
                 seq,
             )
         if lt.scan is not None:
-            add("/scan", fx.time_ns(lt.scan.stamp_s), fx.laser_scan(lt.scan).SerializeToString(), seq)
+            add("/scan", fx.time_ns(lt.scan.stamp_s), fx.laser_scan(lt.scan, frames.laser).SerializeToString(), seq)
         if lt.joints is not None:
             add("/joint_states", ns, fx.joint_states(lt.joints).SerializeToString(), seq)
         for f in lt.frames:
@@ -142,15 +162,22 @@ class TickEncoder:
                 "/tf",
                 fns,
                 fx.frame_transforms(
-                    [fx.frame_transform(f.stamp_s, fr.ARM_BASE, fr.CAMERA, f.T_armbase_camera)]
+                    [fx.frame_transform(f.stamp_s, frames.armbase, frames.camera, f.T_armbase_camera)]
                 ).SerializeToString(),
                 seq,
             )
-            add("/camera/wrist/calibration", fns, fx.camera_calibration(f).SerializeToString(), seq)
-            add("/camera/wrist", fns, fx.compressed_image(f, self._jpeg_quality).SerializeToString(), seq)
+            add("/camera/wrist/calibration", fns, fx.camera_calibration(f, frames.camera).SerializeToString(), seq)
+            add(
+                "/camera/wrist",
+                fns,
+                fx.compressed_image(f, self._jpeg_quality, frames.camera).SerializeToString(),
+                seq,
+            )
         if lt.transforms:
             tfs = [
-                fx.frame_transform(t, p, c, T.matrix(self._laser_z) if c == fr.LASER and isinstance(T, Pose2D) else T)
+                fx.frame_transform(
+                    t, p, c, T.matrix(self._laser_z) if c == frames.laser and isinstance(T, Pose2D) else T
+                )
                 for p, c, T in lt.transforms
             ]
             if self._fixed_tf and t - self._tf_key_t >= 1.0 - 1e-9:  # the URDF's fixed joints, once a second
@@ -159,6 +186,8 @@ class TickEncoder:
             add("/tf", ns, fx.frame_transforms(tfs).SerializeToString(), seq)
 
     def tick(self, lt: LoggedTick) -> None:
+        if self._fixed_tf is None and lt.tf_input is not None:
+            self._fixed_tf = self._fixed_joints(lt.tf_input[2])
         lt = self._refine(lt)
         t, ns, seq = lt.t_s, fx.time_ns(lt.t_s), lt.tick & 0xFFFFFFFF
         add = self._add

@@ -191,8 +191,8 @@ def grid_cells(g: Grid) -> tuple[np.ndarray, float, Pose2D]:
     return np.ascontiguousarray(cells), g.cell_size.x, Pose2D(g.pose.position.x, g.pose.position.y, yaw)
 
 
-def laser_scan(s: LaserScan, frame: str = fr.LASER) -> FgLaserScan:
-    """A scan in its own frame; ``pose`` is the laser frame's origin (identity)."""
+def laser_scan(s: LaserScan, frame: str) -> FgLaserScan:
+    """A scan in its own frame (the laser's, ``frame``); ``pose`` is the laser frame's origin (identity)."""
     n = len(s.ranges_m)
     return FgLaserScan(
         timestamp=stamp(s.stamp_s),
@@ -213,8 +213,9 @@ def joint_states(j: JointStates) -> FgJointStates:
     return FgJointStates(timestamp=stamp(j.stamp_s), joints=joints)
 
 
-def compressed_image(f: CameraFrame, quality: int = 85, frame: str = fr.CAMERA) -> CompressedImage:
-    """An RGB frame as JPEG (OpenCV encodes BGR, hence the channel swap)."""
+def compressed_image(f: CameraFrame, quality: int = 85, frame: str = "") -> CompressedImage:
+    """An RGB frame as JPEG (OpenCV encodes BGR, hence the channel swap), in
+    the camera's optical ``frame`` (none given: the image alone)."""
     ok, buf = cv2.imencode(
         ".jpg", cv2.cvtColor(np.asarray(f.rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality]
     )
@@ -223,7 +224,7 @@ def compressed_image(f: CameraFrame, quality: int = 85, frame: str = fr.CAMERA) 
     return CompressedImage(timestamp=stamp(f.stamp_s), frame_id=frame, data=buf.tobytes(), format="jpeg")
 
 
-def camera_calibration(f: CameraFrame, frame: str = fr.CAMERA) -> CameraCalibration:
+def camera_calibration(f: CameraFrame, frame: str) -> CameraCalibration:
     """The pinhole model of an image (no distortion, as the simulated camera),
     so Foxglove projects the image into the 3D panel and overlays it."""
     h, w = np.asarray(f.rgb).shape[:2]

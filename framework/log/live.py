@@ -55,6 +55,7 @@ class FoxgloveLive(TickObserver):
         *,
         scene=None,
         robot_urdf=None,
+        robot_frames=None,
         host: str = "127.0.0.1",
         port: int = DEFAULT_PORT,
     ):
@@ -74,8 +75,8 @@ class FoxgloveLive(TickObserver):
             name="reparto", host=host, port=port, context=self._context, server_listener=_listener(self)
         )
         self.host, self.port = host, self._server.port
-        self._select = TickSelector()
-        self._encoder = TickEncoder(self._publish, site, scene=scene, robot_urdf=robot_urdf)
+        self._select = TickSelector(robot_frames=robot_frames)
+        self._encoder = TickEncoder(self._publish, site, scene=scene, robot_urdf=robot_urdf, robot_frames=robot_frames)
         self._encoder.start()
         self._closed = False
 

@@ -147,7 +147,9 @@ class ProcessRecorder(TickObserver):
         options.pop("threaded", None)
         self._batch: list[LoggedTick] = []
         self._batch_ticks = max(1, int(send_every_ticks))
-        self._select = TickSelector(**{k: options.pop(k) for k in _SELECT_OPTIONS if k in options})
+        self._select = TickSelector(
+            robot_frames=options.get("robot_frames"), **{k: options.pop(k) for k in _SELECT_OPTIONS if k in options}
+        )
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=True)
         self._proc = ctx.Process(

@@ -42,6 +42,7 @@ from mcap_protobuf.schema import register_schema
 
 from ..errors import LogWriteError, describe_write_error
 from ..observer import TickObserver
+from ..robot import RobotFrames
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import SiteInfo
 from . import foxglove as fx
@@ -104,7 +105,9 @@ class LogWriter:
 
     ``scene``: the :class:`~reparto.framework.scene.Scene` (walls, furniture,
     tables, parcels, events) drawn on ``/scene``; ``robot_urdf``: the
-    robot's URDF, drawn on ``/robot/model`` (both optional).
+    robot's URDF, drawn on ``/robot/model`` (both optional);
+    ``robot_frames``: the names of the robot's frames on /tf (its
+    description's; default: :func:`~.frames.robot_frames`).
     """
 
     def __init__(
@@ -115,6 +118,7 @@ class LogWriter:
         *,
         scene=None,
         robot_urdf: str | os.PathLike | None = None,
+        robot_frames: RobotFrames | None = None,
         chunk_size: int = 512 * 1024,
         jpeg_quality: int = 85,
         defer_world: bool = False,
@@ -164,7 +168,9 @@ class LogWriter:
         self.failed = False
         """True after a write failed: the file then ends in a torn record and
         :meth:`finish` only closes it (left for the sequential reader)."""
-        self._enc = TickEncoder(self._add, site, scene=scene, robot_urdf=robot_urdf, jpeg_quality=jpeg_quality)
+        self._enc = TickEncoder(
+            self._add, site, scene=scene, robot_urdf=robot_urdf, robot_frames=robot_frames, jpeg_quality=jpeg_quality
+        )
         if not defer_world:
             self.write_world()
 
@@ -216,7 +222,7 @@ class McapRecorder(TickObserver):
     ``metadata``: the run's facts (mission text, scene, seed, versions,
     command line), stored as the MCAP metadata record ``reparto.run``;
     ``site``: the map and named places, stored as /map and ``reparto.site``;
-    ``scene`` and ``robot_urdf``: the 3D scene and robot (see :class:`LogWriter`).
+    ``scene``, ``robot_urdf`` and ``robot_frames``: the 3D scene and robot (see :class:`LogWriter`).
     """
 
     def __init__(
@@ -228,6 +234,7 @@ class McapRecorder(TickObserver):
         threaded: bool = True,
         scene=None,
         robot_urdf: str | os.PathLike | None = None,
+        robot_frames: RobotFrames | None = None,
         chunk_size: int = 512 * 1024,
         particles_hz: float = 2.0,
         max_particles: int = 200,
@@ -242,11 +249,16 @@ class McapRecorder(TickObserver):
             site,
             scene=scene,
             robot_urdf=robot_urdf,
+            robot_frames=robot_frames,
             chunk_size=chunk_size,
             jpeg_quality=jpeg_quality,
         )
         self._select = TickSelector(
-            particles_hz=particles_hz, max_particles=max_particles, tf_hz=tf_hz, snapshot_period_s=snapshot_period_s
+            robot_frames=robot_frames,
+            particles_hz=particles_hz,
+            max_particles=max_particles,
+            tf_hz=tf_hz,
+            snapshot_period_s=snapshot_period_s,
         )
         self._busy = False
         self._pending_close: dict | None = None

@@ -83,17 +83,20 @@ class LoggedTick:
 
 class TickSelector:
     """Decides, tick by tick, what the log writes (stateful: it remembers
-    what was written last)."""
+    what was written last). ``robot_frames``: the names of the robot's
+    frames on /tf (default: :func:`~.frames.robot_frames`)."""
 
     def __init__(
         self,
         *,
+        robot_frames: fr.RobotFrames | None = None,
         particles_hz: float = 2.0,
         max_particles: int = 200,
         tf_hz: float = 10.0,
         snapshot_period_s: float = 5.0,
         tf_keyframe_period_s: float = 1.0,
     ):
+        self._frames = fr.robot_frames(robot_frames)
         self._particles_period = 1.0 / particles_hz if particles_hz > 0 else float("inf")
         self._tf_period = 1.0 / tf_hz if tf_hz > 0 else 0.0
         self._tf_keyframe_period = tf_keyframe_period_s
@@ -192,7 +195,8 @@ class TickSelector:
         only when the arm moves) and the parcels (relative to the world)
         when they moved, and every frame once a second."""
         keyframe = t - self._last_t.get("tf_key", -np.inf) >= self._tf_keyframe_period - 1e-9
-        link_parent = fr.BASE if truth is not None else fr.WORLD
+        frames = self._frames
+        link_parent = frames.base if truth is not None else fr.WORLD
         names = list(links) + list(objects)
         parents = [link_parent] * len(links) + [fr.WORLD] * len(objects)
         changed = []
@@ -216,13 +220,13 @@ class TickSelector:
             self._last_t["tf_key"] = t
         tfs: list = []
         if est is not None:
-            tfs.append((fr.WORLD, fr.BASE_EST, est))
+            tfs.append((fr.WORLD, frames.base_est, est))
         if truth is not None:
-            tfs.append((fr.WORLD, fr.BASE, truth))
+            tfs.append((fr.WORLD, frames.base, truth))
         elif est is not None:
-            tfs.append((fr.WORLD, fr.BASE, est))  # no truth (a replayed or real robot): the estimate
+            tfs.append((fr.WORLD, frames.base, est))  # no truth (a replayed or real robot): the estimate
         if laser is not None and (keyframe or self._changed("tf_laser", laser)):
-            tfs.append((fr.BASE, fr.LASER, laser))
+            tfs.append((frames.base, frames.laser, laser))
         tfs.extend(changed)
         return tfs
 

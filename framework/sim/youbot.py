@@ -62,6 +62,10 @@ ARM_UPPER_RAD = np.radians([169.0, 90.0, 146.0, 102.5, 167.5])
 LOOK_POSE_RAD = DESCRIPTION.look_pose_rad
 """An arm pose whose wrist camera, from a table's approach pose, looks down
 at the place region (what the skills look for a marker with)."""
+SEARCH_POSES_RAD = DESCRIPTION.search_poses_rad
+"""The nearer and farther looks a marker search adds to the look pose."""
+STOW_POSE_RAD = DESCRIPTION.stow_pose_rad
+"""The arm's travel posture, folded over the base."""
 
 GRIPPER_MAX_WIDTH_M = 0.07
 """Widest opening between the finger pads (each finger travels 0..35 mm)."""
@@ -149,5 +153,7 @@ def robot_info() -> RobotInfo:
             "platform_size_xy_m": PLATFORM_SIZE_XY_M,
             "finger_pad_length_m": FINGER_PAD_Z_M[1] - FINGER_PAD_Z_M[0],
             "camera_look_pose_rad": LOOK_POSE_RAD,
+            "camera_search_poses_rad": SEARCH_POSES_RAD,
+            "stow_pose_rad": STOW_POSE_RAD,
         },
     )

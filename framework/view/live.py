@@ -146,12 +146,16 @@ class LiveFeed(TickObserver):
         self._kinds = kinds.KindKeys()
         self._lock = threading.Lock()
 
-    def watch(self, site: SiteInfo | None, robot_urdf=None, scene_events: Sequence = ()) -> None:
+    def watch(self, site: SiteInfo | None, robot_urdf=None, scene_events: Sequence = (), robot_frames=None) -> None:
         """The world the run is in, once it is built: the map and places,
         the robot's URDF (its footprint, as the log's /robot/model gives
-        it) and the scene's events."""
+        it, on the base of ``robot_frames``) and the scene's events."""
         self.site = site
-        self.footprint = model.footprint([scene3d.urdf_entities(0.0, robot_urdf)]) if robot_urdf is not None else None
+        self.footprint = (
+            model.footprint([scene3d.urdf_entities(0.0, robot_urdf)], robot_frames.base if robot_frames else None)
+            if robot_urdf is not None
+            else None
+        )
         self.events = DueEvents(scene_events)
 
     # ------------------------------------------------------ the observer

@@ -30,7 +30,6 @@ from mcap.records import Chunk
 
 from ..errors import InputError
 from ..log import foxglove as fx
-from ..log import frames as fr
 from ..log.reader import LogReader, damage_as_input_error
 from ..log.values import from_json, loads
 from ..world import Pose2D
@@ -311,9 +310,9 @@ class LogSource:
             return cls.FromString(latest[topic][1]) if topic in latest else None
 
         est, truth = decoded("/robot/pose", fx.PoseInFrame), decoded("/robot/pose_true", fx.PoseInFrame)
-        laser = tf.get(fr.LASER)
-        T_base_laser = _planar(laser[1]) if laser else None
         scan = decoded("/scan", fx.FgLaserScan)
+        laser = tf.get(scan.frame_id) if scan is not None else None  # the scan names its frame, the laser's
+        T_base_laser = _planar(laser[1]) if laser else None
         parts = decoded("/particles", fx.PosesInFrame)
         route = decoded("/route", fx.PosesInFrame)
         world = {

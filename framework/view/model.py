@@ -116,15 +116,24 @@ def site_json(site: Mapping[str, Any] | None, grid: tuple[np.ndarray, float, Pos
     return out
 
 
-def footprint(robot_model: Iterable[Any], link: str = fr.BASE) -> list[list[float]] | None:
+def footprint(robot_model: Iterable[Any], link: str | None = None) -> list[list[float]] | None:
     """The robot's footprint in its base frame, from its model: the
     rectangle (4 corners ``[x_m, y_m]``, counter-clockwise) that holds every
     box of the base link's visuals seen from above. ``robot_model``: the
     ``SceneUpdate`` messages of the log's ``/robot/model`` (the URDF drawn,
     :func:`~reparto.framework.log.scene3d.urdf_entities`); the estimate's
-    ghost (another frame) is not the robot. None when no box is there."""
+    ghost (another frame) is not the robot. ``link``: the base link (by
+    default the one the log's ghost is drawn on, ``est/<base>``, else
+    :func:`~reparto.framework.log.frames.robot_frames`' base). None when no
+    box is there."""
     xs: list[float] = []
     ys: list[float] = []
+    robot_model = list(robot_model)
+    if link is None:
+        ghost = [
+            e.frame_id for u in robot_model for e in u.entities if e.frame_id.startswith(fr.EST_PREFIX) and e.cubes
+        ]
+        link = ghost[0][len(fr.EST_PREFIX) :] if ghost else fr.robot_frames().base
     for update in robot_model:
         for ent in update.entities:
             if ent.frame_id != link:

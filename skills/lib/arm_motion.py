@@ -20,8 +20,9 @@ from reparto.framework.world import BodyTwist, RobotInfo, SiteInfo
 from . import arm_kinematics as ak
 
 __all__ = [
-    "STOW_Q_RAD",
+    "stow_pose_rad",
     "look_pose_rad",
+    "search_poses_rad",
     "CARRY_RADIUS_M",
     "CARRY_HEIGHT_M",
     "MAX_TILT_RAD",
@@ -34,20 +35,38 @@ __all__ = [
     "ArmMotion",
 ]
 
-STOW_Q_RAD = np.array([0.0, -0.35, 2.2, 1.1, 0.0])
-"""Travel posture: the arm folded back over the base, the camera looking
-forward-down, nothing beyond the footprint."""
+
+def _arm_pose(robot, key: str, what: str) -> np.ndarray:
+    """``RobotInfo.extras[key]``: an arm pose of the robot's own (5 joint
+    values, rad), declared once in its description; ValueError if none."""
+    q = (robot.extras or {}).get(key)
+    if q is None or len(q) != 5:
+        raise ValueError(f"the robot declares no {what} (RobotInfo.extras[{key!r}])")
+    return np.asarray(q, dtype=float)
+
+
+def stow_pose_rad(robot) -> np.ndarray:
+    """The robot's travel posture (``RobotInfo.extras["stow_pose_rad"]``):
+    the arm folded back over the base, the camera looking forward-down,
+    nothing beyond the footprint."""
+    return _arm_pose(robot, "stow_pose_rad", "stow pose")
 
 
 def look_pose_rad(robot) -> np.ndarray:
     """The robot's look pose (``RobotInfo.extras["camera_look_pose_rad"]``):
     the wrist camera looking down at a table's place region from its
-    approach pose. The robot's own geometry, declared once in its
-    description; ValueError if the robot declares none."""
-    q = (robot.extras or {}).get("camera_look_pose_rad")
-    if q is None or len(q) != 5:
-        raise ValueError("the robot declares no camera look pose (RobotInfo.extras['camera_look_pose_rad'])")
-    return np.asarray(q, dtype=float)
+    approach pose."""
+    return _arm_pose(robot, "camera_look_pose_rad", "camera look pose")
+
+
+def search_poses_rad(robot) -> list[np.ndarray]:
+    """The other looks a marker search tries besides the look pose
+    (``RobotInfo.extras["camera_search_poses_rad"]``, the youBot's: nearer
+    and farther); none declared: none."""
+    poses = (robot.extras or {}).get("camera_search_poses_rad") or ()
+    if any(len(q) != 5 for q in poses):
+        raise ValueError("RobotInfo.extras['camera_search_poses_rad']: each pose has 5 joint values")
+    return [np.asarray(q, dtype=float) for q in poses]
 
 
 CARRY_RADIUS_M, CARRY_HEIGHT_M = 0.15, 0.10

@@ -18,6 +18,14 @@ own code):
   (case-insensitive);
 * comments and docstrings are free: they may explain with an example.
 
+And a robot's names stay in its description: no string literal in
+``framework/`` (outside ``framework/sim/``) or in ``skills/`` equals a link
+or joint name of a shipped robot's URDF or a frame its ``robot.yaml``
+names (``"base_link"``, ``"wrist_camera_optical"``), nor is a prefix that
+picks out several of its links (``"arm_"``): the log takes its frame names
+from :class:`~reparto.framework.robot.RobotFrames`, the skills take joint
+names from ``World.robot()``.
+
 Skill and port names come from the installed ``reparto.skills`` entry
 points, so a new shipped skill is covered without editing this test.
 """
@@ -33,11 +41,13 @@ from pathlib import Path
 import pytest
 from reparto.framework.kinds import KINDS
 from reparto.framework.registry import installed
+from reparto.framework.robot import load_robot, shipped_robots
 from reparto.framework.skill import FAILURE_PORT
 
 ROOT = Path(__file__).resolve().parents[2]
 CORE = ROOT / "framework"
 BACKEND = CORE / "sim"
+SKILLS = ROOT / "skills"
 ROBOT_WORDS = re.compile(r"youbot|aruco|astar|a\*", re.IGNORECASE)
 
 
@@ -121,6 +131,40 @@ def forbidden_in(path: Path) -> set[str]:
     return shipped_names() | set(KINDS)
 
 
+def robot_names() -> tuple[set[str], list[str]]:
+    """Every shipped robot's URDF link and joint names and the frames its
+    description names; and its link names alone (for the prefix rule)."""
+    import xml.etree.ElementTree as ET
+
+    names: set[str] = set()
+    links: list[str] = []
+    for name in shipped_robots():
+        robot = load_robot(name)
+        root = ET.parse(robot.urdf).getroot()
+        links += [str(e.get("name")) for e in root.iter("link")]
+        names |= {str(e.get("name")) for e in root.iter("joint")}
+        if robot.frames is not None:
+            f = robot.frames
+            names |= {f.base, f.base_est, f.laser, f.armbase, f.camera}
+    return names | set(links), links
+
+
+def robot_name_violations(source: str, names: set[str], links: list[str], where: str = "<src>") -> list[str]:
+    """``where:line: what`` for each string literal that is a robot's link,
+    joint or frame name, or a prefix of several of its links (docstrings free)."""
+    tree = ast.parse(source)
+    docs = _docstring_lines(tree)
+    out = []
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.lineno not in docs:
+            v = n.value
+            if v in names:
+                out.append(f"{where}:{n.lineno}: {v!r} is a robot's link, joint or frame name (its description's)")
+            elif len(v) >= 3 and v.endswith("_") and sum(link.startswith(v) for link in links) >= 2:
+                out.append(f"{where}:{n.lineno}: {v!r} picks a robot's links by prefix")
+    return sorted(set(out))
+
+
 PENDING: dict[Path, str] = {}
 """Files the rule does not hold for yet, each with why (delete the entry with the file)."""
 
@@ -133,6 +177,28 @@ def test_the_framework_core_names_no_skill_and_no_robot():
     assert {"plan_route", "robot_pose_est", "map_obstacles", "align_with_aruco"} <= shipped_names()
     found = [v for p in core_files() for v in violations(p.read_text(), forbidden_in(p), str(p.relative_to(ROOT)))]
     assert not found, "\n".join(found)
+
+
+def test_no_robots_link_joint_or_frame_name_in_the_framework_core_or_the_skills():
+    names, links = robot_names()
+    assert {"base_link", "laser_link", "arm_base", "wrist_camera_optical", "arm_joint_1"} <= names
+    files = core_files() + sorted(SKILLS.rglob("*.py"))
+    found = [v for p in files for v in robot_name_violations(p.read_text(), names, links, str(p.relative_to(ROOT)))]
+    assert not found, "\n".join(found)
+
+
+@pytest.mark.parametrize(
+    "planted",
+    [
+        'BASE = "base_link"\n',
+        'CAMERA = "wrist_camera_optical"\n',
+        'tf.append((parent, "laser_link", T))\n',
+        'moved = child.startswith(("arm_", "gripper_"))\n',
+        'q1 = joints["arm_joint_1"]\n',
+    ],
+)
+def test_a_planted_robot_name_is_found(planted):
+    assert robot_name_violations(planted, *robot_names()), planted
 
 
 @pytest.mark.parametrize(

@@ -81,7 +81,10 @@ class FakeWorld:
             footprint_xy_m=(0.58, 0.38),
             extras={
                 "dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh],
-                "camera_look_pose_rad": robot_info().extras["camera_look_pose_rad"],
+                **{
+                    k: robot_info().extras[k]
+                    for k in ("camera_look_pose_rad", "camera_search_poses_rad", "stow_pose_rad")
+                },
             },
         )
         grid = OccupancyMap(np.zeros((10, 10), bool), 0.1, Pose2D(0, 0, 0))

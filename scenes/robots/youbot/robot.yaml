@@ -12,3 +12,13 @@ arm:
   dh: [[0.0, 0.147, 0.033, -90.0], [-90.0, 0.0, 0.155, 0.0], [0.0, 0.0, 0.135, 0.0], [90.0, 0.0, 0.0, 90.0], [0.0, 0.218, 0.0, 0.0]]
   # the wrist camera looks down at a table's place region from its approach pose
   look_pose_rad: [0.0, -0.5, 1.3, 1.7, 0.0]
+  # the marker search looks from these too: 0.12 m ahead of the arm base from 0.10 m, and 0.30 m ahead from 0.18 m
+  search_poses_rad: [[0.0, -0.8, 1.7, 1.7, 0.0], [0.0, 0.0, 0.8, 1.7, 0.0]]
+  # travel posture: folded back over the base, the camera looking forward-down, nothing beyond the footprint
+  stow_pose_rad: [0.0, -0.35, 2.2, 1.1, 0.0]
+# the log's frames (Foxglove places the URDF's links by them): base, laser and armbase are links of the URDF
+frames:
+  base: base_link
+  laser: laser_link
+  armbase: arm_base         # the arm's base link (DH frame 0)
+  camera: wrist_camera_optical   # the camera's optical frame (x right, y down, z forward), not a URDF link
