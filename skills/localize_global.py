@@ -35,12 +35,13 @@ def wander_twist(
     T_base_laser: Pose2D,
     speed_m_s: float,
     yaw_rate_rad_s: float,
-    front_m: float = 0.29,
-    half_width_m: float = 0.19,
+    front_m: float,
+    half_width_m: float,
 ) -> BodyTwist:
     """Drive forward toward the most open direction the laser sees, slowing
-    with the free distance straight ahead of the body; turn in place when
-    the way ahead is closed. Pure function of one scan."""
+    with the free distance straight ahead of the body (``front_m`` from the
+    base centre to its front, ``half_width_m``: the robot's footprint);
+    turn in place when the way ahead is closed. Pure function of one scan."""
     r = np.where(np.isfinite(ranges), ranges, 6.0)
     # free distance in front of the body rectangle
     lx = T_base_laser.x + r * np.cos(angles + T_base_laser.yaw)
@@ -250,8 +251,17 @@ class LocalizeGlobal(Skill):
             self.world.set_base_twist(BodyTwist(0.0, 0.0, self.p.yaw_rate_rad_s))
             return
         scan = self.est.last_scan or self.world.laser_scan()
+        length_m, width_m = self.world.robot().footprint_xy_m
         self.world.set_base_twist(
-            wander_twist(scan.ranges_m, scan.angles_rad, scan.T_base_laser, self.p.speed_m_s, self.p.yaw_rate_rad_s)
+            wander_twist(
+                scan.ranges_m,
+                scan.angles_rad,
+                scan.T_base_laser,
+                self.p.speed_m_s,
+                self.p.yaw_rate_rad_s,
+                front_m=0.5 * length_m,
+                half_width_m=0.5 * width_m,
+            )
         )
 
     def on_tick(self) -> Status:
