@@ -123,11 +123,7 @@ function render(state) {
   $("scrubber").value = state.tick;
   $("tick-label").textContent = `tick ${state.tick}`;
   $("clock").textContent = `t = ${state.t_s.toFixed(2)} s`;
-  const now = performance.now();  // following a live run: the URL's time at most once a second
-  if (!(view.live && view.follow) || now - (view.hashAt || 0) > 1000) {
-    view.hashAt = now;
-    history.replaceState(null, "", `#t=${state.t_s.toFixed(2)}`);
-  }
+  if (!(view.live && view.follow)) showTimeInUrl(false);
   drawTree();
   drawBlackboard();
   drawMap();
@@ -136,6 +132,18 @@ function render(state) {
   if (view.selected !== null) showDetails(view.selected);
   document.body.dataset.tick = state.tick;  // what has been drawn (tests, benchmarks)
   document.body.dataset.drawn = String(Number(document.body.dataset.drawn || 0) + 1);
+}
+
+function showTimeInUrl(now) {
+  // The URL holds the selected time (#t=...), to share a moment. Replacing
+  // it costs the browser's own process ~13 ms of CPU here (a history
+  // entry), as much as the page's whole redraw: following a live run it is
+  // not touched (the moment moves on; stopping to follow sets it), and
+  // playing sets it at most once a second (pausing sets it).
+  const t = performance.now();
+  if (!view.state || (!now && view.playing && t - (view.hashAt || 0) < 1000)) return;
+  view.hashAt = t;
+  history.replaceState(null, "", `#t=${view.state.t_s.toFixed(2)}`);
 }
 
 // ------------------------------------------------------------------ tree
@@ -591,7 +599,11 @@ function jumpFailure(dir) {
 
 function step(n) { stopFollow(); pause(); seek(view.tick + n); }
 
-function stopFollow() { view.follow = false; $("follow").classList.remove("on"); }
+function stopFollow() {
+  if (view.follow) showTimeInUrl(true);
+  view.follow = false;
+  $("follow").classList.remove("on");
+}
 
 function play() {
   if (view.playing) return;
@@ -610,7 +622,7 @@ function play() {
   requestAnimationFrame(frame);
 }
 
-function pause() { view.playing = false; $("play").textContent = "\u25B6"; }
+function pause() { view.playing = false; $("play").textContent = "\u25B6"; showTimeInUrl(true); }
 
 function initControls() {
   for (const ev of ["wheel", "mousedown", "touchstart", "keydown"]) {
