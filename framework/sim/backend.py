@@ -26,7 +26,7 @@ import sapien
 from ..errors import Diagnostic, InputError
 from ..scene import Scene, SceneEvent
 from ..ticks import Telemetry
-from ..world import BodyTwist, CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
+from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
@@ -37,6 +37,9 @@ from .port import RenderThread, RobotPort, clip_arm_targets, clip_gripper_width,
 
 ROBOT_GROUP_BIT = 1 << 5
 """Collision-group bit (word 2) shared by all robot shapes: no self-collision."""
+
+_MEASURED_JOINTS = yb.ARM_JOINTS + yb.FINGER_JOINTS
+"""The joints of the robot's joint states, in their order."""
 
 
 class _Robot:
@@ -81,6 +84,12 @@ class _Robot:
         self.art.set_solver_position_iterations(12)
         self.art.set_solver_velocity_iterations(2)
         self.base_link = self.links["base_link"]
+        self.measured_idx = np.array(self.arm_idx + self.finger_idx)
+        """qpos indices of the joint states' joints (arm, then fingers)."""
+        self.truth_links = [(n, link) for n, link in self.links.items() if n.startswith(("arm_", "gripper_"))]
+        """The links whose world poses the truth reports, in the URDF's order."""
+        self.base_drives = tuple(self.joints[n].set_drive_velocity_target for n in yb.BASE_JOINTS)
+        """The base's x, y and yaw velocity-target setters, called every substep."""
 
     def qpos(self) -> np.ndarray:
         return self.art.get_qpos()
@@ -124,11 +133,7 @@ class SimTruth:
 
     def link_poses(self) -> dict[str, np.ndarray]:
         """World poses (4x4) of the arm and gripper links."""
-        return {
-            n: link.entity_pose.to_transformation_matrix()
-            for n, link in self._b._robot.links.items()
-            if n.startswith(("arm_", "gripper_"))
-        }
+        return {n: link.entity_pose.to_transformation_matrix() for n, link in self._b._robot.truth_links}
 
 
 class SimBackend:
@@ -266,11 +271,9 @@ class SimBackend:
 
     def _joint_states(self) -> JointStates:
         q, v = self._robot.qpos(), self._robot.art.get_qvel()
-        idx = self._robot.arm_idx + self._robot.finger_idx
+        idx = self._robot.measured_idx
         fingers = q[self._robot.finger_idx]
-        return JointStates(
-            self._t, yb.ARM_JOINTS + yb.FINGER_JOINTS, q[idx].copy(), v[idx].copy(), float(fingers.sum())
-        )
+        return JointStates(self._t, _MEASURED_JOINTS, q[idx], v[idx], float(fingers.sum()))
 
     def _wrist_camera(self):
         """The wrist camera, created on first use. (SAPIEN's "minimal"
@@ -318,13 +321,6 @@ class SimBackend:
         return frame
 
     # ------------------------------------------------------------ stepping
-    def _apply_base_velocity(self, yaw: float, tw: BodyTwist) -> None:
-        """The commanded body twist ``tw`` as world-frame drive targets at heading ``yaw``."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        j = self._robot.joints
-        j["base_x"].set_drive_velocity_target(c * tw.vx - s * tw.vy)
-        j["base_y"].set_drive_velocity_target(s * tw.vx + c * tw.vy)
-        j["base_yaw"].set_drive_velocity_target(tw.wz)
 
     def _fire(self, ev: SceneEvent) -> None:
         if ev.kind == "kidnap" and ev.pose is not None:
@@ -343,15 +339,24 @@ class SimBackend:
         if n is None:
             raise ValueError(f"a step of {dt_s} s is not a whole number of {self.physics_hz:g} Hz physics substeps")
         self._take_commands()
-        h = 1.0 / self.physics_hz
-        base_idx = self._robot.base_idx[2]
+        yaw_idx = self._robot.base_idx[2]
         twist = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)  # the wheels' command holds for the step
+        vx, vy, wz = twist.vx, twist.vy, twist.wz
+        wheel_turn = self._wheel_cmd * (1.0 / self.physics_hz)  # rad per substep
+        # the substeps' loop, ~16000 times a delivery: bound methods, no lookups
+        get_qpos, physx_step = self._robot.art.get_qpos, self._scene.physx_system.step
+        set_vx, set_vy, set_wz = self._robot.base_drives
         for _ in range(n):
             while self._events and self._events[0].at_s <= self._t + 1e-9:
                 self._fire(self._events.pop(0))
-            self._apply_base_velocity(float(self._robot.qpos()[base_idx]), twist)
-            self._scene.step()
-            self._wheel_angle += self._wheel_cmd * h
+            # the commanded body twist as world-frame drive targets at the base's heading now
+            yaw = float(get_qpos()[yaw_idx])
+            c, s = math.cos(yaw), math.sin(yaw)
+            set_vx(c * vx - s * vy)
+            set_vy(s * vx + c * vy)
+            set_wz(wz)
+            physx_step()
+            self._wheel_angle += wheel_turn
             self._substeps += 1
             self._t = self._substeps / self.physics_hz  # no drift from summing h
         self._odom.update(self._encoders(), self._t)

@@ -48,16 +48,18 @@ class Laser:
     def true_ranges(self, T_world_laser: Pose2D) -> np.ndarray:
         """Noise-free ranges (inf: no return) from the laser pose in the world."""
         origin = np.array([T_world_laser.x, T_world_laser.y, self.height_m], dtype=np.float32)
-        out = np.full(self.cfg.beams, np.inf)
         a = self.angles + T_world_laser.yaw
         dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1).astype(np.float32)
         rmax = self.cfg.range_max_m
         cast = self.system.raycast
-        for i in range(self.cfg.beams):
-            hit = cast(origin, dirs[i], rmax)
+        # one PhysX raycast a beam (SAPIEN has no batched one): iterating
+        # the rows as a list and filling a list is the cheapest Python here
+        out = [math.inf] * self.cfg.beams
+        for i, direction in enumerate(list(dirs)):
+            hit = cast(origin, direction, rmax)
             if hit is not None:
                 out[i] = hit.distance
-        return out
+        return np.array(out, dtype=float)
 
     def scan(self, T_world_base: Pose2D, stamp_s: float) -> LaserScan:
         ranges = self.true_ranges(T_world_base.compose(self.T_base_laser))

@@ -84,24 +84,54 @@ def polyline_lengths(pts: np.ndarray) -> np.ndarray:
 
 def project_on_polyline(pts: np.ndarray, p: np.ndarray, first_seg: int = 0) -> tuple[int, float, float]:
     """Closest point to ``p`` on segments ``first_seg..`` of the polyline:
-    ``(segment index, arc length at it, distance to it)``."""
-    cum = polyline_lengths(pts)
-    best = (first_seg, cum[first_seg], math.inf)
-    for i in range(first_seg, len(pts) - 1):
-        a, b = pts[i], pts[i + 1]
-        ab = b - a
-        L2 = float(ab @ ab)
-        t = 0.0 if L2 < 1e-12 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
-        q = a + t * ab
-        d = float(np.hypot(*(p - q)))
-        if d < best[2] - 1e-9:
-            best = (i, cum[i] + t * math.sqrt(L2), d)
-    return best
+    ``(segment index, arc length at it, distance to it)``; the first
+    segment wins ties within 1e-9 m. (A tracker projects every tick:
+    :class:`Polyline` keeps what this recomputes.)"""
+    return Polyline(pts).project(p, first_seg)
 
 
-def point_at(pts: np.ndarray, s: float) -> tuple[np.ndarray, int]:
-    """Point at arc length ``s`` (clamped) and the segment holding it."""
-    cum = polyline_lengths(pts)
+class Polyline:
+    """A route's vertices (``N x 2`` world metres) with what projecting on
+    it needs, computed once: arc lengths, and each segment's midpoint and
+    half length, whose bound skips segments that cannot be the closest."""
+
+    _SKIP_MARGIN_M = 1e-6
+    """A segment is skipped only when its bound beats the best by this
+    much (far above the bound's rounding): the skip never changes the result."""
+
+    def __init__(self, pts: np.ndarray):
+        self.pts = pts
+        self.cum = polyline_lengths(pts)
+        self._seg = [(pts[i], pts[i + 1] - pts[i]) for i in range(len(pts) - 1)]
+        self._seg_L2 = [float(ab @ ab) for _a, ab in self._seg]
+        self._mid = 0.5 * (pts[:-1] + pts[1:])
+        self._half_m = 0.5 * np.sqrt(self._seg_L2)
+
+    def project(self, p: np.ndarray, first_seg: int = 0) -> tuple[int, float, float]:
+        """As :func:`project_on_polyline`, with the same arithmetic on every
+        segment it measures; a segment whose every point is farther from
+        ``p`` than the best so far (``|p - mid| - half length``) is not
+        measured, and could not have won."""
+        cum = self.cum
+        best = (first_seg, cum[first_seg], math.inf)
+        lower = (np.hypot(*(p - self._mid).T) - self._half_m).tolist()
+        for i in range(first_seg, len(self._seg)):
+            if lower[i] > best[2] + self._SKIP_MARGIN_M:
+                continue
+            a, ab = self._seg[i]
+            L2 = self._seg_L2[i]
+            t = 0.0 if L2 < 1e-12 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
+            q = a + t * ab
+            d = float(np.hypot(*(p - q)))
+            if d < best[2] - 1e-9:
+                best = (i, cum[i] + t * math.sqrt(L2), d)
+        return best
+
+
+def point_at(pts: np.ndarray, s: float, cum: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """Point at arc length ``s`` (clamped) and the segment holding it
+    (``cum``: :func:`polyline_lengths` of ``pts``, if already known)."""
+    cum = polyline_lengths(pts) if cum is None else cum
     s = float(np.clip(s, 0.0, cum[-1]))
     i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(0, len(pts) - 2)))
     L = cum[i + 1] - cum[i] if len(pts) > 1 else 0.0
@@ -127,7 +157,8 @@ class PathTracker:
         if len(self.pts) == 1:
             self.pts = np.vstack([self.pts, self.pts])
             self.route = self.route * 2
-        self.cum = polyline_lengths(self.pts)
+        self.line = Polyline(self.pts)
+        self.cum = self.line.cum
         self.face = [self._face_heading(i) for i in range(len(self.pts) - 1)]
         self.goal = self.route[-1]
         self.seg = 0
@@ -216,7 +247,7 @@ class PathTracker:
         """The base-frame twist for this step, given the estimated pose."""
         cfg = self.cfg
         p = np.array([pose.x, pose.y])
-        seg, s, _ = project_on_polyline(self.pts, p, self.seg)
+        seg, s, _ = self.line.project(p, self.seg)
         # never move backwards along the route (loops stay monotone)
         if s >= self.s - 1e-9:
             self.seg, self.s = seg, s
@@ -245,7 +276,7 @@ class PathTracker:
             ahead = self.s + cfg.lookahead_m
             if self.is_stop_vertex(self.seg + 1):
                 ahead = min(ahead, float(self.cum[self.seg + 1]))  # drive to the stop, not past it
-            target, _ = point_at(self.pts, ahead)
+            target, _ = point_at(self.pts, ahead, self.cum)
         to_t = target - p
         dist_t = float(np.hypot(*to_t))
         v_stop = math.sqrt(2.0 * cfg.max_accel_m_s2 * 0.7 * max(d_goal, remaining))

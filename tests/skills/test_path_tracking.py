@@ -162,6 +162,42 @@ def test_projection_and_point_at():
     assert np.allclose(pt.point_at(pts, 99.0)[0], [2.0, 2.0])
 
 
+def _project_every_segment(pts, p, first_seg=0):
+    """The projection as it was before the segment bound: every segment measured."""
+    cum = pt.polyline_lengths(pts)
+    best = (first_seg, cum[first_seg], math.inf)
+    for i in range(first_seg, len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        ab = b - a
+        L2 = float(ab @ ab)
+        t = 0.0 if L2 < 1e-12 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
+        q = a + t * ab
+        d = float(np.hypot(*(p - q)))
+        if d < best[2] - 1e-9:
+            best = (i, cum[i] + t * math.sqrt(L2), d)
+    return best
+
+
+def test_projection_skipping_far_segments_gives_what_measuring_all_gives():
+    """The bound only skips segments that cannot win: the same tuple, bit
+    for bit, on random routes that loop back over themselves, have
+    zero-length segments and ties (points on a vertex)."""
+    rng = np.random.default_rng(3)
+    skipped = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 14))
+        pts = np.cumsum(rng.normal(0.0, 1.0, (n, 2)), axis=0)
+        if n > 3:
+            pts[2] = pts[1]  # a zero-length segment
+        line = pt.Polyline(pts)
+        for p in list(rng.normal(0.0, 2.0, (10, 2)) + pts.mean(axis=0)) + [pts[1].copy(), pts[-1].copy()]:
+            for first in (0, n // 2, n - 2):
+                assert line.project(p, first) == _project_every_segment(pts, p, first)
+        lower = np.hypot(*(pts[0] - line._mid).T) - line._half_m
+        skipped += int((lower > 1e-3).sum())
+    assert skipped > 0  # the bound did skip segments
+
+
 def test_unmapped_obstacle_ahead_is_detected_and_mapped_wall_is_not():
     occ = np.zeros((60, 100), bool)
     occ[0, :] = occ[-1, :] = True
