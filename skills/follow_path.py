@@ -122,6 +122,10 @@ class FollowPath(Skill):
     def setup_skill(self) -> None:
         self._dist = None
 
+    @classmethod
+    def preload(cls) -> None:
+        mw.warm_up()  # the stall check's compiled kernel, loaded before the first tick
+
     def _map_distance(self) -> np.ndarray:
         if self._dist is None:
             m = self.world.site().map

@@ -106,12 +106,18 @@ def _array_to_json(a: np.ndarray) -> dict:
     if a.size <= MAX_EXACT_ELEMENTS:
         out["data"] = to_json(a.tolist())
     elif a.dtype.kind in "biuf" and a.size:
+        # each reduction once (a particle cloud is summarized every tick): a
+        # finite min and max mean no inf and no nan, so the whole array counts
+        whole = a.dtype.kind != "f" or a.flags.c_contiguous
+        lo, hi = (a.min(), a.max()) if whole else (np.nan, np.nan)
         finite = a
-        if a.dtype.kind == "f" and not (a.flags.c_contiguous and np.isfinite(a.min()) and np.isfinite(a.max())):
-            finite = a[np.isfinite(a)]  # (a finite min and max: no inf and no nan, the whole array counts)
+        if a.dtype.kind == "f" and not (whole and np.isfinite(lo) and np.isfinite(hi)):
+            finite = a[np.isfinite(a)]  # the finite values only (a strided array: as before)
+            if finite.size:
+                lo, hi = finite.min(), finite.max()
         if finite.size:
-            out["min"] = to_json(float(finite.min()))
-            out["max"] = to_json(float(finite.max()))
+            out["min"] = to_json(float(lo))
+            out["max"] = to_json(float(hi))
             out["mean"] = to_json(float(finite.mean()))
     return out
 

@@ -16,6 +16,7 @@ kinematics is the least-squares inverse of that 4x3 matrix.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -49,14 +50,23 @@ class MecanumGeometry:
         )
 
 
+@functools.lru_cache(maxsize=8)
+def _matrices(geometry: MecanumGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(inverse, forward)`` matrices of ``geometry``, made once (read-only):
+    the conversions below run on every command and every step."""
+    J, F = geometry.inverse_matrix(), geometry.forward_matrix()
+    J.flags.writeable = F.flags.writeable = False
+    return J, F
+
+
 def wheel_speeds_from_twist(twist: BodyTwist, geometry: MecanumGeometry = MecanumGeometry()) -> np.ndarray:
     """Inverse kinematics: body twist (m/s, rad/s) -> wheel speeds FL, FR, RL, RR (rad/s)."""
-    return geometry.inverse_matrix() @ np.array([twist.vx, twist.vy, twist.wz])
+    return _matrices(geometry)[0] @ np.array([twist.vx, twist.vy, twist.wz])
 
 
 def twist_from_wheel_speeds(wheel_rad_s: np.ndarray, geometry: MecanumGeometry = MecanumGeometry()) -> BodyTwist:
     """Forward kinematics: wheel speeds (rad/s) -> body twist in the base frame."""
-    vx, vy, wz = geometry.forward_matrix() @ np.asarray(wheel_rad_s, dtype=float)
+    vx, vy, wz = _matrices(geometry)[1] @ np.asarray(wheel_rad_s, dtype=float)
     return BodyTwist(float(vx), float(vy), float(wz))
 
 

@@ -37,9 +37,10 @@ def limit_wheel_speeds(w_rad_s: np.ndarray, max_rad_s: float = MAX_WHEEL_RAD_S) 
     """Scale four wheel speeds (rad/s) down together so that none exceeds
     ``max_rad_s`` (keeps the direction of motion); validates them."""
     w = np.asarray(w_rad_s, dtype=float)
-    if w.shape != (4,) or not np.all(np.isfinite(w)):
+    speeds = w.tolist() if w.shape == (4,) else None  # four floats: cheaper than numpy's reductions
+    if speeds is None or not all(map(math.isfinite, speeds)):
         raise ValueError("wheel speeds must be 4 finite numbers (FL, FR, RL, RR) in rad/s")
-    peak = float(np.max(np.abs(w)))
+    peak = max(map(abs, speeds))
     return w * (max_rad_s / peak) if peak > max_rad_s else w.copy()
 
 

@@ -26,6 +26,7 @@ poses are in the odometry frame; ``delta`` is ``T_base0_base1``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -131,6 +132,21 @@ def _kernel():
     return _compiled
 
 
+def warm_up() -> float:
+    """Load (or compile) the matching kernel now, on a tiny scan of a real
+    run's dtypes and layouts; returns the wall seconds it took.
+
+    numba loads a kernel's machine code from its cache on the kernel's
+    first call in a process; set-up calls this (``follow_path``'s
+    preload) so that no tick waits for it."""
+    import time
+
+    t0 = time.perf_counter()
+    scan = np.column_stack([np.linspace(1.0, 2.0, 12), np.linspace(-1.0, 1.0, 12)])
+    match_errors(scan, scan[::2], Pose2D(0.1, 0.0, 0.05), StallWatch.FRACTIONS)
+    return time.perf_counter() - t0
+
+
 def match_errors(
     prev_xy: np.ndarray,
     cur_xy: np.ndarray,
@@ -154,6 +170,14 @@ def match_errors(
     normals = scan_normals(prev) if prev_normals is None else prev_normals
     motions = np.array([scaled_motion(delta, float(a)).as_array() for a in fractions], dtype=float).reshape(-1, 3)
     return _kernel()(prev, np.ascontiguousarray(normals, dtype=float), cur, motions, float(clip_m))
+
+
+@functools.lru_cache(maxsize=512)
+def _evenly_spaced(n: int, k: int) -> np.ndarray:
+    """``k`` indices spread evenly over ``0..n-1`` (ends included), read-only."""
+    idx = np.linspace(0, n - 1, k).round().astype(int)
+    idx.flags.writeable = False
+    return idx
 
 
 @dataclass(frozen=True)
@@ -226,7 +250,7 @@ class StallWatch:
             return False
         cur = np.asarray(points_base_xy, dtype=float).reshape(-1, 2)
         if len(cur) > self.MAX_POINTS:
-            cur = cur[np.linspace(0, len(cur) - 1, self.MAX_POINTS).round().astype(int)]
+            cur = cur[_evenly_spaced(len(cur), self.MAX_POINTS)]
         err = match_errors(prev, cur, delta, self.FRACTIONS)
         k = int(np.argmin(err))
         stalled = self.FRACTIONS[k] <= cfg.stall_fraction and err[-1] - err[k] >= cfg.evidence_m and err[k] <= cfg.fit_m

@@ -76,6 +76,12 @@ backwards, facing the other way (grid_planner writes one to back a base
 out of a tight spot without turning there)."""
 
 
+def _clamp(x, lo, hi):
+    """``x`` limited to ``[lo, hi]``: ``np.clip``'s value for one number,
+    without its call overhead (several a tick)."""
+    return min(max(x, lo), hi)
+
+
 def polyline_lengths(pts: np.ndarray) -> np.ndarray:
     """Cumulative arc length at each vertex, metres."""
     seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
@@ -120,7 +126,7 @@ class Polyline:
                 continue
             a, ab = self._seg[i]
             L2 = self._seg_L2[i]
-            t = 0.0 if L2 < 1e-12 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
+            t = 0.0 if L2 < 1e-12 else _clamp(float((p - a) @ ab / L2), 0.0, 1.0)
             q = a + t * ab
             d = float(np.hypot(*(p - q)))
             if d < best[2] - 1e-9:
@@ -132,8 +138,8 @@ def point_at(pts: np.ndarray, s: float, cum: np.ndarray | None = None) -> tuple[
     """Point at arc length ``s`` (clamped) and the segment holding it
     (``cum``: :func:`polyline_lengths` of ``pts``, if already known)."""
     cum = polyline_lengths(pts) if cum is None else cum
-    s = float(np.clip(s, 0.0, cum[-1]))
-    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(0, len(pts) - 2)))
+    s = _clamp(float(s), 0.0, float(cum[-1]))
+    i = _clamp(int(np.searchsorted(cum, s, side="right")) - 1, 0, max(0, len(pts) - 2))
     L = cum[i + 1] - cum[i] if len(pts) > 1 else 0.0
     t = 0.0 if L < 1e-12 else (s - cum[i]) / L
     return pts[i] + t * (pts[min(i + 1, len(pts) - 1)] - pts[i]), i
@@ -301,7 +307,7 @@ class PathTracker:
         if n > lim:
             dv *= lim / n
         self.v_world = self.v_world + dv
-        dw = float(np.clip(w_des - self.w, -cfg.max_yaw_accel_rad_s2 * dt_s, cfg.max_yaw_accel_rad_s2 * dt_s))
+        dw = _clamp(float(w_des - self.w), -cfg.max_yaw_accel_rad_s2 * dt_s, cfg.max_yaw_accel_rad_s2 * dt_s)
         self.w += dw
         if arrived and float(np.hypot(*self.v_world)) < 1e-9:
             self.v_world[:] = 0.0

@@ -106,3 +106,28 @@ def test_kidnapped_base_is_not_called_a_stall():
         )
         assert not watch.update(0.1 * k, odom, scan_base(m, truth, rng)), k
         odom = odom.compose(step)
+
+
+def test_warm_up_loads_the_kernel_a_stall_check_calls():
+    """In a fresh process: after warm_up(), a real stall check dispatches
+    the signature it loaded (no new one compiled or loaded on a tick)."""
+    import subprocess
+    import sys
+
+    code = """
+import numpy as np
+from reparto.framework.world import Pose2D
+from reparto.skills.lib import motion_watch as mw
+mw.warm_up()
+kernel = mw._kernel()
+before = list(kernel.signatures)
+watch = mw.StallWatch()
+ring = np.column_stack([np.cos(np.linspace(0, 6, 200)), np.sin(np.linspace(0, 6, 200))]) * 2.0
+for k in range(12):
+    watch.update(0.1 * k, Pose2D(0.05 * k, 0.0, 0.0), ring)
+assert watch.last is not None, "no comparison was made"
+print(len(before), len(kernel.signatures))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["1", "1"]
