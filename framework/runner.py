@@ -157,28 +157,34 @@ class Runner:
         telemetry = getattr(self.backend, "telemetry", None)
         if not any(getattr(o, "needs_telemetry", True) for o in observers):
             telemetry = None
-        services, root = tree.services, tree.root
+        services, root, skills, clock = tree.services, tree.root, tree.skills, self.clock
+        step = self.backend.step if self.backend is not None else None
+        dt_s, realtime = self.dt_s, self.realtime
         last_tick = int(self.time_limit_s * self.tick_hz + 1e-6)
         wall_start = time.perf_counter()
         while True:
-            for service in list(services.values()) if services else ():
-                service()
+            if services:
+                for service in list(services.values()):
+                    service()
             visited = list(root.tick())
             if observers:
                 record = self._record(tree, visited, running, storage, last_values)
                 running = {b.reparto_id for b in visited if b.status is Status.RUNNING}  # type: ignore[attr-defined]
                 self._notify(record, telemetry() if telemetry else None, blackboard)
-            else:
-                for skill in tree.skills:
-                    skill.messages.clear()
-            ended = self._ended(tree, last_tick)
-            if ended is not None:
-                return ended
-            if self.backend is not None:
-                self.backend.step(self.dt_s)
-            self.tick += 1
-            if self.realtime:
-                ahead = self.now_s() / float(self.realtime) - (time.perf_counter() - wall_start)
+            else:  # nobody reads the skills' messages
+                for skill in skills:
+                    if skill.messages:
+                        skill.messages.clear()
+            # A running root with no stop asked for and time left: the common tick, no call.
+            if root.status is not Status.RUNNING or self._stop_reason is not None or clock.tick >= last_tick:
+                ended = self._ended(tree, last_tick)
+                if ended is not None:
+                    return ended
+            if step is not None:
+                step(dt_s)
+            clock.tick += 1
+            if realtime:
+                ahead = clock() / float(realtime) - (time.perf_counter() - wall_start)
                 if ahead > 0:
                     time.sleep(ahead)
 
