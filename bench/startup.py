@@ -5,26 +5,32 @@ tick, in a fresh process, split into phases measured on the system-wide
 monotonic clock (so the interpreter's own start counts):
 
 - ``imports_s``: interpreter start and the CLI's imports;
-- ``validation_s``: loading the skills, the mission and its scene, checks;
-- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot),
-  then the log writer's process (its imports, the file opened) and the
-  tree's build;
-- ``tick_s``: the first tick itself (localization's set-up, numba's import);
+- ``validation_s``: loading the skills, the mission and its scene, checks,
+  and the skills' preload (the compiled kernels their ticks need, loaded
+  from numba's cache);
+- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot)
+  while the log writer's process starts on the other core, the log opened
+  and the tree's build;
+- ``tick_s``: the first tick itself.
 
-``first_tick_s`` is their sum, measured twice: the first run (``cold``)
-fills the OS file cache and numba's cache, the second (``first_tick_s``,
-the goal's figure) is the warm machine a user has after one run.
-``renderer_s`` is what the renderer's first frame costs (lavapipe compiles
-its pipelines); ``reparto run`` no longer pays it before the first tick but
-at the mission's first camera frame. ``first_tick_warmed_renderer_s`` is a
-third start in the same run the way it was before (the renderer warmed
-while the world is built), for the ratio.
+``first_tick_s`` is their sum (the goal's figure): after one untimed cold
+start (it fills the OS file cache and numba's cache; ``cold_first_tick_s``),
+the median of ``ROUNDS`` warm starts, the spread beside it, as every phase.
+``cpu_s`` is the mission process's CPU time to its first tick (its
+interpreter start included; the log process's own CPU apart), which a
+neighbour on a shared machine adds little to: on a loaded machine compare
+that. ``renderer_s`` is what the renderer's first frame costs (lavapipe
+compiles its pipelines; measured once, after a start's first tick):
+``reparto run`` pays it at the mission's first camera frame, not before
+the first tick. ``first_tick_warmed_renderer_s`` is one more start the way
+it was before (the renderer warmed while the world is built), for the ratio.
+
+``python bench/startup.py`` (about 20 s on a quiet machine).
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +38,11 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 MISSION = REPO / "missions" / "deliver_parcel.yaml"
+sys.path.insert(0, str(REPO / "bench"))
+from _stats import figure  # noqa: E402
+
+ROUNDS = 5
+"""Warm starts whose median is the figure."""
 
 CHILD = r"""
 import json, sys, time
@@ -43,6 +54,7 @@ from reparto.framework.observer import TickObserver
 t["imports"] = time.monotonic()
 mission_run = prepare(sys.argv[1], seed=0)
 t["validation"] = time.monotonic()
+cpu = {}
 
 class Phases(TickObserver):
     needs_telemetry = False
@@ -50,21 +62,34 @@ class Phases(TickObserver):
         t.setdefault("world", time.monotonic())
     def on_tick(self, record, telemetry, blackboard):
         t.setdefault("tick", time.monotonic())
+        cpu.setdefault("s", time.process_time())
 
 outcome = mission_run.run(log=sys.argv[2], observers=[Phases()], time_limit_s=0.05,
                           warm_renderer=sys.argv[3] == "warm")
-renderer_s = mission_run.make_backend(warm_renderer=False).warm_up_renderer()  # the run closed its world
-print(json.dumps({"t": t, "renderer_s": renderer_s, "status": outcome.status}))
+renderer_s = None
+if sys.argv[4] == "renderer":  # the run closed its world: a new one's first frame
+    renderer_s = mission_run.make_backend(warm_renderer=False).warm_up_renderer()
+print(json.dumps({"t": t, "cpu_s": cpu["s"], "renderer_s": renderer_s, "status": outcome.status}))
 """
 
 PHASES = ("imports", "validation", "world", "tick")
 
 
-def one_start(tmp: str, renderer: str = "lazy") -> dict:
+def one_start(tmp: str, renderer: str = "lazy", measure_renderer: bool = False) -> dict:
     """One fresh process; its phases in seconds."""
+    import subprocess
+
     t0 = time.monotonic()
     res = subprocess.run(
-        [sys.executable, "-c", CHILD, str(MISSION), str(Path(tmp) / f"log{t0}.mcap"), renderer],
+        [
+            sys.executable,
+            "-c",
+            CHILD,
+            str(MISSION),
+            str(Path(tmp) / f"log{t0}.mcap"),
+            renderer,
+            "renderer" if measure_renderer else "-",
+        ],
         capture_output=True,
         text=True,
         cwd=REPO,
@@ -75,21 +100,27 @@ def one_start(tmp: str, renderer: str = "lazy") -> dict:
     out = json.loads(res.stdout.strip().splitlines()[-1])
     marks, phases, prev = out["t"], {}, t0
     for name in PHASES:
-        phases[f"{name}_s"] = round(marks[name] - prev, 3)
+        phases[f"{name}_s"] = marks[name] - prev
         prev = marks[name]
-    phases["first_tick_s"] = round(marks["tick"] - t0, 3)
-    phases["renderer_s"] = round(out["renderer_s"], 3)
+    phases["first_tick_s"] = marks["tick"] - t0
+    phases["cpu_s"] = out["cpu_s"]
+    if out["renderer_s"] is not None:
+        phases["renderer_s"] = out["renderer_s"]
     return phases
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cold = one_start(tmp)
-        warm = one_start(tmp)
+        warm = [one_start(tmp, measure_renderer=i == ROUNDS - 1) for i in range(ROUNDS)]
         before = one_start(tmp, "warm")
-    result = {f"startup.{k}": v for k, v in warm.items()}
-    result["startup.cold_first_tick_s"] = cold["first_tick_s"]
-    result["startup.first_tick_warmed_renderer_s"] = before["first_tick_s"]
+    result: dict = {}
+    for key in ("first_tick_s", "cpu_s", *(f"{name}_s" for name in PHASES)):
+        figure(result, f"startup.{key}", [w[key] for w in warm], higher_is_better=False)
+    result["startup.renderer_s"] = round(warm[-1]["renderer_s"], 3)
+    result["startup.cold_first_tick_s"] = round(cold["first_tick_s"], 3)
+    result["startup.first_tick_warmed_renderer_s"] = round(before["first_tick_s"], 3)
+    result["startup.rounds"] = ROUNDS
     print(json.dumps(result))
 
 

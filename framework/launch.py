@@ -155,18 +155,25 @@ class MissionRun:
         observer); ``observers`` watch the run after it (a recorder of
         your own, progress, a live view: see :mod:`~reparto.framework.observer`);
         ``warm_renderer`` as in :meth:`make_backend`."""
-        backend = backend if backend is not None else self.make_backend(warm_renderer)
-        watchers = list(observers)
-        if log is not None:
-            from .log import ProcessRecorder
+        writer = None
+        if log is not None:  # the log process starts on the other core while the world is built
+            from .log.process import LogProcess, ProcessRecorder
 
-            Path(log).parent.mkdir(parents=True, exist_ok=True)
-            watchers.insert(
-                0,
-                ProcessRecorder(
-                    str(log), self.metadata(command_line), site=backend.world.site(), **log_world(self.scene, backend)
-                ),
-            )
+            writer = LogProcess()
+        watchers = list(observers)
+        try:
+            backend = backend if backend is not None else self.make_backend(warm_renderer)
+            if log is not None:
+                Path(log).parent.mkdir(parents=True, exist_ok=True)
+                metadata, site = self.metadata(command_line), backend.world.site()
+                recorder = ProcessRecorder(
+                    str(log), metadata, site=site, process=writer, **log_world(self.scene, backend)
+                )
+                watchers.insert(0, recorder)
+        except BaseException:  # no world, or no log: the waiting log process ends, no file made
+            if writer is not None:
+                writer.discard()
+            raise
         self.runner = runner = Runner(
             self.mission,
             self.registry or installed(),

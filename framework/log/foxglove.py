@@ -135,14 +135,6 @@ def poses_in_frame(t_s: float, poses_xyyaw: np.ndarray, frame: str = WORLD) -> P
     return msg
 
 
-def subsample(a: np.ndarray, max_n: int) -> np.ndarray:
-    """At most ``max_n`` rows of ``a``, evenly spaced (deterministic)."""
-    n = len(a)
-    if n <= max_n:
-        return a
-    return a[np.linspace(0, n - 1, max_n).astype(int)]
-
-
 MAP_GREY = {MAP_FREE: 254, MAP_OCCUPIED: 0, MAP_UNKNOWN: 205}
 """Grey level of each cell value as Foxglove draws /map: ROS map_server's
 "map" colours (free white, obstacle black, unknown grey)."""

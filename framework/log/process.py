@@ -72,13 +72,21 @@ class _Stop(Exception):
     """The log process cannot go on (it has said why)."""
 
 
-def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict) -> None:
+def _serve(conn) -> None:
+    """The log process: its imports first, then it waits for ``("open",
+    path, metadata, site, options)`` (the parent builds its world
+    meanwhile); a parent that gives up before (end-of-file) leaves no file."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     os.nice(10)  # the mission first: the log uses what the tick leaves of the cores
     from ..errors import describe_write_error
     from .recorder import LogWriter
 
+    try:
+        _open, path, metadata, site, options = conn.recv()
+    except (EOFError, OSError):
+        conn.close()
+        return
     try:
         sink = LogWriter(path, metadata, site, defer_world=True, **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
@@ -130,9 +138,33 @@ def _serve(conn, path: str, metadata: dict, site: SiteInfo | None, options: dict
         conn.close()
 
 
+class LogProcess:
+    """A log writer process started before its log is known: it imports
+    what it writes with (a fresh interpreter's numpy, protobuf, mcap: a few
+    tenths of a second) on the other core while the mission process builds
+    its world, then waits for :class:`ProcessRecorder` to name the file.
+    :meth:`discard` ends one that will not be used (no file is made)."""
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context("spawn")
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(target=_serve, name="reparto-log-writer", daemon=False, args=(child,))
+        self.proc.start()
+        child.close()
+
+    def discard(self) -> None:
+        """End the process before it opened a log (it reads end-of-file)."""
+        self.conn.close()
+        self.proc.join(timeout=10)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(timeout=10)
+
+
 class ProcessRecorder(TickObserver):
     """:class:`McapRecorder`'s interface (a tick observer, or written
-    directly); the work happens in a child process."""
+    directly); the work happens in a child process (``process``: one
+    started ahead, :class:`LogProcess`; by default started here)."""
 
     def __init__(
         self,
@@ -141,6 +173,7 @@ class ProcessRecorder(TickObserver):
         site: SiteInfo | None = None,
         *,
         send_every_ticks: int = SEND_EVERY_TICKS,
+        process: LogProcess | None = None,
         **options,
     ):
         self.path = os.fspath(path)
@@ -150,18 +183,14 @@ class ProcessRecorder(TickObserver):
         self._select = TickSelector(
             robot_frames=options.get("robot_frames"), **{k: options.pop(k) for k in _SELECT_OPTIONS if k in options}
         )
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child = ctx.Pipe(duplex=True)
-        self._proc = ctx.Process(
-            target=_serve,
-            name="reparto-log-writer",
-            daemon=False,
-            args=(child, self.path, dict(metadata), site, options),
-        )
-        self._proc.start()
-        child.close()
-        # start-up (imports, opening the file) before the mission's first tick
-        answer = self._conn.recv() if self._conn.poll(120) else None
+        writer = process if process is not None else LogProcess()
+        self._conn, self._proc = writer.conn, writer.proc
+        # the file opened (or why not) before the mission's first tick
+        try:
+            self._conn.send(("open", self.path, dict(metadata), site, options))
+            answer = self._conn.recv() if self._conn.poll(120) else None
+        except (EOFError, OSError):  # the process died starting
+            answer = None
         if answer != "ready":
             self._conn.close()
             self._proc.join(timeout=10)

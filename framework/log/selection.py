@@ -35,7 +35,6 @@ from .. import kinds
 from ..ticks import LogMessage, Telemetry, TickRecord
 from ..world import CameraFrame, JointStates, LaserScan, Pose2D
 from . import frames as fr
-from .foxglove import subsample
 from .values import compact, repr_value
 
 JOINT_EPS = 1e-4
@@ -46,6 +45,14 @@ not written again (the PD-held arm trembles by less while the base drives)."""
 
 
 _NONE = object()
+
+
+def subsample(a: np.ndarray, max_n: int) -> np.ndarray:
+    """At most ``max_n`` rows of ``a``, evenly spaced (deterministic)."""
+    n = len(a)
+    if n <= max_n:
+        return a
+    return a[np.linspace(0, n - 1, max_n).astype(int)]
 
 
 @dataclass(slots=True)

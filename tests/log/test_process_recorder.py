@@ -3,14 +3,17 @@ and finalizes the log even when the mission's process is killed."""
 
 from __future__ import annotations
 
+import multiprocessing
 import signal
 import subprocess
 import sys
 import textwrap
 from collections import defaultdict
 
+import pytest
 from _scripted_delivery import BENCH, record_delivery
 from mcap.reader import make_reader
+from reparto.framework.launch import MissionRun, prepare
 from reparto.framework.log import LogReader
 from reparto.framework.log.process import SEND_EVERY_TICKS
 
@@ -79,3 +82,18 @@ def test_a_killed_mission_process_still_leaves_a_finalized_log(tmp_path):
         assert log.indexed
         assert log.outcome["status"] == "INTERRUPTED" and "died" in log.outcome["reason"]
         assert log.last_tick() >= 500 - SEND_EVERY_TICKS  # the ticks not yet sent when it died are lost
+
+
+def test_a_world_that_fails_to_build_leaves_no_log_and_no_log_process(tmp_path, monkeypatch):
+    """The log process starts while the world is built (MissionRun.run); when
+    the world cannot be built, it ends before opening any file."""
+
+    def broken(self, warm_renderer=True):
+        raise RuntimeError("no world today")
+
+    run = prepare(BENCH.parent / "missions" / "deliver_parcel.yaml", seed=0)
+    monkeypatch.setattr(MissionRun, "make_backend", broken)
+    with pytest.raises(RuntimeError, match="no world today"):
+        run.run(log=tmp_path / "run" / "log.mcap")
+    assert not (tmp_path / "run").exists()
+    assert multiprocessing.active_children() == []
