@@ -213,16 +213,17 @@ CHANNELS: tuple[Channel, ...] = (
         "foxglove.SceneUpdate",
         "once, at start",
         "the robot's URDF visuals, each link locked to its frame (namespace 'robot'); "
-        "the estimated base as a translucent ghost in frame est/base_link (namespace 'robot_est')",
+        "the estimated base as a translucent ghost in frame est/<base> (namespace 'robot_est')",
     ),
     Channel(
         "/tf",
         "protobuf",
         "foxglove.FrameTransforms",
         "when a pose changed, at most 10 Hz, every frame at least once a second; camera: with each image",
-        "world->base_link (truth, else estimate), world->base_link_est, base_link->laser_link, "
-        "base_link->arm and gripper links, base_link->wheels (URDF), world->parcel_<id>, "
-        "arm_base->wrist_camera_optical (at each image's stamp)",
+        "world-><base> (truth, else estimate), world-><base>_est, <base>-><laser>, "
+        "<base>->the links the telemetry gives (arm, gripper), <base>->the other URDF joints' links, "
+        "world->parcel_<id>, <armbase>-><camera> (at each image's stamp); the names are the robot "
+        "description's frames: (docs/log-format.md)",
     ),
     Channel(
         "/robot/pose",
@@ -257,7 +258,7 @@ CHANNELS: tuple[Channel, ...] = (
         "protobuf",
         "foxglove.LaserScan",
         "when the scan's stamp changed (laser rate)",
-        "planar laser scan in frame laser_link (child of base_link)",
+        "planar laser scan in the laser's frame (child of the base)",
     ),
     Channel(
         "/route",
@@ -279,14 +280,14 @@ CHANNELS: tuple[Channel, ...] = (
         "protobuf",
         "foxglove.CompressedImage",
         "for every frame taken",
-        "wrist camera, JPEG (quality 85), frame wrist_camera_optical",
+        "wrist camera, JPEG (quality 85), in the camera's optical frame",
     ),
     Channel(
         "/camera/wrist/calibration",
         "protobuf",
         "foxglove.CameraCalibration",
         "with every frame",
-        "the image's pinhole intrinsics (no distortion), frame wrist_camera_optical",
+        "the image's pinhole intrinsics (no distortion), in the camera's optical frame",
     ),
     Channel(
         "/joint_states",
