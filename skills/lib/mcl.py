@@ -683,6 +683,27 @@ class ParticleFilter:
         return self.tight_updates >= self.cfg.conv_updates
 
 
+@numba.njit(cache=True)
+def _near_boundary(dist, ox, oy, res, x, y, c, s, bx, by, tol):
+    # per endpoint: inside the table and within tol of a boundary; world
+    # endpoints out as well. No fastmath: the same IEEE steps as the numpy
+    # expressions this replaced, and tol in the table's float32, as numpy
+    # compared it (one call instead of ~15 small numpy ones per scan)
+    rows, cols = dist.shape
+    n = bx.shape[0]
+    ok = np.zeros(n, dtype=np.bool_)
+    wx = np.empty(n)
+    wy = np.empty(n)
+    for j in range(n):
+        wx[j] = x + c * bx[j] - s * by[j]
+        wy[j] = y + s * bx[j] + c * by[j]
+        col = int(math.floor((wx[j] - ox) / res))
+        row = int(math.floor((wy[j] - oy) / res))
+        if 0 <= row < rows and 0 <= col < cols:
+            ok[j] = dist[row, col] < tol
+    return ok, wx, wy
+
+
 def scan_fit(
     field: LikelihoodField,
     pose: Pose2D,
@@ -699,16 +720,20 @@ def scan_fit(
     is)."""
     if len(bx) == 0:
         return 1.0
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    wx = pose.x + c * bx - s * by
-    wy = pose.y + s * bx + c * by
-    o, res = field.map.origin, field.table_res_m
-    col = np.floor((wx - o.x) / res).astype(np.int64)
-    row = np.floor((wy - o.y) / res).astype(np.int64)
-    rows, cols = field.dist_m.shape
-    inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
-    ok = np.zeros(len(bx), dtype=bool)
-    ok[inside] = field.dist_m[row[inside], col[inside]] < tol_m
+    o = field.map.origin
+    ok, wx, wy = _near_boundary(
+        field.dist_m,
+        o.x,
+        o.y,
+        field.table_res_m,
+        float(pose.x),
+        float(pose.y),
+        math.cos(pose.yaw),
+        math.sin(pose.yaw),
+        np.ascontiguousarray(bx, dtype=np.float64),
+        np.ascontiguousarray(by, dtype=np.float64),
+        field.dist_m.dtype.type(tol_m),
+    )
     if known_xy is not None and len(known_xy) and not ok.all():
         k = np.asarray(known_xy, dtype=float).reshape(-1, 2)
         miss = ~ok
@@ -744,7 +769,8 @@ def warm_up() -> float:
     pf.correct(bx, by, force_resample=True)
     pf.w_slow, pf.w_fast = 1.0, 0.5  # lost: the resampling injects scan-seeded poses
     pf.resample(bx, by, 0.1)
-    pf.estimate()
+    est, _ = pf.estimate()
+    scan_fit(pf.field, est, bx, by)
     return time.perf_counter() - t0
 
 

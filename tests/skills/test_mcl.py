@@ -183,6 +183,53 @@ def test_scan_fit_is_high_at_truth_and_low_elsewhere():
     assert mcl.scan_fit(field, Pose2D(-3.0, 2.5, 2.0), bx, by) < 0.5
 
 
+def numpy_scan_fit(field, pose, bx, by, tol_m, known_xy):
+    """scan_fit as numpy computes it (the compiled one must give the same
+    fraction): endpoints in the world, the field's float32 distance
+    against the tolerance, then the known points."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    wx, wy = pose.x + c * bx - s * by, pose.y + s * bx + c * by
+    o, res = field.map.origin, field.table_res_m
+    col, row = np.floor((wx - o.x) / res).astype(np.int64), np.floor((wy - o.y) / res).astype(np.int64)
+    rows, cols = field.dist_m.shape
+    inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+    ok = np.zeros(len(bx), dtype=bool)
+    ok[inside] = field.dist_m[row[inside], col[inside]] < tol_m
+    if known_xy is not None and not ok.all():
+        d2 = (wx[~ok, None] - known_xy[None, :, 0]) ** 2 + (wy[~ok, None] - known_xy[None, :, 1]) ** 2
+        ok[~ok] = d2.min(axis=1) < tol_m**2
+    return float(ok.mean())
+
+
+def test_compiled_scan_fit_matches_numpy():
+    m = asymmetric_map()
+    field = mcl.LikelihoodField(m)
+    rng = np.random.default_rng(8)
+    free = mcl.free_cells_world(m, 0.3)
+    fits = []
+    for i in range(200):
+        x, y = free[rng.integers(len(free))]
+        truth = Pose2D(float(x), float(y), rng.uniform(-3.0, 3.0))
+        bx, by = endpoints(m, truth, rng)
+        est = Pose2D(truth.x + rng.normal(0, 0.2), truth.y + rng.normal(0, 0.2), truth.yaw + rng.normal(0, 0.2))
+        known = rng.uniform(-5.0, 5.0, (20, 2)) if i % 2 else None
+        tol = (0.1, 0.05, 0.3)[i % 3]
+        fits.append(mcl.scan_fit(field, est, bx, by, tol, known))
+        assert fits[-1] == numpy_scan_fit(field, est, bx, by, tol, known)
+    assert min(fits) < 0.5 < max(fits)  # poses that fit and poses that do not
+    # the tolerance is compared in the field's float32, as numpy does: a
+    # distance d is not within a tolerance just above d that rounds to d
+    d = np.float32(field.dist_m[field.dist_m > 0].min())
+    assert field.dist_m.dtype == np.float32
+    near = np.argwhere(field.dist_m == d)[0]
+    x, y = m.origin.x + (near[1] + 0.5) * field.table_res_m, m.origin.y + (near[0] + 0.5) * field.table_res_m
+    origin, one = Pose2D(0.0, 0.0, 0.0), (np.array([x]), np.array([y]))
+    tol = float(np.nextafter(float(d), 1.0))
+    assert np.float32(tol) == d and tol > float(d)
+    assert mcl.scan_fit(field, origin, *one, tol_m=tol) == numpy_scan_fit(field, origin, *one, tol, None) == 0.0
+    assert mcl.scan_fit(field, origin, *one, tol_m=float(d) * 1.001) == 1.0
+
+
 @pytest.mark.parametrize(
     "std_xy_m,std_yaw_rad,converges",
     [
