@@ -563,7 +563,7 @@ class ParticleFilter:
         # the spread left by the last correction: prediction between two
         # scans widens the cloud by millimetres, not worth another pass
         sxy, _ = self._cache.get("spread") or self._spread_after_correct or self.spread()
-        sigma = float(np.clip(0.5 * sxy, cfg.sigma_track_m, cfg.sigma_spread_m))
+        sigma = float(min(max(0.5 * sxy, cfg.sigma_track_m), cfg.sigma_spread_m))  # np.clip: a few us more
         # quantize to 10 % steps so the per-sigma tables are cached
         sigma = min(cfg.sigma_spread_m, cfg.sigma_track_m * 1.1 ** round(math.log(sigma / cfg.sigma_track_m, 1.1)))
         f = (sigma - cfg.sigma_track_m) / max(1e-9, cfg.sigma_spread_m - cfg.sigma_track_m)
@@ -606,7 +606,7 @@ class ParticleFilter:
         """Fraction of particles to replace (augmented MCL)."""
         if self.w_slow <= 0.0:
             return 0.0
-        return float(np.clip(1.0 - self.w_fast / self.w_slow, 0.0, self.cfg.max_inject))
+        return float(min(max(1.0 - self.w_fast / self.w_slow, 0.0), self.cfg.max_inject))
 
     def resample(
         self,
