@@ -120,7 +120,7 @@ def choose_heading(
     yaw_now_rad: float,
     yaw_travel_rad: float,
     clear_ahead,
-    clear_here_by_yaw: np.ndarray,
+    clear_here_by_yaw,  # a sequence: len() and [i]
     min_clearance_m: float,
     max_offset_rad: float = math.radians(45.0),
 ) -> float:
@@ -138,12 +138,16 @@ def choose_heading(
     k = int(max_offset_rad / step)
     offsets = np.array([0] + [j * sign for j in range(1, k + 1) for sign in (1, -1)], dtype=float) * step
     cands = np.concatenate([yaw_travel_rad + offsets, yaw_travel_rad + math.pi + offsets])
-    ahead = clear_ahead(cands)
     i_now = int(round((yaw_now_rad % (2 * math.pi)) / step)) % n
 
     def reachable(j: int) -> bool:
         return sweep_clear(clear_here_by_yaw, i_now, int(round((cands[j] % (2 * math.pi)) / step)) % n, min_clearance_m)
 
+    # the travel heading first, alone: where it fits (most ticks near an
+    # obstacle) the other candidates are never looked at
+    if clear_ahead(cands[:1])[0] >= min_clearance_m and reachable(0):
+        return yaw_travel_rad
+    ahead = clear_ahead(cands)
     best = None
     for j in np.flatnonzero(ahead >= min_clearance_m):
         if reachable(int(j)):
@@ -166,6 +170,24 @@ def _point_at(route_xy: np.ndarray, route_s_m: np.ndarray, s_m: float) -> tuple[
     t = 0.0 if span <= 0.0 else min(1.0, max(0.0, (s_m - float(route_s_m[i])) / span))
     a, b = route_xy[i], route_xy[i + 1]
     return float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1]))
+
+
+class _ClearanceByYaw:
+    """The footprint's clearance at each yaw of a grid, computed when first
+    read: a turn checked by :func:`sweep_clear` reads only the yaws it
+    crosses (none when the base already faces its new heading)."""
+
+    def __init__(self, clearance_at, yaw_grid: np.ndarray):
+        self._clearance_at, self._yaw_grid = clearance_at, yaw_grid
+        self._known: dict[int, float] = {}
+
+    def __len__(self) -> int:
+        return len(self._yaw_grid)
+
+    def __getitem__(self, i: int) -> float:
+        if i not in self._known:
+            self._known[i] = float(self._clearance_at(self._yaw_grid[i : i + 1]))
+        return self._known[i]
 
 
 class HeadingGuard:
@@ -227,7 +249,7 @@ class HeadingGuard:
         if not tight:
             return yaw_travel_rad
         xs, ys = np.array(tight).T
-        here = self._clearance([pose.x], [pose.y], self.yaw_grid)
+        here = _ClearanceByYaw(lambda yaw: self._clearance([pose.x], [pose.y], yaw)[0], self.yaw_grid)
         return choose_heading(
             pose.yaw,
             yaw_travel_rad,
