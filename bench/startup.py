@@ -7,10 +7,10 @@ monotonic clock (so the interpreter's own start counts):
 - ``imports_s``: interpreter start and the CLI's imports;
 - ``validation_s``: loading the skills, the mission and its scene, checks,
   and the skills' preload (the compiled kernels their ticks need, loaded
-  from numba's cache);
-- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot)
-  while the log writer's process starts on the other core, the log opened
-  and the tree's build;
+  from numba's cache), while the log writer's process, started first as
+  ``reparto run`` starts it, imports on the other core;
+- ``world_s``: the simulated world (SAPIEN's import, the scene, the robot),
+  the log opened and the tree's build;
 - ``tick_s``: the first tick itself.
 
 ``first_tick_s`` is their sum (the goal's figure): after one untimed cold
@@ -24,8 +24,11 @@ compiles its pipelines; measured once, after a start's first tick):
 ``reparto run`` pays it at the mission's first camera frame, not before
 the first tick. ``first_tick_warmed_renderer_s`` is one more start the way
 it was before (the renderer warmed while the world is built), for the ratio.
+``cli_first_tick_s``: ``reparto run`` itself, interleaved with the phased
+starts, the start-up it reports (``--json``), to check that the phased
+child starts as the command does.
 
-``python bench/startup.py`` (about 20 s on a quiet machine).
+``python bench/startup.py`` (about 30 s on a quiet machine).
 """
 
 from __future__ import annotations
@@ -49,9 +52,10 @@ import json, sys, time
 t = {"imports": time.monotonic()}
 import reparto.framework.cli
 from reparto.framework.commands import run as run_command
-from reparto.framework.launch import prepare
+from reparto.framework.launch import prepare, start_log_process
 from reparto.framework.observer import TickObserver
 t["imports"] = time.monotonic()
+writer = start_log_process()  # as reparto run does: it imports while the mission is validated, the world built
 mission_run = prepare(sys.argv[1], seed=0)
 t["validation"] = time.monotonic()
 cpu = {}
@@ -65,7 +69,7 @@ class Phases(TickObserver):
         cpu.setdefault("s", time.process_time())
 
 outcome = mission_run.run(log=sys.argv[2], observers=[Phases()], time_limit_s=0.05,
-                          warm_renderer=sys.argv[3] == "warm")
+                          warm_renderer=sys.argv[3] == "warm", log_process=writer)
 renderer_s = None
 if sys.argv[4] == "renderer":  # the run closed its world: a new one's first frame
     renderer_s = mission_run.make_backend(warm_renderer=False).warm_up_renderer()
@@ -109,14 +113,33 @@ def one_start(tmp: str, renderer: str = "lazy", measure_renderer: bool = False) 
     return phases
 
 
+def cli_start(tmp: str) -> float:
+    """``reparto run`` itself, as a user types it: the start-up it reports
+    (``--json``'s ``startup_s``: process start to the first tick, from /proc)."""
+    import subprocess
+
+    exe = Path(sys.executable).with_name("reparto")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "from reparto.framework.cli import program; program()"]
+    log = Path(tmp) / f"cli{time.monotonic()}.mcap"
+    args = ["run", str(MISSION), "--json", "--no-report", "--time-limit", "0.05", "--log", str(log)]
+    res = subprocess.run(cmd + args, capture_output=True, text=True, cwd=REPO, timeout=900)
+    if res.returncode not in (0, 1):  # TIMEOUT (the time limit) is exit 1
+        raise RuntimeError(res.stderr[-2000:])
+    return float(json.loads(res.stdout)["startup_s"])
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cold = one_start(tmp)
-        warm = [one_start(tmp, measure_renderer=i == ROUNDS - 1) for i in range(ROUNDS)]
+        warm, cli = [], []
+        for i in range(ROUNDS):  # the phased start and the CLI's own, interleaved
+            warm.append(one_start(tmp, measure_renderer=i == ROUNDS - 1))
+            cli.append(cli_start(tmp))
         before = one_start(tmp, "warm")
     result: dict = {}
     for key in ("first_tick_s", "cpu_s", *(f"{name}_s" for name in PHASES)):
         figure(result, f"startup.{key}", [w[key] for w in warm], higher_is_better=False)
+    figure(result, "startup.cli_first_tick_s", cli, higher_is_better=False)
     result["startup.renderer_s"] = round(warm[-1]["renderer_s"], 3)
     result["startup.cold_first_tick_s"] = round(cold["first_tick_s"], 3)
     result["startup.first_tick_warmed_renderer_s"] = round(before["first_tick_s"], 3)

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import Diagnostic, InputError
 from .mission import Mission
@@ -30,6 +30,9 @@ from .registry import Registry, installed
 from .runner import Outcome, Runner
 from .validate import load_checked
 from .world import Pose2D
+
+if TYPE_CHECKING:
+    from .log.process import LogProcess
 
 
 def parse_start(value: Any, mission: Mission, *, from_argument: bool) -> Pose2D | str:
@@ -147,6 +150,7 @@ class MissionRun:
         realtime: bool | float = False,
         handle_signals: bool = False,
         warm_renderer: bool = True,
+        log_process: LogProcess | None = None,
     ) -> Outcome:
         """Tick the mission to its end and return its outcome; the runner
         stays in ``self.runner``. ``backend`` defaults to
@@ -154,12 +158,15 @@ class MissionRun:
         :class:`~reparto.framework.log.ProcessRecorder`, the first
         observer); ``observers`` watch the run after it (a recorder of
         your own, progress, a live view: see :mod:`~reparto.framework.observer`);
-        ``warm_renderer`` as in :meth:`make_backend`."""
-        writer = None
-        if log is not None:  # the log process starts on the other core while the world is built
-            from .log.process import LogProcess, ProcessRecorder
+        ``warm_renderer`` as in :meth:`make_backend`; ``log_process``: the
+        log writer's process, started ahead (:func:`start_log_process`) so
+        that its imports overlap the caller's set-up; by default it starts
+        here, before the world is built."""
+        writer = log_process
+        if log is not None:
+            from .log.process import ProcessRecorder
 
-            writer = LogProcess()
+            writer = writer or start_log_process()
         watchers = list(observers)
         try:
             backend = backend if backend is not None else self.make_backend(warm_renderer)
@@ -174,6 +181,8 @@ class MissionRun:
             if writer is not None:
                 writer.discard()
             raise
+        if log is None and writer is not None:  # started ahead, and no log after all
+            writer.discard()
         self.runner = runner = Runner(
             self.mission,
             self.registry or installed(),
@@ -184,6 +193,17 @@ class MissionRun:
             realtime=realtime,
         )
         return runner.run(handle_signals=handle_signals)
+
+
+def start_log_process() -> LogProcess:
+    """The log writer's process, started now: it imports what it writes
+    with on the other core (a few tenths of a second) while this process
+    validates and builds its world, and waits for :meth:`MissionRun.run`
+    to name the file. Give it to ``run(log_process=...)``, or end it with
+    its ``discard()``."""
+    from .log.process import LogProcess
+
+    return LogProcess()
 
 
 def log_world(scene, backend) -> dict[str, Any]:

@@ -111,10 +111,22 @@ def parse_sets(items: list[str]) -> dict:
 
 
 def run(args) -> int:
-    from ..launch import prepare
+    from ..launch import start_log_process
 
     if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
         raise InputError(Diagnostic("--foxglove", 1, 1, f"port must be 0..65535, got {args.foxglove}"))
+    # the log writer's process imports on the other core while this one validates and builds the world
+    writer = None if args.no_log else start_log_process()
+    try:
+        return _run(args, writer)
+    finally:
+        if writer is not None:
+            writer.discard()  # ended already when the run opened its log
+
+
+def _run(args, writer) -> int:
+    from ..launch import prepare
+
     try:
         mission_run = prepare(args.mission, seed=args.seed, overrides=parse_sets(args.set), start=args.start)
     except ImportError as exc:
@@ -149,6 +161,7 @@ def run(args) -> int:
         observers=observers,
         realtime=speed or False,
         handle_signals=True,
+        log_process=writer,
     )
     report_path = _write_report(log_path) if log_path and not args.no_report else None
     startup_s = first_tick.age_s if first_tick.age_s is not None else process_age_s()

@@ -151,14 +151,18 @@ class LogProcess:
         self.proc = ctx.Process(target=_serve, name="reparto-log-writer", daemon=False, args=(child,))
         self.proc.start()
         child.close()
+        self.opened = False
+        """Set when a :class:`ProcessRecorder` named its file: the recorder owns it then."""
 
     def discard(self) -> None:
-        """End the process before it opened a log (it reads end-of-file)."""
+        """End the process if no recorder opened a log with it (killed: it
+        has written nothing; a run's bad input need not wait for its
+        imports); else nothing (the recorder closes it)."""
+        if self.opened:
+            return
         self.conn.close()
+        self.proc.kill()
         self.proc.join(timeout=10)
-        if self.proc.is_alive():
-            self.proc.kill()
-            self.proc.join(timeout=10)
 
 
 class ProcessRecorder(TickObserver):
@@ -186,6 +190,7 @@ class ProcessRecorder(TickObserver):
         writer = process if process is not None else LogProcess()
         self._conn, self._proc = writer.conn, writer.proc
         # the file opened (or why not) before the mission's first tick
+        writer.opened = True
         try:
             self._conn.send(("open", self.path, dict(metadata), site, options))
             answer = self._conn.recv() if self._conn.poll(120) else None

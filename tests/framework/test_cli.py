@@ -157,3 +157,17 @@ def test_cli_numbers_and_start_poses_are_input_errors_before_start_up(tmp_path):
     assert "is a FIFO" in res.stderr and "is a device" in res.stderr and "nested more than" in res.stderr
     res = reparto("show", HERE / "bad_missions" / "deep_subtrees.yaml")
     assert res.returncode == 2 and "nested more than 32 nodes deep" in res.stderr
+
+
+def test_a_run_with_bad_input_ends_the_log_process_it_started_and_makes_no_log(tmp_path, capsys):
+    """`reparto run` starts the log writer's process before it validates (its
+    imports overlap validation and the world); bad input still exits 2 in
+    one line, with the process ended and no file made."""
+    import multiprocessing
+
+    from reparto.framework.cli import main
+
+    log = tmp_path / "runs" / "log.mcap"
+    assert main(["run", str(REPO / "missions" / "navigate.yaml"), "--start", "0.05,4,0", "--log", str(log)]) == 2
+    assert "--start:1:1: error: start 0.05,4,0" in capsys.readouterr().err
+    assert multiprocessing.active_children() == [] and not log.exists() and not log.parent.exists()
