@@ -110,6 +110,9 @@ def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
     while log.stat().st_size == header and time.monotonic() < deadline:
         time.sleep(0.2)
     assert log.stat().st_size > header, "no tick reached the log in 120 s"
+    # the first growth can be the world's records, written as the mission's first tick starts:
+    # a second of ticks at --realtime's 20 Hz before the signal
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, out + err
