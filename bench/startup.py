@@ -121,7 +121,7 @@ def cli_start(tmp: str) -> float:
     exe = Path(sys.executable).with_name("reparto")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "from reparto.framework.cli import program; program()"]
     log = Path(tmp) / f"cli{time.monotonic()}.mcap"
-    args = ["run", str(MISSION), "--json", "--no-report", "--time-limit", "0.05", "--log", str(log)]
+    args = ["run", str(MISSION), "--json", "--no-report", "--time-limit", "0.1", "--log", str(log)]
     res = subprocess.run(cmd + args, capture_output=True, text=True, cwd=REPO, timeout=900)
     if res.returncode not in (0, 1):  # TIMEOUT (the time limit) is exit 1
         raise RuntimeError(res.stderr[-2000:])
