@@ -50,9 +50,20 @@ def test_an_existing_file_is_never_truncated_and_a_log_only_with_force(tmp_path)
     assert check_log_path(fresh) == fresh and not fresh.exists() and not list(fresh.parent.iterdir())
 
 
-def test_default_folders_are_unique_and_safe_and_reports_follow_their_log(tmp_path):
+def test_default_folders_are_unique_and_safe_and_reports_follow_their_log(tmp_path, monkeypatch):
+    # the folder's name carries the clock's second: held still, so that the
+    # second call cannot land in the next second (it did, under load)
+    from reparto.framework.log import paths
+
+    class _Still(paths.datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return paths.datetime(2026, 12, 14, 1, 2, 3, tzinfo=tz)
+
+    monkeypatch.setattr(paths, "datetime", _Still)
     name = "a/b\x1b[2J" + "x" * 100_000 + "\ud800"
     first = default_log_path(name, tmp_path)
+    assert first.parent.name.startswith("20261214-010203-")
     assert first.name == "log.mcap" and len(first.parent.name) < 100 and "/" not in first.parent.name[15:]
     first.parent.mkdir()
     second = default_log_path(name, tmp_path)
