@@ -175,11 +175,9 @@ class Runner:
                 for skill in skills:
                     if skill.messages:
                         skill.messages.clear()
-            # A running root with no stop asked for and time left: the common tick, no call.
-            if root.status is not Status.RUNNING or self._stop_reason is not None or clock.tick >= last_tick:
-                ended = self._ended(tree, last_tick)
-                if ended is not None:
-                    return ended
+            ended = self._ended(tree, last_tick)
+            if ended is not None:
+                return ended
             if step is not None:
                 step(dt_s)
             clock.tick += 1

@@ -471,25 +471,27 @@ class Skill(py_trees.behaviour.Behaviour):
     def update(self) -> Status:
         """``on_tick``, guarded; a RUNNING tick (the common one) returns at
         once, a finished one writes the failure port."""
-        if self._error is None:
-            try:
-                status = self.on_tick()
-            except Exception as exc:  # noqa: BLE001
-                self._record_error("on_tick", exc)
-                status = Status.FAILURE
-            else:
-                if status is Status.RUNNING:
-                    return status
-                if not isinstance(status, Status):
-                    self._record_error("on_tick", TypeError(f"returned {status!r}, not a py_trees Status"))
-                    status = Status.FAILURE
-        else:
-            status = Status.FAILURE
+        status = self._update()
+        if status is Status.RUNNING:
+            return status
         if status is Status.FAILURE:
             self.failure_reason = self.failure_reason or "unspecified"
             self.bb_set(FAILURE_PORT, self.failure_reason)
         elif status is Status.SUCCESS:
             self.bb_set(FAILURE_PORT, None)
+        return status
+
+    def _update(self) -> Status:
+        if self._error is not None:
+            return Status.FAILURE
+        try:
+            status = self.on_tick()
+        except Exception as exc:  # noqa: BLE001
+            self._record_error("on_tick", exc)
+            return Status.FAILURE
+        if not isinstance(status, Status):
+            self._record_error("on_tick", TypeError(f"returned {status!r}, not a py_trees Status"))
+            return Status.FAILURE
         return status
 
     def terminate(self, new_status: Status) -> None:
