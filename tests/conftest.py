@@ -17,8 +17,20 @@ import signal
 import sys
 from pathlib import Path
 
+import py_trees
+import pytest
+
 # bench/ holds the scaffolding the tests share with the benchmarks (baselines, the scripted delivery)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture
+def clean_blackboard():
+    """py_trees' blackboard is process-wide: empty before and after a test
+    that builds skills by hand (``pytestmark = pytest.mark.usefixtures(...)``)."""
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()

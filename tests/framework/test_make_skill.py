@@ -27,11 +27,7 @@ class Draw(Skill):
         return Status.SUCCESS
 
 
-@pytest.fixture(autouse=True)
-def _clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 def test_made_skill_is_set_up_with_defaults_and_the_builders_generator():

@@ -211,11 +211,7 @@ def _run(skill, world, max_ticks=3000, bb=None):
     return skill.status
 
 
-@pytest.fixture(autouse=True)
-def _clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 def _world(seed, dx=0.0, dy=0.0, dyaw=0.0, parcel_yaw=0.1):
