@@ -77,6 +77,17 @@ def shown(results: dict, key: str) -> str:
     return text
 
 
+def shown_rounds(results: dict, key: str) -> str:
+    """The figure's spread as text, led by the spread's own median where it
+    has one: ``median (min-max, n=N)``. For a ratio of medians (an overhead,
+    a speed-up) that is the median of the rounds' own ratios, which can
+    differ from the figure; without a spread, the figure as ``shown``."""
+    sp = lookup(results, key + "_spread")
+    if not (isinstance(sp, dict) and {"median", "min", "max", "n"} <= set(sp)):
+        return shown(results, key)
+    return f"{sp['median']:.4g} ({sp['min']:.4g}-{sp['max']:.4g}, n={sp['n']})"
+
+
 def met(results: dict, key: str, op: str | None, goal) -> str:
     value = lookup(results, key)
     if op is None or not isinstance(value, (int, float)) or isinstance(value, bool):

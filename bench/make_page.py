@@ -9,7 +9,9 @@ The template, ``bench/benchmarks.md.in``, is the page's prose with
 placeholders in double braces:
 
 * ``{{mcl.update_hz_1000x60}}``: a figure (4 significant digits);
-  ``{{key:spread}}`` adds its spread, ``{{key:pct}}`` shows a fraction in
+  ``{{key:spread}}`` adds its spread, ``{{key:rounds}}`` shows the spread
+  alone, led by its own median (for a ratio of medians, the median of the
+  rounds' own ratios), ``{{key:pct}}`` shows a fraction in
   per cent, ``{{key:.1f}}`` any Python format;
 * ``{{SOURCE}}``: the results file, its date, machine and commits;
 * ``{{TABLE:ratios}}``: every ratio (speedups, ``_vs_``, overheads), the
@@ -40,7 +42,7 @@ PAGE = ROOT / "docs" / "benchmarks.md"
 SUCCESS = HERE / "results" / "success"
 sys.path.insert(0, str(HERE))
 
-from _goals import lookup, shown, table  # noqa: E402
+from _goals import lookup, shown, shown_rounds, table  # noqa: E402
 from run_all import dated_files, leaf_paths  # noqa: E402
 
 PLACEHOLDER = re.compile(r"\{\{\s*([^{}]+?)\s*\}\}")
@@ -213,6 +215,8 @@ def render(template: str, results: dict, source: str, success_dir: Path = SUCCES
             missing.append(key)
         if spec == "spread":
             return shown(results, key)
+        if spec == "rounds":
+            return shown_rounds(results, key)
         return fmt(value, spec)
 
     return HEADER.format(source=source) + PLACEHOLDER.sub(sub, template), missing

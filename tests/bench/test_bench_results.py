@@ -107,6 +107,22 @@ def test_the_page_shows_undeclared_figures_and_says_what_is_missing():
         make_page.render("{{TABLE:nope}}", results, "r.json")
 
 
+def test_the_rounds_spec_shows_the_rounds_own_median_not_the_ratio_of_medians():
+    results = {
+        "log": {
+            "overhead_fraction": 0.02,  # median wall over median wall - 1
+            "overhead_fraction_spread": {"median": 0.05, "min": -0.1, "max": 0.2, "n": 5, "fastest": -0.1},
+            "mb_per_min": 1.6,
+        }
+    }
+    page, _ = make_page.render(
+        "{{log.overhead_fraction:spread}} | {{log.overhead_fraction:rounds}} | {{log.mb_per_min:rounds}}",
+        results,
+        "r.json",
+    )
+    assert page.splitlines()[-1] == "0.02 (-0.1-0.2, n=5) | 0.05 (-0.1-0.2, n=5) | 1.6"
+
+
 def test_the_committed_page_is_what_the_committed_results_file_gives():
     files = run_all.dated_files()
     assert files, "no committed bench/results/YYYY-MM-DD.json"
