@@ -3,10 +3,10 @@ graded by ground truth (read here, never by the skills)."""
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +85,13 @@ def test_cli_run_writes_a_log_that_replays_and_reports(tmp_path):
 
 
 def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
+    """Ctrl-C mid-run, with ``--foxglove`` serving: the live feed says when
+    ticks are running (a client sees tick 10), then SIGINT ends the run as
+    INTERRUPTED with a finalized log holding at least the ticks seen."""
+    pytest.importorskip("websocket")
+    from _foxglove_ws import advertised, connect, messages, subscribe
+    from reparto.framework.log.schemas import CHANNELS
+
     log = tmp_path / "log.mcap"
     proc = subprocess.Popen(
         [
@@ -97,29 +104,44 @@ def test_sigint_stops_the_mission_and_finalizes_the_log(tmp_path):
             str(log),
             "--no-report",
             "--realtime",
+            "--foxglove",
+            "0",
         ],
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 120
-    while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    header = log.stat().st_size  # the writer is open; the file grows with the first chunk of ticks
-    while log.stat().st_size == header and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert log.stat().st_size > header, "no tick reached the log in 120 s"
-    # the first growth can be the world's records, written as the mission's first tick starts:
-    # a second of ticks at --realtime's 20 Hz before the signal
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        lines = []
+        for line in proc.stderr:  # the URL is printed before the first tick
+            lines.append(line)
+            if line.startswith("foxglove: live at "):
+                break
+        else:
+            pytest.fail("no foxglove URL printed:\n" + "".join(lines))
+        url = line.split()[3]
+        assert url.startswith("ws://127.0.0.1:")  # loopback unless asked
+        ws = connect(url, timeout_s=60)
+        try:
+            subs = subscribe(ws, advertised(ws, len(CHANNELS)), ["/tree/ticks"])
+            seen = 0
+            for _topic, _ns, payload in messages(ws, subs):
+                seen = json.loads(payload)["tick"]
+                if seen >= 10:
+                    break
+        finally:
+            ws.close()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
     assert proc.returncode == 1, out + err
     assert "INTERRUPTED" in out and "Traceback" not in err
     reader = LogReader(log)
     assert reader.indexed and reader.outcome["status"] == "INTERRUPTED"
-    assert reader.last_tick() > 0
+    assert reader.last_tick() >= seen
 
 
 @pytest.mark.parametrize(
