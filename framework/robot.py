@@ -77,6 +77,11 @@ class RobotDescription:
     """More arm poses a marker search looks from besides the look pose (nearer, farther)."""
     stow_pose_rad: tuple[float, ...] = ()
     """The arm's travel posture: folded over the base, nothing beyond the footprint."""
+    carry_point_m: tuple[float, ...] = ()
+    """Where the tool carries a load while the arm turns: (distance from the
+    arm axis, height above the arm base), compact and clear of the platform."""
+    max_grasp_tilt_rad: float | None = None
+    """How far a grasp may tilt from vertical to reach farther or higher."""
     frames: RobotFrames | None = None
     """The log's names of the robot's frames (``frames:``); None if the description names none."""
     extras: dict[str, Any] = field(default_factory=dict)
@@ -132,6 +137,8 @@ def read_robot(path: Path) -> RobotDescription:
         look_pose_rad=_pose(arm.get("look_pose_rad", ())),
         search_poses_rad=tuple(_pose(q) for q in arm.get("search_poses_rad", ())),
         stow_pose_rad=_pose(arm.get("stow_pose_rad", ())),
+        carry_point_m=_pose(arm.get("carry_point_m", ())),
+        max_grasp_tilt_rad=float(arm["max_grasp_tilt_rad"]) if "max_grasp_tilt_rad" in arm else None,
         frames=_frames(raw.get("frames"), urdf, path),
     )
 

@@ -22,8 +22,6 @@ from reparto.framework.skill import Param, Port, Status
 
 from .lib.arm_motion import (
     ScriptedSkill,
-    carry_pose,
-    grasp_ik,
     platform_slot_base,
     square_yaw,
     stow_pose_rad,
@@ -68,7 +66,7 @@ class Pick(ScriptedSkill):
 
     def script(self):
         world = self.world
-        robot, site, model, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
+        robot, site, grasps, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
         size = site.parcel_size_m
 
         T_base_parcel = self.bb_get("parcel_pose_base")
@@ -80,8 +78,8 @@ class Pick(ScriptedSkill):
         az = math.atan2(p_grasp[1], p_grasp[0])
         yaw = az + square_yaw(yaw_of(T_armbase_parcel) - az)
         q_now = motion.q()
-        pre = grasp_ik(p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, model, q_near_rad=q_now)
-        grasp = grasp_ik(p_grasp, yaw, model, q_near_rad=pre.q_rad if pre.ok else q_now)
+        pre = grasps.ik(p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, q_near_rad=q_now)
+        grasp = grasps.ik(p_grasp, yaw, q_near_rad=pre.q_rad if pre.ok else q_now)
         if not (pre.ok and grasp.ok):
             return self.fail(
                 "unreachable",
@@ -106,15 +104,15 @@ class Pick(ScriptedSkill):
         self.log(f"grasped: finger gap {gap * 1000:.1f} mm")
 
         # Lift, carry over the shoulder, set down on the platform.
-        slot_base = platform_slot_base(robot, model)
+        slot_base = platform_slot_base(robot, grasps.model)
         p_slot = (np.linalg.inv(robot.T_base_armbase) @ np.append(slot_base, 1.0))[:3]
         p_slot[2] += size / 2 + self.p.grasp_offset_m + 0.005
         slot_yaw = math.atan2(p_slot[1], p_slot[0])  # tool x in the arm plane
-        lift = grasp_ik(p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, model, q_near_rad=grasp.q_rad)
-        over = grasp_ik(p_slot + [0, 0, 0.05], slot_yaw, model)
-        down = grasp_ik(p_slot, slot_yaw, model, q_near_rad=over.q_rad if over.ok else None)
-        carry_a = carry_pose(model, float(grasp.q_rad[0]), yaw, lift.q_rad if lift.ok else None)
-        carry_b = carry_pose(model, math.atan2(p_slot[1], p_slot[0]), slot_yaw, over.q_rad if over.ok else None)
+        lift = grasps.ik(p_grasp + [0, 0, self.p.pregrasp_height_m], yaw, q_near_rad=grasp.q_rad)
+        over = grasps.ik(p_slot + [0, 0, 0.05], slot_yaw)
+        down = grasps.ik(p_slot, slot_yaw, q_near_rad=over.q_rad if over.ok else None)
+        carry_a = grasps.carry(float(grasp.q_rad[0]), yaw, lift.q_rad if lift.ok else None)
+        carry_b = grasps.carry(math.atan2(p_slot[1], p_slot[0]), slot_yaw, over.q_rad if over.ok else None)
         if not (lift.ok and over.ok and down.ok and carry_a.ok and carry_b.ok):
             why = next(r.reason for r in (lift, over, down, carry_a, carry_b) if not r.ok)
             return self.fail("unreachable", f"platform slot {np.round(p_slot, 3).tolist()}: {why}")

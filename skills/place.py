@@ -22,8 +22,6 @@ from reparto.framework.world import Pose2D
 from .lib import arm_kinematics as ak
 from .lib.arm_motion import (
     ScriptedSkill,
-    carry_pose,
-    grasp_ik,
     look_pose_rad,
     square_yaw,
     stow_pose_rad,
@@ -93,7 +91,7 @@ class Place(ScriptedSkill):
 
     def script(self):
         world = self.world
-        robot, site, model, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
+        robot, site, grasps, motion = self.begin_arm_work(self.p.arm_speed_rad_s)
         size = site.parcel_size_m
         marker_id = self.bb_get("carrying")
         if marker_id is None:
@@ -140,9 +138,9 @@ class Place(ScriptedSkill):
             ("over_drop", p_drop + [0, 0, 0.03], drop_yaw),
             ("drop", p_drop, drop_yaw),
         ):
-            sols[key] = grasp_ik(p, yaw, model, q_near_rad=sols.get("over_" + key, ak.IKResult(False)).q_rad)
-        sols["carry_a"] = carry_pose(model, math.atan2(p_pick[1], p_pick[0]), pick_yaw)
-        sols["carry_b"] = carry_pose(model, math.atan2(p_drop[1], p_drop[0]), drop_yaw)
+            sols[key] = grasps.ik(p, yaw, q_near_rad=sols.get("over_" + key, ak.IKResult(False)).q_rad)
+        sols["carry_a"] = grasps.carry(math.atan2(p_pick[1], p_pick[0]), pick_yaw)
+        sols["carry_b"] = grasps.carry(math.atan2(p_drop[1], p_drop[0]), drop_yaw)
         bad = [k for k, r in sols.items() if not r.ok]
         if bad:
             return self.fail("unreachable", f"{', '.join(bad)}: {sols[bad[0]].reason}")

@@ -155,5 +155,7 @@ def robot_info() -> RobotInfo:
             "camera_look_pose_rad": LOOK_POSE_RAD,
             "camera_search_poses_rad": SEARCH_POSES_RAD,
             "stow_pose_rad": STOW_POSE_RAD,
+            "carry_point_m": DESCRIPTION.carry_point_m,
+            "max_grasp_tilt_rad": DESCRIPTION.max_grasp_tilt_rad,
         },
     )

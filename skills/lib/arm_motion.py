@@ -12,6 +12,7 @@ seconds.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from reparto.framework.skill import Skill, Status
@@ -23,11 +24,7 @@ __all__ = [
     "stow_pose_rad",
     "look_pose_rad",
     "search_poses_rad",
-    "CARRY_RADIUS_M",
-    "CARRY_HEIGHT_M",
-    "MAX_TILT_RAD",
-    "grasp_ik",
-    "carry_pose",
+    "Grasps",
     "yaw_of",
     "square_yaw",
     "platform_slot_base",
@@ -69,24 +66,40 @@ def search_poses_rad(robot) -> list[np.ndarray]:
     return [np.asarray(q, dtype=float) for q in poses]
 
 
-CARRY_RADIUS_M, CARRY_HEIGHT_M = 0.15, 0.10
-"""Tool position (distance from the arm axis, height above the arm base)
-while turning the arm with a load: compact and clear of the platform."""
+@dataclass(frozen=True)
+class Grasps:
+    """The skills' grasp IK for one robot: top-down, tilted outwards up to
+    the robot's ``max_grasp_tilt_rad`` when needed (tool x at the yaw; the
+    fingers close along tool y), and the carry point it turns a load at
+    (``carry_point_m``: distance from the arm axis and height above the arm
+    base, compact and clear of the platform). Both come from the robot's
+    description (``RobotInfo.extras``)."""
 
-MAX_TILT_RAD = 0.6
-"""How far a grasp may tilt from vertical to reach farther or higher."""
+    model: ak.ArmModel
+    max_tilt_rad: float
+    carry_radius_m: float
+    carry_height_m: float
 
+    @classmethod
+    def of(cls, robot: RobotInfo, model: ak.ArmModel) -> Grasps:
+        extras = robot.extras or {}
+        tilt, carry = extras.get("max_grasp_tilt_rad"), extras.get("carry_point_m")
+        if tilt is None or carry is None or len(carry) != 2:
+            raise ValueError(
+                "the robot declares no grasp limits (RobotInfo.extras['max_grasp_tilt_rad'] and ['carry_point_m'])"
+            )
+        return cls(model, float(tilt), float(carry[0]), float(carry[1]))
 
-def grasp_ik(p_armbase_tool, yaw_rad: float, model: ak.ArmModel, q_near_rad=None) -> ak.IKResult:
-    """The skills' grasp IK: top-down, tilted outwards up to MAX_TILT_RAD
-    when needed (tool x at ``yaw_rad``; the fingers close along tool y)."""
-    return ak.top_down_grasp(p_armbase_tool, yaw_rad, model, q_near_rad=q_near_rad, max_tilt_rad=MAX_TILT_RAD)
+    def ik(self, p_armbase_tool, yaw_rad: float, q_near_rad=None) -> ak.IKResult:
+        """A top-down grasp of the tool point ``p_armbase_tool`` (metres, arm base frame)."""
+        return ak.top_down_grasp(
+            p_armbase_tool, yaw_rad, self.model, q_near_rad=q_near_rad, max_tilt_rad=self.max_tilt_rad
+        )
 
-
-def carry_pose(model: ak.ArmModel, azimuth_rad: float, yaw_rad: float, q_near=None) -> ak.IKResult:
-    """Top-down tool at the carry point in the arm plane at ``azimuth_rad``."""
-    p = [CARRY_RADIUS_M * math.cos(azimuth_rad), CARRY_RADIUS_M * math.sin(azimuth_rad), CARRY_HEIGHT_M]
-    return grasp_ik(p, yaw_rad, model, q_near_rad=q_near)
+    def carry(self, azimuth_rad: float, yaw_rad: float, q_near=None) -> ak.IKResult:
+        """Top-down tool at the carry point in the arm plane at ``azimuth_rad``."""
+        r, h = self.carry_radius_m, self.carry_height_m
+        return self.ik([r * math.cos(azimuth_rad), r * math.sin(azimuth_rad), h], yaw_rad, q_near_rad=q_near)
 
 
 def yaw_of(T: np.ndarray) -> float:
@@ -139,15 +152,15 @@ class ScriptedSkill(Skill):
         raise NotImplementedError
         yield  # pragma: no cover
 
-    def begin_arm_work(self, speed_rad_s: float = 1.2) -> tuple[RobotInfo, SiteInfo, ak.ArmModel, ArmMotion]:
+    def begin_arm_work(self, speed_rad_s: float = 1.2) -> tuple[RobotInfo, SiteInfo, Grasps, ArmMotion]:
         """What every manipulation script starts with: the base held still,
-        and the robot, the site, the arm model and an arm motion at
-        ``speed_rad_s``."""
+        and the robot, the site, its grasps (with its arm model) and an arm
+        motion at ``speed_rad_s``."""
         robot, site = self.world.robot(), self.world.site()
-        model = ak.arm_model_from_robot_info(robot)
-        motion = ArmMotion(self.world, model, speed_rad_s)
+        grasps = Grasps.of(robot, ak.arm_model_from_robot_info(robot))
+        motion = ArmMotion(self.world, grasps, speed_rad_s)
         self.world.set_base_twist(BodyTwist())
-        return robot, site, model, motion
+        return robot, site, grasps, motion
 
     def close_gripper(self, seconds: float):
         """Generator: close the fingers and wait ``seconds``; returns the
@@ -167,12 +180,12 @@ class ScriptedSkill(Skill):
 class ArmMotion:
     """Joint-space moves through waypoints at a bounded joint speed
     (smoothstep profile per segment), with a settle check (every joint
-    within ``tol_rad`` of the goal)."""
+    within ``tol_rad`` of the goal); straight tool lines by ``grasps``' IK."""
 
     def __init__(
-        self, world, model: ak.ArmModel, speed_rad_s: float = 1.2, tol_rad: float = 0.03, settle_timeout_s: float = 2.0
+        self, world, grasps: Grasps, speed_rad_s: float = 1.2, tol_rad: float = 0.03, settle_timeout_s: float = 2.0
     ):
-        self.world, self.model = world, model
+        self.world, self.grasps, self.model = world, grasps, grasps.model
         self.speed, self.tol, self.settle_timeout = speed_rad_s, tol_rad, settle_timeout_s
         self.last_error_rad = 0.0
 
@@ -225,7 +238,7 @@ class ArmMotion:
         p_from = ak.forward_kinematics(q_from, self.model)[:3, 3]
         qs, q_prev = [], np.asarray(q_from, float)
         for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
-            res = grasp_ik(p_from + (np.asarray(p_to_armbase) - p_from) * s, yaw_rad, self.model, q_near_rad=q_prev)
+            res = self.grasps.ik(p_from + (np.asarray(p_to_armbase) - p_from) * s, yaw_rad, q_near_rad=q_prev)
             if not res.ok:
                 return None
             qs.append(res.q_rad)

@@ -29,6 +29,7 @@ def test_a_second_robot_loads_from_its_folder():
     assert len(rover.arm_dh) == 5 and rover.arm_dh[0] == (0.0, 0.10, 0.0, math.pi / 2)
     assert rover.look_pose_rad == (0.0, 0.3, 1.0, 1.2, 0.0)
     assert rover.search_poses_rad == ((0.0, 0.1, 0.9, 1.2, 0.0),) and rover.stow_pose_rad == (0.0, 0.0, 2.0, 1.0, 0.0)
+    assert rover.carry_point_m == (0.12, 0.08) and rover.max_grasp_tilt_rad == 0.4
     assert urdf_links(rover.urdf) == ["chassis", "lidar", "wheel_left", "arm_root"]
 
 

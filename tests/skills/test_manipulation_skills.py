@@ -83,7 +83,13 @@ class FakeWorld:
                 "dh_theta_offset_d_a_alpha": [[r.theta_offset_rad, r.d_m, r.a_m, r.alpha_rad] for r in MODEL.dh],
                 **{
                     k: robot_info().extras[k]
-                    for k in ("camera_look_pose_rad", "camera_search_poses_rad", "stow_pose_rad")
+                    for k in (
+                        "camera_look_pose_rad",
+                        "camera_search_poses_rad",
+                        "stow_pose_rad",
+                        "carry_point_m",
+                        "max_grasp_tilt_rad",
+                    )
                 },
             },
         )

@@ -16,6 +16,9 @@ arm:
   search_poses_rad: [[0.0, -0.8, 1.7, 1.7, 0.0], [0.0, 0.0, 0.8, 1.7, 0.0]]
   # travel posture: folded back over the base, the camera looking forward-down, nothing beyond the footprint
   stow_pose_rad: [0.0, -0.35, 2.2, 1.1, 0.0]
+  # a load turns with the tool 0.15 m from the arm axis, 0.10 m above the arm base: compact, clear of the platform
+  carry_point_m: [0.15, 0.10]
+  max_grasp_tilt_rad: 0.6       # how far a grasp may tilt from vertical to reach farther or higher
 # the log's frames (Foxglove places the URDF's links by them): base, laser and armbase are links of the URDF
 frames:
   base: base_link

@@ -10,6 +10,8 @@ arm:
   look_pose_rad: [0.0, 0.3, 1.0, 1.2, 0.0]
   search_poses_rad: [[0.0, 0.1, 0.9, 1.2, 0.0]]
   stow_pose_rad: [0.0, 0.0, 2.0, 1.0, 0.0]
+  carry_point_m: [0.12, 0.08]
+  max_grasp_tilt_rad: 0.4
 frames:
   base: chassis
   laser: lidar
