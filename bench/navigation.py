@@ -13,6 +13,7 @@ trials, two worker processes. Usage::
     python bench/navigation.py [--quick] [--no-sapien | --sapien-routes-only] [--routes N]
     python bench/navigation.py --speed    # only mcl.* and plan.* (a few minutes)
     python bench/navigation.py --only-routes --routes 8   # first_hop_fraction, collision_free_rate: minutes
+    python bench/navigation.py --sapien-routes-only --routes 8 --global-trials 20   # + SAPIEN global trials
 """
 
 from __future__ import annotations
@@ -690,6 +691,32 @@ def sapien_route_figures(n: int) -> dict:
     }
 
 
+def sapien_global_figures(glob: list[dict]) -> dict:
+    """The ``localization.*_sapien`` figures of SAPIEN global-localization trials (none: none)."""
+    if not glob:
+        return {}
+    ok_g = [g for g in glob if g["ok"]]
+    return {
+        "global_success_rate_sapien": round(len(ok_g) / len(glob), 3),
+        "global_trials_sapien": len(glob),
+        "global_median_time_s_sapien": round(float(np.median([g["sim_s"] for g in ok_g])), 2) if ok_g else None,
+        "global_median_displacement_m_sapien": round(float(np.median([g["travel_m"] for g in ok_g])), 3)
+        if ok_g
+        else None,
+        "global_collisions_sapien": sum(g["collided"] for g in glob),
+        "global_failures_sapien": [g["status"] for g in glob if not g["ok"]][:5],
+    }
+
+
+def sapien_global_trials(n: int) -> list[dict]:
+    """``n`` SAPIEN global-localization trials, two at a time in fresh worker processes."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(_sapien_global_trial, range(n)))
+
+
 def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
     """SAPIEN figures, trials two at a time (one per core) in fresh worker
     processes; ``*_sapien`` keys so they are never confused with MapWorld's."""
@@ -707,20 +734,12 @@ def bench_sapien(n_global: int, n_routes: int, mission_seeds: int) -> dict:
         for seed in range(1, mission_seeds + 1) if name == "navigate.yaml" else (0,):
             with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
                 missions.append(pool.submit(_sapien_mission, (name, seed)).result())
-    ok_g = [g for g in glob if g["ok"]]
     errs_mean = [r["err_mean"] for r in routes if r["err_mean"] is not None]
     errs_max = [r["err_max"] for r in routes if r["err_max"] is not None]
     nav = [m for m in missions if m["mission"] == "navigate.yaml"]
     return {
         "localization": {
-            "global_success_rate_sapien": round(len(ok_g) / len(glob), 3),
-            "global_trials_sapien": len(glob),
-            "global_median_time_s_sapien": round(float(np.median([g["sim_s"] for g in ok_g])), 2) if ok_g else None,
-            "global_median_displacement_m_sapien": round(float(np.median([g["travel_m"] for g in ok_g])), 3)
-            if ok_g
-            else None,
-            "global_collisions_sapien": sum(g["collided"] for g in glob),
-            "global_failures_sapien": [g["status"] for g in glob if not g["ok"]][:5],
+            **sapien_global_figures(glob),
             "track_err_mean_m_sapien": round(float(np.mean(errs_mean)), 4) if errs_mean else None,
             "track_err_max_m_sapien": round(float(np.max(errs_max)), 4) if errs_max else None,
         },
@@ -766,6 +785,14 @@ def main(argv=None) -> int:
         help="every MapWorld figure, and of the SAPIEN ones only the routes' (no global trials, no missions)",
     )
     ap.add_argument(
+        "--global-trials",
+        type=int,
+        default=None,
+        metavar="N",
+        help="SAPIEN global-localization trials (default 100, --quick 6; with --sapien-routes-only 0: "
+        "'--sapien-routes-only --global-trials 20' adds them)",
+    )
+    ap.add_argument(
         "--speed",
         action="store_true",
         help="only the speed figures (mcl.*, plan.*: a few minutes; with --quick, a smoke run)",
@@ -773,6 +800,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.routes is not None and args.routes < 1:
         ap.error("--routes must be at least 1")
+    if args.global_trials is not None and (args.global_trials < 0 or args.no_sapien or args.only_routes or args.speed):
+        ap.error("--global-trials takes N >= 0, and runs SAPIEN: not with --no-sapien, --only-routes or --speed")
     if args.no_sapien and (args.only_routes or args.sapien_routes_only):
         ap.error("--no-sapien skips the SAPIEN routes that --only-routes / --sapien-routes-only measure")
     if args.speed and (args.only_routes or args.sapien_routes_only):
@@ -810,8 +839,13 @@ def main(argv=None) -> int:
     result["navigation"].update(bench_first_hop(site, robot, 1000))
     if args.sapien_routes_only:
         result["navigation"].update(sapien_route_figures(n_routes))
+        if args.global_trials:
+            t0 = time.perf_counter()
+            result["localization"].update(sapien_global_figures(sapien_global_trials(args.global_trials)))
+            result["localization"]["global_sapien_wall_s"] = round(time.perf_counter() - t0, 1)
     elif not args.no_sapien:
-        sap = bench_sapien(6 if args.quick else 100, n_routes, 2 if args.quick else 5)
+        n_global = args.global_trials if args.global_trials is not None else (6 if args.quick else 100)
+        sap = bench_sapien(n_global, n_routes, 2 if args.quick else 5)
         result["localization"].update(sap["localization"])
         result["navigation"].update(sap["navigation"])
         result["navigation"]["sapien_wall_s"] = sap["_sapien_wall_s"]
