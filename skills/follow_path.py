@@ -124,7 +124,8 @@ class FollowPath(Skill):
 
     @classmethod
     def preload(cls) -> None:
-        mw.warm_up()  # the stall check's compiled kernel, loaded before the first tick
+        mw.warm_up()  # the stall check's and the heading guard's compiled kernels, loaded before the first tick
+        fp.warm_up()
 
     def _map_distance(self) -> np.ndarray:
         if self._dist is None:

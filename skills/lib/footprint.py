@@ -190,6 +190,86 @@ class _ClearanceByYaw:
         return self._known[i]
 
 
+def _clearances_loops(xs_m, ys_m, cos_yaw, sin_yaw, outline_base, dist_m, origin_x_m, origin_y_m, resolution_m):
+    # for each yaw: the least of distance_at_m over the outline placed at
+    # every (x, y), with footprint_clearances_m's arithmetic in its order
+    # (so the numbers are bit for bit the same; no fastmath, no FMA)
+    rows, cols = dist_m.shape
+    out = np.empty(cos_yaw.shape[0])
+    for k in range(cos_yaw.shape[0]):
+        c, s = cos_yaw[k], sin_yaw[k]
+        least = np.inf
+        for p in range(xs_m.shape[0]):
+            for i in range(outline_base.shape[0]):
+                px = xs_m[p] + c * outline_base[i, 0] - s * outline_base[i, 1]
+                py = ys_m[p] + s * outline_base[i, 0] + c * outline_base[i, 1]
+                fr = (py - origin_y_m) / resolution_m - 0.5
+                fc = (px - origin_x_m) / resolution_m - 0.5
+                if not (fr >= -0.5 and fr <= rows - 0.5 and fc >= -0.5 and fc <= cols - 0.5):
+                    d = 0.0
+                else:
+                    fr = min(max(fr, 0.0), rows - 1.0)
+                    fc = min(max(fc, 0.0), cols - 1.0)
+                    r0 = min(int(math.floor(fr)), rows - 2)
+                    c0 = min(int(math.floor(fc)), cols - 2)
+                    tr, tc = fr - r0, fc - c0
+                    d = (
+                        dist_m[r0, c0] * (1 - tr) * (1 - tc)
+                        + dist_m[r0 + 1, c0] * tr * (1 - tc)
+                        + dist_m[r0, c0 + 1] * (1 - tr) * tc
+                        + dist_m[r0 + 1, c0 + 1] * tr * tc
+                    )
+                if d < least:
+                    least = d
+        out[k] = least
+    return out
+
+
+_compiled = None
+
+
+def _kernel():
+    """:func:`_clearances_loops` compiled by numba on first use (numba is
+    imported only by a run, not by ``reparto validate``)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+
+        _compiled = numba.njit(cache=True)(_clearances_loops)
+    return _compiled
+
+
+def footprint_clearances_at_m(
+    xs_m: np.ndarray, ys_m: np.ndarray, yaws_rad: np.ndarray, outline_base: np.ndarray, occ: OccupancyMap, dist_m
+) -> np.ndarray:
+    """The least :func:`footprint_clearances_m` over the places ``(xs_m[p],
+    ys_m[p])`` (world metres) for each of ``yaws_rad``: the same numbers,
+    compiled (the heading guard asks for them on most ticks near a wall).
+    ``xs_m``, ``ys_m``: float64 arrays; the cosines and sines are numpy's,
+    as in :func:`footprint_clearances_m`."""
+    yaws = np.atleast_1d(np.asarray(yaws_rad, dtype=float))
+    return _kernel()(
+        xs_m, ys_m, np.cos(yaws), np.sin(yaws), outline_base, dist_m, occ.origin.x, occ.origin.y, occ.resolution_m
+    )
+
+
+def warm_up() -> float:
+    """Load (or compile) the clearance kernel now, with a run's dtypes and
+    layouts (the distance grid of :func:`obstacle_distance_m` is float32);
+    returns the wall seconds it took. ``follow_path``'s preload calls it so
+    that no tick waits for numba."""
+    import time
+
+    from reparto.framework.world import Pose2D
+
+    t0 = time.perf_counter()
+    occ = OccupancyMap(np.zeros((4, 4), dtype=bool), 0.05, Pose2D(0.0, 0.0, 0.0))
+    dist = obstacle_distance_m(occ)
+    outline = footprint_outline_base((0.1, 0.1))
+    footprint_clearances_at_m(np.array([0.1]), np.array([0.1]), np.array([0.0, 1.0]), outline, occ, dist)
+    return time.perf_counter() - t0
+
+
 class HeadingGuard:
     """:func:`choose_heading` for the tracker, on one obstacle distance
     grid: the places checked are the base's position and the route's points
@@ -226,10 +306,8 @@ class HeadingGuard:
         rows, cols = self.near_cells.shape
         return not (0 <= r < rows and 0 <= c < cols) or bool(self.near_cells[r, c])
 
-    def _clearance(self, xs, ys, yaws) -> np.ndarray:
-        return np.min(
-            [footprint_clearances_m(x, y, yaws, self.outline, self.occ, self.dist_m) for x, y in zip(xs, ys)], axis=0
-        )
+    def _clearance(self, xs: np.ndarray, ys: np.ndarray, yaws) -> np.ndarray:
+        return footprint_clearances_at_m(xs, ys, yaws, self.outline, self.occ, self.dist_m)
 
     def __call__(
         self,
@@ -248,8 +326,10 @@ class HeadingGuard:
         tight = [p for p in places if self._near(*p)]
         if not tight:
             return yaw_travel_rad
-        xs, ys = np.array(tight).T
-        here = _ClearanceByYaw(lambda yaw: self._clearance([pose.x], [pose.y], yaw)[0], self.yaw_grid)
+        xs = np.array([p[0] for p in tight], dtype=float)
+        ys = np.array([p[1] for p in tight], dtype=float)
+        x_here, y_here = np.array([pose.x], dtype=float), np.array([pose.y], dtype=float)
+        here = _ClearanceByYaw(lambda yaw: self._clearance(x_here, y_here, yaw)[0], self.yaw_grid)
         return choose_heading(
             pose.yaw,
             yaw_travel_rad,

@@ -82,6 +82,31 @@ def test_clearance_in_the_gap_depends_on_the_heading():
     assert true_clearance_m(Pose2D(2.0, 0.88, math.radians(20))) < 0.0
 
 
+def test_compiled_clearances_equal_numpys_bit_for_bit():
+    # the guard's compiled kernel must choose exactly as the numpy code did
+    # (same-seed runs unchanged): places in the gap, near and off the
+    # map's edges, with a recorded point, at yaws all round
+    m = gap_map()
+    d = fp.obstacle_distance_m(m, [[3.5, 0.6], [0.02, 0.3]])
+    assert d.dtype == np.float32  # what the kernel was warmed for
+    out = fp.footprint_outline_base(FOOT)
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([[2.0, 0.1, 4.95, -0.2, 3.0], rng.uniform(-0.5, 5.5, 40)])
+    ys = np.concatenate([[0.88, 0.3, 1.5, 0.5, 0.8], rng.uniform(-0.3, 1.9, 40)])
+    yaws = np.concatenate([2.0 * math.pi * np.arange(120) / 120, rng.uniform(-4.0, 4.0, 30)])
+    seen = []
+    for p, k in [(0, 1), (4, 1), (1, 3), *((p, 3) for p in range(5, len(xs), 3))]:
+        x, y = xs[p : p + k], ys[p : p + k]
+        ref = np.min([fp.footprint_clearances_m(a, b, yaws, out, m, d) for a, b in zip(x, y)], axis=0)
+        got = fp.footprint_clearances_at_m(x, y, yaws, out, m, d)
+        assert got.tobytes() == ref.tobytes()
+        seen.append(ref)
+        one = fp.footprint_clearances_at_m(x[:1], y[:1], yaws[5:6], out, m, d)
+        assert one.tobytes() == fp.footprint_clearances_m(x[0], y[0], yaws[5:6], out, m, d).tobytes()
+    seen = np.concatenate(seen)
+    assert (seen > 0.04).any() and (seen == 0).any()  # clear places and touching ones were checked
+
+
 def test_sweep_clear():
     c = np.array([0.1, 0.1, 0.0, 0.1, 0.1, 0.1, 0.1, 0.1])
     assert fp.sweep_clear(c, 0, 1, 0.05)
