@@ -89,9 +89,11 @@ def scan_normals(points_xy: np.ndarray, max_gap_m: float = 0.15) -> np.ndarray:
     return n
 
 
-def _match_errors_loops(prev, normals, cur, motions, clip_m):
-    # for each motion (x, y, yaw): mean over cur of the clipped distance of
-    # the moved point to its nearest old point's line (or the point itself)
+def _match_errors_brute(prev, normals, cur, motions, clip_m):
+    # the reference :func:`_match_errors_loops` must equal bit for bit: for
+    # each motion (x, y, yaw), the mean over cur of the clipped distance of
+    # the moved point to its nearest old point's line (or the point itself),
+    # the nearest found by trying every old point (the first of equals)
     n_prev, n_cur = prev.shape[0], cur.shape[0]
     out = np.empty(motions.shape[0])
     clip2 = clip_m * clip_m
@@ -108,6 +110,60 @@ def _match_errors_loops(prev, normals, cur, motions, clip_m):
                 d2 = dx * dx + dy * dy
                 if d2 < best:
                     best, jb = d2, j
+            if jb < 0:
+                total += clip_m
+            elif normals[jb, 0] == normals[jb, 0]:  # not NaN: a line
+                total += min(clip_m, abs((qx - prev[jb, 0]) * normals[jb, 0] + (qy - prev[jb, 1]) * normals[jb, 1]))
+            else:
+                total += math.sqrt(best)
+        out[f] = total / max(1, n_cur)
+    return out
+
+
+def _match_errors_loops(prev, normals, cur, motions, clip_m):
+    # _match_errors_brute's numbers, the nearest old point looked for only
+    # in the old points' grid cells next to the moved point's: the cells are
+    # a little wider than clip_m (no rounding can hide a point within
+    # clip_m two cells away), and of equally near points the first wins
+    n_prev, n_cur = prev.shape[0], cur.shape[0]
+    out = np.empty(motions.shape[0])
+    clip2 = clip_m * clip_m
+    x0 = y0 = 0.0
+    nx = ny = 1
+    h = clip_m * (1.0 + 1e-6)
+    if n_prev:
+        x0, y0 = prev[:, 0].min(), prev[:, 1].min()
+        span = max(prev[:, 0].max() - x0, prev[:, 1].max() - y0)
+        h = max(h, span / 512.0)  # at most 512 x 512 cells, whatever the points' spread
+        nx = int((prev[:, 0].max() - x0) / h) + 1
+        ny = int((prev[:, 1].max() - y0) / h) + 1
+    cell = np.empty(n_prev, dtype=np.int64)
+    for j in range(n_prev):
+        cell[j] = int((prev[j, 1] - y0) / h) * nx + int((prev[j, 0] - x0) / h)
+    order = np.argsort(cell, kind="mergesort")
+    first = np.zeros(nx * ny + 1, dtype=np.int64)  # cell k's points: order[first[k]:first[k + 1]]
+    for j in range(n_prev):
+        first[cell[j] + 1] += 1
+    for k in range(nx * ny):
+        first[k + 1] += first[k]
+    for f in range(motions.shape[0]):
+        mx, my, myaw = motions[f, 0], motions[f, 1], motions[f, 2]
+        c, s = math.cos(myaw), math.sin(myaw)
+        total = 0.0
+        for i in range(n_cur):
+            qx = mx + c * cur[i, 0] - s * cur[i, 1]
+            qy = my + s * cur[i, 0] + c * cur[i, 1]
+            best, jb = clip2, -1
+            gx, gy = math.floor((qx - x0) / h), math.floor((qy - y0) / h)
+            for cy in range(max(0, gy - 1), min(ny, gy + 2)):
+                for cx in range(max(0, gx - 1), min(nx, gx + 2)):
+                    k = cy * nx + cx
+                    for o in range(first[k], first[k + 1]):
+                        j = order[o]
+                        dx, dy = qx - prev[j, 0], qy - prev[j, 1]
+                        d2 = dx * dx + dy * dy
+                        if d2 < best or (d2 == best and jb >= 0 and j < jb):
+                            best, jb = d2, j
             if jb < 0:
                 total += clip_m
             elif normals[jb, 0] == normals[jb, 0]:  # not NaN: a line
@@ -162,9 +218,13 @@ def match_errors(
     does not see motion along a featureless wall, and point-to-point
     distances would favour no motion by the beams' sampling alone), else
     to that point (``prev_normals``: :func:`scan_normals` of the old scan,
-    if already known). Brute-force nearest neighbours, compiled (a k-d
-    tree would bring scipy.spatial onto the run path for no gain at 240
-    beams)."""
+    if already known). Nearest neighbours compiled, looked for in a grid
+    of the old points with cells a little wider than ``clip_m`` (only the
+    3 x 3 cells round a moved point can hold one within ``clip_m``): a
+    k-d tree would bring scipy.spatial onto the run path for no gain at 240
+    beams. ``clip_m`` must be positive."""
+    if not clip_m > 0.0:
+        raise ValueError(f"clip_m must be positive, not {clip_m}")
     prev = np.ascontiguousarray(prev_xy, dtype=float).reshape(-1, 2)
     cur = np.ascontiguousarray(cur_xy, dtype=float).reshape(-1, 2)
     normals = scan_normals(prev) if prev_normals is None else prev_normals

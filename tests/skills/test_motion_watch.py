@@ -131,3 +131,35 @@ print(len(before), len(kernel.signatures))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["1", "1"]
+
+
+def test_grid_search_equals_the_brute_force_bit_for_bit():
+    # the compiled grid search must give the brute force's numbers exactly
+    # (same-seed runs unchanged): real scans of the room, clipped and
+    # unclipped points, normals and none, ties between equally near old
+    # points, a query far from all of them, one old point
+    import numba
+
+    brute = numba.njit(mw._match_errors_brute)
+    grid = mw._kernel()
+    rng = np.random.default_rng(5)
+    m = room()
+    prev = scan_base(m, Pose2D(2.0, 1.5, 0.3), rng)
+    cur = scan_base(m, Pose2D(2.2, 1.55, 0.35), rng)[::4]
+    motions = np.array([mw.scaled_motion(Pose2D(0.2, 0.05, 0.05), a).as_array() for a in np.linspace(0, 1, 6)])
+    ties = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.0], [-0.1, 0.0], [0.0, 0.1]])
+    tie_normals = np.array([[1.0, 0.0], [np.nan, np.nan], [0.0, 1.0], [1.0, 0.0], [0.6, 0.8]])
+    cases = [
+        (prev, mw.scan_normals(prev), cur, motions, 0.2),
+        (prev, np.full_like(prev, np.nan), cur, motions, 0.05),
+        (prev, mw.scan_normals(prev), cur + 3.0, motions, 0.2),
+        # two old points in one place with different normals: the first is the one
+        (ties[::-1].copy(), tie_normals, np.array([[0.1, 0.02], [0.05, 0.0], [9.0, 9.0]]), motions, 0.2),
+        (prev[:1].copy(), np.full((1, 2), np.nan), cur, motions, 0.5),
+    ]
+    for case in cases:
+        assert grid(*case).tobytes() == brute(*case).tobytes()
+    errs = grid(*cases[0])
+    assert 0.0 < errs.min() < 0.2 and errs.max() > errs.min()  # matches made, and they tell the motions apart
+    with pytest.raises(ValueError):
+        mw.match_errors(prev, cur, Pose2D(0.1, 0.0, 0.0), mw.StallWatch.FRACTIONS, clip_m=0.0)
