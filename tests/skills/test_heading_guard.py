@@ -175,3 +175,37 @@ def test_slanted_route_through_the_gap(guarded):
         assert least > 0.02
     else:
         assert least < 0.01  # the case the guard is for
+
+
+def test_warm_up_loads_the_kernel_the_guard_calls():
+    """In a fresh process: after warm_up(), the guard driving a route
+    through the gap dispatches the signature it loaded (none is compiled
+    or loaded on a tick)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = """
+from reparto.framework.world import Pose2D
+from reparto.skills.lib import footprint as fp
+from reparto.skills.lib import path_tracking as pt
+from test_heading_guard import FOOT, gap_map
+fp.warm_up()
+before = list(fp._kernel().signatures)
+m = gap_map()
+tr = pt.PathTracker([Pose2D(0.5, 0.45, 0.0), Pose2D(2.0, 0.9, 0.29), Pose2D(3.6, 0.45, 0.0)])
+tr.heading_guard = fp.HeadingGuard(m, fp.obstacle_distance_m(m), FOOT, 0.04)
+calls = []
+guard = tr.heading_guard._clearance
+tr.heading_guard._clearance = lambda *a: calls.append(1) or guard(*a)
+pose = Pose2D(0.5, 0.45, 0.0)
+for _ in range(300):
+    cmd = tr.command(pose, 0.05)
+    pose = pose.compose(Pose2D(cmd.vx * 0.05, cmd.vy * 0.05, cmd.wz * 0.05))
+assert calls, "the guard computed no clearance"
+print(len(before), len(fp._kernel().signatures))
+"""
+    here = Path(__file__).parent  # the helpers above import from here
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=here)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["1", "1"]
