@@ -16,23 +16,33 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   median. Measured after the timeline (read in the background) arrived.
 * ``live_overhead_fraction``: ``reparto run missions/deliver_parcel.yaml
   --seed 0 --view --speed max`` with a page following it, against the same
-  run without ``--view``: the run's own wall time (``--json``, to the ms),
-  median over median - 1, beside it ``_spread`` over the rounds' own pairs.
-  ``--rounds N`` (default ``ROUNDS``) rounds, each one run of every kind
-  (plain, page, feed) in a rotated order, so that the machine's drift
-  falls on every kind alike. ``live_overhead_fraction_no_page``: the feed
-  and the server with no page open. ``..._less_first_frame``: the same
-  with the renderer's first frame (lavapipe compiling its pipelines, the
-  same work in every kind and the noisiest part of a run on a busy
-  machine) taken out of each wall. ``live_overhead_cpu_fraction``: the
-  same pairs by CPU (user + system) of the run's process and its log
-  process until the run's end. ``live_cpu_s``: the medians of the parts
-  of a run with a page: the run's process, its log process, the view
-  server's threads and the feed's ``on_tick`` inside it (``/api/stats``),
-  and the browser (every Chromium process of this benchmark, from the
-  page's opening to the run's end); ``live_page_heads``: the states the
-  page was sent and drew. The page is opened from a blank loopback page
-  in the same tab (:class:`BlankTab`), as a page already open is.
+  run without ``--view``: the run's own wall time (``--json``, to the ms).
+  Each run goes through bench/_view_run.py (the real command, its renderer's
+  first frame taken before the mission's wall clock starts, as
+  bench/mission.py does: lavapipe's compilation is the same work with or
+  without a view, 4-14 s here and varying by seconds from run to run, while
+  the view costs tenths of a second; taking it out of both also makes the
+  fraction stricter, its denominator the ~3.5 s of ticking). ``--rounds N``
+  (default ``ROUNDS``) rounds, each one run of every kind (plain, page,
+  feed) in a rotated order; the figure is the median over the rounds of
+  each round's own pair (page / plain - 1: two runs next to each other in
+  time, so the machine's drift cancels), ``_pairs`` its quartiles and every
+  pair, ``_spread`` as every timed figure's. ``..._no_page``: the feed and
+  the server with no page open. ``live_overhead_cpu_fraction``: the same
+  pairs by CPU (user + system, from the first tick to the end) of the run's
+  process, its log process and the browser; ``..._main_thread_...``: of the
+  tick's thread alone. ``live_cpu_s``: the medians of those parts by kind
+  (the tick's thread, the view server's threads, the native threads, the
+  log process, the browser); ``live_cpu_added_s``: the page run's parts less
+  its round's plain run's (median); ``live_feed_on_tick_s``: the feed's
+  ``on_tick`` on the tick's thread (wall, an upper bound of its CPU);
+  ``live_page_heads``: the states the page was sent and drew. The page is
+  opened from a blank loopback page in the same tab (:class:`BlankTab`), as
+  a page already open is, when the run prints its URL (before the world is
+  built).
+
+``python bench/view.py --live-only`` (the live figures alone) takes about
+5 minutes on a quiet 2-core machine with the default rounds.
 """
 
 from __future__ import annotations
@@ -41,7 +51,6 @@ import json
 import os
 import random
 import re
-import resource
 import signal
 import statistics
 import subprocess
@@ -56,6 +65,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _stats import spread  # noqa: E402
 
 REPARTO = str(Path(sys.executable).with_name("reparto"))
+DRIVER = Path(__file__).resolve().with_name("_view_run.py")
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
     "--headless",
@@ -67,7 +77,7 @@ ARGS = [
     "--no-first-run",
 ]
 SEEKS = 60
-ROUNDS = 5
+ROUNDS = 9
 MISSION = ROOT / "missions" / "deliver_parcel.yaml"
 
 
@@ -146,21 +156,6 @@ def bench_log(browser, log: str) -> dict:
     }
 
 
-def _children_cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
-def _process_cpu_s(pid: int) -> tuple[float, float]:
-    """CPU seconds of a running process itself and of its children it has
-    waited for (the log process): (own, children)."""
-    with open(f"/proc/{pid}/stat") as f:
-        stat = f.read()
-    rest = stat[stat.rindex(")") + 2 :].split()
-    hz = os.sysconf("SC_CLK_TCK")
-    return (int(rest[11]) + int(rest[12])) / hz, (int(rest[13]) + int(rest[14])) / hz
-
-
 def _browser_cpu_s() -> float:
     """CPU seconds of this process's Chromium descendants (the benchmark's
     own browser; other programs' Chromiums are not counted)."""
@@ -233,52 +228,68 @@ class BlankTab:
         self.thread.join()
 
 
+def _marks(line: str, marks: dict, kind: str) -> bool:
+    """A ``bench-cpu`` line of bench/_view_run.py: its CPU parts kept under
+    its mark, with the browser's CPU read now (page runs). True if it was one."""
+    if not line.startswith("bench-cpu "):
+        return False
+    parts = json.loads(line[len("bench-cpu ") :])
+    parts["browser"] = _browser_cpu_s() if kind == "page" else 0.0
+    marks[parts.pop("mark")] = parts
+    return True
+
+
 def mission_run(page, kind: str, log: str, blank_url: str) -> dict:
-    """One ``reparto run`` of the delivery, seed 0: ``kind`` "plain" (no
-    view), "page" (``--view --speed max`` with the page following it) or
-    "feed" (``--view --speed max``, no page open). Its wall time (the run's
-    own, to the ms), the CPU of its process and of its log process, the
-    server's and the feed's CPU (``/api/stats``), the browser's CPU and the
-    heads the page drew, all until the run's end."""
-    cmd = [REPARTO, "run", str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet", "--json"]
+    """One ``reparto run`` of the delivery, seed 0 (through bench/_view_run.py:
+    the renderer warmed before the mission, CPU told in parts): ``kind``
+    "plain" (no view), "page" (``--view --speed max`` with the page following
+    it) or "feed" (``--view --speed max``, no page open). Its wall time (the
+    run's own, to the ms) and, from the mission's first tick to its end, the
+    CPU seconds of each part: the main thread, the view server's threads, the
+    native threads, the whole process, the browser; the log process's in all
+    (it ends with the run); the heads the page drew."""
+    cmd = [sys.executable, str(DRIVER), str(MISSION), "--seed", "0", "--log", log, "--no-report", "--quiet", "--json"]
     if kind != "plain":
         cmd += ["--view", "--speed", "max", "--port", "0", "--no-browser"]
         if kind == "page":
             page.goto(blank_url)
-    cpu0 = _children_cpu_s()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
-    row: dict = {"heads": 0, "browser_cpu_s": 0.0}
+    row: dict = {"heads": 0}
+    marks: dict[str, dict] = {}
     out = ""
     try:
-        if kind == "plain":
-            out, _ = proc.communicate(timeout=600)
-            row["cpu_s"] = _children_cpu_s() - cpu0  # the run and its log process
-        else:
-            url = wait_for_url(proc)
+        for line in proc.stdout:  # type: ignore[union-attr]
+            if _marks(line, marks, kind):
+                continue
+            out += line
+            url = re.match(r"viewer: (http://\S+)", line)
+            if url and "Ctrl-C" not in line and kind == "page":
+                page.goto(url.group(1))  # the page follows the mission from its start
+            if "(Ctrl-C to stop)" in line:  # the run has ended; the server serves the written log
+                break
+        if kind != "plain":
+            base = re.search(r"viewer: (http://\S+)", out).group(1)  # type: ignore[union-attr]
             if kind == "page":
-                browser0 = _browser_cpu_s()
-                page.goto(url)  # the page follows the mission as it starts
-            for line in proc.stdout:  # type: ignore[union-attr]
-                out += line
-                if "(Ctrl-C to stop)" in line:
-                    break
-            # the run has ended (not counted: the page's reload of the log after it)
-            own, log_cpu = _process_cpu_s(proc.pid)
-            row.update(cpu_s=own + log_cpu, mission_cpu_s=own, log_cpu_s=log_cpu)
-            if kind == "page":
-                row["browser_cpu_s"] = _browser_cpu_s() - browser0
                 row["heads"] = int(page.evaluate("window.__heads || 0"))
-            with urllib.request.urlopen(url + "api/stats", timeout=30) as r:
+            with urllib.request.urlopen(base + "api/stats", timeout=30) as r:
                 row.update(json.load(r))
             out += stop(proc)
             if kind == "page":
                 page.goto(blank_url)
+        proc.wait(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     outcome = _outcome(out)
-    row.update(wall_s=outcome["wall_time_s"], first_frame_s=outcome["first_frame_s"] or 0.0)
+    if set(marks) != {"start", "end"}:
+        raise RuntimeError(f"the run told no CPU at its start and end: {out[-500:]}")
+    start, end = marks["start"], marks["end"]
+    for part in ("main", "server", "native", "process", "browser"):
+        row[part + "_cpu_s"] = end[part] - start[part]
+    row["log_cpu_s"] = end["children"]
+    row["cpu_s"] = row["process_cpu_s"] + row["log_cpu_s"] + row["browser_cpu_s"]
+    row.update(wall_s=outcome["wall_time_s"], warm_up_s=outcome["first_frame_s"] or 0.0)
     return row
 
 
@@ -297,44 +308,67 @@ COUNT_HEADS = """(() => {  // counts the live heads the page receives (each one 
 KINDS = ("plain", "page", "feed")
 
 
+def paired(view: list[float], plain: list[float], digits: int = 3) -> dict:
+    """The rounds' own pairs ``view / plain - 1``: their median (the figure),
+    quartiles, range and count. A pair is two runs of one round, next to each
+    other in time, so the machine's drift over the rounds cancels in it."""
+    pairs = sorted(v / p - 1.0 for v, p in zip(view, plain))
+    r = lambda x: float(f"{x:.{digits}g}")  # noqa: E731
+    q1, _q2, q3 = statistics.quantiles(pairs, n=4, method="inclusive") if len(pairs) > 1 else pairs * 3
+    return {
+        "median": r(statistics.median(pairs)),
+        "q1": r(q1),
+        "q3": r(q3),
+        "min": r(pairs[0]),
+        "max": r(pairs[-1]),
+        "n": len(pairs),
+        "pairs": [r(x) for x in pairs],
+    }
+
+
+PARTS = ("main", "server", "native", "log", "browser")
+
+
 def live_figures(runs: dict[str, list[dict]]) -> dict:
-    """The live figures from the rounds of each kind: each an overhead
-    against the plain runs, of the medians, with its spread over the
-    rounds' own pairs (``_stats.spread``)."""
+    """The live figures from the rounds of each kind: each the median of the
+    rounds' own pairs against the plain run (:func:`paired`), its spread in
+    ``_spread`` (``_stats.spread`` of the pairs) and its quartiles in ``_pairs``."""
     out: dict = {"live_rounds": len(runs["plain"])}
 
     def overhead(kind: str, name: str, value) -> None:
-        view = [value(r) for r in runs[kind]]
-        plain = [value(r) for r in runs["plain"]]
-        out[name] = round(statistics.median(view) / statistics.median(plain) - 1.0, 4)
-        out[name + "_spread"] = spread([v / p - 1.0 for v, p in zip(view, plain)], higher_is_better=False, digits=3)
+        p = paired([value(r) for r in runs[kind]], [value(r) for r in runs["plain"]])
+        out[name] = p["median"]
+        out[name + "_spread"] = spread(p["pairs"], higher_is_better=False, digits=3)
+        out[name + "_pairs"] = p
 
     overhead("page", "live_overhead_fraction", lambda r: r["wall_s"])
     overhead("feed", "live_overhead_fraction_no_page", lambda r: r["wall_s"])
-    overhead("page", "live_overhead_fraction_less_first_frame", lambda r: r["wall_s"] - r["first_frame_s"])
     overhead("page", "live_overhead_cpu_fraction", lambda r: r["cpu_s"])
     overhead("feed", "live_overhead_cpu_fraction_no_page", lambda r: r["cpu_s"])
-    med = lambda kind, key: round(statistics.median(r[key] for r in runs[kind]), 3)  # noqa: E731
-    out["live_cpu_s"] = {  # medians, each part until the run's end
-        "plain_run": med("plain", "cpu_s"),
-        "run": med("page", "cpu_s"),
-        "mission_process": med("page", "mission_cpu_s"),
-        "log_process": med("page", "log_cpu_s"),
-        "server_threads": med("page", "server_cpu_s"),
-        "feed_on_tick": med("page", "feed_tick_cpu_s"),
-        "browser": med("page", "browser_cpu_s"),
-        "no_page_server_threads": med("feed", "server_cpu_s"),
-        "no_page_feed_on_tick": med("feed", "feed_tick_cpu_s"),
+    overhead("page", "live_overhead_main_thread_cpu_fraction", lambda r: r["main_cpu_s"])
+    med = lambda kind, key: round(statistics.median(r[key] for r in runs[kind]), 4)  # noqa: E731
+    out["live_cpu_s"] = {  # medians over the rounds, from the mission's first tick to its end
+        kind: {part: med(kind, part + "_cpu_s") for part in PARTS} | {"all": med(kind, "cpu_s")} for kind in KINDS
+    }
+    out["live_feed_on_tick_s"] = {kind: med(kind, "feed_tick_s") for kind in ("page", "feed")}  # wall, in main
+    out["live_cpu_added_s"] = {  # the page run's parts less the same round's plain run's, median of the pairs
+        part: round(
+            statistics.median(v[part + "_cpu_s"] - p[part + "_cpu_s"] for v, p in zip(runs["page"], runs["plain"])), 4
+        )
+        for part in PARTS
     }
     out["live_page_heads"] = med("page", "heads")
     out["live_walls_s"] = {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}
-    out["live_first_frame_s"] = {k: [round(r["first_frame_s"], 2) for r in rs] for k, rs in runs.items()}
+    out["live_warm_up_s"] = {k: [round(r["warm_up_s"], 2) for r in rs] for k, rs in runs.items()}
     out["live_measured"] = (
-        "reparto run missions/deliver_parcel.yaml --seed 0 --json: plain, with --view --speed max and a "
-        "page following it, with --view --speed max and no page; rounds interleaved (kinds rotated); "
-        "wall: the run's own wall time (ms); overhead: median over median - 1, spread over the rounds' pairs; "
-        "CPU: user+system until the run's end of the run's process, its log process, the view server's threads "
-        "and the feed's on_tick (both inside the run's process), the browser's processes"
+        "reparto run missions/deliver_parcel.yaml --seed 0 --json (bench/_view_run.py: the real command, the "
+        "renderer's first frame taken before the mission's wall clock starts, as bench/mission.py does): plain, "
+        "with --view --speed max and a page following it, with --view --speed max and no page; rounds "
+        "interleaved (kinds rotated); wall: the run's own wall time (ms); each figure the median over the rounds "
+        "of the pair (view run / the same round's plain run - 1), quartiles and every pair in _pairs; CPU: "
+        "user+system from the mission's first tick to its end (ns, /proc schedstat) of the run's main thread, "
+        "the view server's threads, the native threads, the browser's processes, and the log process's in all; "
+        "_cpu_fraction: all of these together"
     )
     return out
 

@@ -13,7 +13,6 @@ mid-run gets the history so far, and the same page works on either.
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 import time
 from collections import deque
@@ -94,6 +93,22 @@ def _slim(values: dict[str, Any], index: int, latest: dict[str, tuple[int, Any]]
     return out
 
 
+def thin(a: np.ndarray, limit: int) -> np.ndarray | None:
+    """Up to ``limit`` (x, y) rows of an array of points or poses, evenly
+    spaced (the rows :func:`model.points` picks), as a new float array, not
+    yet rounded: cheap enough for the tick's thread (a slice, no list), an
+    array a tenth of a list's memory. None if it is not such an array."""
+    if a.ndim != 2 or a.shape[1] < 2 or not len(a):
+        return None
+    try:
+        a = np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if len(a) > limit:
+        return a[np.linspace(0, len(a) - 1, limit).astype(int), :2]  # fancy indexing copies
+    return a[:, :2].copy()
+
+
 class _World(NamedTuple):
     est: Any
     truth: Pose2D | None
@@ -137,8 +152,9 @@ class LiveFeed(TickObserver):
         self.outcome: dict[str, Any] | None = None
         self.latest: dict[str, tuple[int, Any]] = {}
         """Key -> (tick index, value) of the newest large value written."""
-        self.tick_cpu_s = 0.0
-        """CPU seconds ``on_tick`` has spent on the tick's thread (what the mission pays the feed)."""
+        self.tick_s = 0.0
+        """Seconds spent in ``on_tick`` on the tick's thread (what the mission pays the feed), by the
+        wall clock: an upper bound of its CPU (a preemption inside it counts too)."""
         self._last_notify = 0.0
         self._objects: tuple = ((), None)
         self._scan: Any = None  # the last LaserScan
@@ -168,10 +184,10 @@ class LiveFeed(TickObserver):
         self._wake(force=True)
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
-        cpu0 = time.thread_time()
+        t0 = time.perf_counter()  # not thread_time: a system call (~1 us, a point to be preempted) twice a tick
         self._keep(record, telemetry, blackboard)
         self._wake()
-        self.tick_cpu_s += time.thread_time() - cpu0
+        self.tick_s += time.perf_counter() - t0
 
     def _keep(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
         index = len(self.records)
@@ -189,8 +205,7 @@ class LiveFeed(TickObserver):
         particles = self._kinds.get(blackboard, kinds.PARTICLES)
         seen, kept_t, kept = self._particles
         if particles is not seen and record.t_s - kept_t >= PARTICLES_PERIOD_S - 1e-9:
-            pts = model.points(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
-            kept = np.array(pts) if pts else None  # an array: a tenth of a list's memory
+            kept = thin(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
             self._particles = (particles, record.t_s, kept)
         if telemetry is not None and telemetry.scan is not None:
             self._scan = telemetry.scan  # the last scan, as the log's reader finds it
@@ -208,7 +223,10 @@ class LiveFeed(TickObserver):
         if telemetry is not None and telemetry.new_frames:
             self.frames.extend(telemetry.new_frames)
         if record.blackboard and any(_big(v) for v in record.blackboard.values()):
-            record = dataclasses.replace(record, blackboard=_slim(record.blackboard, index, self.latest))
+            r = record  # the constructor, not dataclasses.replace (a quarter of its cost)
+            record = TickRecord(
+                r.tick, r.t_s, r.root_status, r.nodes, _slim(r.blackboard, index, self.latest), r.messages
+            )
         for ev in self.events.pop_due(record.t_s) if self.events else ():
             self.event_records.append((index, event_record(record.tick, record.t_s, ev)))
         self.records.append(record)  # after its events: the timeline, catching up, takes both
@@ -333,7 +351,7 @@ class LiveSource:
             world={
                 "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
                 "truth": model.pose(w.truth),
-                "particles": w.particles.tolist() if w.particles is not None else None,
+                "particles": np.round(w.particles, 3).tolist() if w.particles is not None else None,
                 "scan": model.scan_json(
                     scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m), scan.T_base_laser
                 )

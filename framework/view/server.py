@@ -13,7 +13,7 @@ loop's thread pool. Routes::
     GET /api/map.png        the occupancy map
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
     GET /api/stats          what serving has cost: the server's CPU seconds, heads
-                            sent, the live feed's CPU on the tick's thread
+                            sent, the live feed's seconds on the tick's thread
     GET /ws                 live: {"type": "head", "state": ..., "timeline": ...} as ticks come
                             (the timeline at most every TIMELINE_PERIOD_S),
                             each once the page has answered {"type": "drawn",
@@ -291,7 +291,7 @@ class ViewServer:
             {
                 "server_cpu_s": threads_cpu_s(list(self._thread_ids)),
                 "heads_sent": self.heads_sent,
-                "feed_tick_cpu_s": round(feed.tick_cpu_s, 4) if feed is not None else None,
+                "feed_tick_s": round(feed.tick_s, 4) if feed is not None else None,
                 "feed_ticks": len(feed.records) if feed is not None else None,
             }
         )

@@ -68,7 +68,7 @@ def test_a_page_gets_the_newest_head_only_after_it_drew_the_last():
     assert seen[0] <= 4 and seen[1:] == [199], seen  # the ticks in between were dropped, the newest sent
     # what serving cost: the two heads sent, the server's threads' CPU, the feed's on the tick's thread
     assert stats["heads_sent"] == 2 and stats["feed_ticks"] == 200, stats
-    assert stats["server_cpu_s"] >= 0 and stats["feed_tick_cpu_s"] > 0, stats
+    assert stats["server_cpu_s"] >= 0 and stats["feed_tick_s"] > 0, stats
 
 
 def test_threads_cpu_counts_the_threads_named():

@@ -1,0 +1,53 @@
+"""bench/view.py's live figures: each the median of the rounds' own pairs
+(not a ratio of medians), with quartiles; every part of the CPU split kept
+apart by kind."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+sys.path.insert(0, str(BENCH))
+import view  # noqa: E402
+
+
+def test_a_figure_is_the_median_of_the_rounds_pairs_with_quartiles():
+    # round 2's machine was twice as slow for both runs: its pair is 0.1, as the others'
+    p = view.paired([1.1, 2.2, 1.0, 1.3], [1.0, 2.0, 1.0, 1.0])
+    assert p["median"] == 0.1 and p["n"] == 4
+    assert p["pairs"] == [0.0, 0.1, 0.1, 0.3]
+    assert (p["min"], p["q1"], p["q3"], p["max"]) == (0.0, 0.075, 0.15, 0.3)
+    # the ratio of the medians would say 0.1/1.5 = 0.05 here, the pairs 0.1
+    assert view.paired([1.1], [1.0])["q1"] == view.paired([1.1], [1.0])["q3"] == 0.1
+
+
+def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0) -> dict:
+    return {
+        "wall_s": wall,
+        "warm_up_s": 4.0,
+        "main_cpu_s": main,
+        "server_cpu_s": server,
+        "native_cpu_s": 0.3,
+        "log_cpu_s": 0.8,
+        "browser_cpu_s": browser,
+        "cpu_s": main + server + 0.3 + 0.8 + browser,
+        "heads": 5 if browser else 0,
+        "feed_tick_s": 0.05,
+    }
+
+
+def test_live_figures_pair_each_view_run_with_its_rounds_plain_run():
+    runs = {
+        "plain": [_run(3.5, 3.2), _run(7.0, 3.3)],
+        "page": [_run(3.6, 3.25, browser=0.3, server=0.05), _run(7.3, 3.35, browser=0.4, server=0.05)],
+        "feed": [_run(3.5, 3.2, server=0.01), _run(7.0, 3.3, server=0.01)],
+    }
+    out = view.live_figures(runs)
+    assert out["live_rounds"] == 2
+    assert out["live_overhead_fraction_pairs"]["pairs"] == [0.0286, 0.0429]
+    assert out["live_overhead_fraction"] == 0.0357  # the pairs' median, not 10.9/10.5 - 1
+    assert out["live_overhead_fraction_no_page"] == 0.0
+    assert out["live_cpu_added_s"]["browser"] == 0.35 and out["live_cpu_added_s"]["server"] == 0.05
+    assert out["live_cpu_s"]["page"]["server"] == 0.05 and out["live_cpu_s"]["plain"]["browser"] == 0.0
+    assert out["live_page_heads"] == 5
