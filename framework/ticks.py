@@ -7,6 +7,7 @@ definition that both sides share.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -71,12 +72,55 @@ class TickRecord:
     messages: tuple[LogMessage, ...] = ()
 
 
+class LazyPoses(Mapping[str, np.ndarray]):
+    """Named 4x4 poses read from the world when first looked at.
+
+    A backend hands its truth's link and object poses this way: each costs a
+    physics-engine call, and the log writes them at most ``tf_hz`` (every
+    other tick), so a tick that looks at none pays none. ``read()`` gives the
+    poses; ``current()`` says whether it still gives this tick's (false
+    once the world stepped): looked at after that, the poses raise instead
+    of being the next step's.
+    """
+
+    __slots__ = ("_read", "_current", "_poses")
+
+    def __init__(self, read: Callable[[], dict[str, np.ndarray]], current: Callable[[], bool]):
+        self._read, self._current = read, current
+        self._poses: dict[str, np.ndarray] | None = None
+
+    def _get(self) -> dict[str, np.ndarray]:
+        poses = self._poses
+        if poses is None:
+            if not self._current():
+                raise RuntimeError("telemetry poses looked at after the world stepped: read them in on_tick")
+            poses = self._poses = self._read()
+        return poses
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._get()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._get())
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+    def values(self):
+        return self._get().values()
+
+    def items(self):
+        return self._get().items()
+
+
 @dataclass
 class Telemetry:
     """What the robot sensed and where things truly were, after a tick.
 
     Filled by the world backend for the logger; ``*_true`` fields are ground
-    truth and must never reach a skill.
+    truth and must never reach a skill. ``object_poses_true`` and
+    ``link_poses_true`` may be :class:`LazyPoses` (read when looked at,
+    within the tick's ``on_tick``).
     """
 
     t_s: float
@@ -85,5 +129,5 @@ class Telemetry:
     joints: JointStates | None = None
     new_frames: list[CameraFrame] = field(default_factory=list)
     robot_pose_true: Pose2D | None = None
-    object_poses_true: dict[str, np.ndarray] = field(default_factory=dict)
-    link_poses_true: dict[str, np.ndarray] = field(default_factory=dict)
+    object_poses_true: Mapping[str, np.ndarray] = field(default_factory=dict)
+    link_poses_true: Mapping[str, np.ndarray] = field(default_factory=dict)

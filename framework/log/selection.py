@@ -61,7 +61,8 @@ class LoggedTick:
 
     ``writes`` / ``snapshot`` are blackboard values made small by
     :func:`~reparto.framework.log.values.compact`; the world fields are
-    ``None`` (or empty) when nothing is written this tick; ``transforms`` are
+    ``None`` (or empty) when nothing is written this tick; ``nodes`` are the
+    tick record's ``(id, status, feedback)`` as plain tuples; ``transforms`` are
     ``(parent, child, T_parent_child)`` with a 4x4 matrix or a Pose2D.
     """
 
@@ -83,9 +84,11 @@ class LoggedTick:
     obstacles: np.ndarray | None = None
     pose_error: tuple[float, float] | None = None
     tf_input: tuple | None = None
-    """``(est, truth, link poses, object poses, T_base_laser)`` when /tf is
-    due (at most ``tf_hz``); :meth:`TickSelector.refine` turns it into
-    ``transforms`` (the frames that moved)."""
+    """``(est, truth, link names, object names, T_world_frames, T_base_laser)``
+    when /tf is due (at most ``tf_hz``): the links' and objects' 4x4 world
+    poses stacked in one N x 4 x 4 array (one buffer to send, not one an
+    entry); :meth:`TickSelector.refine` turns it into ``transforms`` (the
+    frames that moved)."""
 
 
 class TickSelector:
@@ -122,7 +125,10 @@ class TickSelector:
 
     def __call__(self, record: TickRecord, tel: Telemetry | None, bb: Mapping[str, Any]) -> LoggedTick:
         t = float(record.t_s)
-        out = LoggedTick(int(record.tick), t, record.root_status, tuple(record.nodes), messages=tuple(record.messages))
+        # the nodes as plain (id, status, feedback) tuples: pickled without a call a node
+        out = LoggedTick(
+            int(record.tick), t, record.root_status, tuple(map(tuple, record.nodes)), messages=tuple(record.messages)
+        )
         if record.blackboard:
             out.writes = {str(k): compact(v) for k, v in record.blackboard.items()}
         if self._due("snapshot", t, self._snapshot_period):
@@ -183,7 +189,16 @@ class TickSelector:
         if (est is not None or truth is not None or tel.link_poses_true or tel.object_poses_true) and self._due(
             "tf", t, self._tf_period
         ):
-            out.tf_input = (est, truth, dict(tel.link_poses_true), dict(tel.object_poses_true), self._T_base_laser)
+            links, objects = tel.link_poses_true, tel.object_poses_true
+            poses = [*links.values(), *objects.values()]
+            out.tf_input = (
+                est,
+                truth,
+                tuple(links),
+                tuple(objects),
+                np.array(poses) if poses else None,
+                self._T_base_laser,
+            )
 
     def refine(self, lt: LoggedTick) -> LoggedTick:
         """The second, value-based half of the selection (the log process's
@@ -196,7 +211,7 @@ class TickSelector:
             lt.tf_input = None
         return lt
 
-    def _transforms(self, t: float, est, truth, links: dict, objects: dict, laser) -> list | None:
+    def _transforms(self, t: float, est, truth, links: tuple, objects: tuple, T_all, laser) -> list | None:
         """The /tf entries of a tick where /tf is due: the bases whenever
         they moved, the arm links (relative to the true base: they change
         only when the arm moves) and the parcels (relative to the world)
@@ -208,7 +223,7 @@ class TickSelector:
         parents = [link_parent] * len(links) + [fr.WORLD] * len(objects)
         changed = []
         if names:
-            T_all = np.array(list(links.values()) + list(objects.values()), dtype=float)
+            T_all = np.array(T_all, dtype=float)
             n_links = len(links)
             if truth is not None and n_links:
                 T_all[:n_links] = truth.inverse().matrix() @ T_all[:n_links]

@@ -101,14 +101,36 @@ def repr_value(value: Any) -> dict:
     return {"__type__": "repr", "type": type(value).__name__, "repr": text[:200]}
 
 
+_DTYPE_NAMES: dict[np.dtype, str] = {}
+"""``str(dtype)`` of the plain numeric dtypes (numpy makes it in Python: a
+particle cloud's summary, every tick, paid several microseconds for it)."""
+
+
+def _dtype_name(dtype: np.dtype) -> str:
+    name = _DTYPE_NAMES.get(dtype)
+    if name is None:
+        name = str(dtype)
+        if dtype.kind in "biufc" and dtype.fields is None and len(_DTYPE_NAMES) < 64:
+            _DTYPE_NAMES[dtype] = name
+    return name
+
+
 def _array_to_json(a: np.ndarray) -> dict:
-    out: dict[str, Any] = {"__type__": "ndarray", "dtype": str(a.dtype), "shape": list(a.shape)}
+    out: dict[str, Any] = {"__type__": "ndarray", "dtype": _dtype_name(a.dtype), "shape": list(a.shape)}
     if a.size <= MAX_EXACT_ELEMENTS:
         out["data"] = to_json(a.tolist())
     elif a.dtype.kind in "biuf" and a.size:
         # each reduction once (a particle cloud is summarized every tick): a
         # finite min and max mean no inf and no nan, so the whole array counts
         whole = a.dtype.kind != "f" or a.flags.c_contiguous
+        if whole and a.dtype == np.float64 and type(a) is np.ndarray:
+            # the ufuncs that min(), max() and mean() call, without their
+            # Python wrappers: mean() of float64 is add.reduce / size, the same bits
+            lo, hi = float(np.minimum.reduce(a, axis=None)), float(np.maximum.reduce(a, axis=None))
+            if math.isfinite(lo) and math.isfinite(hi):
+                out["min"], out["max"] = lo, hi
+                out["mean"] = to_json(float(np.add.reduce(a, axis=None) / a.size))
+                return out
         lo, hi = (a.min(), a.max()) if whole else (np.nan, np.nan)
         finite = a
         if a.dtype.kind == "f" and not (whole and np.isfinite(lo) and np.isfinite(hi)):

@@ -25,7 +25,7 @@ import sapien
 
 from ..errors import Diagnostic, InputError
 from ..scene import Scene, SceneEvent
-from ..ticks import Telemetry
+from ..ticks import LazyPoses, Telemetry
 from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
@@ -370,6 +370,7 @@ class SimBackend:
     def telemetry(self) -> Telemetry:
         """Sensor readings and truth for the logger; camera frames since the last call."""
         frames, self._new_frames = self._new_frames, []
+        current = lambda n=self._substeps: self._substeps == n  # noqa: E731 - the poses are this step's
         return Telemetry(
             t_s=self._t,
             odometry=self._odom.reading(),
@@ -377,8 +378,8 @@ class SimBackend:
             joints=self._port.last_joints,  # read at the last step's end; nothing moved since
             new_frames=frames,
             robot_pose_true=self.truth.robot_pose(),
-            object_poses_true=self.truth.object_poses(),
-            link_poses_true=self.truth.link_poses(),
+            object_poses_true=LazyPoses(self.truth.object_poses, current),  # read when looked at (the log: at tf_hz)
+            link_poses_true=LazyPoses(self.truth.link_poses, current),
         )
 
     def close(self) -> None:

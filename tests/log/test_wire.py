@@ -41,7 +41,7 @@ def test_a_selected_tick_comes_back_equal_field_by_field():
         scan=LaserScan(0.3, -2.0, 0.01, 0.05, 5.6, np.array([1.0, np.inf, 2.5]), Pose2D(0.2, 0.0, 0.0)),
         joints=JointStates(0.35, ("a", "b"), np.array([0.1, 0.2], np.float32), np.zeros(2, np.float32), 0.03),
         particles=rng.normal(size=(200, 3)),
-        tf_input=(None, Pose2D(0, 0, 0), {"arm_base": np.eye(4)}, {}, None),
+        tf_input=(None, Pose2D(0, 0, 0), ("arm_base",), (), np.eye(4)[None], None),
         pose_error=(0.01, 0.002),
     )
     back = pickle.loads(wire.dumps(("ticks", [lt])))
@@ -74,3 +74,23 @@ def test_an_array_summary_counts_only_finite_values():
     got = _array_to_json(a)
     assert (got["min"], got["max"], got["mean"]) == (float(finite.min()), float(finite.max()), float(finite.mean()))
     assert "min" not in _array_to_json(np.full((10, 10), np.nan))
+
+
+def test_a_float64_summary_is_numpys_min_max_and_mean_to_the_bit():
+    """The summary of a plain float64 array calls the reductions without
+    numpy's wrappers; what it gives must be min(), max() and mean() exactly
+    (the log's bytes do not change), and anything else takes numpy's way."""
+    rng = np.random.default_rng(3)
+    for size in (65, 66, 127, 999, 2000 * 3, 12345):
+        for scale in (1e-3, 1.0, 1e7, 1e306):
+            a = rng.normal(5.0, 3.0, size) * scale
+            for arr in (a, a.reshape(-1, 3) if size % 3 == 0 else a[None]):
+                with np.errstate(over="ignore"):  # the 1e306 arrays' sums overflow: their mean is inf
+                    got, mean = _array_to_json(arr), float(arr.mean())
+                assert (got["min"], got["max"]) == (float(arr.min()), float(arr.max()))
+                assert got["mean"] == (mean if np.isfinite(mean) else {"__type__": "float", "value": repr(mean)})
+    strided = rng.normal(size=(300, 4))[:, ::2]  # not contiguous: numpy's own reductions
+    assert _array_to_json(strided)["mean"] == float(strided.mean())
+    masked = np.ma.masked_greater(np.arange(300.0), 100.0)  # a subclass: its own min/max/mean
+    assert _array_to_json(masked)["max"] == float(masked.max()) == 100.0
+    assert _array_to_json(np.arange(300, dtype=np.float32))["dtype"] == "float32"

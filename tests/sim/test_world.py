@@ -43,6 +43,12 @@ def test_world_builds_and_steps_headless(home_backend):
     assert tel.scan is not None and tel.odometry is not None and tel.joints is not None
     assert set(tel.object_poses_true) == {"parcel_7", "parcel_12"}
     assert "gripper_tcp" in tel.link_poses_true
+    # the truth's poses are read when looked at, and are this step's
+    np.testing.assert_array_equal(tel.link_poses_true["gripper_tcp"], b.truth.link_poses()["gripper_tcp"])
+    late = b.telemetry()
+    b.step(0.05)
+    with pytest.raises(RuntimeError, match="after the world stepped"):
+        dict(late.object_poses_true)
 
 
 def test_laser_sees_walls_where_the_geometry_says(home_backend, office):
