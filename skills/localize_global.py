@@ -85,6 +85,7 @@ class PoseEstimator:
         lost_fit: float = 0.5,
         lost_scans: int = 5,
         fit_tol_m: float = 0.1,
+        occlusion_near_m: float = 0.6,
     ):
         self.world = world
         self.pf = pf
@@ -98,6 +99,9 @@ class PoseEstimator:
         self.last_scan = None
         self.fit = 1.0
         self.bad_fits = 0
+        self.occlusion_near_m = occlusion_near_m
+        self.occlusion_spread_m = 0.3
+        self.max_occluded = 0.5
         self.known = None
         """Optional callable returning ``K x 2`` world points of known
         unmapped obstacles (the skill reads them from the blackboard)."""
@@ -119,12 +123,40 @@ class PoseEstimator:
         bx, by = mcl.scan_endpoints_base(
             scan.ranges_m[sel], scan.angles_rad[sel], scan.T_base_laser, scan.range_min_m, scan.range_max_m
         )
+        known = self.known_obstacles()
+        self.pf.set_known_obstacles(known)
+        keep = self.explained_beams(odom, bx, by)
+        if keep is not None:
+            bx, by = bx[keep], by[keep]
         self.pf.correct(bx, by)
         est, _ = self.pf.estimate()
         self.T_world_odom = est.compose(odom.inverse())
-        self.fit = mcl.scan_fit(self.pf.field, est, bx, by, self.fit_tol_m, self.known_obstacles())
+        self.fit = mcl.scan_fit(self.pf.field, est, bx, by, self.fit_tol_m, known)
         self.bad_fits = self.bad_fits + 1 if self.fit < self.lost_fit else 0
         return True
+
+    def explained_beams(self, odom: Pose2D, bx: np.ndarray, by: np.ndarray) -> np.ndarray | None:
+        """Mask of the beams the update uses, or None for all of them: with
+        recorded obstacles and a cloud that tracks (tighter than
+        ``occlusion_spread_m``), the beams that end near a recorded obstacle
+        yet on none at the predicted pose (:func:`mcl.occluded_beams`: the
+        unrecorded faces of an unmapped object) are left out -- unless that
+        is more than ``max_occluded`` of them, when the pose rather than the
+        scan is wrong."""
+        from .lib import mcl
+
+        pf = self.pf
+        if pf.near_known_m is None or len(bx) == 0 or self.T_world_odom is None:
+            return None
+        if pf.spread()[0] > self.occlusion_spread_m:
+            return None
+        occluded = mcl.occluded_beams(
+            pf.near_known_m, pf.field, self.T_world_odom.compose(odom), bx, by, self.occlusion_near_m, self.fit_tol_m
+        )
+        n = int(occluded.sum())
+        if n == 0 or n > self.max_occluded * len(bx):
+            return None
+        return ~occluded
 
     def known_obstacles(self):
         """Obstacles the map lacks that follow_path recorded (they explain

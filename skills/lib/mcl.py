@@ -409,6 +409,76 @@ def free_cells_world(m: OccupancyMap, clearance_m: float = 0.0) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------
+# unmapped obstacles the robot recorded
+
+
+def occupancy_with_points(m: OccupancyMap, points_xy: np.ndarray) -> OccupancyMap:
+    """The map with every cell that holds one of ``points_xy`` (world
+    ``K x 2`` metres; points off the map are dropped) marked occupied: the
+    map plus the obstacles the robot recorded, for a likelihood field that
+    explains beams ending on them."""
+    occ = m.occupied.copy()
+    rows, cols = _point_cells(m, points_xy)
+    occ[rows, cols] = True
+    return OccupancyMap(occ, m.resolution_m, m.origin, m.unknown)
+
+
+def _point_cells(m: OccupancyMap, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    rows, cols = m.world_to_cell(p[:, 0], p[:, 1])
+    ok = (rows >= 0) & (rows < m.shape[0]) & (cols >= 0) & (cols < m.shape[1])
+    return rows[ok], cols[ok]
+
+
+def distance_to_points_m(m: OccupancyMap, points_xy: np.ndarray) -> np.ndarray:
+    """For every map cell, the distance (metres, cell centre to cell
+    centre) to the nearest cell holding one of ``points_xy``; ``inf``
+    everywhere when there is none."""
+    rows, cols = _point_cells(m, points_xy)
+    if len(rows) == 0:
+        return np.full(m.shape, np.inf, dtype=np.float32)
+    free = np.ones(m.shape, dtype=np.uint8)
+    free[rows, cols] = 0
+    return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * np.float32(m.resolution_m)
+
+
+def occluded_beams(
+    near_dist_m: np.ndarray,
+    field: LikelihoodField,
+    pose: Pose2D,
+    bx: np.ndarray,
+    by: np.ndarray,
+    near_m: float,
+    fit_m: float,
+) -> np.ndarray:
+    """Mask of the beams (endpoints in the base frame, metres) that, with
+    the base at ``pose``, end within ``near_m`` of a recorded obstacle
+    (``near_dist_m``: :func:`distance_to_points_m` on ``field``'s map) but
+    farther than ``fit_m`` from any obstacle of ``field`` (the map plus the
+    recorded points): the faces of an unmapped object the robot did not
+    record. Such a beam says nothing about the pose -- it ends where the map
+    cannot explain it whatever the pose -- yet a likelihood field would let
+    it pull the estimate toward wherever it happens to land on a wall; the
+    filter leaves it out (as AMCL's beam skipping does)."""
+    m = field.map
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    wx = pose.x + c * bx - s * by
+    wy = pose.y + s * bx + c * by
+    rows, cols = m.world_to_cell(wx, wy)
+    inside = (rows >= 0) & (rows < m.shape[0]) & (cols >= 0) & (cols < m.shape[1])
+    out = np.zeros(len(bx), dtype=bool)
+    r, cc = rows[inside], cols[inside]
+    near = near_dist_m[r, cc] < near_m
+    k = max(1, int(field.oversample))
+    fr = np.floor((wy[inside] - m.origin.y) / field.table_res_m).astype(int)
+    fc = np.floor((wx[inside] - m.origin.x) / field.table_res_m).astype(int)
+    fr = np.clip(fr, 0, m.shape[0] * k - 1)
+    fc = np.clip(fc, 0, m.shape[1] * k - 1)
+    out[inside] = near & (field.dist_m[fr, fc] >= fit_m)
+    return out
+
+
+# --------------------------------------------------------------------------
 # the filter
 
 
@@ -484,6 +554,11 @@ class ParticleFilter:
         self.cfg = config or MCLConfig()
         self.rng = np.random.default_rng(seed)
         self.field = field or LikelihoodField(occ)
+        self.map_field = self.field
+        """The field of the map alone; ``field`` adds the recorded obstacles."""
+        self.near_known_m: np.ndarray | None = None
+        """Per map cell, metres to the nearest recorded obstacle point (None: none)."""
+        self._known_key: bytes = b""
         self.free_xy = free_cells_world(occ, self.cfg.clearance_m)
         if len(self.free_xy) == 0:
             self.free_xy = free_cells_world(occ, 0.0)
@@ -499,6 +574,30 @@ class ParticleFilter:
     def _changed(self) -> None:
         """The particles or weights changed: drop the cached statistics."""
         self._cache.clear()
+
+    def set_known_obstacles(self, points_xy: np.ndarray | None) -> bool:
+        """Obstacles the map lacks that the robot recorded (world ``K x 2``
+        metres, None or empty: none): the likelihood field becomes that of
+        the map plus their cells, so beams ending on them fit. Rebuilt only
+        when the points change (a few ms); returns whether they did."""
+        pts = np.zeros((0, 2)) if points_xy is None else np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+        key = pts.tobytes()
+        if key == self._known_key:
+            return False
+        self._known_key = key
+        base = self.map_field
+        if len(pts) == 0:
+            self.field, self.near_known_m = base, None
+        else:
+            self.field = LikelihoodField(
+                occupancy_with_points(base.map, pts),
+                z_hit=base.z_hit,
+                z_rand=base.z_rand,
+                oversample=base.oversample,
+                impl=base.impl,
+            )
+            self.near_known_m = distance_to_points_m(base.map, pts)
+        return True
 
     # --- initialization
     def uniform_poses(self, n: int) -> np.ndarray:
