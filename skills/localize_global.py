@@ -10,7 +10,11 @@ location such as ``home`` or ``{x, y, yaw}``) and does not move.
 On convergence the skill starts the ``pose_estimator`` service: every tick
 it applies the odometry increment, and on every new scan the sensor update,
 and writes ``robot_pose_est``, ``robot_pose_cov``, ``particles`` and
-``localized`` (False once the cloud spreads out again: lost).
+``localized`` (False once the cloud spreads out again: lost). The
+obstacles other skills recorded in ``map_obstacles`` count as mapped for
+the filter, and beams that end beside them on nothing known are left out
+(docs/architecture.md, "Localization explains the obstacles the robot
+recorded").
 """
 
 from __future__ import annotations

@@ -11,6 +11,10 @@ robotics does it:
   tabulated once per ``sigma`` so one beam costs one table lookup; the loop
   over particles x beams is compiled with numba (measured ~4x faster than
   the vectorized numpy version at 10000 x 60, see bench/navigation.py).
+  Obstacles the map lacks that the robot recorded join the field
+  (:meth:`ParticleFilter.set_known_obstacles`), and :func:`occluded_beams`
+  finds the beams that end beside them on nothing the field knows, for
+  the caller to leave out.
 * **Motion model**: the odometry increment expressed in the previous odom
   base frame ``(dx, dy, dyaw)`` (a mecanum base moves sideways, so the
   rot-trans-rot decomposition of a differential drive does not fit), with
