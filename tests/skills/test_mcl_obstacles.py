@@ -140,3 +140,29 @@ def test_a_scan_blocked_by_a_recorded_crate_does_not_pull_the_estimate():
         # its recorded face known: the estimate stays put, nothing injected
         worst, injected, cluster = track_beside_the_crate(crate_face_west(), seed)
         assert worst < 0.06 and injected < 0.01 and cluster > 0.99, (seed, worst, injected, cluster)
+
+
+def test_the_estimator_leaves_out_occluded_beams_only_while_they_are_few_and_it_tracks():
+    m = corridor()
+    pose = Pose2D(5.0, 1.12, 0.0)
+    sim = CorridorWorld(with_crate(m), pose, 0)
+    pf = mcl.ParticleFilter(m, mcl.MCLConfig(particles=500), seed=0)
+    pf.init_local(pose, 0.01, 0.01)
+    est = PoseEstimator(sim, pf, beams=60)
+    pf.set_known_obstacles(crate_face_west())
+    est.T_world_odom = pose  # odometry at the origin: the predicted pose is `pose`
+    odom = Pose2D(0.0, 0.0, 0.0)
+    # world endpoints: on the crate's unrecorded north face, and on the north wall
+    face = np.column_stack([np.linspace(5.0, 5.15, 4), np.full(4, 0.76)])
+    wall = np.column_stack([np.linspace(4.0, 6.0, 8), np.full(8, 1.5)])
+
+    def base(points):
+        return points[:, 0] - pose.x, points[:, 1] - pose.y  # yaw 0
+
+    bx, by = base(np.vstack([face, wall]))
+    keep = est.explained_beams(odom, bx, by)
+    assert keep is not None and list(keep) == [False] * 4 + [True] * 8
+    bx, by = base(np.vstack([face, face, face, wall[:2]]))  # most of the scan unexplained: the pose is the suspect
+    assert est.explained_beams(odom, bx, by) is None
+    pf.init_local(pose, 1.0, 1.0)  # a spread cloud: no pose to judge the beams from
+    assert est.explained_beams(odom, *base(np.vstack([face, wall]))) is None
