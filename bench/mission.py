@@ -10,7 +10,13 @@
   sent alone, ``log.overhead_fraction_process_plain``, and the in-process
   threaded recorder). Start-up (imports, building the world, and the
   one-off compilation of the render pipelines, ``mission.renderer_warm_up_s``)
-  is outside the loop and reported apart.
+  is outside the loop and reported apart. CPU time beside wall:
+  ``log.overhead_cpu_fraction`` is the mission process's CPU with the log
+  over without (medians; ``_spread`` from the rounds' pairs), and
+  ``log.tick_cpu_fraction`` the log's direct share: the mission thread's
+  CPU inside the calls the log adds to a tick (the runner's tick record,
+  the telemetry, the recorder's ``on_tick``; ``log.tick_cpu_s`` by part,
+  ``log.tick_cpu_us_per_tick``) over the no-log run's CPU.
 * ``delivery.success_rate``: the batch ``bench/batches/delivery.yaml``
   (seeds 1..``SEEDS``, each a random start pose and the default sensor
   noise) through ``reparto batch``'s engine on 2 workers. A run counts only
@@ -62,6 +68,31 @@ class GradingBackend:
         self.inner.close()
 
 
+class _TickCpu:
+    """The mission thread's CPU seconds (``time.thread_time``) inside the
+    calls the log adds to a tick: the runner's tick record, the telemetry
+    and the recorder's ``on_tick`` (each wrapped, ~1 us a tick for the two
+    clock reads). Read beside the whole run's CPU it is the log's direct
+    share of the tick, steadier than the with/without difference of two
+    runs on a shared machine (it misses what the log costs the rest of the
+    tick: caches, the second core's neighbour)."""
+
+    def __init__(self) -> None:
+        self.s = {"record": 0.0, "telemetry": 0.0, "recorder": 0.0}
+
+    def wrap(self, part: str, fn):
+        clock, s = time.thread_time, self.s
+
+        def timed(*args):
+            t0 = clock()
+            try:
+                return fn(*args)
+            finally:
+                s[part] += clock() - t0
+
+        return timed
+
+
 def run_one(seed: int, log: bool | str) -> dict:
     """One mission; ``log``: False, True / "process" (ProcessRecorder, as
     ``reparto run``), "thread" (the in-process McapRecorder) or
@@ -77,6 +108,11 @@ def run_one(seed: int, log: bool | str) -> dict:
         wire.dumps = lambda msg: pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
         options = {"send_every_ticks": 1}
 
+    tick_cpu = _TickCpu() if log in (True, "process") else None
+    if tick_cpu is not None:  # this fresh process runs one mission: the runner's method patched here
+        from reparto.framework.runner import Runner
+
+        Runner._record = tick_cpu.wrap("record", Runner._record)
     run = prepare(MISSION, seed=seed)
     mission, scene = run.mission, run.scene
     inner = run.make_backend(warm_renderer=False)
@@ -93,6 +129,9 @@ def run_one(seed: int, log: bool | str) -> dict:
                 **log_world(scene, inner),
                 **options,
             )
+            if tick_cpu is not None:
+                recorder.on_tick = tick_cpu.wrap("recorder", recorder.on_tick)
+                backend.telemetry = tick_cpu.wrap("telemetry", backend.telemetry)
         cpu0, child0 = time.process_time(), _children_cpu_s()
         outcome = run.run(backend=backend, observers=[recorder] if recorder else [])
         cpu_s, writer_cpu_s = time.process_time() - cpu0, _children_cpu_s() - child0
@@ -104,10 +143,12 @@ def run_one(seed: int, log: bool | str) -> dict:
         "status": outcome.status,
         "delivered": ok,
         "sim_s": outcome.sim_time_s,
+        "ticks": outcome.ticks,
         "wall_s": outcome.wall_time_s,
         "renderer_warm_up_s": startup_renderer_s,
         "cpu_s": cpu_s,
         "writer_cpu_s": writer_cpu_s,
+        "tick_cpu_s": tick_cpu.s if tick_cpu is not None else None,
         "failure_chain": [f"{c['name']}: {c['feedback']}" for c in outcome.failure_chain],
     }
 
@@ -185,8 +226,19 @@ def main(argv: list[str] | None = None) -> None:
     for kind, suffix in (("process", ""), ("process_plain", "_process_plain")):
         cpu = statistics.median(r["cpu_s"] for r in runs[kind])
         log_out["overhead_cpu_fraction" + suffix] = round(cpu / cpu_none - 1.0, 3)
+        log_out["overhead_cpu_fraction" + suffix + "_spread"] = spread(
+            [r["cpu_s"] / n["cpu_s"] - 1.0 for r, n in zip(runs[kind], runs["none"])], higher_is_better=False, digits=3
+        )
         writer = statistics.median(r["writer_cpu_s"] for r in runs[kind])
         log_out["writer_cpu_fraction" + suffix] = round(writer / cpu_none, 3)
+    # the log's direct share of the tick: the mission thread's CPU in the
+    # calls the log adds, over the no-log run's CPU (medians; parts beside)
+    parts = {
+        k: statistics.median(r["tick_cpu_s"][k] for r in runs["process"]) for k in runs["process"][0]["tick_cpu_s"]
+    }
+    log_out["tick_cpu_fraction"] = round(sum(parts.values()) / cpu_none, 3)
+    log_out["tick_cpu_s"] = {k: round(v, 4) for k, v in parts.items()}
+    log_out["tick_cpu_us_per_tick"] = round(sum(parts.values()) / seed0["ticks"] * 1e6, 1)
     trials = delivery_batch()
     ok = [t for t in trials if t["success"]]
     failures = [

@@ -49,8 +49,10 @@ _REDUCERS.update({cls: _by_fields(cls) for cls in (LoggedTick, Pose2D, LaserScan
 _REDUCERS.update(
     {
         np.ndarray: _reduce_array,
-        np.float64: lambda x: (np.float64, (float(x),)),
-        np.float32: lambda x: (np.float32, (float(x),)),
+        # numpy's own scalar reduction, called from C (a lambda here was a
+        # Python call a scalar: the pose estimate's three, every tick)
+        np.float64: operator.methodcaller("__reduce__"),
+        np.float32: operator.methodcaller("__reduce__"),
     }
 )
 
