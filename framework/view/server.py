@@ -44,8 +44,11 @@ from . import DEFAULT_HOST, DEFAULT_PORT
 
 ANSWER_TIMEOUT_S = 2.0
 """A page that has not answered a head for this long gets the next one anyway."""
-MAX_SPACING_S = 1.0
-"""Under a CPU budget, a page still gets a head at least this often."""
+MAX_SPACING_S = 2.5
+"""Under a CPU budget, a page still gets a head at least this often. At 1 s
+this floor, not the budget, set the pace (an update costs Chromium ~25 ms of
+CPU and takes the page ~40 ms to paint, so the 2 % budget asks for ~2 s), and
+the browser's CPU, the largest part of a live view's cost, was twice the budget's."""
 TIMELINE_PERIOD_S = 1.0
 """A head carries the whole timeline at most this often (and the last one
 always): the page redraws it with the head, in the same frame, rather than
