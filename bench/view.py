@@ -41,8 +41,10 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   a page already open is, when the run prints its URL (before the world is
   built).
 
-``python bench/view.py --live-only`` (the live figures alone) takes about
-5 minutes on a quiet 2-core machine with the default rounds.
+``python bench/view.py --live-only`` (the live figures alone) runs 27
+missions with the default rounds: about 12 s each on a quiet 2-core machine
+(start-up, the renderer's warm-up, ~3.5 s of ticking), so ~6 minutes (an
+estimate; 17 minutes at load 7-28, the whole script 18).
 """
 
 from __future__ import annotations
