@@ -346,9 +346,11 @@ class SimBackend:
         # the substeps' loop, ~16000 times a delivery: bound methods, no lookups
         get_qpos, physx_step = self._robot.art.get_qpos, self._scene.physx_system.step
         set_vx, set_vy, set_wz = self._robot.base_drives
+        events, hz, wheel_angle = self._events, self.physics_hz, self._wheel_angle
+        substeps, t = self._substeps, self._t
         for _ in range(n):
-            while self._events and self._events[0].at_s <= self._t + 1e-9:
-                self._fire(self._events.pop(0))
+            while events and events[0].at_s <= t + 1e-9:
+                self._fire(events.pop(0))
             # the commanded body twist as world-frame drive targets at the base's heading now
             yaw = float(get_qpos()[yaw_idx])
             c, s = math.cos(yaw), math.sin(yaw)
@@ -356,9 +358,10 @@ class SimBackend:
             set_vy(s * vx + c * vy)
             set_wz(wz)
             physx_step()
-            self._wheel_angle += wheel_turn
-            self._substeps += 1
-            self._t = self._substeps / self.physics_hz  # no drift from summing h
+            wheel_angle += wheel_turn  # in place: self._wheel_angle
+            substeps += 1
+            t = substeps / hz  # no drift from summing h
+        self._substeps, self._t = substeps, t
         self._odom.update(self._encoders(), self._t)
         if self._t + 1e-9 >= self._next_scan_t:
             self._scan = self._laser.scan(self._robot.base_pose(), self._t)
