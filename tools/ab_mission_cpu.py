@@ -1,0 +1,113 @@
+"""Side by side: the tick loop's CPU seconds of one warm mission run, two checkouts.
+
+Usage::
+
+    python tools/ab_mission_cpu.py BASE_CHECKOUT [NEW_CHECKOUT] [--rounds N]
+        [--mission missions/deliver_parcel.yaml] [--seed 0]
+
+Each round runs the mission once per checkout (the order alternating round
+by round), each in a fresh process of this interpreter with ``reparto``
+imported from that checkout, without a log, the renderer warmed before the
+loop; it times the loop (``Runner.run``) in ``time.process_time`` (CPU of
+all the process's threads: a shared machine's neighbours add wall time to
+whichever side they hit, less CPU). NEW_CHECKOUT defaults to this one; a
+checkout is any tree with the repository's layout (a git worktree, or
+``git archive REV | tar -x -C DIR``), run with this interpreter's
+dependencies. Prints one JSON object: the medians, their ratio (base / new:
+above 1, the new code is cheaper) and each round's ratio. Outcomes must
+agree (same seed, same run), else it exits 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1]
+
+_ONE = """
+import json, sys, time
+from pathlib import Path
+from reparto.framework.launch import prepare
+run = prepare(Path(sys.argv[1]), seed=int(sys.argv[2]))
+backend = run.make_backend(warm_renderer=False)
+backend.warm_up_renderer()
+cpu, wall = time.process_time(), time.perf_counter()
+outcome = run.run(backend=backend, observers=[])
+print(json.dumps({"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
+                  "status": str(outcome.status), "ticks": outcome.ticks, "sim_s": outcome.sim_time_s}))
+"""
+
+
+def _checkout(arg: str) -> Path:
+    path = Path(arg).resolve()
+    if not (path / "framework" / "launch.py").is_file():
+        print(f"{arg}:1:1: error: not a Reparto checkout (no framework/launch.py)", file=sys.stderr)
+        sys.exit(2)
+    return path
+
+
+def run_once(checkout: Path, pkg_dir: Path, mission: str, seed: int) -> dict:
+    """One run in a fresh process importing ``reparto`` from ``checkout``
+    (``pkg_dir/reparto`` links to it and leads ``PYTHONPATH``)."""
+    env = dict(os.environ, PYTHONPATH=str(pkg_dir))
+    out = subprocess.run(
+        [sys.executable, "-c", _ONE, mission, str(seed)], cwd=checkout, env=env, capture_output=True, text=True
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"{checkout}: the run failed:\n{out.stderr[-3000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("base")
+    ap.add_argument("new", nargs="?", default=str(HERE))
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--mission", default="missions/deliver_parcel.yaml")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    if args.rounds < 1:
+        print(f"--rounds:1:1: error: at least one round, not {args.rounds}", file=sys.stderr)
+        return 2
+    sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
+    cpu: dict[str, list[float]] = {k: [] for k in sides}
+    outcomes: set = set()
+    with tempfile.TemporaryDirectory() as tmp:
+        pkgs = {}
+        for k, path in sides.items():
+            pkgs[k] = Path(tmp) / k
+            pkgs[k].mkdir()
+            (pkgs[k] / "reparto").symlink_to(path, target_is_directory=True)
+        for r in range(args.rounds):
+            for k in list(sides) if r % 2 == 0 else list(sides)[::-1]:
+                d = run_once(sides[k], pkgs[k], args.mission, args.seed)
+                cpu[k].append(d["cpu_s"])
+                outcomes.add((d["status"], d["ticks"]))
+                print(f"round {r} {k}: {d}", file=sys.stderr, flush=True)
+    base, new = statistics.median(cpu["base"]), statistics.median(cpu["new"])
+    print(
+        json.dumps(
+            {
+                "mission": args.mission,
+                "seed": args.seed,
+                "rounds": args.rounds,
+                "base_cpu_s": round(base, 4),
+                "new_cpu_s": round(new, 4),
+                "ratio_base_over_new": round(base / new, 4),
+                "round_ratios": [round(b / n, 4) for b, n in zip(cpu["base"], cpu["new"])],
+                "same_outcome": len(outcomes) == 1,
+            }
+        )
+    )
+    return 0 if len(outcomes) == 1 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
