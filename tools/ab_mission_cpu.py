@@ -10,11 +10,13 @@ by round), each in a fresh process of this interpreter with ``reparto``
 imported from that checkout, without a log, the renderer warmed before the
 loop; it times the loop (``Runner.run``) in ``time.process_time`` (CPU of
 all the process's threads: a shared machine's neighbours add wall time to
-whichever side they hit, less CPU). NEW_CHECKOUT defaults to this one; a
+whichever side they hit, less CPU) and in ``time.thread_time`` of the
+loop's thread (the skills and the simulation without the renderer's
+threads, whose CPU varies most from run to run). NEW_CHECKOUT defaults to this one; a
 checkout is any tree with the repository's layout (a git worktree, or
 ``git archive REV | tar -x -C DIR``), run with this interpreter's
-dependencies. Prints one JSON object: the medians, their ratio (base / new:
-above 1, the new code is cheaper) and each round's ratio. Outcomes must
+dependencies. Prints one JSON object: for both measures the medians, their
+ratio (base / new: above 1, the new code is cheaper) and each round's ratio. Outcomes must
 agree (same seed, same run), else it exits 1.
 """
 
@@ -38,9 +40,10 @@ from reparto.framework.launch import prepare
 run = prepare(Path(sys.argv[1]), seed=int(sys.argv[2]))
 backend = run.make_backend(warm_renderer=False)
 backend.warm_up_renderer()
-cpu, wall = time.process_time(), time.perf_counter()
+cpu, thread, wall = time.process_time(), time.thread_time(), time.perf_counter()
 outcome = run.run(backend=backend, observers=[])
-print(json.dumps({"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
+print(json.dumps({"cpu_s": time.process_time() - cpu, "main_thread_cpu_s": time.thread_time() - thread,
+                  "wall_s": time.perf_counter() - wall,
                   "status": str(outcome.status), "ticks": outcome.ticks, "sim_s": outcome.sim_time_s}))
 """
 
@@ -77,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--rounds:1:1: error: at least one round, not {args.rounds}", file=sys.stderr)
         return 2
     sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
-    cpu: dict[str, list[float]] = {k: [] for k in sides}
+    cpu: dict[str, dict[str, list[float]]] = {m: {k: [] for k in sides} for m in ("cpu_s", "main_thread_cpu_s")}
     outcomes: set = set()
     with tempfile.TemporaryDirectory() as tmp:
         pkgs = {}
@@ -88,24 +91,21 @@ def main(argv: list[str] | None = None) -> int:
         for r in range(args.rounds):
             for k in list(sides) if r % 2 == 0 else list(sides)[::-1]:
                 d = run_once(sides[k], pkgs[k], args.mission, args.seed)
-                cpu[k].append(d["cpu_s"])
+                for m in cpu:
+                    cpu[m][k].append(d[m])
                 outcomes.add((d["status"], d["ticks"]))
                 print(f"round {r} {k}: {d}", file=sys.stderr, flush=True)
-    base, new = statistics.median(cpu["base"]), statistics.median(cpu["new"])
-    print(
-        json.dumps(
-            {
-                "mission": args.mission,
-                "seed": args.seed,
-                "rounds": args.rounds,
-                "base_cpu_s": round(base, 4),
-                "new_cpu_s": round(new, 4),
-                "ratio_base_over_new": round(base / new, 4),
-                "round_ratios": [round(b / n, 4) for b, n in zip(cpu["base"], cpu["new"])],
-                "same_outcome": len(outcomes) == 1,
-            }
-        )
-    )
+    figures: dict = {"mission": args.mission, "seed": args.seed, "rounds": args.rounds}
+    for m, by_side in cpu.items():
+        base, new = statistics.median(by_side["base"]), statistics.median(by_side["new"])
+        figures[m] = {
+            "base": round(base, 4),
+            "new": round(new, 4),
+            "ratio_base_over_new": round(base / new, 4),
+            "round_ratios": [round(b / n, 4) for b, n in zip(by_side["base"], by_side["new"])],
+        }
+    figures["same_outcome"] = len(outcomes) == 1
+    print(json.dumps(figures))
     return 0 if len(outcomes) == 1 else 1
 
 
