@@ -41,10 +41,14 @@ from .values import repr_value
 
 _SELECT_OPTIONS = ("particles_hz", "max_particles", "tf_hz", "snapshot_period_s")
 
-SEND_EVERY_TICKS = 5
+SEND_EVERY_TICKS = 20
 """Selected ticks go to the log process this many at a time (one pickle,
-one write to the pipe): a killed mission process loses at most the last
-``SEND_EVERY_TICKS - 1`` ticks (0.2 s at 20 Hz); the log is finalized all the same."""
+one write to the pipe, one wake-up of the child): a killed mission process
+loses at most the last ``SEND_EVERY_TICKS - 1`` ticks (~1 s at 20 Hz); the
+log is finalized all the same. Twenty rather than five cut the recorder's
+CPU on the tick by ~15-20 % in the mission (side by side, bench/mission.py's
+``log.tick_cpu_s``): a write to the pipe and the wake-up it makes cost more
+in the mission than the pickling of a tick."""
 
 
 def _picklable_values(values: Mapping[str, Any] | None, notes: list, warned: set[str]) -> dict[str, Any] | None:
