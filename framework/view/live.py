@@ -25,6 +25,7 @@ from .. import kinds
 from ..log import foxglove as fx
 from ..log import scene3d
 from ..log.events import DueEvents, event_record
+from ..log.selection import subsample
 from ..observer import TickObserver
 from ..ticks import NodeInfo, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
@@ -104,9 +105,7 @@ def thin(a: np.ndarray, limit: int) -> np.ndarray | None:
         a = np.asarray(a, dtype=float)
     except (TypeError, ValueError):
         return None
-    if len(a) > limit:
-        return a[np.linspace(0, len(a) - 1, limit).astype(int), :2]  # fancy indexing copies
-    return a[:, :2].copy()
+    return np.array(subsample(a, limit)[:, :2])
 
 
 class _World(NamedTuple):

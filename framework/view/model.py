@@ -20,6 +20,7 @@ from .. import kinds
 from ..log import frames as fr
 from ..log.analysis import AttemptTracker
 from ..log.replay import format_value
+from ..log.selection import subsample
 from ..log.values import from_json, to_json
 from ..ticks import NodeInfo, TickRecord
 from ..world import Pose2D
@@ -180,9 +181,7 @@ def points(a: Any, limit: int) -> list[list[float]] | None:
         return None
     if arr.ndim != 2 or arr.shape[1] < 2 or not len(arr):
         return None
-    if len(arr) > limit:
-        arr = arr[np.linspace(0, len(arr) - 1, limit).astype(int)]
-    return np.round(arr[:, :2], 3).tolist()
+    return np.round(subsample(arr, limit)[:, :2], 3).tolist()
 
 
 def scan_json(
