@@ -79,6 +79,11 @@ class PoseEstimator:
     fitted the map badly at the estimate (under ``lost_fit`` of the beams
     within ``fit_tol_m`` of a mapped obstacle) for ``lost_scans`` scans in
     a row, the sign of a kidnapping that leaves a tight but wrong cloud.
+
+    Occlusion (:meth:`explained_beams`): beams ending within
+    ``occlusion_near_m`` of a recorded obstacle but on nothing known are
+    left out while the cloud is tighter than ``occlusion_spread_m``, unless
+    they are more than ``max_occluded`` (a fraction) of the scan.
     """
 
     def __init__(
@@ -90,6 +95,8 @@ class PoseEstimator:
         lost_scans: int = 5,
         fit_tol_m: float = 0.1,
         occlusion_near_m: float = 0.6,
+        occlusion_spread_m: float = 0.3,
+        max_occluded: float = 0.5,
     ):
         self.world = world
         self.pf = pf
@@ -104,8 +111,8 @@ class PoseEstimator:
         self.fit = 1.0
         self.bad_fits = 0
         self.occlusion_near_m = occlusion_near_m
-        self.occlusion_spread_m = 0.3
-        self.max_occluded = 0.5
+        self.occlusion_spread_m = occlusion_spread_m
+        self.max_occluded = max_occluded
         self.known = None
         """Optional callable returning ``K x 2`` world points of known
         unmapped obstacles (the skill reads them from the blackboard)."""
