@@ -44,29 +44,42 @@ class Laser:
         self.rng = rng
         self.angle_min, self.increment = beam_angles(cfg)
         self.angles = self.angle_min + self.increment * np.arange(cfg.beams)
+        # the raycasts' arguments, filled in place every scan: PhysX takes
+        # float32 3-vectors, and the row views of one buffer cost nothing to
+        # reuse where a fresh stack, cast and list of rows cost ~40 us a scan
+        self._origin = np.zeros(3, dtype=np.float32)
+        self._dirs = np.zeros((cfg.beams, 3), dtype=np.float32)
+        self._dir_rows = list(self._dirs)
 
     def true_ranges(self, T_world_laser: Pose2D) -> np.ndarray:
         """Noise-free ranges (inf: no return) from the laser pose in the world."""
-        origin = np.array([T_world_laser.x, T_world_laser.y, self.height_m], dtype=np.float32)
+        origin = self._origin
+        origin[0], origin[1], origin[2] = T_world_laser.x, T_world_laser.y, self.height_m
         a = self.angles + T_world_laser.yaw
-        dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1).astype(np.float32)
+        # float64 cosines and sines rounded to float32 on assignment: the
+        # values ``np.stack(...).astype(np.float32)`` gave (z stays 0)
+        self._dirs[:, 0] = np.cos(a)
+        self._dirs[:, 1] = np.sin(a)
         rmax = self.cfg.range_max_m
         cast = self.system.raycast
         # one PhysX raycast a beam (SAPIEN has no batched one): iterating
-        # the rows as a list and filling a list is the cheapest Python here
+        # the rows and filling a list is the cheapest Python here
         out = [math.inf] * self.cfg.beams
-        for i, direction in enumerate(list(dirs)):
+        i = 0
+        for direction in self._dir_rows:
             hit = cast(origin, direction, rmax)
             if hit is not None:
                 out[i] = hit.distance
+            i += 1
         return np.array(out, dtype=float)
 
     def scan(self, T_world_base: Pose2D, stamp_s: float) -> LaserScan:
         ranges = self.true_ranges(T_world_base.compose(self.T_base_laser))
         finite = np.isfinite(ranges)
+        returns = ranges[finite]
         if self.cfg.noise_std_m > 0:
-            ranges[finite] += self.rng.normal(0.0, self.cfg.noise_std_m, int(finite.sum()))
-        ranges[finite] = np.clip(ranges[finite], self.cfg.range_min_m, self.cfg.range_max_m)
+            returns += self.rng.normal(0.0, self.cfg.noise_std_m, len(returns))
+        ranges[finite] = np.clip(returns, self.cfg.range_min_m, self.cfg.range_max_m)
         return LaserScan(
             stamp_s,
             self.angle_min,
