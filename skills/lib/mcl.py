@@ -32,6 +32,7 @@ Poses are world-frame ``(x_m, y_m, yaw_rad)`` rows of an ``N x 3`` array.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -98,11 +99,14 @@ def scan_endpoints_base(
     return T_base_laser.x + r * np.cos(a), T_base_laser.y + r * np.sin(a)
 
 
+@functools.lru_cache(maxsize=64)
 def select_beams(n_total: int, n_used: int) -> np.ndarray:
-    """Evenly spaced beam indices, ``n_used`` of ``n_total``."""
-    if n_used >= n_total:
-        return np.arange(n_total)
-    return np.linspace(0, n_total - 1, n_used).round().astype(int)
+    """Evenly spaced beam indices, ``n_used`` of ``n_total``; read-only and
+    made once per pair (every scan asks for the same ones: a ``linspace``
+    a scan cost ~30 us)."""
+    idx = np.arange(n_total) if n_used >= n_total else np.linspace(0, n_total - 1, n_used).round().astype(int)
+    idx.flags.writeable = False
+    return idx
 
 
 # --------------------------------------------------------------------------
