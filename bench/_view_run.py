@@ -15,8 +15,11 @@ what the run does:
   resolution, ``/proc/self/task/*/schedstat``) in parts: the main thread
   (the tick), the view server's threads (``reparto-view*``), other Python
   threads, the native threads (SAPIEN's, lavapipe's), the process in all, and
-  its waited-for children (the log process, after the end). The benchmark
-  reads the browser's CPU when it sees each line.
+  its waited-for children (the log process, after the end); the main
+  thread's context switches (``/proc/self/task/TID/status``: voluntary ones
+  are mostly waits for the GIL or a pipe, involuntary ones preemptions) and
+  the garbage collector's runs and CPU. The benchmark reads the browser's
+  CPU when it sees each line.
 """
 
 from __future__ import annotations
@@ -61,6 +64,19 @@ def cpu_parts() -> dict[str, float]:
     return parts
 
 
+def main_switches() -> dict[str, int]:
+    """The main thread's context switches so far: ``voluntary`` (it blocked:
+    a wait for the GIL, a pipe, a sleep) and ``involuntary`` (preempted)."""
+    out = {"voluntary": 0, "involuntary": 0}
+    with open(f"/proc/self/task/{threading.main_thread().native_id}/status") as f:
+        for line in f:
+            if line.startswith("voluntary_ctxt_switches:"):
+                out["voluntary"] = int(line.split()[1])
+            elif line.startswith("nonvoluntary_ctxt_switches:"):
+                out["involuntary"] = int(line.split()[1])
+    return out
+
+
 _GC = {"s": 0.0, "runs": 0, "full": 0}
 _gc_started: list[float] = []
 
@@ -79,7 +95,16 @@ def _gc_timer(phase: str, info: dict) -> None:
 def _say(mark: str) -> None:
     print(
         "bench-cpu "
-        + json.dumps({"mark": mark, **cpu_parts(), "gc": _GC["s"], "gc_runs": _GC["runs"], "gc_full": _GC["full"]}),
+        + json.dumps(
+            {
+                "mark": mark,
+                **cpu_parts(),
+                "switches": main_switches(),
+                "gc": _GC["s"],
+                "gc_runs": _GC["runs"],
+                "gc_full": _GC["full"],
+            }
+        ),
         flush=True,
     )
 

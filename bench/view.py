@@ -289,6 +289,9 @@ def mission_run(page, kind: str, log: str, blank_url: str) -> dict:
     start, end = marks["start"], marks["end"]
     for part in ("main", "server", "native", "process", "browser"):
         row[part + "_cpu_s"] = end[part] - start[part]
+    for part in ("voluntary", "involuntary"):
+        row["main_switches_" + part] = end["switches"][part] - start["switches"][part]
+    row["gc_s"], row["gc_runs"] = end["gc"] - start["gc"], end["gc_runs"] - start["gc_runs"]
     row["log_cpu_s"] = end["children"]
     row["cpu_s"] = row["process_cpu_s"] + row["log_cpu_s"] + row["browser_cpu_s"]
     row.update(wall_s=outcome["wall_time_s"], warm_up_s=outcome["first_frame_s"] or 0.0)
@@ -358,6 +361,20 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
             statistics.median(v[part + "_cpu_s"] - p[part + "_cpu_s"] for v, p in zip(runs["page"], runs["plain"])), 4
         )
         for part in PARTS
+    }
+    out["live_main_switches"] = {  # the tick's thread's context switches (medians): GIL hand-overs, pipe waits
+        kind: {part: med(kind, "main_switches_" + part) for part in ("voluntary", "involuntary")} for kind in KINDS
+    }
+    out["live_main_switches_added"] = {  # the page run's less its round's plain run's, median of the pairs
+        part: statistics.median(
+            v["main_switches_" + part] - p["main_switches_" + part] for v, p in zip(runs["page"], runs["plain"])
+        )
+        for part in ("voluntary", "involuntary")
+    }
+    out["live_gc"] = {kind: {"s": med(kind, "gc_s"), "runs": med(kind, "gc_runs")} for kind in KINDS}
+    out["live_server"] = {  # what the view server did (its /api/stats), medians
+        kind: {key: med(kind, key) for key in ("wakeups", "heads_sent", "head_cpu_s", "requests")}
+        for kind in ("page", "feed")
     }
     out["live_page_heads"] = med("page", "heads")
     out["live_walls_s"] = {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}

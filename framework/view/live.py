@@ -3,16 +3,20 @@
 :class:`LiveFeed` is one of the runner's observers. On the tick's thread it
 only keeps references (the tick record the runner made anyway, the world
 values of that tick, a shallow blackboard copy every ``SNAPSHOT_EVERY``
-ticks) and, at most every ``NOTIFY_PERIOD_S`` of wall time, wakes the
-server; the server builds the page's JSON on its own thread from what was
-kept. So the page drops frames when it cannot keep up, the mission never
-waits for it. It answers the same questions as
+ticks) and wakes the server only when the server asked for it: when a head
+is due by the server's pacing (:attr:`LiveFeed.due_s`, a float compare, no
+lock), so with no page open, or while a page draws, or between the spaced
+heads of an unpaced run, the server's thread sleeps and never takes the GIL.
+The server builds the page's JSON on its own thread from what was kept. So
+the page drops frames when it cannot keep up, the mission never waits for
+it. It answers the same questions as
 :class:`~reparto.framework.view.logsource.LogSource`, so a page opened
 mid-run gets the history so far, and the same page works on either.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import deque
@@ -33,10 +37,6 @@ from . import model
 
 SNAPSHOT_EVERY = 100
 """Ticks between the shallow blackboard copies a state is rebuilt from."""
-NOTIFY_PERIOD_S = 0.1
-"""The server is woken at most this often (wall time): at most 10 page
-updates/s, each a state built on the server's thread (which shares the GIL
-with the mission)."""
 CPU_BUDGET = 0.02
 """On an unpaced run (``--speed max``), the live feed's share of the
 machine: a page update costs a state built and encoded here and a redraw in
@@ -134,9 +134,16 @@ class LiveFeed(TickObserver):
         self.footprint: list[list[float]] | None = None
         """The robot's footprint in its base frame (:func:`model.footprint` of its model)."""
         self.notify = notify
+        self.due_s = math.inf
+        """When (``time.perf_counter`` s) the server wants to be woken: the first
+        tick at or after it calls ``notify``, once for each value set. Written
+        only by the server (its pacing: a page open and ready, the spacing
+        passed), read here; inf: nothing wanted."""
+        self._woken_for = math.inf  # the due_s the last wake answered (written here only)
         self.cpu_budget: float | None = None
         """Fraction of the time the page's updates may cost (:data:`CPU_BUDGET`
-        on an unpaced run); None: every update, at most every ``NOTIFY_PERIOD_S``."""
+        on an unpaced run); None: every update, at most every
+        :data:`~reparto.framework.view.server.NOTIFY_PERIOD_S`."""
         self.nodes: list[NodeInfo] = []
         self.records: list[TickRecord] = []
         self.worlds: list[_World] = []
@@ -154,7 +161,6 @@ class LiveFeed(TickObserver):
         self.tick_s = 0.0
         """Seconds spent in ``on_tick`` on the tick's thread (what the mission pays the feed), by the
         wall clock: an upper bound of its CPU (a preemption inside it counts too)."""
-        self._last_notify = 0.0
         self._objects: tuple = ((), None)
         self._scan: Any = None  # the last LaserScan
         self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
@@ -180,12 +186,15 @@ class LiveFeed(TickObserver):
             self.timeline = model.Timeline(self.nodes)
             self._timeline_done, self._events_done = len(self.records), len(self.event_records)
         self._kinds = kinds.KindKeys(self.nodes)
-        self._wake(force=True)
+        self._wake()
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
         t0 = time.perf_counter()  # not thread_time: a system call (~1 us, a point to be preempted) twice a tick
         self._keep(record, telemetry, blackboard)
-        self._wake()
+        due = self.due_s
+        if t0 >= due and due != self._woken_for and self.notify is not None:
+            self._woken_for = due
+            self.notify()
         self.tick_s += time.perf_counter() - t0
 
     def _keep(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
@@ -248,12 +257,11 @@ class LiveFeed(TickObserver):
 
     def on_close(self, outcome) -> None:
         self.outcome = outcome.as_dict()
-        self._wake(force=True)
+        self._wake()
 
-    def _wake(self, force: bool = False) -> None:
-        now = time.monotonic()
-        if self.notify is not None and (force or now - self._last_notify >= NOTIFY_PERIOD_S):
-            self._last_notify = now
+    def _wake(self) -> None:
+        """Wake the server now (the structure is known, the run ended)."""
+        if self.notify is not None:
             self.notify()
 
 

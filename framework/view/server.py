@@ -13,7 +13,8 @@ loop's thread pool. Routes::
     GET /api/map.png        the occupancy map
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
     GET /api/stats          what serving has cost: the server's CPU seconds, heads
-                            sent, the live feed's seconds on the tick's thread
+                            sent and their CPU seconds, the pusher's wake-ups,
+                            requests served, the live feed's seconds on the tick's thread
     GET /ws                 live: {"type": "head", "state": ..., "timeline": ...} as ticks come
                             (the timeline at most every TIMELINE_PERIOD_S),
                             each once the page has answered {"type": "drawn",
@@ -42,6 +43,10 @@ from ..errors import InputError
 from ..terminal import printable
 from . import DEFAULT_HOST, DEFAULT_PORT
 
+NOTIFY_PERIOD_S = 0.1
+"""A paced run's page gets a head at most this often (wall time): at most 10
+page updates/s, each a state built on the server's thread (which shares the
+GIL with the mission)."""
 ANSWER_TIMEOUT_S = 2.0
 """A page that has not answered a head for this long gets the next one anyway."""
 MAX_SPACING_S = 2.5
@@ -108,8 +113,10 @@ class ViewServer:
         self._runner: web.AppRunner | None = None
         self._sockets: set[web.WebSocketResponse] = set()
         self._awaiting: dict[web.WebSocketResponse, float] = {}
-        """Open pages sent a head they have not answered yet: when it was sent (monotonic s)."""
+        """Open pages sent a head they have not answered yet: when it was sent (``time.perf_counter`` s)."""
         self._page_ms = 0.0
+        self._next_at = -math.inf
+        """When (``time.perf_counter`` s) the pages may get the next head (the pacing)."""
         """How long the pages take to draw a head (their answers, smoothed), ms."""
         self._wake: asyncio.Event | None = None
         self._generation = 0
@@ -121,6 +128,12 @@ class ViewServer:
         self._thread_ids: set[int] = set()
         """Native ids of the threads serving (the loop's and its pool's): their CPU is the server's cost."""
         self.heads_sent = 0
+        self.head_cpu_s = 0.0
+        """CPU seconds spent building and encoding the heads sent."""
+        self.wakeups = 0
+        """Times the pusher was woken (each a GIL hand-over from the loop's thread)."""
+        self.requests = 0
+        """HTTP requests answered (the WebSocket's opening included)."""
 
     @property
     def url(self) -> str:
@@ -164,7 +177,7 @@ class ViewServer:
         return self.url
 
     async def _start(self) -> None:
-        app = web.Application()
+        app = web.Application(middlewares=[self._count])
         static = resources.files("reparto.framework.view") / "static"
         app.router.add_get("/", self._index)
         app.router.add_static("/static/", str(static), show_index=False)
@@ -213,11 +226,22 @@ class ViewServer:
         self.notify()
 
     # ----------------------------------------------------------- handlers
+    @web.middleware
+    async def _count(self, request: web.Request, handler):
+        self.requests += 1
+        return await handler(request)
+
     async def _index(self, request: web.Request) -> web.Response:
         page = (resources.files("reparto.framework.view") / "static" / "index.html").read_text(encoding="utf-8")
         return web.Response(text=page, content_type="text/html", headers={"Cache-Control": "no-store"})
 
     async def _blocking(self, fn, *args):
+        """``fn(*args)`` on the loop's pool (a log's reads block), but here
+        for a live source: it answers from memory in milliseconds, and each
+        hand-over to the pool and back is a thread that takes the GIL from
+        the mission's tick."""
+        if self.source.live:
+            return fn(*args)
         return await asyncio.get_running_loop().run_in_executor(None, fn, *args)
 
     async def _meta(self, request: web.Request) -> web.Response:
@@ -294,6 +318,9 @@ class ViewServer:
             {
                 "server_cpu_s": threads_cpu_s(list(self._thread_ids)),
                 "heads_sent": self.heads_sent,
+                "head_cpu_s": round(self.head_cpu_s, 4),
+                "wakeups": self.wakeups,
+                "requests": self.requests,
                 "feed_tick_s": round(feed.tick_s, 4) if feed is not None else None,
                 "feed_ticks": len(feed.records) if feed is not None else None,
             }
@@ -304,6 +331,8 @@ class ViewServer:
         await ws.prepare(request)
         self._sockets.add(ws)
         await ws.send_str(json.dumps({"type": "hello", "live": self.source.live, "generation": self._generation}))
+        if self._wake is not None:
+            self._wake.set()  # a page to follow the run: the pusher sends it the newest head
         try:
             async for msg in ws:
                 if msg.type == WSMsgType.ERROR:
@@ -330,23 +359,38 @@ class ViewServer:
         if self._wake is not None:
             self._wake.set()
 
+    def _want(self, at_s: float) -> None:
+        """Have the live feed wake the pusher at its first tick at or after
+        ``at_s`` (``time.perf_counter`` s; inf: at none)."""
+        feed = getattr(self.source, "feed", None)
+        if feed is not None:
+            feed.due_s = at_s
+
     async def _push(self) -> None:
         """Send the newest state to the open pages whenever woken. A page
         gets a head only after it has answered that it drew the last one
         (or ``ANSWER_TIMEOUT_S`` passed), so a page that cannot keep up gets
-        fewer frames, never a queue. The state is built and encoded on the
-        loop's pool, once for all pages. With a CPU budget (an unpaced
-        run: :data:`~reparto.framework.view.live.CPU_BUDGET`) the next head
-        waits until the last one's cost (building it here, drawing it
-        there) is that fraction of the time since: the mission never waits
-        for the page, and the page takes no more of the machine than that."""
+        fewer frames, never a queue. The state is built and encoded here, on
+        the loop's thread (from memory, ~2 ms: no hand-over to the pool),
+        once for all pages. Heads are spaced: at most every
+        ``NOTIFY_PERIOD_S`` on a paced run; with a CPU budget (an unpaced
+        run: :data:`~reparto.framework.view.live.CPU_BUDGET`) so that the
+        last one's cost (building it here, drawing it there) is that
+        fraction of the time since. No timer: the pusher tells the feed when
+        it wants to be woken (:meth:`_want`) and the mission's first tick
+        after that wakes it, so with no page open, while the pages draw and
+        between spaced heads this thread sleeps and the tick's thread keeps
+        the GIL. The mission never waits for the page, and the page takes no
+        more of the machine than the budget."""
         sent_generation, sent_tick, sent_running = self._generation, None, None
-        timeline_at = -1e9
+        timeline_at = -math.inf
         assert self._wake is not None
         while True:
             await self._wake.wait()
             self._wake.clear()
+            self.wakeups += 1
             if not self._sockets:
+                self._want(math.inf)  # no page: the ticks wake nobody (a page connecting wakes this)
                 continue
             if self._generation != sent_generation:
                 sent_generation = self._generation
@@ -356,27 +400,35 @@ class ViewServer:
             source = self.source
             if not source.live:
                 continue
-            head = source.head
             running = source.feed.outcome is None
-            now = time.monotonic()
-            ready = [ws for ws in self._sockets if now - self._awaiting.get(ws, -1e9) >= ANSWER_TIMEOUT_S]
-            if head is None or not ready or (head == sent_tick and running == sent_running):
+            now = time.perf_counter()
+            if running and now < self._next_at:  # spaced: the first tick after (the run's end comes at once)
+                self._want(self._next_at)
+                continue
+            ready = [ws for ws in self._sockets if now - self._awaiting.get(ws, -math.inf) >= ANSWER_TIMEOUT_S]
+            if not ready:  # the pages draw: an answer wakes this, a page that never answers gets the next anyway
+                self._want(min(self._awaiting.values()) + ANSWER_TIMEOUT_S)
+                continue
+            head = source.head
+            if head is None or (head == sent_tick and running == sent_running):
+                self._want(now if running else math.inf)  # nothing new: the next tick
                 continue
             with_timeline = not running or now - timeline_at >= TIMELINE_PERIOD_S
-            text, cost_s = await self._blocking(self._head_text, source, head, running, with_timeline)
+            text, cost_s = self._head_text(source, head, running, with_timeline)
             sent_tick, sent_running = head, running
-            sent_at = time.monotonic()
+            sent_at = time.perf_counter()
             if with_timeline:
                 timeline_at = sent_at
             for ws in ready:
                 self._awaiting[ws] = sent_at
             await self._broadcast(text, ready)
             self.heads_sent += 1
+            self.head_cpu_s += cost_s
             budget = source.feed.cpu_budget
-            if budget:  # spaced by their cost: ticks go on meanwhile, the next head is the newest
-                spacing = min(MAX_SPACING_S, (cost_s + self._page_ms / 1000.0) / budget)
-                await asyncio.sleep(max(0.0, spacing - (time.monotonic() - sent_at)))
-                self._wake.set()
+            # spaced by their cost: ticks go on meanwhile, the next head is the newest
+            spacing = min(MAX_SPACING_S, (cost_s + self._page_ms / 1000.0) / budget) if budget else NOTIFY_PERIOD_S
+            self._next_at = sent_at + spacing
+            self._want(sent_at + ANSWER_TIMEOUT_S)  # the pages' answers wake this before
 
     @staticmethod
     def _head_text(source, head: int, running: bool, with_timeline: bool) -> tuple[str, float]:
