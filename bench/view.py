@@ -31,20 +31,28 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   the server with no page open. ``live_overhead_cpu_fraction``: the same
   pairs by CPU (user + system, from the first tick to the end) of the run's
   process, its log process and the browser; ``..._main_thread_...``: of the
-  tick's thread alone. ``live_cpu_s``: the medians of those parts by kind
+  tick's thread alone; ``..._mission_cpu_...``: of the run's process and its
+  log process (what the page makes the mission do, the browser apart).
+  ``live_cpu_s``: the medians of those parts by kind
   (the tick's thread, the view server's threads, the native threads, the
   log process, the browser); ``live_cpu_added_s``: the page run's parts less
   its round's plain run's (median); ``live_feed_on_tick_s``: the feed's
   ``on_tick`` on the tick's thread (wall, an upper bound of its CPU);
-  ``live_page_heads``: the states the page was sent and drew. The page is
+  ``live_page_heads``: the states the page was sent and drew;
+  ``live_main_switches``: the tick's thread's context switches by kind
+  (voluntary: it blocked, mostly waiting for the GIL or the log's pipe;
+  involuntary: preempted), ``..._added`` the page run's less its round's
+  plain run's; ``live_gc``: the garbage collector's runs and CPU in the run;
+  ``live_server``: the view server's wake-ups (each a GIL hand-over from
+  the tick's thread), heads, their CPU and the HTTP requests. The page is
   opened from a blank loopback page in the same tab (:class:`BlankTab`), as
   a page already open is, when the run prints its URL (before the world is
   built).
 
-``python bench/view.py --live-only`` (the live figures alone) runs 27
-missions with the default rounds: about 12 s each on a quiet 2-core machine
-(start-up, the renderer's warm-up, ~3.5 s of ticking), so ~6 minutes (an
-estimate; 17 minutes at load 7-28, the whole script 18).
+``python bench/view.py --live-only`` (the live figures alone) runs 36
+missions with the default 12 rounds: about 10 s each on a 2-core machine
+(start-up, the renderer's warm-up, ~3.5 s of ticking; ~29 s a round), so
+~6 minutes (17 minutes at load 7-28 with the old 9 rounds, the whole script 18).
 """
 
 from __future__ import annotations
@@ -79,7 +87,7 @@ ARGS = [
     "--no-first-run",
 ]
 SEEKS = 60
-ROUNDS = 9
+ROUNDS = 12
 MISSION = ROOT / "missions" / "deliver_parcel.yaml"
 
 
@@ -351,6 +359,7 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
     overhead("page", "live_overhead_cpu_fraction", lambda r: r["cpu_s"])
     overhead("feed", "live_overhead_cpu_fraction_no_page", lambda r: r["cpu_s"])
     overhead("page", "live_overhead_main_thread_cpu_fraction", lambda r: r["main_cpu_s"])
+    overhead("page", "live_overhead_mission_cpu_fraction", lambda r: r["process_cpu_s"] + r["log_cpu_s"])
     med = lambda kind, key: round(statistics.median(r[key] for r in runs[kind]), 4)  # noqa: E731
     out["live_cpu_s"] = {  # medians over the rounds, from the mission's first tick to its end
         kind: {part: med(kind, part + "_cpu_s") for part in PARTS} | {"all": med(kind, "cpu_s")} for kind in KINDS

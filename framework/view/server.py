@@ -114,7 +114,9 @@ class ViewServer:
         self._sockets: set[web.WebSocketResponse] = set()
         self._awaiting: dict[web.WebSocketResponse, float] = {}
         """Open pages sent a head they have not answered yet: when it was sent (``time.perf_counter`` s)."""
-        self._page_ms = 0.0
+        self._page_ms: float | None = None
+        self.page_ms: list[float] = []
+        """Every draw time the pages answered, ms (what the pacing spaced the heads by)."""
         self._next_at = -math.inf
         """When (``time.perf_counter`` s) the pages may get the next head (the pacing)."""
         """How long the pages take to draw a head (their answers, smoothed), ms."""
@@ -321,6 +323,7 @@ class ViewServer:
                 "head_cpu_s": round(self.head_cpu_s, 4),
                 "wakeups": self.wakeups,
                 "requests": self.requests,
+                "page_ms": self.page_ms[-100:],
                 "feed_tick_s": round(feed.tick_s, 4) if feed is not None else None,
                 "feed_ticks": len(feed.records) if feed is not None else None,
             }
@@ -354,7 +357,10 @@ class ViewServer:
         if ms is None:
             return
         if math.isfinite(ms) and ms >= 0:
-            self._page_ms = 0.7 * self._page_ms + 0.3 * min(ms, 1000.0)
+            ms = min(ms, 1000.0)
+            self.page_ms.append(round(ms, 1))
+            # smoothed, from the first answer (not from 0: the first head, the page's whole layout, is its costliest)
+            self._page_ms = ms if self._page_ms is None else 0.7 * self._page_ms + 0.3 * ms
         self._awaiting.pop(ws, None)
         if self._wake is not None:
             self._wake.set()
@@ -426,7 +432,9 @@ class ViewServer:
             self.head_cpu_s += cost_s
             budget = source.feed.cpu_budget
             # spaced by their cost: ticks go on meanwhile, the next head is the newest
-            spacing = min(MAX_SPACING_S, (cost_s + self._page_ms / 1000.0) / budget) if budget else NOTIFY_PERIOD_S
+            spacing = (
+                min(MAX_SPACING_S, (cost_s + (self._page_ms or 0.0) / 1000.0) / budget) if budget else NOTIFY_PERIOD_S
+            )
             self._next_at = sent_at + spacing
             self._want(sent_at + ANSWER_TIMEOUT_S)  # the pages' answers wake this before
 

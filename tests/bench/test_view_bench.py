@@ -22,8 +22,8 @@ def test_a_figure_is_the_median_of_the_rounds_pairs_with_quartiles():
     assert view.paired([1.1], [1.0])["q1"] == view.paired([1.1], [1.0])["q3"] == 0.1
 
 
-def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0) -> dict:
-    return {
+def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0, switches: int = 20) -> dict:
+    row = {
         "wall_s": wall,
         "warm_up_s": 4.0,
         "main_cpu_s": main,
@@ -34,13 +34,24 @@ def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0) ->
         "cpu_s": main + server + 0.3 + 0.8 + browser,
         "heads": 5 if browser else 0,
         "feed_tick_s": 0.05,
+        "process_cpu_s": main + server + 0.3,
+        "main_switches_voluntary": switches,
+        "main_switches_involuntary": 100,
+        "gc_s": 0.002,
+        "gc_runs": 5,
     }
+    if server:  # a run with --view: its server's /api/stats
+        row.update(wakeups=4 if browser else 1, heads_sent=row["heads"], head_cpu_s=0.01, requests=12)
+    return row
 
 
 def test_live_figures_pair_each_view_run_with_its_rounds_plain_run():
     runs = {
         "plain": [_run(3.5, 3.2), _run(7.0, 3.3)],
-        "page": [_run(3.6, 3.25, browser=0.3, server=0.05), _run(7.3, 3.35, browser=0.4, server=0.05)],
+        "page": [
+            _run(3.6, 3.25, browser=0.3, server=0.05, switches=30),
+            _run(7.3, 3.35, browser=0.4, server=0.05, switches=40),
+        ],
         "feed": [_run(3.5, 3.2, server=0.01), _run(7.0, 3.3, server=0.01)],
     }
     out = view.live_figures(runs)
@@ -51,3 +62,8 @@ def test_live_figures_pair_each_view_run_with_its_rounds_plain_run():
     assert out["live_cpu_added_s"]["browser"] == 0.35 and out["live_cpu_added_s"]["server"] == 0.05
     assert out["live_cpu_s"]["page"]["server"] == 0.05 and out["live_cpu_s"]["plain"]["browser"] == 0.0
     assert out["live_page_heads"] == 5
+    # the tick's thread's context switches added by the page, by the rounds' pairs (10 and 20)
+    assert out["live_main_switches_added"] == {"voluntary": 15, "involuntary": 0}
+    assert out["live_server"]["page"]["wakeups"] == 4 and out["live_server"]["feed"]["heads_sent"] == 0
+    # the run and its log process, the browser apart: 4.4/4.3 - 1 and 4.5/4.4 - 1, their median
+    assert out["live_overhead_mission_cpu_fraction"] == 0.023
