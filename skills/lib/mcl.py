@@ -141,15 +141,29 @@ def _low_variance_indices(w, u0, n):
     return _systematic_indices(c, u0, n)
 
 
+@numba.njit(cache=True)
+def _cos_sin(p):
+    # cos and sin of every particle's yaw (N x 2), for the kernels below:
+    # each computed them itself (libm's, the same values: no fastmath here,
+    # and a call is not vectorised), up to five times per particle and scan
+    n = p.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        out[i, 0] = math.cos(p[i, 2])
+        out[i, 1] = math.sin(p[i, 2])
+    return out
+
+
 @numba.njit(cache=True, fastmath=True)
-def _moved(p, ddx, ddy, ddt):
+def _moved(p, cs, ddx, ddy, ddt):
     # a new array: the particles moved by per-particle increments in their
-    # own frames, yaw wrapped (readers of the old array keep theirs)
+    # own frames, yaw wrapped (readers of the old array keep theirs); cs:
+    # _cos_sin(p), made once per particle array
     two_pi = 2.0 * math.pi
     out = np.empty_like(p)
     for i in range(p.shape[0]):
-        c = math.cos(p[i, 2])
-        s = math.sin(p[i, 2])
+        c = cs[i, 0]
+        s = cs[i, 1]
         out[i, 0] = p[i, 0] + (c * ddx[i] - s * ddy[i])
         out[i, 1] = p[i, 1] + (s * ddx[i] + c * ddy[i])
         a = (p[i, 2] + ddt[i] + math.pi) % two_pi
@@ -186,9 +200,9 @@ def _gather(p, idx, extra):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _spread(p, w):
+def _spread(p, cs, w):
     # (position std in metres, circular std of yaw in radians) of a cloud
-    # whose weights sum to 1; two passes, no temporaries
+    # whose weights sum to 1; two passes, no temporaries; cs: _cos_sin(p)
     mx = 0.0
     my = 0.0
     sc = 0.0
@@ -196,8 +210,8 @@ def _spread(p, w):
     for i in range(p.shape[0]):
         mx += w[i] * p[i, 0]
         my += w[i] * p[i, 1]
-        sc += w[i] * math.cos(p[i, 2])
-        ss += w[i] * math.sin(p[i, 2])
+        sc += w[i] * cs[i, 0]
+        ss += w[i] * cs[i, 1]
     vx = 0.0
     vy = 0.0
     for i in range(p.shape[0]):
@@ -227,9 +241,9 @@ def _hist_median(v, w, lo, bin_m, nbins):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _main_cluster(p, w, cx, cy, radius_m, radius_rad):
+def _main_cluster(p, cs, w, cx, cy, radius_m, radius_rad):
     # mask of particles within radius_m of (cx, cy) and radius_rad of the
-    # circular mean yaw of those; all particles if none is near
+    # circular mean yaw of those; all particles if none is near; cs: _cos_sin(p)
     n = p.shape[0]
     near = np.empty(n, dtype=np.bool_)
     sc = 0.0
@@ -241,8 +255,8 @@ def _main_cluster(p, w, cx, cy, radius_m, radius_rad):
         near[i] = d2 < r2
         if near[i]:
             any_near = True
-            sc += w[i] * math.cos(p[i, 2])
-            ss += w[i] * math.sin(p[i, 2])
+            sc += w[i] * cs[i, 0]
+            ss += w[i] * cs[i, 1]
     if not any_near:
         near[:] = True
         return near
@@ -256,9 +270,9 @@ def _main_cluster(p, w, cx, cy, radius_m, radius_rad):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _masked_mean_cov(p, w, mask):
+def _masked_mean_cov(p, cs, w, mask):
     # weighted mean pose (circular mean yaw), 3x3 covariance and the weight
-    # of the masked particles
+    # of the masked particles; cs: _cos_sin(p)
     tw = 0.0
     mx = 0.0
     my = 0.0
@@ -269,8 +283,8 @@ def _masked_mean_cov(p, w, mask):
             tw += w[i]
             mx += w[i] * p[i, 0]
             my += w[i] * p[i, 1]
-            sc += w[i] * math.cos(p[i, 2])
-            ss += w[i] * math.sin(p[i, 2])
+            sc += w[i] * cs[i, 0]
+            ss += w[i] * cs[i, 1]
     mean = np.zeros(3)
     cov = np.zeros((3, 3))
     if tw <= 0.0:
@@ -300,7 +314,8 @@ def _masked_mean_cov(p, w, mask):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _loglik_numba(particles, bx, by, table, ox, oy, inv_res, outside):
+def _loglik_numba(particles, cs, bx, by, table, ox, oy, inv_res, outside):
+    # cs: _cos_sin(particles)
     n = particles.shape[0]
     m = bx.shape[0]
     rows, cols = table.shape
@@ -308,8 +323,8 @@ def _loglik_numba(particles, bx, by, table, ox, oy, inv_res, outside):
     for i in range(n):
         x = particles[i, 0]
         y = particles[i, 1]
-        c = math.cos(particles[i, 2])
-        s = math.sin(particles[i, 2])
+        c = cs[i, 0]
+        s = cs[i, 1]
         acc = 0.0
         for j in range(m):
             col = int(math.floor((x + c * bx[j] - s * by[j] - ox) * inv_res))
@@ -369,14 +384,25 @@ class LikelihoodField:
                 self._tables.pop(next(iter(self._tables)))
         return self._tables[key]
 
-    def loglik(self, particles: np.ndarray, bx: np.ndarray, by: np.ndarray, sigma_m: float) -> np.ndarray:
-        """Sum over beams of log p(endpoint) for each particle (numba)."""
+    def loglik(
+        self,
+        particles: np.ndarray,
+        bx: np.ndarray,
+        by: np.ndarray,
+        sigma_m: float,
+        cos_sin: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Sum over beams of log p(endpoint) for each particle (numba);
+        ``cos_sin``: the cosines and sines of the particles' yaws if known
+        (``N x 2``, as :meth:`ParticleFilter.cos_sin`)."""
         if self.impl == "numpy":
             return self.loglik_numpy(particles, bx, by, sigma_m)
         t, outside = self.table(sigma_m)
         o = self.map.origin
+        p = np.ascontiguousarray(particles, dtype=np.float64)
         return _loglik_numba(
-            np.ascontiguousarray(particles, dtype=np.float64),
+            p,
+            _cos_sin(p) if cos_sin is None else cos_sin,
             np.ascontiguousarray(bx, dtype=np.float64),
             np.ascontiguousarray(by, dtype=np.float64),
             t,
@@ -578,10 +604,23 @@ class ParticleFilter:
         self.tight_updates = 0
         self._cache: dict = {}
         self._spread_after_correct: tuple[float, float] | None = None
+        self._cos_sin_of: np.ndarray | None = None
+        self._cos_sin = np.zeros((0, 2))
 
     def _changed(self) -> None:
         """The particles or weights changed: drop the cached statistics."""
         self._cache.clear()
+
+    def cos_sin(self) -> np.ndarray:
+        """Cosine and sine of every particle's yaw (``N x 2``), computed once
+        per particle array (the filter replaces the array whenever particles
+        move, never writes into it): the prediction, the likelihood and the
+        cloud's statistics all need them, and each computing its own cost
+        up to five libm calls per particle and scan."""
+        if self._cos_sin_of is not self.particles:
+            self._cos_sin = _cos_sin(np.ascontiguousarray(self.particles, dtype=np.float64))
+            self._cos_sin_of = self.particles
+        return self._cos_sin
 
     def set_known_obstacles(self, points_xy: np.ndarray | None) -> bool:
         """Obstacles the map lacks that the robot recorded (world ``K x 2``
@@ -653,14 +692,14 @@ class ParticleFilter:
             st, sr = cfg.min_trans_std_m * 0.2, cfg.min_rot_std_rad * 0.2
         noise = self.rng.standard_normal((3, n))
         p = np.ascontiguousarray(self.particles, dtype=np.float64)
-        self.particles = _moved(p, dx + st * noise[0], dy + st * noise[1], dth + sr * noise[2])
+        self.particles = _moved(p, self.cos_sin(), dx + st * noise[0], dy + st * noise[1], dth + sr * noise[2])
         self._changed()
 
     # --- correction
     def spread(self) -> tuple[float, float]:
         """(std of position in metres, circular std of yaw in radians)."""
         if "spread" not in self._cache:
-            self._cache["spread"] = _spread(np.ascontiguousarray(self.particles), self.weights)
+            self._cache["spread"] = _spread(np.ascontiguousarray(self.particles), self.cos_sin(), self.weights)
         return self._cache["spread"]
 
     def sigma_now(self) -> tuple[float, float]:
@@ -683,7 +722,7 @@ class ParticleFilter:
             return
         cfg = self.cfg
         sigma, temper = self.sigma_now()
-        ll = self.field.loglik(self.particles, bx, by, sigma)
+        ll = self.field.loglik(self.particles, bx, by, sigma, self.cos_sin())
         # per-beam mean likelihood of each particle: the scale-free quantity
         # augmented MCL compares over time
         per_beam = np.exp(ll / len(bx))
@@ -761,17 +800,16 @@ class ParticleFilter:
             rows, cols = self.map.shape
             cx = _hist_median(p[:, 0], w, o.x, b, int(math.ceil(cols * self.map.resolution_m / b)) + 1)
             cy = _hist_median(p[:, 1], w, o.y, b, int(math.ceil(rows * self.map.resolution_m / b)) + 1)
-            self._cache[key] = _main_cluster(p, w, cx, cy, radius_m, radius_rad)
+            self._cache[key] = _main_cluster(p, self.cos_sin(), w, cx, cy, radius_m, radius_rad)
         return self._cache[key]
 
     def _cluster_summary(self) -> tuple[Pose2D, np.ndarray, float]:
         if "summary" not in self._cache:
             sel = self.main_cluster()
-            mean, cov, weight = _masked_mean_cov(np.ascontiguousarray(self.particles), self.weights, sel)
+            p, cs = np.ascontiguousarray(self.particles), self.cos_sin()
+            mean, cov, weight = _masked_mean_cov(p, cs, self.weights, sel)
             if weight <= 0.0:
-                mean, cov, _ = _masked_mean_cov(
-                    np.ascontiguousarray(self.particles), self.weights, np.ones(len(self.particles), dtype=np.bool_)
-                )
+                mean, cov, _ = _masked_mean_cov(p, cs, self.weights, np.ones(len(p), dtype=np.bool_))
             self._cache["summary"] = (Pose2D(float(mean[0]), float(mean[1]), float(mean[2])), cov, float(weight))
         return self._cache["summary"]
 
