@@ -137,6 +137,7 @@ class LiveView:
             scene.events if scene is not None else (),
             robot_frames=world["robot_frames"],
         )
+        self.server.reload()  # an open page draws the map now, not with the mission's first tick
 
     def after_run(self, log_path) -> None:
         """Serve the written log (seekable through its index) until Ctrl-C."""

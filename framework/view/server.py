@@ -224,6 +224,11 @@ class ViewServer:
         self.source = source
         self._warned = len(getattr(source, "warnings", []))
         self._feed = getattr(source, "feed", self._feed)
+        self.reload()
+
+    def reload(self) -> None:
+        """Thread-safe: open pages load the source's meta again (a live
+        run's world is built: its map is drawn before the first tick)."""
         self._generation += 1
         self.notify()
 

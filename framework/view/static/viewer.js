@@ -12,7 +12,7 @@ const view = {
   meta: null, timeline: { bars: [], markers: [] }, ports: {}, state: null, tick: 0,
   playing: false, speed: 1, follow: false, live: false, collapsed: new Set(), selected: null,
   mapImage: null, cam: { scale: 40, x: 0, y: 0, user: false }, request: 0, generation: null,
-  sizes: new Map(), staticMap: null, bbKeys: null,
+  sizes: new Map(), staticMap: null, bbKeys: null, siteKey: undefined,
 };
 
 // ------------------------------------------------------------------ data
@@ -30,7 +30,9 @@ function banner(text, isError) {
   b.className = isError ? "error" : "";
 }
 
-async function load(keepTick) {
+async function load(keepTick, head) {
+  // head: a live run's first head, drawn as it came (its state and
+  // timeline), not asked for again
   const meta = await getJSON("/api/meta");
   view.meta = meta;
   view.live = meta.live;
@@ -41,12 +43,16 @@ async function load(keepTick) {
   showNotes();
   $("follow").hidden = !meta.live;
   layoutTree();
-  view.mapImage = null;
-  view.staticMap = null;
-  if (meta.site && meta.site.map) {
-    const img = new Image();
-    img.onload = () => { view.mapImage = img; drawMap(); };
-    img.src = `/api/map.png?g=${Date.now()}`;
+  const siteKey = JSON.stringify(meta.site);
+  if (siteKey !== view.siteKey) {  // the same site (a live run's, reloaded once its tree is known) keeps its map
+    view.siteKey = siteKey;
+    view.mapImage = null;
+    view.staticMap = null;
+    if (meta.site && meta.site.map) {
+      const img = new Image();
+      img.onload = () => { view.mapImage = img; drawMap(); };
+      img.src = `/api/map.png?g=${Date.now()}`;
+    }
   }
   const fromHash = parseHash();
   let tick = meta.first_tick;
@@ -55,8 +61,15 @@ async function load(keepTick) {
   else if (meta.live) { view.follow = true; tick = meta.last_tick; }
   setRange();
   if (!meta.ticks) return;  // a live run that has not ticked yet: the feed will call again
-  if (tick === null) await seekTime(fromHash); else await seek(tick);
-  refreshTimeline();
+  if (head && view.follow && keepTick === undefined && fromHash === null) {
+    if (head.timeline) view.timeline = head.timeline;
+    ++view.request;
+    render(head.state);  // one redraw, no request of its own
+    if (!head.timeline) refreshTimeline();
+  } else {
+    if (tick === null) await seekTime(fromHash); else await seek(tick);
+    refreshTimeline();
+  }
   getJSON("/api/ports").then((p) => { view.ports = p; if (view.selected !== null) showDetails(view.selected); }).catch(() => {});
 }
 
@@ -706,7 +719,7 @@ function connect() {
   async function follow(msg) {  // the head drawn
     const m = view.meta;
     m.last_tick = msg.tick; m.t1 = msg.state.t_s;
-    if (!m.ticks) { await load(); return; }
+    if (!m.ticks) { await load(undefined, msg); return; }
     setRange();
     showOutcome(msg.outcome, msg.running);
     if (msg.timeline) view.timeline = msg.timeline;  // (at most once a second, and with the last head)
