@@ -39,12 +39,13 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   its round's plain run's (median); ``live_feed_on_tick_s``: the feed's
   ``on_tick`` on the tick's thread (wall, an upper bound of its CPU);
   ``live_page_heads``: the states the page was sent and drew;
+  ``live_page_draw_ms``: the page's answered draw times (to the paint);
   ``live_main_switches``: the tick's thread's context switches by kind
   (voluntary: it blocked, mostly waiting for the GIL or the log's pipe;
   involuntary: preempted), ``..._added`` the page run's less its round's
   plain run's; ``live_gc``: the garbage collector's runs and CPU in the run;
   ``live_server``: the view server's wake-ups (each a GIL hand-over from
-  the tick's thread), heads, their CPU and the HTTP requests. The page is
+  the tick's thread), heads, their CPU and bytes, and the HTTP requests. The page is
   opened from a blank loopback page in the same tab (:class:`BlankTab`), as
   a page already open is, when the run prints its URL (before the world is
   built).
@@ -382,10 +383,12 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
     }
     out["live_gc"] = {kind: {"s": med(kind, "gc_s"), "runs": med(kind, "gc_runs")} for kind in KINDS}
     out["live_server"] = {  # what the view server did (its /api/stats), medians
-        kind: {key: med(kind, key) for key in ("wakeups", "heads_sent", "head_cpu_s", "requests")}
+        kind: {key: med(kind, key) for key in ("wakeups", "heads_sent", "head_cpu_s", "bytes_sent", "requests")}
         for kind in ("page", "feed")
     }
     out["live_page_heads"] = med("page", "heads")
+    draws = [ms for r in runs["page"] for ms in r.get("page_ms", [])]  # what the pacing spaced the heads by
+    out["live_page_draw_ms"] = {"median": statistics.median(draws), "max": max(draws)} if draws else None
     out["live_walls_s"] = {k: [round(r["wall_s"], 3) for r in rs] for k, rs in runs.items()}
     out["live_warm_up_s"] = {k: [round(r["warm_up_s"], 2) for r in rs] for k, rs in runs.items()}
     out["live_measured"] = (

@@ -13,8 +13,9 @@ loop's thread pool. Routes::
     GET /api/map.png        the occupancy map
     GET /api/camera?t=S     the wrist-camera JPEG at or before S
     GET /api/stats          what serving has cost: the server's CPU seconds, heads
-                            sent and their CPU seconds, the pusher's wake-ups,
-                            requests served, the live feed's seconds on the tick's thread
+                            sent, their CPU seconds and bytes, the pusher's wake-ups,
+                            requests served, the pages' draw times, the live
+                            feed's seconds on the tick's thread
     GET /ws                 live: {"type": "head", "state": ..., "timeline": ...} as ticks come
                             (the timeline at most every TIMELINE_PERIOD_S),
                             each once the page has answered {"type": "drawn",
@@ -135,6 +136,8 @@ class ViewServer:
         self.wakeups = 0
         """Times the pusher was woken (each a GIL hand-over from the loop's thread)."""
         self.requests = 0
+        self.bytes_sent = 0
+        """Bytes of the heads sent over the WebSockets (all pages)."""
         """HTTP requests answered (the WebSocket's opening included)."""
 
     @property
@@ -328,6 +331,7 @@ class ViewServer:
                 "head_cpu_s": round(self.head_cpu_s, 4),
                 "wakeups": self.wakeups,
                 "requests": self.requests,
+                "bytes_sent": self.bytes_sent,
                 "page_ms": self.page_ms[-100:],
                 "feed_tick_s": round(feed.tick_s, 4) if feed is not None else None,
                 "feed_ticks": len(feed.records) if feed is not None else None,
@@ -434,6 +438,7 @@ class ViewServer:
                 self._awaiting[ws] = sent_at
             await self._broadcast(text, ready)
             self.heads_sent += 1
+            self.bytes_sent += len(text) * len(ready)
             self.head_cpu_s += cost_s
             budget = source.feed.cpu_budget
             # spaced by their cost: ticks go on meanwhile, the next head is the newest

@@ -41,7 +41,7 @@ def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0, sw
         "gc_runs": 5,
     }
     if server:  # a run with --view: its server's /api/stats
-        row.update(wakeups=4 if browser else 1, heads_sent=row["heads"], head_cpu_s=0.01, requests=12)
+        row.update(wakeups=4 if browser else 1, heads_sent=row["heads"], head_cpu_s=0.01, bytes_sent=9000, requests=12)
     return row
 
 
