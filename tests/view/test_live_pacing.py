@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 
 import aiohttp
 from reparto.framework.ticks import NodeInfo, NodeTick, TickRecord
@@ -131,3 +132,50 @@ def test_the_first_and_the_last_head_carry_the_timeline():
     assert first["running"] and first["timeline"]["ticks"] == first["tick"] + 1
     assert not last["running"] and last["tick"] == 10 and last["timeline"]["ticks"] == 11
     assert last["timeline"]["bars"] == [[0, 0, 10, 0.0, 0.5, "SUCCESS"]], last["timeline"]
+
+
+def test_the_ticks_wake_the_server_only_when_a_page_can_take_a_head():
+    """No page open: the ticks never wake the server (the structure's one
+    wake-up only). A page that answers at once, on a paced run (20 ticks a
+    second): heads at most every NOTIFY_PERIOD_S, each woken by a tick."""
+    from reparto.framework.view.server import NOTIFY_PERIOD_S
+
+    feed, server, url = _serve("due")
+
+    async def run() -> tuple[dict, dict, list]:
+        async with aiohttp.ClientSession() as s:
+            for i in range(300):  # nobody watching
+                _tick(feed, i)
+            await asyncio.sleep(0.2)
+            async with s.get(url + "api/stats") as r:
+                alone = await r.json()
+            heads: list = []
+            async with s.ws_connect(url + "ws") as ws:
+
+                async def answer() -> None:
+                    async for msg in ws:
+                        data = json.loads(msg.data)
+                        if data["type"] == "head":
+                            heads.append((time.perf_counter(), data["tick"]))
+                            await ws.send_str(json.dumps({"type": "drawn", "ms": 1.0}))
+
+                reader = asyncio.ensure_future(answer())
+                for i in range(300, 340):  # 2 s at 20 Hz
+                    _tick(feed, i)
+                    await asyncio.sleep(0.05)
+                await asyncio.sleep(0.2)
+                reader.cancel()
+                async with s.get(url + "api/stats") as r:
+                    watched = await r.json()
+        return alone, watched, heads
+
+    try:
+        alone, watched, heads = asyncio.run(run())
+    finally:
+        server.stop()
+    assert alone["wakeups"] == 1 and alone["heads_sent"] == 0, alone  # the structure's, then none for 300 ticks
+    gaps = [b[0] - a[0] for a, b in zip(heads, heads[1:])]
+    assert 5 <= len(heads) <= 2.0 / NOTIFY_PERIOD_S + 1, heads  # ~10 a second, never more
+    assert min(gaps) >= NOTIFY_PERIOD_S - 0.01, gaps
+    assert [t for _, t in heads] == sorted({t for _, t in heads}), heads  # each the newest, none twice
+    assert watched["wakeups"] <= 3 * len(heads) + 2, watched  # woken per head, not per tick (40 ticks)
