@@ -168,8 +168,8 @@ def _run(args, writer) -> int:
     _print_outcome(
         outcome, mission, log_path, report_path, args.json, startup_s, getattr(backend, "first_frame_s", None)
     )
-    if view is not None:
-        view.after_run(log_path)
+    if view is not None:  # a viewer that failed after the run still makes it an error (exit 3)
+        return max(outcome.exit_code, view.after_run(log_path))
     return outcome.exit_code
 
 

@@ -90,9 +90,11 @@ def _open_browser(url: str) -> None:
         pass
 
 
-def wait_for_ctrl_c(server) -> None:
+def wait_for_ctrl_c(server) -> int:
     """Serve until SIGINT (Ctrl-C) or SIGTERM, then stop the server cleanly
-    (set here: a shell starts background jobs with SIGINT ignored)."""
+    (set here: a shell starts background jobs with SIGINT ignored). Returns
+    the exit code serving earned: 3 when the viewer failed (it said why when
+    it did), else 0."""
     import signal
 
     def stop(_signum, _frame):
@@ -108,6 +110,7 @@ def wait_for_ctrl_c(server) -> None:
         server.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    return 3 if server.failure is not None else 0
 
 
 class LiveView:
@@ -139,8 +142,9 @@ class LiveView:
         )
         self.server.reload()  # an open page draws the map now, not with the mission's first tick
 
-    def after_run(self, log_path) -> None:
-        """Serve the written log (seekable through its index) until Ctrl-C."""
+    def after_run(self, log_path) -> int:
+        """Serve the written log (seekable through its index) until Ctrl-C;
+        returns :func:`wait_for_ctrl_c`'s exit code."""
         from ..view.logsource import LogSource
 
         if log_path is not None:
@@ -149,7 +153,7 @@ class LiveView:
             except InputError as exc:
                 print(f"viewer: keeps the live view: {exc.diagnostics[0]}", file=sys.stderr)
         print(f"viewer: {self.server.url} (Ctrl-C to stop)", flush=True, file=self.stream)
-        wait_for_ctrl_c(self.server)
+        return wait_for_ctrl_c(self.server)
 
 
 def parse_speed(text: str | None) -> float | None:
@@ -173,6 +177,6 @@ def run(args) -> int:
         print(warning, file=sys.stderr)
     server = start_server(source, args)
     print("  serving until Ctrl-C", flush=True)
-    wait_for_ctrl_c(server)
+    code = wait_for_ctrl_c(server)
     source.close()
-    return 0
+    return code

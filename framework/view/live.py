@@ -57,6 +57,10 @@ def _big(value: Any) -> bool:
     )
 
 
+class ViewerError(RuntimeError):
+    """Serving the live page failed (the server said why): the run is an error."""
+
+
 class _Big(NamedTuple):
     """A large value written at tick ``index`` (a localizer writes
     thousands of particles every tick), kept as its shape only: an hour of
@@ -134,6 +138,10 @@ class LiveFeed(TickObserver):
         self.footprint: list[list[float]] | None = None
         """The robot's footprint in its base frame (:func:`model.footprint` of its model)."""
         self.notify = notify
+        self.failure: str | None = None
+        """Set by the server when serving this run failed (one line): the
+        next tick, or the run's end, raises it, so the run ends as ERROR (a
+        viewer that went wrong is never a success)."""
         self.due_s = math.inf
         """When (``time.perf_counter`` s) the server wants to be woken: the first
         tick at or after it calls ``notify``, once for each value set. Written
@@ -189,6 +197,8 @@ class LiveFeed(TickObserver):
         self._wake()
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
+        if self.failure is not None:
+            raise ViewerError(self.failure)
         t0 = time.perf_counter()  # not thread_time: a system call (~1 us, a point to be preempted) twice a tick
         self._keep(record, telemetry, blackboard)
         due = self.due_s
@@ -258,6 +268,8 @@ class LiveFeed(TickObserver):
     def on_close(self, outcome) -> None:
         self.outcome = outcome.as_dict()
         self._wake()
+        if self.failure is not None and outcome.status != "ERROR":  # it failed after the last tick
+            raise ViewerError(self.failure)
 
     def _wake(self) -> None:
         """Wake the server now (the structure is known, the run ended)."""

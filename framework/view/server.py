@@ -118,9 +118,9 @@ class ViewServer:
         self._page_ms: float | None = None
         self.page_ms: list[float] = []
         """Every draw time the pages answered, ms (what the pacing spaced the heads by)."""
+        """How long the pages take to draw a head (their answers, smoothed), ms."""
         self._next_at = -math.inf
         """When (``time.perf_counter`` s) the pages may get the next head (the pacing)."""
-        """How long the pages take to draw a head (their answers, smoothed), ms."""
         self._wake: asyncio.Event | None = None
         self._generation = 0
         self._ports: dict | None = None
@@ -136,9 +136,12 @@ class ViewServer:
         self.wakeups = 0
         """Times the pusher was woken (each a GIL hand-over from the loop's thread)."""
         self.requests = 0
+        """HTTP requests answered (the WebSocket's opening included)."""
         self.bytes_sent = 0
         """Bytes of the heads sent over the WebSockets (all pages)."""
-        """HTTP requests answered (the WebSocket's opening included)."""
+        self.failure: str | None = None
+        """What went wrong serving (one line; the first failure), None while
+        all is well. A live run's feed gets it too, and the run ends as ERROR."""
 
     @property
     def url(self) -> str:
@@ -201,7 +204,7 @@ class ViewServer:
         await site.start()
         if self.port == 0:
             self.port = self._runner.addresses[0][1]
-        self._pusher = asyncio.ensure_future(self._push())
+        self._pusher = asyncio.ensure_future(self._push_or_fail())
 
     async def _stop(self) -> None:
         self._pusher.cancel()
@@ -236,10 +239,38 @@ class ViewServer:
         self.notify()
 
     # ----------------------------------------------------------- handlers
+    def fail(self, where: str, exc: BaseException) -> None:
+        """Serving failed unexpectedly (a bug, not bad input): say so on the
+        terminal, keep it (:attr:`failure`), and hand it to a live run's
+        feed, whose next tick ends the run as ERROR."""
+        line = printable(f"viewer: error: {where}: {type(exc).__name__}: {exc}")
+        print(line, file=sys.stderr, flush=True)
+        if self.failure is None:
+            self.failure = line
+        for feed in (getattr(self.source, "feed", None), self._feed):
+            if feed is not None and feed.failure is None:
+                feed.failure = line
+
+    async def _push_or_fail(self) -> None:
+        try:
+            await self._push()
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the page would stop following: the run is an error
+            self.fail("sending the page the run", exc)
+
     @web.middleware
     async def _count(self, request: web.Request, handler):
+        """Counts requests; an unexpected failure answering one is the
+        viewer's failure (:meth:`fail`), answered 500 with the reason."""
         self.requests += 1
-        return await handler(request)
+        try:
+            return await handler(request)
+        except (web.HTTPException, ConnectionError):  # an answer, a page gone: not failures
+            raise
+        except Exception as exc:  # noqa: BLE001 - a bug: said, kept, answered
+            self.fail(f"answering {request.path}", exc)
+            return _error(f"the viewer failed: {type(exc).__name__}: {exc}", 500)
 
     async def _index(self, request: web.Request) -> web.Response:
         page = (resources.files("reparto.framework.view") / "static" / "index.html").read_text(encoding="utf-8")

@@ -179,3 +179,45 @@ def test_the_ticks_wake_the_server_only_when_a_page_can_take_a_head():
     assert min(gaps) >= NOTIFY_PERIOD_S - 0.01, gaps
     assert [t for _, t in heads] == sorted({t for _, t in heads}), heads  # each the newest, none twice
     assert watched["wakeups"] <= 3 * len(heads) + 2, watched  # woken per head, not per tick (40 ticks)
+
+
+class _BrokenState(LiveSource):
+    """A live source whose state cannot be built (a bug in the viewer)."""
+
+    def state(self, tick):
+        raise ValueError("no state for you")
+
+
+def test_a_viewer_that_fails_serving_fails_the_run_it_shows(capsys):
+    import pytest
+    from reparto.framework.view.live import ViewerError
+
+    feed = LiveFeed()
+    server = ViewServer(_BrokenState(feed, "broken"), port=0)
+    url = server.start()
+    feed.notify = server.notify
+    feed.on_structure([NodeInfo(0, "wait", "skill", None, skill="wait")], 0.0)
+
+    async def page() -> int:
+        async with aiohttp.ClientSession() as s:
+            async with s.ws_connect(url + "ws") as ws:
+                assert json.loads((await ws.receive(timeout=10)).data)["type"] == "hello"
+                _tick(feed, 0)  # the head for it cannot be built: the pusher fails
+                server.notify()
+                for _ in range(100):
+                    if feed.failure is not None:
+                        break
+                    await asyncio.sleep(0.05)
+            async with s.get(url + "api/state?tick=0") as r:  # a request that fails answers why
+                return r.status
+
+    try:
+        status = asyncio.run(page())
+    finally:
+        server.stop()
+    assert status == 500
+    assert server.failure == feed.failure
+    assert feed.failure is not None and "sending the page the run: ValueError: no state for you" in feed.failure
+    assert "viewer: error: answering /api/state: ValueError: no state for you" in capsys.readouterr().err
+    with pytest.raises(ViewerError, match="no state for you"):  # the runner ends the run as ERROR with this
+        _tick(feed, 1)
