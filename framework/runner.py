@@ -15,6 +15,7 @@ Whoever watches the run (recorder, progress, live viewer) is a
 
 from __future__ import annotations
 
+import operator
 import signal
 import time
 from collections.abc import Sequence
@@ -34,6 +35,9 @@ from .registry import Registry, installed
 from .skill import Skill
 from .ticks import LogMessage, NodeTick, TickRecord
 from .world import WorldBackend
+
+_new_tuple = tuple.__new__
+_first = operator.itemgetter(0)
 
 EXIT_CODES = {"SUCCESS": 0, "FAILURE": 1, "TIMEOUT": 1, "INTERRUPTED": 1, "ERROR": 3}
 
@@ -233,12 +237,12 @@ class Runner:
     ) -> TickRecord:
         """The tick's visited nodes in the order they finished their tick,
         then the nodes preempted this tick (running before, not visited)."""
-        nodes = [NodeTick(b.reparto_id, b.status._value_, b.feedback_message) for b in visited]
+        new = _new_tuple  # NodeTick's own __new__ is a Python call a node
+        nodes = [new(NodeTick, (b.reparto_id, b.status._value_, b.feedback_message)) for b in visited]
         if running_before:
-            seen = {n.id for n in nodes}
-            for i in sorted(running_before - seen):
+            for i in sorted(running_before.difference(map(_first, nodes))):
                 b = tree.behaviours[i]
-                nodes.append(NodeTick(i, b.status._value_, b.feedback_message))
+                nodes.append(new(NodeTick, (i, b.status._value_, b.feedback_message)))
         writes = {}
         for key, value in storage.items():
             if last_values.get(key, _MISSING) is not value:  # a write binds a new object

@@ -80,7 +80,9 @@ class LazyPoses(Mapping[str, np.ndarray]):
     other tick), so a tick that looks at none pays none. ``read()`` gives the
     poses; ``current()`` says whether it still gives this tick's (false
     once the world stepped): looked at after that, the poses raise instead
-    of being the next step's.
+    of being the next step's. :meth:`read` hands the whole dict at once (a
+    reader that goes through names and matrices need not pay a Python call
+    for each look).
     """
 
     __slots__ = ("_read", "_current", "_poses")
@@ -88,6 +90,10 @@ class LazyPoses(Mapping[str, np.ndarray]):
     def __init__(self, read: Callable[[], dict[str, np.ndarray]], current: Callable[[], bool]):
         self._read, self._current = read, current
         self._poses: dict[str, np.ndarray] | None = None
+
+    def read(self) -> dict[str, np.ndarray]:
+        """The poses, name -> 4x4 (read now if not yet; raises once the world stepped)."""
+        return self._get()
 
     def _get(self) -> dict[str, np.ndarray]:
         poses = self._poses

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from .. import kinds
-from ..ticks import LogMessage, Telemetry, TickRecord
+from ..ticks import LazyPoses, LogMessage, Telemetry, TickRecord
 from ..world import CameraFrame, JointStates, LaserScan, Pose2D
 from . import frames as fr
-from .values import compact, repr_value
+from .values import compact_values, repr_value
 
 JOINT_EPS = 1e-4
 """rad (or m): joint motion below this is not written again."""
@@ -130,15 +130,17 @@ class TickSelector:
             int(record.tick), t, record.root_status, tuple(map(tuple, record.nodes)), messages=tuple(record.messages)
         )
         if record.blackboard:
-            out.writes = {str(k): compact(v) for k, v in record.blackboard.items()}
+            out.writes = compact_values(record.blackboard)
         if self._due("snapshot", t, self._snapshot_period):
-            out.snapshot = {str(k): compact(v) for k, v in bb.items()}
+            out.snapshot = compact_values(bb)
 
         self._kinds.update(record.blackboard)
         est = self._kinds.get(bb, kinds.POSE_ESTIMATE)
         est = est if isinstance(est, Pose2D) else None
         truth = tel.robot_pose_true if tel is not None else None
-        if est is not None and self._changed("est", est):
+        # an estimate not written again is the same object, equal to itself
+        # (a dataclass compares its fields' tuples, identity first): no __eq__ call
+        if est is not None and self._last.get("est") is not est and self._changed("est", est):
             out.pose_est = est
         if truth is not None and self._changed("truth", truth):
             out.pose_true = truth
@@ -157,7 +159,7 @@ class TickSelector:
         ):
             self._last[kinds.PARTICLES] = particles.copy()
             self._last_t[kinds.PARTICLES] = t
-            out.particles = subsample(np.array(particles[:, :3], dtype=float), self._max_particles)
+            out.particles = np.array(subsample(particles[:, :3], self._max_particles), dtype=float)  # rows, then copied
 
         route = self._kinds.get(bb, kinds.ROUTE)
         if route is not None and self._changed(kinds.ROUTE, _route_key(route)):
@@ -185,11 +187,12 @@ class TickSelector:
             if self._changed("scan_stamp", scan.stamp_s):
                 out.scan = scan
         out.joints = tel.joints
-        out.frames = list(tel.new_frames)
+        if tel.new_frames:
+            out.frames = list(tel.new_frames)
         if (est is not None or truth is not None or tel.link_poses_true or tel.object_poses_true) and self._due(
             "tf", t, self._tf_period
         ):
-            links, objects = tel.link_poses_true, tel.object_poses_true
+            links, objects = _poses(tel.link_poses_true), _poses(tel.object_poses_true)
             poses = [*links.values(), *objects.values()]
             out.tf_input = (
                 est,
@@ -284,6 +287,12 @@ def pose_error(est: Pose2D, truth: Pose2D) -> tuple[float, float]:
     """(position error m, |heading error| rad wrapped to [0, pi]) of an estimate."""
     d = math.atan2(math.sin(est.yaw - truth.yaw), math.cos(est.yaw - truth.yaw))
     return math.hypot(est.x - truth.x, est.y - truth.y), abs(d)
+
+
+def _poses(poses: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    """A telemetry's poses as a plain dict when they are :class:`LazyPoses`
+    (read now: looked through twice, names and matrices)."""
+    return poses.read() if isinstance(poses, LazyPoses) else poses
 
 
 def _points_xy(value: Any) -> np.ndarray:

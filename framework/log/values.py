@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -57,6 +58,19 @@ def compact(value: Any) -> Any:
     if isinstance(value, (list, tuple)) and len(value) > MAX_EXACT_ELEMENTS:
         return Summary(to_json(value, 1))  # as a value of the blackboard dict
     return value
+
+
+_AS_IS = frozenset((type(None), bool, int, float, str, Pose2D, np.float64, np.float32))
+"""Types :func:`compact` returns as they are (told by one set lookup)."""
+
+
+def compact_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``{str(key): compact(value)}`` of a mapping (a tick's blackboard
+    writes, every tick): the plain values taken as they are, without a call."""
+    return {
+        k if type(k) is str else str(k): v if type(v) in _AS_IS else compact(v)  # noqa: E721 - exact types
+        for k, v in values.items()
+    }
 
 
 def to_json(value: Any, depth: int = 0) -> Any:
@@ -115,25 +129,50 @@ def _dtype_name(dtype: np.dtype) -> str:
     return name
 
 
+_F64 = np.dtype(np.float64)
+_MIN, _MAX, _ADD = np.minimum.reduce, np.maximum.reduce, np.add.reduce
+
+
+def _f64_summary(a: np.ndarray) -> dict | None:
+    """The summary of a plain C-contiguous float64 array (a particle cloud,
+    every other tick), or None when its min or max is not finite: the ufuncs
+    that ``min()``, ``max()`` and ``mean()`` call, without their Python
+    wrappers (``mean()`` of float64 is ``add.reduce / size``, the same bits);
+    a finite min and max mean no inf and no nan, so the whole array counts."""
+    lo, hi = float(_MIN(a, axis=None)), float(_MAX(a, axis=None))
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return None
+    mean = float(_ADD(a, axis=None) / a.size)
+    return {
+        "__type__": "ndarray",
+        "dtype": "float64",
+        "shape": list(a.shape),
+        "min": lo,
+        "max": hi,
+        "mean": mean if math.isfinite(mean) else to_json(mean),
+    }
+
+
 def _array_to_json(a: np.ndarray) -> dict:
-    out: dict[str, Any] = {"__type__": "ndarray", "dtype": _dtype_name(a.dtype), "shape": list(a.shape)}
+    dtype = a.dtype
+    if (
+        type(a) is np.ndarray
+        and a.size > MAX_EXACT_ELEMENTS
+        and (dtype is _F64 or dtype == _F64)
+        and a.flags.c_contiguous
+        and (fast := _f64_summary(a)) is not None
+    ):
+        return fast
+    out: dict[str, Any] = {"__type__": "ndarray", "dtype": _dtype_name(dtype), "shape": list(a.shape)}
     if a.size <= MAX_EXACT_ELEMENTS:
         out["data"] = to_json(a.tolist())
-    elif a.dtype.kind in "biuf" and a.size:
-        # each reduction once (a particle cloud is summarized every tick): a
-        # finite min and max mean no inf and no nan, so the whole array counts
-        whole = a.dtype.kind != "f" or a.flags.c_contiguous
-        if whole and a.dtype == np.float64 and type(a) is np.ndarray:
-            # the ufuncs that min(), max() and mean() call, without their
-            # Python wrappers: mean() of float64 is add.reduce / size, the same bits
-            lo, hi = float(np.minimum.reduce(a, axis=None)), float(np.maximum.reduce(a, axis=None))
-            if math.isfinite(lo) and math.isfinite(hi):
-                out["min"], out["max"] = lo, hi
-                out["mean"] = to_json(float(np.add.reduce(a, axis=None) / a.size))
-                return out
+    elif dtype.kind in "biuf" and a.size:
+        # each reduction once: a finite min and max mean no inf and no nan,
+        # so the whole array counts
+        whole = dtype.kind != "f" or a.flags.c_contiguous
         lo, hi = (a.min(), a.max()) if whole else (np.nan, np.nan)
         finite = a
-        if a.dtype.kind == "f" and not (whole and np.isfinite(lo) and np.isfinite(hi)):
+        if dtype.kind == "f" and not (whole and np.isfinite(lo) and np.isfinite(hi)):
             finite = a[np.isfinite(a)]  # the finite values only (a strided array: as before)
             if finite.size:
                 lo, hi = finite.min(), finite.max()

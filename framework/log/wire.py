@@ -32,10 +32,21 @@ def _array(data: bytes, dtype: str, shape: tuple) -> np.ndarray:
     return np.frombuffer(data, dtype=dtype).reshape(shape)
 
 
+_RAW_DTYPES: dict[np.dtype, str] = {}
+"""The numeric little-endian dtypes seen, each with its ``dtype.str`` (made
+anew by numpy at each call: the joint states' two arrays, every tick)."""
+
+
 def _reduce_array(a: np.ndarray):
-    if a.dtype.kind not in "biufc" or a.dtype.byteorder not in "=|<":
-        return a.__reduce_ex__(pickle.HIGHEST_PROTOCOL)  # objects, strings, records: numpy's own way
-    return _array, (a.tobytes(), a.dtype.str, a.shape)
+    code = _RAW_DTYPES.get(a.dtype)
+    if code is None:
+        dtype = a.dtype
+        if dtype.kind not in "biufc" or dtype.byteorder not in "=|<":
+            return a.__reduce_ex__(pickle.HIGHEST_PROTOCOL)  # objects, strings, records: numpy's own way
+        code = dtype.str
+        if len(_RAW_DTYPES) < 64:
+            _RAW_DTYPES[dtype] = code
+    return _array, (a.tobytes(), code, a.shape)
 
 
 def _by_fields(cls: type):

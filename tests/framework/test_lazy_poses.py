@@ -20,6 +20,8 @@ def test_poses_are_read_once_when_first_looked_at():
     np.testing.assert_array_equal(dict(poses)["parcel_7"], 2 * np.eye(4))
     assert [k for k, _ in poses.items()] == ["arm_base", "parcel_7"] and len(list(poses.values())) == 2
     assert reads == [1]
+    assert poses.read() is poses.read() and list(poses.read()) == ["arm_base", "parcel_7"]  # the dict, not read again
+    assert reads == [1]
 
 
 def test_poses_looked_at_after_the_world_stepped_raise_instead_of_being_the_next_steps():
@@ -28,6 +30,8 @@ def test_poses_looked_at_after_the_world_stepped_raise_instead_of_being_the_next
     step[0] += 1
     with pytest.raises(RuntimeError, match="after the world stepped"):
         poses["a"]
+    with pytest.raises(RuntimeError, match="after the world stepped"):
+        poses.read()
     read_in_time = LazyPoses(lambda: {"a": np.eye(4)}, lambda n=step[0]: step[0] == n)
     assert "a" in read_in_time
     step[0] += 1
