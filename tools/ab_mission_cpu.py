@@ -18,6 +18,13 @@ checkout is any tree with the repository's layout (a git worktree, or
 dependencies. Prints one JSON object: for both measures the medians, their
 ratio (base / new: above 1, the new code is cheaper) and each round's ratio. Outcomes must
 agree (same seed, same run), else it exits 1.
+
+``--log``: each run is the checkout's own ``bench/mission.py`` ``run_one(seed,
+True)`` instead (``missions/deliver_parcel.yaml`` with the log written by a
+``ProcessRecorder``, as ``reparto run`` does), and the measures are the
+process's CPU in the loop and ``log_tick_cpu_s``: the mission thread's CPU
+inside the calls the log adds to a tick (the runner's tick record, the
+telemetry, the recorder's ``on_tick``), each part's medians beside.
 """
 
 from __future__ import annotations
@@ -47,6 +54,16 @@ print(json.dumps({"cpu_s": time.process_time() - cpu, "main_thread_cpu_s": time.
                   "status": str(outcome.status), "ticks": outcome.ticks, "sim_s": outcome.sim_time_s}))
 """
 
+_ONE_LOG = """
+import json, sys
+sys.path.insert(0, "bench")
+import mission
+if __name__ == "__main__":
+    r = mission.run_one(int(sys.argv[2]), True)
+    print(json.dumps({"cpu_s": r["cpu_s"], "log_tick_cpu_s": sum(r["tick_cpu_s"].values()), "parts": r["tick_cpu_s"],
+                      "status": r["status"], "ticks": r["ticks"], "sim_s": r["sim_s"]}))
+"""
+
 
 def _checkout(arg: str) -> Path:
     path = Path(arg).resolve()
@@ -56,12 +73,16 @@ def _checkout(arg: str) -> Path:
     return path
 
 
-def run_once(checkout: Path, pkg_dir: Path, mission: str, seed: int) -> dict:
+def run_once(checkout: Path, pkg_dir: Path, mission: str, seed: int, log: bool = False) -> dict:
     """One run in a fresh process importing ``reparto`` from ``checkout``
     (``pkg_dir/reparto`` links to it and leads ``PYTHONPATH``)."""
     env = dict(os.environ, PYTHONPATH=str(pkg_dir))
     out = subprocess.run(
-        [sys.executable, "-c", _ONE, mission, str(seed)], cwd=checkout, env=env, capture_output=True, text=True
+        [sys.executable, "-c", _ONE_LOG if log else _ONE, mission, str(seed)],
+        cwd=checkout,
+        env=env,
+        capture_output=True,
+        text=True,
     )
     if out.returncode != 0:
         raise RuntimeError(f"{checkout}: the run failed:\n{out.stderr[-3000:]}")
@@ -75,12 +96,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--mission", default="missions/deliver_parcel.yaml")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--log", action="store_true", help="with the log: bench/mission.py's run, the log's tick CPU")
     args = ap.parse_args(argv)
     if args.rounds < 1:
         print(f"--rounds:1:1: error: at least one round, not {args.rounds}", file=sys.stderr)
         return 2
+    if args.log and args.mission != ap.get_default("mission"):
+        print(f"--mission:1:1: error: --log runs bench/mission.py's mission, not {args.mission}", file=sys.stderr)
+        return 2
     sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
-    cpu: dict[str, dict[str, list[float]]] = {m: {k: [] for k in sides} for m in ("cpu_s", "main_thread_cpu_s")}
+    measures = ("cpu_s", "log_tick_cpu_s") if args.log else ("cpu_s", "main_thread_cpu_s")
+    cpu: dict[str, dict[str, list[float]]] = {m: {k: [] for k in sides} for m in measures}
+    parts: dict[str, list[dict]] = {k: [] for k in sides}
     outcomes: set = set()
     with tempfile.TemporaryDirectory() as tmp:
         pkgs = {}
@@ -90,9 +117,11 @@ def main(argv: list[str] | None = None) -> int:
             (pkgs[k] / "reparto").symlink_to(path, target_is_directory=True)
         for r in range(args.rounds):
             for k in list(sides) if r % 2 == 0 else list(sides)[::-1]:
-                d = run_once(sides[k], pkgs[k], args.mission, args.seed)
+                d = run_once(sides[k], pkgs[k], args.mission, args.seed, args.log)
                 for m in cpu:
                     cpu[m][k].append(d[m])
+                if args.log:
+                    parts[k].append(d["parts"])
                 outcomes.add((d["status"], d["ticks"]))
                 print(f"round {r} {k}: {d}", file=sys.stderr, flush=True)
     figures: dict = {"mission": args.mission, "seed": args.seed, "rounds": args.rounds}
@@ -103,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
             "new": round(new, 4),
             "ratio_base_over_new": round(base / new, 4),
             "round_ratios": [round(b / n, 4) for b, n in zip(by_side["base"], by_side["new"])],
+        }
+    if args.log:
+        figures["log_tick_cpu_parts_s"] = {
+            k: {p: round(statistics.median(r[p] for r in rows), 4) for p in rows[0]} for k, rows in parts.items()
         }
     figures["same_outcome"] = len(outcomes) == 1
     print(json.dumps(figures))

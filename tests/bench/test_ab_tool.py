@@ -24,3 +24,9 @@ def test_no_rounds_is_refused():
     out = run(str(TOOL.parents[1]), "--rounds", "0")
     assert out.returncode == 2
     assert out.stderr.strip() == "--rounds:1:1: error: at least one round, not 0"
+
+
+def test_log_runs_only_the_benchmarks_mission():
+    out = run(str(TOOL.parents[1]), "--log", "--mission", "missions/other.yaml")
+    assert out.returncode == 2
+    assert out.stderr.strip() == "--mission:1:1: error: --log runs bench/mission.py's mission, not missions/other.yaml"
