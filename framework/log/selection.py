@@ -47,12 +47,23 @@ not written again (the PD-held arm trembles by less while the base drives)."""
 _NONE = object()
 
 
+_ROWS: dict[tuple[int, int], np.ndarray] = {}
+"""The rows :func:`subsample` picks, by (rows, at most): the same every time
+(a ``linspace`` each call was most of the particles' selection)."""
+
+
 def subsample(a: np.ndarray, max_n: int) -> np.ndarray:
     """At most ``max_n`` rows of ``a``, evenly spaced (deterministic)."""
     n = len(a)
     if n <= max_n:
         return a
-    return a[np.linspace(0, n - 1, max_n).astype(int)]
+    rows = _ROWS.get((n, max_n))
+    if rows is None:
+        rows = np.linspace(0, n - 1, max_n).astype(int)
+        rows.setflags(write=False)
+        if len(_ROWS) < 64:
+            _ROWS[(n, max_n)] = rows
+    return a[rows]
 
 
 @dataclass(slots=True)

@@ -57,12 +57,23 @@ def _by_fields(cls: type):
 
 _REDUCERS = copyreg.dispatch_table.copy()
 _REDUCERS.update({cls: _by_fields(cls) for cls in (LoggedTick, Pose2D, LaserScan, JointStates, LogMessage)})
+_F64 = np.float64
+
+
+def _reduce_f64(x: np.float64):
+    """A float64 scalar as ``np.float64(float(x))``: the same bits and type
+    back (``float()`` boxes the double as it is), pickled as a float; numpy's
+    own reduction (its dtype and raw bytes) cost about four times as much
+    (the pose estimate's three scalars, every tick: 5 -> 1.2 us a pose)."""
+    return _F64, (float(x),)
+
+
 _REDUCERS.update(
     {
         np.ndarray: _reduce_array,
-        # numpy's own scalar reduction, called from C (a lambda here was a
-        # Python call a scalar: the pose estimate's three, every tick)
-        np.float64: operator.methodcaller("__reduce__"),
+        np.float64: _reduce_f64,
+        # numpy's own reduction for float32 (a float32 nan's bits are kept,
+        # which a round trip through a Python float would not promise)
         np.float32: operator.methodcaller("__reduce__"),
     }
 )

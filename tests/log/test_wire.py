@@ -6,7 +6,7 @@ import pickle
 
 import numpy as np
 from reparto.framework.log import wire
-from reparto.framework.log.selection import LoggedTick
+from reparto.framework.log.selection import LoggedTick, subsample
 from reparto.framework.log.values import Summary, _array_to_json, compact
 from reparto.framework.ticks import LogMessage, NodeTick
 from reparto.framework.world import JointStates, LaserScan, Pose2D
@@ -94,3 +94,18 @@ def test_a_float64_summary_is_numpys_min_max_and_mean_to_the_bit():
     masked = np.ma.masked_greater(np.arange(300.0), 100.0)  # a subclass: its own min/max/mean
     assert _array_to_json(masked)["max"] == float(masked.max()) == 100.0
     assert _array_to_json(np.arange(300, dtype=np.float32))["dtype"] == "float32"
+
+
+def test_a_float64_scalar_comes_back_with_its_bits_and_type():
+    for x in (np.float64(0.1), np.float64(-0.0), np.float64(np.inf), np.float64(np.nan), np.float64(5e-324)):
+        back = pickle.loads(wire.dumps(x))
+        assert type(back) is np.float64 and back.tobytes() == x.tobytes()
+
+
+def test_subsample_picks_the_same_evenly_spaced_rows_every_time():
+    a = np.arange(2000 * 3.0).reshape(2000, 3)
+    rows = np.linspace(0, 1999, 200).astype(int)
+    for _ in range(2):  # the second call takes the rows it kept
+        np.testing.assert_array_equal(subsample(a, 200), a[rows])
+    assert subsample(a[:150], 200) is not None and len(subsample(a[:150], 200)) == 150
+    np.testing.assert_array_equal(subsample(a[:999], 10), a[:999][np.linspace(0, 998, 10).astype(int)])
