@@ -5,8 +5,9 @@
 part of the log's cost per tick. Python's default pickling of a dataclass
 (``copyreg.__reduce_ex__``: a ``__newobj__`` call and a state dict) and of
 a small numpy array (its ``__reduce__``, dtype and flags) dominates that cost;
-the reducers here send each as its constructor and its fields, and a
-numeric array as its raw bytes, dtype and shape. The values that come out
+the reducers here send each as its constructor and its fields, a
+numeric array as its raw bytes, dtype and shape, and a float64 scalar as
+a float (numpy's own reduction of a scalar cost four times as much). The values that come out
 are equal to those that went in (an array comes back as a read-only view of
 the received bytes), so the log's bytes do not change. bench/log_recording.py
 measures both (``send_us_per_tick_*``).
