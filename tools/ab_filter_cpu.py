@@ -40,6 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _checkout import checkout  # tools/, this script's folder
 
 HERE = Path(__file__).resolve().parents[1]
 MISSION = HERE / "missions" / "deliver_parcel.yaml"
@@ -53,17 +54,6 @@ def _load(name: str, path: Path, package: str):
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     return mod
-
-
-def _checkout(arg: str) -> Path:
-    path = Path(arg).resolve()
-    if not (path / "skills" / "lib" / "mcl.py").is_file() or not (path / "framework" / "sim" / "laser.py").is_file():
-        print(
-            f"{arg}:1:1: error: not a Reparto checkout (no skills/lib/mcl.py or framework/sim/laser.py)",
-            file=sys.stderr,
-        )
-        sys.exit(2)
-    return path
 
 
 def _interleaved(fns: dict, rounds: int) -> tuple[dict, bool]:
@@ -100,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 1:
         print(f"--rounds:1:1: error: at least one round, not {args.rounds}", file=sys.stderr)
         return 2
-    sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
+    sides = {
+        side: checkout(getattr(args, side), "skills/lib/mcl.py", "framework/sim/laser.py") for side in ("base", "new")
+    }
     with tempfile.TemporaryDirectory() as cache:
         os.environ["NUMBA_CACHE_DIR"] = cache  # read when numba is first imported, below
         return _compare(sides, args.rounds)

@@ -38,6 +38,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _checkout import checkout  # tools/, this script's folder
+
 HERE = Path(__file__).resolve().parents[1]
 
 _ONE = """
@@ -63,14 +65,6 @@ if __name__ == "__main__":
     print(json.dumps({"cpu_s": r["cpu_s"], "log_tick_cpu_s": sum(r["tick_cpu_s"].values()), "parts": r["tick_cpu_s"],
                       "status": r["status"], "ticks": r["ticks"], "sim_s": r["sim_s"]}))
 """
-
-
-def _checkout(arg: str) -> Path:
-    path = Path(arg).resolve()
-    if not (path / "framework" / "launch.py").is_file():
-        print(f"{arg}:1:1: error: not a Reparto checkout (no framework/launch.py)", file=sys.stderr)
-        sys.exit(2)
-    return path
 
 
 def run_once(checkout: Path, pkg_dir: Path, mission: str, seed: int, log: bool = False) -> dict:
@@ -104,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.log and args.mission != ap.get_default("mission"):
         print(f"--mission:1:1: error: --log runs bench/mission.py's mission, not {args.mission}", file=sys.stderr)
         return 2
-    sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
+    sides = {side: checkout(getattr(args, side), "framework/launch.py") for side in ("base", "new")}
     measures = ("cpu_s", "log_tick_cpu_s") if args.log else ("cpu_s", "main_thread_cpu_s")
     cpu: dict[str, dict[str, list[float]]] = {m: {k: [] for k in sides} for m in measures}
     parts: dict[str, list[dict]] = {k: [] for k in sides}

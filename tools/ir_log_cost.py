@@ -31,6 +31,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _checkout import checkout  # tools/, this script's folder
+
 HERE = Path(__file__).resolve().parents[1]
 
 _CAPTURE = """
@@ -77,14 +79,6 @@ for _ in range(int(sys.argv[2])):
 """
 
 
-def _checkout(arg: str) -> Path:
-    path = Path(arg).resolve()
-    if not (path / "framework" / "log" / "wire.py").is_file():
-        print(f"{arg}:1:1: error: not a Reparto checkout with a log wire (no framework/log/wire.py)", file=sys.stderr)
-        sys.exit(2)
-    return path
-
-
 def _env(pkg_dir: Path) -> dict:
     return dict(os.environ, PYTHONPATH=str(pkg_dir), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
 
@@ -114,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ticks < 20:
         print(f"--ticks:1:1: error: at least 20 ticks (one send), not {args.ticks}", file=sys.stderr)
         return 2
-    sides = {"base": _checkout(args.base), "new": _checkout(args.new)}
+    sides = {side: checkout(getattr(args, side), "framework/log/wire.py") for side in ("base", "new")}
     if shutil.which("valgrind") is None:
         print("valgrind:1:1: error: valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
         return 2

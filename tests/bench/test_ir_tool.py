@@ -16,10 +16,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
 def test_a_directory_that_is_no_checkout_is_refused(tmp_path):
     out = run(str(tmp_path))
     assert out.returncode == 2
-    assert (
-        out.stderr.strip()
-        == f"{tmp_path}:1:1: error: not a Reparto checkout with a log wire (no framework/log/wire.py)"
-    )
+    assert out.stderr.strip() == f"{tmp_path}:1:1: error: not a Reparto checkout (no framework/log/wire.py)"
     assert out.stdout == ""
 
 
