@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 
-def checkout(arg: str, *needs: str) -> Path:
+def named_checkout(arg: str, *needs: str) -> Path:
     """``arg`` resolved, when it holds every file of ``needs`` (paths inside
     a Reparto checkout); else one line ``ARG:1:1: error: ...`` and exit 2."""
     path = Path(arg).resolve()

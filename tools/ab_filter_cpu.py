@@ -40,7 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _checkout import checkout  # tools/, this script's folder
+from _checkout import named_checkout  # tools/, this script's folder
 
 HERE = Path(__file__).resolve().parents[1]
 MISSION = HERE / "missions" / "deliver_parcel.yaml"
@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--rounds:1:1: error: at least one round, not {args.rounds}", file=sys.stderr)
         return 2
     sides = {
-        side: checkout(getattr(args, side), "skills/lib/mcl.py", "framework/sim/laser.py") for side in ("base", "new")
+        side: named_checkout(getattr(args, side), "skills/lib/mcl.py", "framework/sim/laser.py")
+        for side in ("base", "new")
     }
     with tempfile.TemporaryDirectory() as cache:
         os.environ["NUMBA_CACHE_DIR"] = cache  # read when numba is first imported, below

@@ -38,7 +38,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _checkout import checkout  # tools/, this script's folder
+from _checkout import named_checkout  # tools/, this script's folder
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.log and args.mission != ap.get_default("mission"):
         print(f"--mission:1:1: error: --log runs bench/mission.py's mission, not {args.mission}", file=sys.stderr)
         return 2
-    sides = {side: checkout(getattr(args, side), "framework/launch.py") for side in ("base", "new")}
+    sides = {side: named_checkout(getattr(args, side), "framework/launch.py") for side in ("base", "new")}
     measures = ("cpu_s", "log_tick_cpu_s") if args.log else ("cpu_s", "main_thread_cpu_s")
     cpu: dict[str, dict[str, list[float]]] = {m: {k: [] for k in sides} for m in measures}
     parts: dict[str, list[dict]] = {k: [] for k in sides}

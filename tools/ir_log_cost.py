@@ -31,7 +31,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _checkout import checkout  # tools/, this script's folder
+from _checkout import named_checkout  # tools/, this script's folder
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ticks < 20:
         print(f"--ticks:1:1: error: at least 20 ticks (one send), not {args.ticks}", file=sys.stderr)
         return 2
-    sides = {side: checkout(getattr(args, side), "framework/log/wire.py") for side in ("base", "new")}
+    sides = {side: named_checkout(getattr(args, side), "framework/log/wire.py") for side in ("base", "new")}
     if shutil.which("valgrind") is None:
         print("valgrind:1:1: error: valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
         return 2
