@@ -5,6 +5,9 @@ goals in ``_goals.py`` are judged on it), and beside it goes
 ``<key>_spread``: ``{"min", "max", "n", "fastest"}`` (``fastest`` is the
 best sample: the smallest time or the largest rate). The machine is shared,
 so one run's fastest sample says more about the neighbours than the code.
+A figure judged against a goal from a few noisy samples (the live view's
+pairs) also gets a confidence interval of its median
+(:func:`median_ci`), so a reader sees whether the goal holds.
 """
 
 from __future__ import annotations
@@ -28,6 +31,31 @@ def spread(samples: Iterable[float], higher_is_better: bool, digits: int = 4) ->
         "n": len(xs),
         "fastest": r(max(xs) if higher_is_better else min(xs)),
     }
+
+
+def median_ci(samples: Iterable[float], level: float = 0.95, resamples: int = 9999, seed: int = 0) -> list[float]:
+    """``[low, high]``: a ``level`` confidence interval of the samples'
+    median, by the percentile bootstrap (``scipy.stats.bootstrap``, its
+    generator seeded with ``seed``: the same samples give the same
+    interval). One sample, or all equal: the interval is that value."""
+    import numpy as np
+    from scipy import stats
+
+    xs = np.asarray([float(x) for x in samples])
+    if not len(xs):
+        raise ValueError("no samples")
+    if np.all(xs == xs[0]):  # no spread to resample (the bootstrap would divide by it)
+        return [float(xs[0]), float(xs[0])]
+    res = stats.bootstrap(
+        (xs,),
+        np.median,
+        confidence_level=level,
+        n_resamples=resamples,
+        method="percentile",
+        vectorized=True,
+        rng=np.random.default_rng(seed),
+    )
+    return [float(res.confidence_interval.low), float(res.confidence_interval.high)]
 
 
 def figure(out: dict, key: str, samples: Iterable[float], higher_is_better: bool, digits: int = 4) -> float:

@@ -18,8 +18,13 @@ what the run does:
   its waited-for children (the log process, after the end); the main
   thread's context switches (``/proc/self/task/TID/status``: voluntary ones
   are mostly waits for the GIL or a pipe, involuntary ones preemptions) and
-  the garbage collector's runs and CPU. The benchmark reads the browser's
-  CPU when it sees each line.
+  the garbage collector's runs and CPU; the main thread's run-queue wait
+  (``main_wait``: the second field of its schedstat, ns: time it was
+  runnable but another task had its core, what preemption cost it) and the
+  mark's wall clock (``wall``, ``time.perf_counter`` s), so that the main
+  thread's wall between the marks splits into work, waiting to run, and
+  blocked (the rest: the GIL, a pipe, a sleep). The benchmark reads the
+  browser's CPU when it sees each line.
 """
 
 from __future__ import annotations
@@ -64,6 +69,13 @@ def cpu_parts() -> dict[str, float]:
     return parts
 
 
+def main_wait_s() -> float:
+    """Seconds the main thread has spent runnable but not running (its
+    schedstat's second field, ns): the time preemption took from it."""
+    with open(f"/proc/self/task/{threading.main_thread().native_id}/schedstat") as f:
+        return int(f.read().split()[1]) / 1e9
+
+
 def main_switches() -> dict[str, int]:
     """The main thread's context switches so far: ``voluntary`` (it blocked:
     a wait for the GIL, a pipe, a sleep) and ``involuntary`` (preempted)."""
@@ -98,7 +110,9 @@ def _say(mark: str) -> None:
         + json.dumps(
             {
                 "mark": mark,
+                "wall": time.perf_counter(),
                 **cpu_parts(),
+                "main_wait": main_wait_s(),
                 "switches": main_switches(),
                 "gc": _GC["s"],
                 "gc_runs": _GC["runs"],

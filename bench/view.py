@@ -43,7 +43,15 @@ Prints one JSON object: {"view": {...}}. ``--live-only``: the live figures only.
   ``live_main_switches``: the tick's thread's context switches by kind
   (voluntary: it blocked, mostly waiting for the GIL or the log's pipe;
   involuntary: preempted), ``..._added`` the page run's less its round's
-  plain run's; ``live_gc``: the garbage collector's runs and CPU in the run;
+  plain run's; ``live_main_wait_s``: the tick's thread's run-queue wait by
+  kind (schedstat: runnable while another task had its core, i.e. what
+  preemption cost it), ``live_main_wait_added_s`` the page run's less its
+  round's plain run's (median of the pairs); ``live_main_split_s``: the
+  tick's thread's wall from the first tick to the end split into work
+  (``cpu``), waiting to run (``wait``) and blocked (the rest: the GIL, the
+  log's pipe, a sleep), medians by kind; ``live_overhead_fraction_ci95``: a
+  95 % confidence interval of the headline median (seeded percentile
+  bootstrap of the pairs, ``_stats.median_ci``); ``live_gc``: the garbage collector's runs and CPU in the run;
   ``live_server``: the view server's wake-ups (each a GIL hand-over from
   the tick's thread), heads, their CPU and bytes, and the HTTP requests. The page is
   opened from a blank loopback page in the same tab (:class:`BlankTab`), as
@@ -73,7 +81,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _stats import spread  # noqa: E402
+from _stats import median_ci, spread  # noqa: E402
 
 REPARTO = str(Path(sys.executable).with_name("reparto"))
 DRIVER = Path(__file__).resolve().with_name("_view_run.py")
@@ -300,6 +308,8 @@ def mission_run(page, kind: str, log: str, blank_url: str) -> dict:
         row[part + "_cpu_s"] = end[part] - start[part]
     for part in ("voluntary", "involuntary"):
         row["main_switches_" + part] = end["switches"][part] - start["switches"][part]
+    row["main_wait_s"] = end["main_wait"] - start["main_wait"]
+    row["main_wall_s"] = end["wall"] - start["wall"]
     row["gc_s"], row["gc_runs"] = end["gc"] - start["gc"], end["gc_runs"] - start["gc_runs"]
     row["log_cpu_s"] = end["children"]
     row["cpu_s"] = row["process_cpu_s"] + row["log_cpu_s"] + row["browser_cpu_s"]
@@ -356,6 +366,10 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
         out[name + "_pairs"] = p
 
     overhead("page", "live_overhead_fraction", lambda r: r["wall_s"])
+    # whether the goal holds: a 95 % interval of the pairs' median (seeded bootstrap)
+    out["live_overhead_fraction_ci95"] = [
+        float(f"{x:.3g}") for x in median_ci(out["live_overhead_fraction_pairs"]["pairs"], level=0.95, seed=0)
+    ]
     overhead("feed", "live_overhead_fraction_no_page", lambda r: r["wall_s"])
     overhead("page", "live_overhead_cpu_fraction", lambda r: r["cpu_s"])
     overhead("feed", "live_overhead_cpu_fraction_no_page", lambda r: r["cpu_s"])
@@ -381,6 +395,18 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
         )
         for part in ("voluntary", "involuntary")
     }
+    out["live_main_wait_s"] = {kind: med(kind, "main_wait_s") for kind in KINDS}  # runnable, not running
+    out["live_main_wait_added_s"] = round(
+        statistics.median(v["main_wait_s"] - p["main_wait_s"] for v, p in zip(runs["page"], runs["plain"])), 4
+    )
+    out["live_main_split_s"] = {  # the tick's thread's wall between the marks: work, waiting to run, blocked
+        kind: {
+            "cpu": med(kind, "main_cpu_s"),
+            "wait": med(kind, "main_wait_s"),
+            "blocked": round(statistics.median(r["main_wall_s"] - r["main_cpu_s"] - r["main_wait_s"] for r in rs), 4),
+        }
+        for kind, rs in runs.items()
+    }
     out["live_gc"] = {kind: {"s": med(kind, "gc_s"), "runs": med(kind, "gc_runs")} for kind in KINDS}
     out["live_server"] = {  # what the view server did (its /api/stats), medians
         kind: {key: med(kind, key) for key in ("wakeups", "heads_sent", "head_cpu_s", "bytes_sent", "requests")}
@@ -399,7 +425,8 @@ def live_figures(runs: dict[str, list[dict]]) -> dict:
         "of the pair (view run / the same round's plain run - 1), quartiles and every pair in _pairs; CPU: "
         "user+system from the mission's first tick to its end (ns, /proc schedstat) of the run's main thread, "
         "the view server's threads, the native threads, the browser's processes, and the log process's in all; "
-        "_cpu_fraction: all of these together"
+        "_cpu_fraction: all of these together; the main thread's run-queue wait: schedstat's second field; "
+        "_ci95: seeded percentile bootstrap of the pairs' median"
     )
     return out
 

@@ -182,3 +182,23 @@ def test_the_success_table_shows_each_batch_with_its_wilson_interval(tmp_path, c
     with pytest.raises(make_page.BadSummary, match=r"broken.json:1:1: error: not a success summary"):
         make_page.success_table(tmp_path)
     assert set(success.batch_files()) == {"office", "office_blocked", "office_kidnap"}
+
+
+def test_median_ci_holds_the_median_narrows_with_samples_and_is_seeded():
+    import random
+
+    rng = random.Random(3)
+    few = [rng.gauss(0.05, 0.1) for _ in range(12)]
+    many = [rng.gauss(0.05, 0.1) for _ in range(400)]
+    lo, hi = _stats.median_ci(few, seed=0)
+    assert lo < sorted(few)[6] and sorted(few)[5] < hi and lo < hi
+    assert _stats.median_ci(few, seed=0) == [lo, hi]  # the same samples and seed: the same interval
+    lo_many, hi_many = _stats.median_ci(many, seed=0)
+    assert hi_many - lo_many < (hi - lo) / 2  # 33 times the samples: a narrower interval
+    assert lo_many < 0.05 < hi_many  # the true median, at this seed
+    # a level of 0.5 is narrower than 0.95; one sample or equal ones: that value
+    lo50, hi50 = _stats.median_ci(few, level=0.5, seed=0)
+    assert lo <= lo50 and hi50 <= hi and hi50 - lo50 < hi - lo
+    assert _stats.median_ci([0.2]) == _stats.median_ci([0.2, 0.2]) == [0.2, 0.2]
+    with pytest.raises(ValueError):
+        _stats.median_ci([])

@@ -22,7 +22,9 @@ def test_a_figure_is_the_median_of_the_rounds_pairs_with_quartiles():
     assert view.paired([1.1], [1.0])["q1"] == view.paired([1.1], [1.0])["q3"] == 0.1
 
 
-def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0, switches: int = 20) -> dict:
+def _run(
+    wall: float, main: float, browser: float = 0.0, server: float = 0.0, switches: int = 20, wait: float = 0.1
+) -> dict:
     row = {
         "wall_s": wall,
         "warm_up_s": 4.0,
@@ -37,6 +39,8 @@ def _run(wall: float, main: float, browser: float = 0.0, server: float = 0.0, sw
         "process_cpu_s": main + server + 0.3,
         "main_switches_voluntary": switches,
         "main_switches_involuntary": 100,
+        "main_wait_s": wait,
+        "main_wall_s": wall - 0.01,
         "gc_s": 0.002,
         "gc_runs": 5,
     }
@@ -49,8 +53,8 @@ def test_live_figures_pair_each_view_run_with_its_rounds_plain_run():
     runs = {
         "plain": [_run(3.5, 3.2), _run(7.0, 3.3)],
         "page": [
-            _run(3.6, 3.25, browser=0.3, server=0.05, switches=30),
-            _run(7.3, 3.35, browser=0.4, server=0.05, switches=40),
+            _run(3.6, 3.25, browser=0.3, server=0.05, switches=30, wait=0.15),
+            _run(7.3, 3.35, browser=0.4, server=0.05, switches=40, wait=0.2),
         ],
         "feed": [_run(3.5, 3.2, server=0.01), _run(7.0, 3.3, server=0.01)],
     }
@@ -67,3 +71,11 @@ def test_live_figures_pair_each_view_run_with_its_rounds_plain_run():
     assert out["live_server"]["page"]["wakeups"] == 4 and out["live_server"]["feed"]["heads_sent"] == 0
     # the run and its log process, the browser apart: 4.4/4.3 - 1 and 4.5/4.4 - 1, their median
     assert out["live_overhead_mission_cpu_fraction"] == 0.023
+    # preemption: the tick's thread waited 0.05 and 0.1 s longer to run with the page
+    assert out["live_main_wait_s"] == {"plain": 0.1, "page": 0.175, "feed": 0.1}
+    assert out["live_main_wait_added_s"] == 0.075
+    # its wall split: 3.59 - 3.25 - 0.15 = 0.19 and 7.29 - 3.35 - 0.2 = 3.74 blocked, their median
+    assert out["live_main_split_s"]["page"] == {"cpu": 3.3, "wait": 0.175, "blocked": 1.965}
+    # the headline's interval holds its median and lies within the pairs
+    lo, hi = out["live_overhead_fraction_ci95"]
+    assert 0.0286 <= lo <= out["live_overhead_fraction"] <= hi <= 0.0429
