@@ -1,12 +1,19 @@
-"""A running mission as the page's source: a tick observer that remembers.
+"""A running mission as the page's source: what the log holds, kept in memory.
 
-:class:`LiveFeed` is one of the runner's observers. On the tick's thread it
-only keeps references (the tick record the runner made anyway, the world
-values of that tick, a shallow blackboard copy every ``SNAPSHOT_EVERY``
-ticks) and wakes the server only when the server asked for it: when a head
-is due by the server's pacing (:attr:`LiveFeed.due_s`, a float compare, no
-lock), so with no page open, or while a page draws, or between the spaced
-heads of an unpaced run, the server's thread sleeps and never takes the GIL.
+:class:`LiveFeed` keeps a run from its :class:`~reparto.framework.log.selection.LoggedTick` s
+(:meth:`LiveFeed.on_logged`): the log's own selection of each tick (compact
+blackboard values, the log's particle rate, the scan when it changed, the
+parcels' /tf), so the live page shows exactly what the written log will
+hold, and one data model serves both sources. ``reparto run --view`` feeds
+it in the log writer's process (:mod:`reparto.framework.log.process`), from
+the ticks that process receives anyway: the mission's process runs no
+server and no feed. As a tick observer (tests, a program's own view) it
+selects each tick itself with a :class:`~reparto.framework.log.selection.TickSelector`
+and feeds the result to the same method.
+
+It wakes the server only when the server asked for it: when a head is due
+by the server's pacing (:attr:`LiveFeed.due_s`, a float compare, no lock),
+so with no page open, or while a page draws, the server's thread sleeps.
 The server builds the page's JSON on its own thread from what was kept. So
 the page drops frames when it cannot keep up, the mission never waits for
 it. It answers the same questions as
@@ -25,18 +32,19 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .. import kinds
 from ..log import foxglove as fx
+from ..log import frames as fr
 from ..log import scene3d
 from ..log.events import DueEvents, event_record
-from ..log.selection import subsample
+from ..log.selection import LoggedTick, TickSelector
 from ..observer import TickObserver
-from ..ticks import NodeInfo, Telemetry, TickRecord
+from ..ticks import NodeInfo, NodeTick, Telemetry, TickRecord
 from ..world import Pose2D, SiteInfo
 from . import model
+from .logsource import WINDOW_S
 
 SNAPSHOT_EVERY = 100
-"""Ticks between the shallow blackboard copies a state is rebuilt from."""
+"""Ticks between the copies of the (compact) blackboard a state is rebuilt from."""
 CPU_BUDGET = 0.02
 """On an unpaced run (``--speed max``), the live feed's share of the
 machine: a page update costs a state built and encoded here and a redraw in
@@ -45,92 +53,44 @@ most this fraction of the time between them. A paced run leaves the
 machine idle between ticks and gets every update (``cpu_budget`` None)."""
 CAMERA_FRAMES = 20
 """Wrist-camera frames kept (the newest); the written log has them all."""
-OBJECTS_EVERY = 5
-"""Ticks between looks at where the parcels are (they move only when carried)."""
-PARTICLES_PERIOD_S = 0.5
-"""Mission time between kept particle clouds (as the log: at most 2 Hz)."""
-
-
-def _big(value: Any) -> bool:
-    return (isinstance(value, np.ndarray) and value.nbytes > 1024) or (
-        isinstance(value, (list, tuple)) and len(value) > 64
-    )
 
 
 class ViewerError(RuntimeError):
     """Serving the live page failed (the server said why): the run is an error."""
 
 
-class _Big(NamedTuple):
-    """A large value written at tick ``index`` (a localizer writes
-    thousands of particles every tick), kept as its shape only: an hour of
-    ticks in memory must not hold an hour of particle clouds, and
-    summarising each on the tick's thread would cost the mission time. The
-    newest write of each key is kept whole (:attr:`LiveFeed.latest`)."""
-
-    index: int  # type: ignore[assignment]  # the field, not tuple.index
-    value_type: str
-    shape: tuple
-
-    def line(self) -> str:
-        return (
-            f"{self.value_type}{self.shape}"
-            if self.value_type == "ndarray"
-            else f"{self.value_type} of {self.shape[0]}"
-        )
-
-
-def _slim(values: dict[str, Any], index: int, latest: dict[str, tuple[int, Any]]) -> dict[str, Any]:
-    out = {}
-    for k, v in values.items():
-        if _big(v):
-            last = latest.get(k)
-            if last is None or last[1] is not v:
-                latest[k] = (index, v)
-                last = latest[k]
-            out[k] = (
-                _Big(last[0], "ndarray", tuple(v.shape))
-                if isinstance(v, np.ndarray)
-                else _Big(last[0], type(v).__name__, (len(v),))
-            )
-        else:
-            out[k] = v
-    return out
-
-
-def thin(a: np.ndarray, limit: int) -> np.ndarray | None:
-    """Up to ``limit`` (x, y) rows of an array of points or poses, evenly
-    spaced (the rows :func:`model.points` picks), as a new float array, not
-    yet rounded: cheap enough for the tick's thread (a slice, no list), an
-    array a tenth of a list's memory. None if it is not such an array."""
-    if a.ndim != 2 or a.shape[1] < 2 or not len(a):
-        return None
-    try:
-        a = np.asarray(a, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return np.array(subsample(a, limit)[:, :2])
-
-
 class _World(NamedTuple):
-    est: Any
+    """The world at one tick, as the log draws it: the newest of each
+    channel written at or before it (arrays shared between ticks, not copied)."""
+
+    est: Pose2D | None
     truth: Pose2D | None
-    particles: Any
+    particles: np.ndarray | None
+    """(x, y) rows of the log's particle cloud (/particles), at most :data:`model.MAX_PARTICLES`."""
+    particles_t: float
+    """Mission time the cloud was written, s (the page shows it only while
+    recent: :data:`~reparto.framework.view.logsource.WINDOW_S`, as the log's source)."""
     scan: Any
     route: Any
     obstacles: Any
-    objects: Any
+    objects: dict[str, list[float]] | None
+    """Parcel -> its (x, y) in the world frame, m, from the log's /tf."""
 
 
 class LiveFeed(TickObserver):
     """Keeps a running mission for the page; ``notify`` wakes the server.
 
-    ``site``: the map and named places (``World.site()``)."""
+    ``site``: the map and named places (``World.site()``); ``robot_frames``:
+    the names of the robot's frames on /tf (as the log's)."""
 
     name = "live view"
 
     def __init__(
-        self, site: SiteInfo | None = None, notify: Callable[[], None] | None = None, scene_events: Sequence = ()
+        self,
+        site: SiteInfo | None = None,
+        notify: Callable[[], None] | None = None,
+        scene_events: Sequence = (),
+        robot_frames: fr.RobotFrames | None = None,
     ):
         self.site = site
         self.events = DueEvents(scene_events)
@@ -154,8 +114,10 @@ class LiveFeed(TickObserver):
         :data:`~reparto.framework.view.server.NOTIFY_PERIOD_S`."""
         self.nodes: list[NodeInfo] = []
         self.records: list[TickRecord] = []
+        """One a tick: its nodes, its blackboard writes (compact, as logged) and messages."""
         self.worlds: list[_World] = []
         self.snapshots: dict[int, dict[str, Any]] = {}
+        """Record index -> the whole (compact) blackboard after it, every :data:`SNAPSHOT_EVERY` ticks."""
         self.frames: deque = deque(maxlen=CAMERA_FRAMES)
         self.timeline: model.Timeline | None = None
         """Built from ``records`` on the server's thread (:meth:`timeline_json`)."""
@@ -164,15 +126,15 @@ class LiveFeed(TickObserver):
         self._timeline_done = 0  # records in the timeline
         self._events_done = 0  # event records in the timeline
         self.outcome: dict[str, Any] | None = None
-        self.latest: dict[str, tuple[int, Any]] = {}
-        """Key -> (tick index, value) of the newest large value written."""
         self.tick_s = 0.0
-        """Seconds spent in ``on_tick`` on the tick's thread (what the mission pays the feed), by the
-        wall clock: an upper bound of its CPU (a preemption inside it counts too)."""
-        self._objects: tuple = ((), None)
-        self._scan: Any = None  # the last LaserScan
-        self._particles: tuple = (None, -1e9, None)  # the array seen, when kept, the kept points
-        self._kinds = kinds.KindKeys()
+        """Wall seconds spent keeping ticks (:meth:`on_logged`; as an observer,
+        the selection too) on the thread that feeds it: in ``reparto run
+        --view`` the log process's, not the mission's."""
+        self._bb: dict[str, Any] = {}  # the whole blackboard after the last tick, compact
+        self._last: _World = _World(None, None, None, -math.inf, None, None, None, None)
+        self._select = TickSelector(robot_frames=robot_frames)
+        """The observer's selection (the log's defaults): a tick as the log would write it."""
+        self._refine = TickSelector(robot_frames=robot_frames).refine
         self._lock = threading.Lock()
 
     def watch(self, site: SiteInfo | None, robot_urdf=None, scene_events: Sequence = (), robot_frames=None) -> None:
@@ -186,65 +148,79 @@ class LiveFeed(TickObserver):
             else None
         )
         self.events = DueEvents(scene_events)
+        if robot_frames is not None:
+            self._select = TickSelector(robot_frames=robot_frames)
+            self._refine = TickSelector(robot_frames=robot_frames).refine
 
     # ------------------------------------------------------ the observer
     def on_structure(self, nodes: Sequence[NodeInfo], t_s: float) -> None:
         self.nodes = list(nodes)
+        self._select.structure(self.nodes)
         with self._lock:
             self.timeline = model.Timeline(self.nodes)
             self._timeline_done, self._events_done = len(self.records), len(self.event_records)
-        self._kinds = kinds.KindKeys(self.nodes)
         self._wake()
 
     def on_tick(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
+        """As an observer: the tick selected as the log selects it, then kept (:meth:`on_logged`)."""
         if self.failure is not None:
             raise ViewerError(self.failure)
+        t0 = time.perf_counter()
+        lt = self._select(record, telemetry, blackboard)
+        self.tick_s += time.perf_counter() - t0
+        self.on_logged(lt)
+
+    def on_logged(self, lt: LoggedTick) -> None:
+        """Keep one tick as the log holds it (refined here if the log's
+        writer has not: its /tf is what places the parcels) and wake the
+        server if it asked to be."""
         t0 = time.perf_counter()  # not thread_time: a system call (~1 us, a point to be preempted) twice a tick
-        self._keep(record, telemetry, blackboard)
+        self._keep(lt)
         due = self.due_s
         if t0 >= due and due != self._woken_for and self.notify is not None:
             self._woken_for = due
             self.notify()
         self.tick_s += time.perf_counter() - t0
 
-    def _keep(self, record: TickRecord, telemetry: Telemetry | None, blackboard: Mapping[str, Any]) -> None:
+    def _keep(self, lt: LoggedTick) -> None:
+        if lt.tf_input is not None:
+            self._refine(lt)
         index = len(self.records)
+        if lt.writes:
+            self._bb.update(lt.writes)
+        if lt.snapshot is not None:
+            self._bb = dict(lt.snapshot)
         if index % SNAPSHOT_EVERY == 0:
-            self.snapshots[index] = _slim(dict(blackboard.items()), index, self.latest)
-        objects = self._objects[1]
-        if index % OBJECTS_EVERY == 0 and telemetry is not None and telemetry.object_poses_true:
-            key = tuple(
-                (k, round(float(T[0][3]), 3), round(float(T[1][3]), 3)) for k, T in telemetry.object_poses_true.items()
-            )
-            if key != self._objects[0]:
-                self._objects = (key, {k: [x, y] for k, x, y in key})
-                objects = self._objects[1]
-        self._kinds.update(record.blackboard)
-        particles = self._kinds.get(blackboard, kinds.PARTICLES)
-        seen, kept_t, kept = self._particles
-        if particles is not seen and record.t_s - kept_t >= PARTICLES_PERIOD_S - 1e-9:
-            kept = thin(particles, model.MAX_PARTICLES) if isinstance(particles, np.ndarray) else None
-            self._particles = (particles, record.t_s, kept)
-        if telemetry is not None and telemetry.scan is not None:
-            self._scan = telemetry.scan  # the last scan, as the log's reader finds it
-        self.worlds.append(
-            _World(
-                self._kinds.get(blackboard, kinds.POSE_ESTIMATE),
-                telemetry.robot_pose_true if telemetry else None,
-                kept,
-                self._scan,
-                self._kinds.get(blackboard, kinds.ROUTE),
-                self._kinds.get(blackboard, kinds.OBSTACLES),
-                objects,
-            )
+            self.snapshots[index] = dict(self._bb)
+        last = self._last
+        objects = last.objects
+        moved = {
+            child: [round(float(T[0][3]), 3), round(float(T[1][3]), 3)]
+            for parent, child, T in lt.transforms or ()
+            if parent == fx.WORLD and child.startswith("parcel")
+        }
+        if moved:  # a new dict (the older ticks keep theirs), in the log's source's order
+            objects = dict(sorted({**(objects or {}), **moved}.items()))
+        particles, particles_t = last.particles, last.particles_t
+        if lt.particles is not None:
+            particles, particles_t = np.asarray(lt.particles[: model.MAX_PARTICLES, :2], dtype=float), lt.t_s
+        world = _World(
+            lt.pose_est if lt.pose_est is not None else last.est,
+            lt.pose_true if lt.pose_true is not None else last.truth,
+            particles,
+            particles_t,
+            lt.scan if lt.scan is not None else last.scan,
+            lt.route if lt.route is not None else last.route,
+            lt.obstacles if lt.obstacles is not None else last.obstacles,
+            objects,
         )
-        if telemetry is not None and telemetry.new_frames:
-            self.frames.extend(telemetry.new_frames)
-        if record.blackboard and any(_big(v) for v in record.blackboard.values()):
-            r = record  # the constructor, not dataclasses.replace (a quarter of its cost)
-            record = TickRecord(
-                r.tick, r.t_s, r.root_status, r.nodes, _slim(r.blackboard, index, self.latest), r.messages
-            )
+        self._last = world
+        self.worlds.append(world)
+        if lt.frames:
+            self.frames.extend(lt.frames)
+        record = TickRecord(
+            lt.tick, lt.t_s, lt.root_status, tuple(NodeTick(*n) for n in lt.nodes), lt.writes or {}, lt.messages
+        )
         for ev in self.events.pop_due(record.t_s) if self.events else ():
             self.event_records.append((index, event_record(record.tick, record.t_s, ev)))
         self.records.append(record)  # after its events: the timeline, catching up, takes both
@@ -266,10 +242,14 @@ class LiveFeed(TickObserver):
             return self.timeline.json()
 
     def on_close(self, outcome) -> None:
-        self.outcome = outcome.as_dict()
-        self._wake()
+        self.finish(outcome.as_dict())
         if self.failure is not None and outcome.status != "ERROR":  # it failed after the last tick
             raise ViewerError(self.failure)
+
+    def finish(self, outcome: Mapping[str, Any]) -> None:
+        """The run ended with ``outcome`` (an :meth:`Outcome.as_dict`): the page shows it."""
+        self.outcome = dict(outcome)
+        self._wake()
 
     def _wake(self) -> None:
         """Wake the server now (the structure is known, the run ended)."""
@@ -364,19 +344,25 @@ class LiveSource:
         for r in feed.records[base + 1 : i + 1]:
             bb.update(r.blackboard)
         out = model.tick_json(rec)
-        scan = w.scan
+        since_ns = fx.time_ns(rec.t_s) - int(WINDOW_S * 1e9)  # the log's source reads the world over this window
+        scan = w.scan if w.scan is not None and fx.time_ns(w.scan.stamp_s) >= since_ns else None
+        recent = w.particles is not None and fx.time_ns(w.particles_t) >= since_ns
         out.update(
             blackboard=self._blackboard(bb),
             world={
                 "est": model.pose(w.est) if isinstance(w.est, Pose2D) else None,
                 "truth": model.pose(w.truth),
-                "particles": np.round(w.particles, 3).tolist() if w.particles is not None else None,
+                "particles": _rows(w.particles, model.MAX_PARTICLES) if recent else None,
                 "scan": model.scan_json(
-                    scan.stamp_s, scan.angle_min_rad, scan.angle_increment_rad, list(scan.ranges_m), scan.T_base_laser
+                    _logged_s(scan.stamp_s),
+                    scan.angle_min_rad,
+                    scan.angle_increment_rad,
+                    list(scan.ranges_m),
+                    scan.T_base_laser,
                 )
                 if scan is not None
                 else None,
-                "route": model.points(w.route, model.MAX_ROUTE_POINTS),
+                "route": _rows(w.route, model.MAX_ROUTE_POINTS),
                 "obstacles": model.points(w.obstacles, model.MAX_OBSTACLES),
                 "objects": w.objects or {},
             },
@@ -386,16 +372,10 @@ class LiveSource:
         return out
 
     def _blackboard(self, bb: dict[str, Any]) -> dict[str, str]:
-        """:func:`model.blackboard_json` of a live blackboard, each value
-        formatted once per object written (a write binds a new object)."""
+        """:func:`model.blackboard_json` of the kept (compact) blackboard, each
+        value formatted once per object written (a write binds a new object)."""
         out = {}
         for key, value in sorted(bb.items()):
-            if isinstance(value, _Big):  # whole only if it is still the newest write of its key
-                last = self.feed.latest.get(key)
-                if last is None or last[0] != value.index:
-                    out[key] = value.line()
-                    continue
-                value = last[1]
             hit = self._shown.get(key)
             if hit is None or hit[0] is not value:
                 hit = (value, model.blackboard_json({key: value}, logged=False)[key])
@@ -418,3 +398,17 @@ class LiveSource:
 
     def timeline(self) -> dict[str, Any]:
         return self.feed.timeline_json()
+
+
+def _rows(a: np.ndarray | None, limit: int) -> list[list[float]] | None:
+    """The first ``limit`` (x, y) rows of a logged cloud or route, rounded
+    to the mm as the log's source rounds what it reads back (Python's round)."""
+    if a is None:
+        return None
+    return [[round(float(r[0]), 3), round(float(r[1]), 3)] for r in a[:limit]]
+
+
+def _logged_s(t_s: float) -> float:
+    """A stamp as the log gives it back (whole nanoseconds, seconds + nanos)."""
+    seconds, nanos = divmod(fx.time_ns(t_s), 1_000_000_000)
+    return seconds + nanos * 1e-9

@@ -34,7 +34,9 @@ class _Records(TickObserver):
 
 @pytest.fixture(scope="module")
 def recorded_and_live(tmp_path_factory):
-    """One run of the scripted delivery watched at once by the recorder and a LiveFeed."""
+    """One run of the scripted delivery watched at once by the recorder and a
+    LiveFeed (which selects each tick as the log does and keeps it through
+    :meth:`LiveFeed.on_logged`, the path the log process feeds it by)."""
     path = tmp_path_factory.mktemp("view") / "log.mcap"
     site = delivery_site(2)
     rec = McapRecorder(path, {"mission_name": "synthetic", "seed": "2"}, site, threaded=False)
@@ -54,20 +56,9 @@ def test_a_log_and_a_live_run_give_the_page_the_same_states(recorded_and_live):
         a, b = log.state(tick), live.state(tick)
         for key in ("tick", "t_s", "root_status", "nodes", "writes", "camera_t"):
             assert a[key] == b[key], (tick, key)
-        assert a["blackboard"].keys() == b["blackboard"].keys()
-        for key, line in a["blackboard"].items():  # live: a large value no longer newest is its shape only
-            assert line == b["blackboard"][key] or (
-                line.startswith(b["blackboard"][key]) and b["blackboard"][key].startswith(("ndarray(", "list of"))
-            ), key
-        if tick == len(records) - 1:
-            assert a["blackboard"] == b["blackboard"]
-        wa, wb = a["world"], b["world"]
-        assert wa["est"] == wb["est"] and wa["truth"] == wb["truth"] and wa["objects"] == wb["objects"]
-        assert (wa["scan"] is None) == (wb["scan"] is None)
-        if wa["scan"]:
-            assert wa["scan"]["ranges"] == wb["scan"]["ranges"]
-            assert wa["scan"]["T_base_laser"] == wb["scan"]["T_base_laser"]
-        assert wa["route"] == wb["route"]
+        assert a["blackboard"] == b["blackboard"], tick  # the log's compact values, on both
+        assert a["world"] == b["world"], tick  # every channel: poses, particles, scan, route, obstacles, parcels
+    assert any(log.state(t)["world"]["particles"] for t in (61, 100, 555))  # the comparison saw clouds
     assert log.state(len(records) - 1)["root_status"] == "FAILURE"
     assert log.timeline() == live.timeline()
 
