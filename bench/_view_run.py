@@ -15,7 +15,8 @@ what the run does:
   resolution, ``/proc/self/task/*/schedstat``) in parts: the main thread
   (the tick), the view server's threads (``reparto-view*``), other Python
   threads, the native threads (SAPIEN's, lavapipe's), the process in all, and
-  its waited-for children (the log process, after the end); the main
+  its children (the log process: waited for after the end, or, with
+  ``--view``, where it serves on after the run, still running); the main
   thread's context switches (``/proc/self/task/TID/status``: voluntary ones
   are mostly waits for the GIL or a pipe, involuntary ones preemptions) and
   the garbage collector's runs and CPU; the main thread's run-queue wait
@@ -65,8 +66,25 @@ def cpu_parts() -> dict[str, float]:
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     parts["process"] = me.ru_utime + me.ru_stime
     parts["native"] = max(0.0, parts["process"] - parts["main"] - parts["server"] - parts["python_other"])
-    parts["children"] = kids.ru_utime + kids.ru_stime
+    parts["children"] = kids.ru_utime + kids.ru_stime + _live_children_cpu_s()
     return parts
+
+
+def _live_children_cpu_s() -> float:
+    """CPU seconds so far of this process's children still running (with
+    ``--view`` the log process serves on after the run, so it is not yet
+    in ``RUSAGE_CHILDREN`` at the run's end), from ``/proc``."""
+    import multiprocessing
+
+    total = 0
+    for child in multiprocessing.active_children():
+        try:
+            with open(f"/proc/{child.pid}/stat") as f:
+                rest = f.read().rpartition(")")[2].split()
+            total += int(rest[11]) + int(rest[12])
+        except (OSError, ValueError, IndexError):
+            continue  # it ended meanwhile (then it is in RUSAGE_CHILDREN)
+    return total / os.sysconf("SC_CLK_TCK")
 
 
 def main_wait_s() -> float:

@@ -161,27 +161,37 @@ class MissionRun:
         ``warm_renderer`` as in :meth:`make_backend`; ``log_process``: the
         log writer's process, started ahead (:func:`start_log_process`) so
         that its imports overlap the caller's set-up; by default it starts
-        here, before the world is built."""
+        here, before the world is built. A ``log_process`` that serves the
+        live page (:meth:`~reparto.framework.log.process.LogProcess.serve`)
+        is fed the run with or without ``log``; it goes on serving after
+        the run (its ``wait_for_ctrl_c``)."""
         writer = log_process
+        serving = writer is not None and writer.serving  # it serves the live page: a recorder even without a log
         if log is not None:
-            from .log.process import ProcessRecorder
-
             writer = writer or start_log_process()
         watchers = list(observers)
         try:
             backend = backend if backend is not None else self.make_backend(warm_renderer)
-            if log is not None:
-                Path(log).parent.mkdir(parents=True, exist_ok=True)
+            if log is not None or serving:
+                from .log.process import ProcessRecorder, ViewRecorder
+
+                if log is not None:
+                    Path(log).parent.mkdir(parents=True, exist_ok=True)
                 metadata, site = self.metadata(command_line), backend.world.site()
-                recorder = ProcessRecorder(
-                    str(log), metadata, site=site, process=writer, **log_world(self.scene, backend)
+                assert writer is not None  # started above, or serving
+                recorder = (ViewRecorder if serving else ProcessRecorder)(
+                    str(log) if log is not None else None,
+                    metadata,
+                    site=site,
+                    process=writer,
+                    **log_world(self.scene, backend),
                 )
                 watchers.insert(0, recorder)
         except BaseException:  # no world, or no log: the waiting log process ends, no file made
             if writer is not None:
                 writer.discard()
             raise
-        if log is None and writer is not None:  # started ahead, and no log after all
+        if log is None and writer is not None and not serving:  # started ahead, and no log after all
             writer.discard()
         self.runner = runner = Runner(
             self.mission,

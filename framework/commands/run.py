@@ -115,8 +115,9 @@ def run(args) -> int:
 
     if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
         raise InputError(Diagnostic("--foxglove", 1, 1, f"port must be 0..65535, got {args.foxglove}"))
-    # the log writer's process imports on the other core while this one validates and builds the world
-    writer = None if args.no_log else start_log_process()
+    # the log writer's process imports on the other core while this one validates and builds the world;
+    # with --view it serves the live page too (with --no-log, only that)
+    writer = None if args.no_log and not args.view else start_log_process()
     try:
         return _run(args, writer)
     finally:
@@ -139,7 +140,7 @@ def _run(args, writer) -> int:
 
         log_path = check_log_path(args.log, force=args.force) if args.log else default_log_path(mission.name)
     speed = parse_speed(args.speed) if args.speed is not None else (1.0 if args.view or args.realtime else None)
-    view = LiveView(mission.name, args) if args.view else None  # a busy port fails before the world is built
+    view = LiveView(mission.name, args, writer) if args.view else None  # a busy port fails before the world is built
     # the renderer is not warmed: the mission's first camera frame compiles it (docs/architecture.md)
     backend = mission_run.make_backend(warm_renderer=False)
     first_tick = FirstTick()
@@ -148,9 +149,6 @@ def _run(args, writer) -> int:
         from ..progress import RichProgress
 
         observers.append(RichProgress())
-    if view is not None:
-        view.watch(backend, mission_run.scene)
-        observers.append(view.feed)
     if args.foxglove is not None:
         observers.append(_live_feed(args, mission_run, backend))
     outcome = mission_run.run(
@@ -169,7 +167,7 @@ def _run(args, writer) -> int:
         outcome, mission, log_path, report_path, args.json, startup_s, getattr(backend, "first_frame_s", None)
     )
     if view is not None:  # a viewer that failed after the run still makes it an error (exit 3)
-        return max(outcome.exit_code, view.after_run(log_path))
+        return max(outcome.exit_code, view.after_run())
     return outcome.exit_code
 
 

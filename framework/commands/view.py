@@ -43,22 +43,37 @@ def start_server(source, args):
     (one line, exit 2)."""
     from ..view.server import ViewServer
 
-    if not 0 <= args.port <= 65535:
-        raise InputError(Diagnostic("--port", 1, 1, f"port must be 0..65535, got {args.port}"))
+    _check_port(args)
     server = ViewServer(source, args.host, args.port)
     try:
         url = server.start()
     except OSError as exc:
-        reason = "already in use" if getattr(exc, "errno", None) in (98, 48, 10048) else (exc.strerror or str(exc))
-        raise InputError(
-            Diagnostic(
-                "--port",
-                1,
-                1,
-                f"cannot listen on {args.host}:{args.port}: {reason}",
-                "pick another with --port N (0: any free port)",
-            )
-        ) from None
+        raise _listen_error(exc, args) from None
+    announce(url, args)
+    return server
+
+
+def _check_port(args) -> None:
+    if not 0 <= args.port <= 65535:
+        raise InputError(Diagnostic("--port", 1, 1, f"port must be 0..65535, got {args.port}"))
+
+
+def _listen_error(exc: OSError, args) -> InputError:
+    """An address that cannot be bound, as one line naming it."""
+    reason = "already in use" if getattr(exc, "errno", None) in (98, 48, 10048) else (exc.strerror or str(exc))
+    return InputError(
+        Diagnostic(
+            "--port",
+            1,
+            1,
+            f"cannot listen on {args.host}:{args.port}: {reason}",
+            "pick another with --port N (0: any free port)",
+        )
+    )
+
+
+def announce(url: str, args) -> None:
+    """The URL printed (a warning when it is not loopback), the browser opened unless ``--no-browser``."""
     print(f"viewer: {url}", flush=True, file=_stream(args))
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         print(
@@ -68,7 +83,6 @@ def start_server(source, args):
         )
     if not args.no_browser:
         _open_browser(url)
-    return server
 
 
 def _stream(args):
@@ -114,46 +128,32 @@ def wait_for_ctrl_c(server) -> int:
 
 
 class LiveView:
-    """``reparto run --view``: a :class:`~reparto.framework.view.live.LiveFeed`
-    observer and the server showing it; after the run, the written log."""
+    """``reparto run --view``: the live page, served by the log writer's
+    process (``process``, a :class:`~reparto.framework.log.process.LogProcess`:
+    see :mod:`reparto.framework.view.served`), listening before the world is
+    built; after the run, the written log, until Ctrl-C."""
 
-    def __init__(self, mission_name: str, args):
-        from ..view.live import CPU_BUDGET, LiveFeed, LiveSource
+    def __init__(self, mission_name: str, args, process):
+        from ..view.live import CPU_BUDGET
 
         self.stream = _stream(args)
-        self.feed = LiveFeed()
-        if args.speed == "max":  # the mission takes every core it can: the page gets what the budget allows
-            self.feed.cpu_budget = CPU_BUDGET
-        self.server = start_server(LiveSource(self.feed, mission_name), args)
-        self.feed.notify = self.server.notify
+        self.process = process
+        _check_port(args)
+        # the mission takes every core it can at --speed max: the page gets what the budget allows
+        budget = CPU_BUDGET if args.speed == "max" else None
+        try:
+            self.url = process.serve(args.host, args.port, mission_name, budget)
+        except OSError as exc:
+            raise _listen_error(exc, args) from None
+        announce(self.url, args)
 
-    def watch(self, backend, scene) -> None:
-        """The world is built: its map and places, the robot's footprint
-        (from its model, as the log draws it) and the scene's events
-        (marked on the timeline as they happen)."""
-        from ..launch import log_world
-
-        world = log_world(scene, backend)
-        self.feed.watch(
-            backend.world.site(),
-            world["robot_urdf"],
-            scene.events if scene is not None else (),
-            robot_frames=world["robot_frames"],
+    def after_run(self) -> int:
+        """The process serves the written log (seekable through its index)
+        until Ctrl-C; returns 3 when the viewer failed, else 0."""
+        self.process.answer(120)  # ("switched",): the written log is served from now on
+        return self.process.wait_for_ctrl_c(
+            lambda: print(f"viewer: {self.url} (Ctrl-C to stop)", flush=True, file=self.stream)
         )
-        self.server.reload()  # an open page draws the map now, not with the mission's first tick
-
-    def after_run(self, log_path) -> int:
-        """Serve the written log (seekable through its index) until Ctrl-C;
-        returns :func:`wait_for_ctrl_c`'s exit code."""
-        from ..view.logsource import LogSource
-
-        if log_path is not None:
-            try:
-                self.server.set_source(LogSource(str(log_path)))
-            except InputError as exc:
-                print(f"viewer: keeps the live view: {exc.diagnostics[0]}", file=sys.stderr)
-        print(f"viewer: {self.server.url} (Ctrl-C to stop)", flush=True, file=self.stream)
-        return wait_for_ctrl_c(self.server)
 
 
 def parse_speed(text: str | None) -> float | None:

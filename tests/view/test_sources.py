@@ -166,6 +166,26 @@ def test_view_on_a_port_in_use_is_one_line_naming_it_and_exit_2(recorded_and_liv
     assert err[0].startswith("--port:1:1: error:")
 
 
+def test_run_view_on_a_port_in_use_is_one_line_naming_it_before_the_world_is_built(capsys, monkeypatch):
+    import multiprocessing
+
+    from reparto.framework.launch import MissionRun
+
+    def no_world(self, warm_renderer=True):
+        raise AssertionError("the world was built")
+
+    monkeypatch.setattr(MissionRun, "make_backend", no_world)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]  # the log process is told to listen there, and cannot
+        code = main(["run", "missions/navigate.yaml", "--view", "--no-browser", "--port", str(port), "--no-log"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"--port:1:1: error: cannot listen on 127.0.0.1:{port}: already in use")
+    assert multiprocessing.active_children() == []  # the log process ended with it
+
+
 def test_run_rejects_a_bad_speed_before_building_the_world(capsys):
     assert main(["run", "missions/navigate.yaml", "--speed", "fast", "--no-log"]) == 2
     assert capsys.readouterr().err.strip() == "--speed:1:1: error: expected a positive number or 'max', got 'fast'"
