@@ -2,9 +2,10 @@
 
 The page (``static/``) reads a *source* through a small JSON API and a
 WebSocket (:mod:`.server`); a source is a written log read through its MCAP
-index (:mod:`.logsource`) or a running mission (:mod:`.live`, a tick
-observer). Both speak the log's tick model (:mod:`.model`). docs/viewer.md
-describes the page. Importing this package is cheap; the server's web
+index (:mod:`.logsource`) or a running mission (:mod:`.live`, kept from
+the log's selection of each tick, in the log writer's process:
+:mod:`.served`). Both speak the log's tick model (:mod:`.model`).
+docs/viewer.md describes the page. Importing this package is cheap; the server's web
 library is imported only when a server starts.
 """
 

@@ -228,7 +228,7 @@ class LiveFeed(TickObserver):
     def timeline_json(self) -> dict[str, Any]:
         """The timeline of the ticks so far (:class:`model.Timeline`),
         brought up to date here, on the server's thread, when a page asks:
-        the tick's thread only appends the records."""
+        the feeding thread only appends the records."""
         with self._lock:
             if self.timeline is None:
                 return {"bars": [], "markers": [], "ticks": 0}

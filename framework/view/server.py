@@ -1,9 +1,10 @@
 """The viewer's web server: the page, a JSON API over a source, a WebSocket.
 
 aiohttp (one well-kept library for HTTP and WebSockets, asyncio-native)
-runs on its own thread with its own event loop, so ``reparto run --view``
-keeps the mission on the main thread. Blocking reads of a log run in the
-loop's thread pool. Routes::
+runs on its own thread with its own event loop, so the page never blocks
+the thread that feeds it (in ``reparto run --view``, the log writer's
+process: :mod:`.served`; the mission's process runs no server). Blocking
+reads of a log run in the loop's thread pool. Routes::
 
     GET /                   the page (HTML/JS/CSS shipped in the package, no CDN)
     GET /api/meta           structure, site, tick range, outcome, warnings
@@ -15,7 +16,8 @@ loop's thread pool. Routes::
     GET /api/stats          what serving has cost: the server's CPU seconds, heads
                             sent, their CPU seconds and bytes, the pusher's wake-ups,
                             requests served, the pages' draw times, the live
-                            feed's seconds on the tick's thread
+                            feed's seconds keeping ticks (all of the serving process: with
+                            ``reparto run --view``, the log process's)
     GET /ws                 live: {"type": "head", "state": ..., "timeline": ...} as ticks come
                             (the timeline at most every TIMELINE_PERIOD_S),
                             each once the page has answered {"type": "drawn",
