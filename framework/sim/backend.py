@@ -114,7 +114,8 @@ class SimTruth:
         self._b = backend
 
     def robot_pose(self) -> Pose2D:
-        return self._b._robot.base_pose()
+        """The base's true pose now (one object a step, shared by its readers)."""
+        return self._b._base_pose_true()
 
     def object_poses(self) -> dict[str, np.ndarray]:
         return {name: e.get_pose().to_transformation_matrix() for name, e in self._b._parcels.items()}
@@ -177,6 +178,11 @@ class SimBackend:
         q = np.zeros(self._robot.art.dof)
         q[self._robot.base_idx] = [start_pose.x, start_pose.y, start_pose.yaw]
         self._robot.art.set_qpos(q)
+        self._q_end: np.ndarray | None = None
+        """The joint positions the last step ended in (None while stepping):
+        read once a step for the laser, the joint states and the truth."""
+        self._pose_end: Pose2D | None = None
+        """The base's true pose from ``_q_end``, made when first asked for."""
         self._wheel_cmd = np.zeros(4)
         self._wheel_angle = np.zeros(4)
         self._arm_cmd = np.zeros(5)
@@ -201,7 +207,7 @@ class SimBackend:
         render pipelines then, once per process); None until one is rendered."""
         self._render_thread = RenderThread(self, SimBackend._capture)
         self._port = RobotPort(self._site(), self._robot_info, self._render_thread.link)
-        self._publish()
+        self._publish(self._settle())
         self.world = self._port.world()
         self.truth = SimTruth(self)
 
@@ -239,13 +245,14 @@ class SimBackend:
         if gripper is not None:
             self._command_gripper(gripper)
 
-    def _publish(self) -> None:
-        """Hand the latest readings to the port (what the skills' world reads)."""
+    def _publish(self, q: np.ndarray) -> None:
+        """Hand the latest readings to the port (what the skills' world
+        reads); ``q``: the joint positions :meth:`_settle` read."""
         port = self._port
         port.now_s = self._t
         port.last_odometry = self._odom.reading()
         port.last_scan = self._scan
-        port.last_joints = self._joint_states()
+        port.last_joints = self._joint_states(q)
 
     def _command_wheels(self, w: np.ndarray) -> None:
         self._wheel_cmd = limit_wheel_speeds(w)
@@ -269,10 +276,32 @@ class SimBackend:
         blocked the wheels spin and odometry runs away, as on the real base."""
         return self._wheel_angle.copy()
 
-    def _joint_states(self) -> JointStates:
-        q, v = self._robot.qpos(), self._robot.art.get_qvel()
-        idx = self._robot.measured_idx
-        fingers = q[self._robot.finger_idx]
+    def _settle(self) -> np.ndarray:
+        """Read (and return) the joint positions the world rests in until
+        the next step: one SAPIEN copy a step, for the laser's pose, the
+        joint states and the truth (the base's pose made from it on demand)."""
+        q = self._q_end = self._robot.qpos()
+        self._pose_end = None
+        return q
+
+    def _base_pose_true(self) -> Pose2D:
+        """The base's true pose: from the last step's end positions, made
+        once a step; read afresh while a step runs (nothing asks then)."""
+        pose = self._pose_end
+        if pose is None:
+            q = self._q_end
+            if q is None:
+                return self._robot.base_pose()
+            pose = self._pose_end = self._robot.base_pose(q)
+        return pose
+
+    def _joint_states(self, q: np.ndarray) -> JointStates:
+        """The arm's and fingers' states from the positions ``q`` and the
+        velocities now; the gripper's width is the two fingers' sum."""
+        robot = self._robot
+        v = robot.art.get_qvel()
+        idx = robot.measured_idx
+        fingers = q[robot.finger_idx]  # float32: summed in float32, as SAPIEN's values are
         return JointStates(self._t, _MEASURED_JOINTS, q[idx], v[idx], float(fingers.sum()))
 
     def _wrist_camera(self):
@@ -339,6 +368,7 @@ class SimBackend:
         if n is None:
             raise ValueError(f"a step of {dt_s} s is not a whole number of {self.physics_hz:g} Hz physics substeps")
         self._take_commands()
+        self._q_end = self._pose_end = None  # the world moves: read it afresh until the step's end
         yaw_idx = self._robot.base_idx[2]
         twist = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)  # the wheels' command holds for the step
         vx, vy, wz = twist.vx, twist.vy, twist.wz
@@ -363,12 +393,13 @@ class SimBackend:
             t = substeps / hz  # no drift from summing h
         self._substeps, self._t = substeps, t
         self._odom.update(self._encoders(), self._t)
+        q = self._settle()
         if self._t + 1e-9 >= self._next_scan_t:
-            self._scan = self._laser.scan(self._robot.base_pose(), self._t)
+            self._scan = self._laser.scan(self._base_pose_true(), self._t)
             self._new_scan = True
             while self._next_scan_t <= self._t + 1e-9:
                 self._next_scan_t += self._scan_period
-        self._publish()
+        self._publish(q)
 
     def telemetry(self) -> Telemetry:
         """Sensor readings and truth for the logger; camera frames since the last call."""
@@ -376,11 +407,11 @@ class SimBackend:
         current = lambda n=self._substeps: self._substeps == n  # noqa: E731 - the poses are this step's
         return Telemetry(
             t_s=self._t,
-            odometry=self._odom.reading(),
+            odometry=self._port.last_odometry,  # these three were read at the last step's end;
             scan=self._scan,
-            joints=self._port.last_joints,  # read at the last step's end; nothing moved since
+            joints=self._port.last_joints,  # nothing moved since
             new_frames=frames,
-            robot_pose_true=self.truth.robot_pose(),
+            robot_pose_true=self._base_pose_true(),
             object_poses_true=LazyPoses(self.truth.object_poses, current),  # read when looked at (the log: at tf_hz)
             link_poses_true=LazyPoses(self.truth.link_poses, current),
         )
