@@ -30,7 +30,7 @@ from ..world import CameraFrame, JointStates, Pose2D, SiteInfo, wrap_angle
 from . import youbot as yb
 from .build import add_box, add_parcel, build_static
 from .laser import Laser, LaserConfig
-from .mecanum import twist_from_wheel_speeds
+from .mecanum import twist_from_wheel_speeds, wheel_angles_after
 from .odometry import OdometryNoise, WheelOdometry
 from .options import DriveGains, substeps_per_tick
 from .port import RenderThread, RobotPort, clip_arm_targets, clip_gripper_width, limit_wheel_speeds
@@ -90,6 +90,11 @@ class _Robot:
         """The links whose world poses the truth reports, in the URDF's order."""
         self.base_drives = tuple(self.joints[n].set_drive_velocity_target for n in yb.BASE_JOINTS)
         """The base's x, y and yaw velocity-target setters, called every substep."""
+        self.wheel_drives = tuple(self.joints[n].set_drive_velocity_target for n in yb.WHEEL_JOINTS)
+        """The wheels' velocity-target setters (FL, FR, RL, RR), called on a wheel command."""
+        self.arm_drives = tuple(self.joints[n].set_drive_target for n in yb.ARM_JOINTS)
+        self.finger_drives = tuple(self.joints[n].set_drive_target for n in yb.FINGER_JOINTS)
+        """The arm's and the fingers' position-target setters, called on their commands."""
 
     def qpos(self) -> np.ndarray:
         return self.art.get_qpos()
@@ -256,18 +261,18 @@ class SimBackend:
 
     def _command_wheels(self, w: np.ndarray) -> None:
         self._wheel_cmd = limit_wheel_speeds(w)
-        for idx, name in enumerate(yb.WHEEL_JOINTS):
-            self._robot.joints[name].set_drive_velocity_target(float(self._wheel_cmd[idx]))
+        for set_target, v in zip(self._robot.wheel_drives, self._wheel_cmd.tolist()):
+            set_target(v)
 
     def _command_arm(self, q: np.ndarray) -> None:
         self._arm_cmd = clip_arm_targets(q)
-        for name, v in zip(yb.ARM_JOINTS, self._arm_cmd):
-            self._robot.joints[name].set_drive_target(float(v))
+        for set_target, v in zip(self._robot.arm_drives, self._arm_cmd.tolist()):
+            set_target(v)
 
     def _command_gripper(self, width_m: float) -> None:
         self._finger_cmd = clip_gripper_width(width_m) / 2
-        for name in yb.FINGER_JOINTS:
-            self._robot.joints[name].set_drive_target(self._finger_cmd)
+        for set_target in self._robot.finger_drives:
+            set_target(self._finger_cmd)
 
     # ------------------------------------------------------------ sensing
     def _encoders(self) -> np.ndarray:
@@ -373,10 +378,11 @@ class SimBackend:
         twist = twist_from_wheel_speeds(self._wheel_cmd, yb.MECANUM)  # the wheels' command holds for the step
         vx, vy, wz = twist.vx, twist.vy, twist.wz
         wheel_turn = self._wheel_cmd * (1.0 / self.physics_hz)  # rad per substep
+        self._wheel_angle = wheel_angles_after(self._wheel_angle, wheel_turn, n)  # read only after the step
         # the substeps' loop, ~16000 times a delivery: bound methods, no lookups
         get_qpos, physx_step = self._robot.art.get_qpos, self._scene.physx_system.step
         set_vx, set_vy, set_wz = self._robot.base_drives
-        events, hz, wheel_angle = self._events, self.physics_hz, self._wheel_angle
+        events, hz = self._events, self.physics_hz
         substeps, t = self._substeps, self._t
         for _ in range(n):
             while events and events[0].at_s <= t + 1e-9:
@@ -388,7 +394,6 @@ class SimBackend:
             set_vy(s * vx + c * vy)
             set_wz(wz)
             physx_step()
-            wheel_angle += wheel_turn  # in place: self._wheel_angle
             substeps += 1
             t = substeps / hz  # no drift from summing h
         self._substeps, self._t = substeps, t

@@ -78,3 +78,18 @@ def integrate_pose(pose: Pose2D, dx_m: float, dy_m: float, dyaw_rad: float) -> P
     mid = pose.yaw + 0.5 * dyaw_rad
     c, s = math.cos(mid), math.sin(mid)
     return Pose2D(pose.x + c * dx_m - s * dy_m, pose.y + s * dx_m + c * dy_m, wrap_angle(pose.yaw + dyaw_rad))
+
+
+def wheel_angles_after(angles_rad: np.ndarray, turn_rad: np.ndarray, substeps: int) -> np.ndarray:
+    """The four wheels' angles (rad) after ``substeps`` physics substeps of
+    ``turn_rad`` each: added substep by substep, so they round as the
+    substeps' in-place ``angles += turn`` did, in Python floats (a third of
+    ten numpy adds on four numbers) and out of the physics loop."""
+    a0, a1, a2, a3 = angles_rad.tolist()
+    t0, t1, t2, t3 = turn_rad.tolist()
+    for _ in range(substeps):
+        a0 += t0
+        a1 += t1
+        a2 += t2
+        a3 += t3
+    return np.array([a0, a1, a2, a3])

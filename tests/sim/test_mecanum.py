@@ -8,6 +8,7 @@ from reparto.framework.sim.mecanum import (
     MecanumGeometry,
     integrate_pose,
     twist_from_wheel_speeds,
+    wheel_angles_after,
     wheel_speeds_from_twist,
 )
 from reparto.framework.world import BodyTwist, Pose2D
@@ -47,3 +48,15 @@ def test_integrate_pose_straight_and_turning():
     for _ in range(n):
         p = integrate_pose(p, 2 * math.pi / n, 0.0, 2 * math.pi / n)
     assert (p.x, p.y) == pytest.approx((0.0, 0.0), abs=1e-5)
+
+
+@pytest.mark.parametrize("substeps", [0, 1, 10, 37])
+def test_wheel_angles_after_rounds_as_the_substeps_in_place_adds(substeps):
+    rng = np.random.default_rng(substeps)
+    for _ in range(50):
+        angles, turn = rng.normal(0.0, 200.0, 4), rng.normal(0.0, 0.1, 4) * rng.choice([1e-9, 1.0, 1e3], 4)
+        expected = angles.copy()
+        for _ in range(substeps):
+            expected += turn
+        got = wheel_angles_after(angles, turn, substeps)
+        assert got.dtype == np.float64 and got.tobytes() == expected.tobytes()

@@ -274,3 +274,31 @@ def test_scene_snapshot_command_renders_the_office(tmp_path):
     orange = (img[:, :, 2] > 180) & (img[:, :, 1] > 80) & (img[:, :, 1] < 170) & (img[:, :, 0] < 80)
     rows, cols = np.nonzero(orange)
     assert len(rows) > 10 and cols.mean() < 320 * 0.25 and abs(rows.mean() - 120) < 30
+
+
+def test_a_steps_readings_are_the_world_as_the_step_left_it(office):
+    """The backend reads the joint positions once a step and shares the base's
+    true pose among its readers: each must still be what a fresh read gives,
+    a kidnap included, while the base drives and the arm moves."""
+    import dataclasses
+
+    from reparto.framework.scene import SceneEvent
+
+    scene = dataclasses.replace(office, events=[SceneEvent(0.3, "kidnap", pose=Pose2D(6.0, 4.0, math.pi))])
+    b = make_backend(scene, seed=0)
+    try:
+        robot = b._robot
+        for k in range(12):
+            b.world.set_base_twist(BodyTwist(0.3, 0.1, 0.4 * (-1) ** (k // 4)))
+            b.world.set_arm_targets(np.array([0.05 * k, 0.3, -0.4, 0.2, 0.0]))
+            b.step(0.05)
+            tel = b.telemetry()
+            fresh = robot.base_pose()  # reads SAPIEN again
+            assert b.truth.robot_pose() == fresh and tel.robot_pose_true == fresh
+            assert tel.odometry == b._odom.reading() and tel.odometry is b.world.odometry()
+            q = robot.qpos()
+            np.testing.assert_array_equal(tel.joints.positions, q[robot.measured_idx])
+            assert tel.joints.gripper_width_m == float(q[robot.finger_idx].sum())
+        assert (fresh.x, fresh.y) == pytest.approx((6.0, 4.0), abs=0.1)  # the kidnap was seen
+    finally:
+        b.close()
