@@ -384,6 +384,7 @@ class SimBackend:
         set_vx, set_vy, set_wz = self._robot.base_drives
         events, hz = self._events, self.physics_hz
         substeps, t = self._substeps, self._t
+        set_wz(wz)  # the yaw rate's target holds for the step (world and body z agree)
         for _ in range(n):
             while events and events[0].at_s <= t + 1e-9:
                 self._fire(events.pop(0))
@@ -392,7 +393,6 @@ class SimBackend:
             c, s = math.cos(yaw), math.sin(yaw)
             set_vx(c * vx - s * vy)
             set_vy(s * vx + c * vy)
-            set_wz(wz)
             physx_step()
             substeps += 1
             t = substeps / hz  # no drift from summing h
