@@ -1,5 +1,5 @@
-"""tools/ab_mission_cpu.py, tools/ab_filter_cpu.py, tools/ir_log_cost.py: bad
-arguments get one line and exit 2, before any run."""
+"""tools/ab_mission_cpu.py, tools/ab_filter_cpu.py, tools/ir_log_cost.py,
+tools/ir_step_cost.py: bad arguments get one line and exit 2, before any run."""
 
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ def run(tool: str, *args: str) -> subprocess.CompletedProcess:
         ("ab_mission_cpu.py", "framework/launch.py"),
         ("ab_filter_cpu.py", "skills/lib/mcl.py or framework/sim/laser.py"),
         ("ir_log_cost.py", "framework/log/wire.py"),
+        ("ir_step_cost.py", "framework/sim/backend.py"),
     ],
 )
 def test_a_directory_that_is_no_checkout_is_refused(tmp_path, tool, needs):
@@ -51,3 +52,9 @@ def test_fewer_ticks_than_one_send_are_refused():
     out = run("ir_log_cost.py", str(REPO), "--ticks", "5")
     assert out.returncode == 2
     assert out.stderr.strip() == "--ticks:1:1: error: at least 20 ticks (one send), not 5"
+
+
+def test_fewer_steps_than_ten_are_refused():
+    out = run("ir_step_cost.py", str(REPO), "--steps", "3")
+    assert out.returncode == 2
+    assert out.stderr.strip() == "--steps:1:1: error: at least 10 steps, not 3"
