@@ -12,7 +12,7 @@ const view = {
   meta: null, timeline: { bars: [], markers: [] }, ports: {}, state: null, tick: 0,
   playing: false, speed: 1, follow: false, live: false, collapsed: new Set(), selected: null,
   mapImage: null, cam: { scale: 40, x: 0, y: 0, user: false }, request: 0, generation: null,
-  sizes: new Map(), staticMap: null, bbKeys: null, siteKey: undefined,
+  sizes: new Map(), staticMap: null, bbKeys: null, siteKey: undefined, treeScroll: { left: 0, top: 0 },
 };
 
 // ------------------------------------------------------------------ data
@@ -133,6 +133,7 @@ function render(state) {
     showNotes();
   }
   view.tick = state.tick;
+  keepActiveInView();  // first: its scroll finds the layout clean (after the writes below it would force one)
   $("scrubber").value = state.tick;
   $("tick-label").textContent = `tick ${state.tick}`;
   $("clock").textContent = `t = ${state.t_s.toFixed(2)} s`;
@@ -241,7 +242,7 @@ function buildTreeSvg() {
     g.addEventListener("dblclick", () => {
       if (!n.children.length) return;
       if (view.collapsed.has(n.id)) view.collapsed.delete(n.id); else view.collapsed.add(n.id);
-      layoutTree(); drawTree();
+      layoutTree(); drawTree(); keepActiveInView();
     });
     view.svgNodes.set(n.id, { g, fb, tip, title, drawn: {} });
   }
@@ -280,19 +281,21 @@ function drawTree() {
     const edge = `edge ${v && (v.status === "FAILURE" || v.status === "RUNNING") ? v.status : ""}`;
     if (e && d.edge !== edge) { d.edge = edge; e.setAttribute("class", edge); }
   }
-  keepActiveInView();
 }
 
 function keepActiveInView() {  // the deepest running or failed node stays on screen, unless the user scrolled
-  if (performance.now() - (view.userScrolled || -1e9) < 5000) return;
+  if (!view.layout || performance.now() - (view.userScrolled || -1e9) < 5000) return;
   const active = view.state.nodes.find((v) => v.status === "RUNNING" || v.status === "FAILURE");
   let id = active ? active.id : null;
   while (id !== null && !view.layout.has(id)) id = view.nodes.get(id).parent;  // inside a collapsed group
   if (id === null) return;
-  const p = view.layout.get(id), box = $("tree-scroll");
+  // the scroll box's size and offsets as last seen (a ResizeObserver, its
+  // scroll events): reading them from the box after this redraw's writes
+  // would force a synchronous style and layout of the page every head
+  const p = view.layout.get(id), box = $("tree-scroll"), size = elementSize(box), at = view.treeScroll;
   const x = px(p), y = py(p);
-  if (x < box.scrollLeft || x + NODE_W > box.scrollLeft + box.clientWidth) box.scrollLeft = x + NODE_W / 2 - box.clientWidth / 2;
-  if (y < box.scrollTop || y + NODE_H + 14 > box.scrollTop + box.clientHeight) box.scrollTop = y - box.clientHeight / 2;
+  if (x < at.left || x + NODE_W > at.left + size.width) box.scrollLeft = at.left = Math.max(0, x + NODE_W / 2 - size.width / 2);
+  if (y < at.top || y + NODE_H + 14 > at.top + size.height) box.scrollTop = at.top = Math.max(0, y - size.height / 2);
 }
 
 // ----------------------------------------------------------- node details
@@ -375,24 +378,35 @@ function fitMap(canvas) {  // the whole map, until the user pans or zooms
     x: m.origin[0] + w / 2, y: m.origin[1] + h / 2, user: false };
 }
 
-function canvasSize(canvas) {  // CSS size, kept by a ResizeObserver: drawing reads no layout
-  let size = view.sizes.get(canvas);
+function elementSize(el) {  // CSS size, kept by a ResizeObserver: drawing reads no layout
+  let size = view.sizes.get(el);
   if (!size) {
-    const r = canvas.getBoundingClientRect();
+    const r = el.getBoundingClientRect();
     size = { width: Math.round(r.width), height: Math.round(r.height) };
-    view.sizes.set(canvas, size);
+    view.sizes.set(el, size);
   }
   return size;
 }
 
+function context2d(canvas) {
+  // opaque (the panels are white): the compositor copies the canvas
+  // without blending it over what lies beneath, every frame it changes
+  return canvas.getContext("2d", { alpha: false });
+}
+
+function clearCanvas(ctx, canvas) {
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+}
+
 function drawMap() {
   const canvas = $("map");
-  const size = canvasSize(canvas);
+  const size = elementSize(canvas);
   if (canvas.width !== size.width || canvas.height !== size.height) {
     canvas.width = size.width; canvas.height = size.height;
   }
-  const ctx = canvas.getContext("2d");
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  const ctx = context2d(canvas);
+  clearCanvas(ctx, canvas);
   if (!view.meta || !canvas.width || !canvas.height) return;
   fitMap(canvas);
   const { sx, sy } = mapTransform(canvas), k = view.cam.scale;
@@ -530,10 +544,10 @@ function timelineRows() {
 
 function drawTimeline() {
   const canvas = $("timeline");
-  const width = canvasSize(canvas).width;
+  const width = elementSize(canvas).width;
   if (canvas.width !== width || canvas.height !== 150) { canvas.width = width; canvas.height = 150; }
-  const ctx = canvas.getContext("2d");
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  const ctx = context2d(canvas);
+  clearCanvas(ctx, canvas);
   if (!view.meta) return;
   const m = view.meta, t0 = m.t0, t1 = Math.max(m.t1, t0 + 1e-3);
   const left = 120, right = canvas.width - 8, top = 14, bottom = canvas.height - 16;
@@ -664,15 +678,18 @@ function initControls() {
     const t = parseHash();
     if (t !== null && view.state && Math.abs(t - view.state.t_s) > 1e-3) { stopFollow(); seekTime(t); }
   });
+  const treeBox = $("tree-scroll");
+  treeBox.addEventListener("scroll", () => { view.treeScroll = { left: treeBox.scrollLeft, top: treeBox.scrollTop }; }, { passive: true });
   const resized = new ResizeObserver((entries) => {
     for (const e of entries) {
-      const r = e.target.getBoundingClientRect();
+      const r = e.target === treeBox ? { width: treeBox.clientWidth, height: treeBox.clientHeight } : e.target.getBoundingClientRect();
       view.sizes.set(e.target, { width: Math.round(r.width), height: Math.round(r.height) });
     }
-    drawMap(); drawTimeline();
+    if (entries.some((e) => e.target !== treeBox)) { drawMap(); drawTimeline(); }
   });
   resized.observe($("map"));
   resized.observe($("timeline"));
+  resized.observe(treeBox);
 }
 
 // ------------------------------------------------------------------ live
