@@ -444,6 +444,7 @@ class ViewServer:
                 sent_generation = self._generation
                 self._awaiting.clear()
                 await self._broadcast({"type": "source", "generation": sent_generation}, self._sockets)
+                self._want(time.perf_counter())  # the pages reload: the next tick brings them a head
                 continue
             source = self.source
             if not source.live:

@@ -15,11 +15,10 @@ from pathlib import Path
 
 import pytest
 from _scripted_delivery import record_delivery
-from reparto.framework.log.recorder import McapRecorder
+from reparto.framework.log.process import LogProcess, ViewRecorder
 from reparto.framework.mission import parse_mission
 from reparto.framework.registry import Registry
 from reparto.framework.runner import Runner
-from reparto.framework.view.live import LiveFeed, LiveSource
 from reparto.framework.view.logsource import LogSource
 from reparto.framework.view.server import ViewServer
 
@@ -162,13 +161,12 @@ def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, 
         "      - wait: {name: first, seconds: 1.5}\n      - wait: {name: second, seconds: 1.5}\n"
         "      - wait: {name: third, seconds: 1.5}\n"
     )
-    feed = LiveFeed()
-    server = ViewServer(LiveSource(feed, "live"), port=0)
-    server.start()
-    feed.notify = server.notify
+    # as reparto run --view: the log writer's process serves the page from the ticks it logs
+    process = LogProcess()
+    url = process.serve("127.0.0.1", 0, "live")
     log = tmp_path / "live.mcap"
-    recorder = McapRecorder(log, {"mission_name": "live"})
-    runner = Runner(mission, Registry(), None, observers=[recorder, feed], realtime=True)
+    recorder = ViewRecorder(log, {"mission_name": "live"}, None, process=process)
+    runner = Runner(mission, Registry(), None, observers=[recorder], realtime=True)
     done = {}
     thread = threading.Thread(target=lambda: done.setdefault("outcome", runner.run()))
     thread.start()
@@ -179,7 +177,7 @@ def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, 
     page.on("pageerror", lambda e: errors.append(str(e)))
     try:
         time.sleep(0.8)  # opened mid-run: the history so far, then the new ticks
-        page.goto(server.url)
+        page.goto(url)
         page.wait_for_selector("body[data-tick]")
         assert page.locator("svg .node").count() == 4
         first = int(page.get_attribute("body", "data-tick"))
@@ -189,8 +187,8 @@ def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, 
         thread.join(10)
         page.wait_for_function("document.getElementById('outcome').textContent.startsWith('SUCCESS')", timeout=5000)
         assert done["outcome"].status == "SUCCESS"
-        # after the run the server serves the written log; the open page reloads it and still seeks
-        server.set_source(LogSource(str(log)))
+        # after the run the log process serves the written log; the open page reloads it and still seeks
+        assert process.answer(30) == ("switched",)
         page.wait_for_function("p => document.getElementById('source').textContent === p", arg=str(log))
         seek(page, 15)
         assert status_of(page, 1) == "RUNNING"  # "first" waits 1.5 s: still running at tick 15
@@ -198,4 +196,4 @@ def test_a_live_run_page_follows_the_mission_then_shows_its_log(browser, shots, 
     finally:
         context.close()
         thread.join(10)
-        server.stop()
+        process.close()
