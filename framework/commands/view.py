@@ -109,21 +109,14 @@ def wait_for_ctrl_c(server) -> int:
     (set here: a shell starts background jobs with SIGINT ignored). Returns
     the exit code serving earned: 3 when the viewer failed (it said why when
     it did), else 0."""
-    import signal
+    from ..interrupt import until_interrupted
 
-    def stop(_signum, _frame):
-        raise KeyboardInterrupt
-
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        while server._thread.is_alive():
-            server._thread.join(3600)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.stop()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    with until_interrupted():
+        try:
+            while server._thread.is_alive():
+                server._thread.join(3600)
+        finally:
+            server.stop()
     return 3 if server.failure is not None else 0
 
 

@@ -324,23 +324,17 @@ class LogProcess:
         (Ctrl-C) or SIGTERM here, then is told to stop; ``ready`` is called
         once those are caught (it says "Ctrl-C to stop"). Returns 3 when the
         viewer failed (it said why on the terminal), else 0."""
+        from ..interrupt import until_interrupted
 
-        def stop(_signum, _frame):
-            raise KeyboardInterrupt
-
-        previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-        try:
-            ready()
-            while self.proc.is_alive():
-                msg = self.answer(3600)  # failures are kept as they come
-                if msg is None and not self.proc.is_alive():
-                    break
-        except KeyboardInterrupt:
-            pass
-        finally:
-            self.close()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+        with until_interrupted():
+            try:
+                ready()
+                while self.proc.is_alive():
+                    msg = self.answer(3600)  # failures are kept as they come
+                    if msg is None and not self.proc.is_alive():
+                        break
+            finally:
+                self.close()
         return 3 if self.viewer_failure is not None else 0
 
     def close(self) -> None:
