@@ -175,12 +175,12 @@ def bench_log(browser, log: str) -> dict:
     }
 
 
-def _browser_cpu_s() -> float:
-    """CPU seconds of this process's Chromium descendants (the benchmark's
-    own browser; other programs' Chromiums are not counted)."""
+def chromium_descendants() -> dict[int, str]:
+    """This process's Chromium descendants (the benchmark's own browser;
+    other programs' Chromiums are not counted): pid -> its ``/proc`` stat
+    line as read now."""
     parent: dict[int, int] = {}
-    comm: dict[int, str] = {}
-    ticks: dict[int, int] = {}
+    stats: dict[int, str] = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
             continue
@@ -190,15 +190,26 @@ def _browser_cpu_s() -> float:
         except OSError:
             continue
         pid, rest = int(entry), stat[stat.rindex(")") + 2 :].split()
-        parent[pid], comm[pid] = int(rest[1]), stat[stat.index("(") + 1 : stat.rindex(")")]
-        ticks[pid] = int(rest[11]) + int(rest[12])
-    me, total = os.getpid(), 0
-    for pid in ticks:
+        parent[pid] = int(rest[1])
+        if stat[stat.index("(") + 1 : stat.rindex(")")].startswith(("chrom", "headless")):
+            stats[pid] = stat
+    me, out = os.getpid(), {}
+    for pid, stat in stats.items():
         p, seen = pid, 0
         while p in parent and p != me and seen < 64:
             p, seen = parent[p], seen + 1
-        if p == me and comm[pid].startswith(("chrom", "headless")):
-            total += ticks[pid]
+        if p == me:
+            out[pid] = stat
+    return out
+
+
+def _browser_cpu_s() -> float:
+    """CPU seconds (user + system, /proc's clock ticks) of this process's
+    Chromium descendants (:func:`chromium_descendants`)."""
+    total = 0
+    for stat in chromium_descendants().values():
+        rest = stat[stat.rindex(")") + 2 :].split()
+        total += int(rest[11]) + int(rest[12])
     return total / os.sysconf("SC_CLK_TCK")
 
 

@@ -95,32 +95,16 @@ def chromium_cpu_s() -> dict[str, float]:
     """CPU seconds of this process's Chromium descendants by process type
     (``--type=`` of their command line; none: the browser process), by
     their threads' schedstat."""
-    parent: dict[int, int] = {}
-    info: dict[int, tuple[str, float]] = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
+    out: Counter = Counter()
+    for pid in bench_view.chromium_descendants():
         try:
-            with open(f"/proc/{entry}/stat") as f:
-                stat = f.read()
-            with open(f"/proc/{entry}/cmdline", "rb") as f:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
                 cmd = f.read().split(b"\0")
         except OSError:
-            continue
-        pid, rest = int(entry), stat[stat.rindex(")") + 2 :].split()
-        parent[pid] = int(rest[1])
-        comm = stat[stat.index("(") + 1 : stat.rindex(")")]
-        if comm.startswith(("chrom", "headless")):
-            m = re.search(rb"--type=([a-z-]+)", b" ".join(cmd))  # a renderer rewrites its title: one string
-            kind = m.group(1).decode() if m else "browser"
-            info[pid] = (kind, _threads_cpu_s(pid))
-    me, out = os.getpid(), Counter()
-    for pid, (kind, s) in info.items():
-        p, seen = pid, 0
-        while p in parent and p != me and seen < 64:
-            p, seen = parent[p], seen + 1
-        if p == me:
-            out[kind.replace("-process", "")] += s
+            continue  # it ended meanwhile
+        m = re.search(rb"--type=([a-z-]+)", b" ".join(cmd))  # a renderer rewrites its title: one string
+        kind = m.group(1).decode() if m else "browser"
+        out[kind.replace("-process", "")] += _threads_cpu_s(pid)
     return dict(out)
 
 
