@@ -23,15 +23,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _checkout import named_checkout  # tools/, this script's folder
+from _cachegrind import cachegrind, have_valgrind, package_dir  # tools/, this script's folder
+from _checkout import named_checkout
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -79,20 +78,9 @@ for _ in range(int(sys.argv[2])):
 """
 
 
-def _env(pkg_dir: Path) -> dict:
-    return dict(os.environ, PYTHONPATH=str(pkg_dir), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-
-
 def instructions(checkout: Path, pkg_dir: Path, ticks_file: Path, passes: int) -> int:
     """cachegrind's instruction count of ``passes`` replays in ``checkout``."""
-    out = subprocess.run(
-        ["valgrind", "--tool=cachegrind", "--cache-sim=no", "--cachegrind-out-file=/dev/null"]
-        + [sys.executable, "-c", _REPLAY, str(ticks_file), str(passes)],
-        cwd=checkout,
-        env=_env(pkg_dir),
-        capture_output=True,
-        text=True,
-    )
+    out = cachegrind(checkout, pkg_dir, _REPLAY, str(ticks_file), str(passes))
     found = re.search(r"I\s+refs:\s+([\d,]+)", out.stderr)
     if out.returncode != 0 or found is None:
         raise RuntimeError(f"{checkout}: the replay failed:\n{out.stderr[-3000:]}")
@@ -109,17 +97,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--ticks:1:1: error: at least 20 ticks (one send), not {args.ticks}", file=sys.stderr)
         return 2
     sides = {side: named_checkout(getattr(args, side), "framework/log/wire.py") for side in ("base", "new")}
-    if shutil.which("valgrind") is None:
-        print("valgrind:1:1: error: valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
+    if not have_valgrind():
         return 2
     figures: dict = {"ticks": args.ticks}
     with tempfile.TemporaryDirectory() as tmp:
         ticks_file = Path(tmp) / "ticks.pkl"
         subprocess.run([sys.executable, "-c", _CAPTURE, str(ticks_file), str(args.ticks)], cwd=HERE, check=True)
         for k, path in sides.items():
-            pkg = Path(tmp) / k
-            pkg.mkdir()
-            (pkg / "reparto").symlink_to(path, target_is_directory=True)
+            pkg = package_dir(tmp, k, path)
             one, three = (instructions(path, pkg, ticks_file, n) for n in (1, 3))
             figures[f"{k}_instructions_per_tick"] = round((three - one) / 2 / args.ticks)
             print(f"{k}: {figures[f'{k}_instructions_per_tick']} instructions a tick", file=sys.stderr, flush=True)

@@ -26,15 +26,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _checkout import named_checkout  # tools/, this script's folder
+from _cachegrind import cachegrind, env, have_valgrind, package_dir  # tools/, this script's folder
+from _checkout import named_checkout
 
 HERE = Path(__file__).resolve().parents[1]
 FIRST_STEPS = 20
@@ -61,10 +60,6 @@ print(repr((pose, world.joint_states().gripper_width_m)))
 """
 
 
-def _env(pkg_dir: Path) -> dict:
-    return dict(os.environ, PYTHONPATH=str(pkg_dir), PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-
-
 def split_counts(cachegrind_out: str) -> tuple[int, int]:
     """(all instructions, those in PhysX's functions) of a cachegrind file."""
     total = physx = 0
@@ -82,14 +77,7 @@ def split_counts(cachegrind_out: str) -> tuple[int, int]:
 
 def count(checkout: Path, pkg_dir: Path, steps: int, out_file: Path) -> tuple[int, int, str]:
     """(instructions, PhysX's instructions, the final state) of ``steps`` steps in ``checkout``."""
-    out = subprocess.run(
-        ["valgrind", "--tool=cachegrind", "--cache-sim=no", f"--cachegrind-out-file={out_file}"]
-        + [sys.executable, "-c", _STEPS, str(steps)],
-        cwd=checkout,
-        env=_env(pkg_dir),
-        capture_output=True,
-        text=True,
-    )
+    out = cachegrind(checkout, pkg_dir, _STEPS, str(steps), out_file=out_file)
     if out.returncode != 0 or not re.search(r"I\s+refs:", out.stderr):
         raise RuntimeError(f"{checkout}: the steps failed:\n{out.stderr[-3000:]}")
     total, physx = split_counts(out_file.read_text())
@@ -106,21 +94,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--steps:1:1: error: at least 10 steps, not {args.steps}", file=sys.stderr)
         return 2
     sides = {side: named_checkout(getattr(args, side), "framework/sim/backend.py") for side in ("base", "new")}
-    if shutil.which("valgrind") is None:
-        print("valgrind:1:1: error: valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
+    if not have_valgrind():
         return 2
     figures: dict = {"steps": args.steps}
     finals = set()
     with tempfile.TemporaryDirectory() as tmp:
         for k, path in sides.items():
-            pkg = Path(tmp) / k
-            pkg.mkdir()
-            (pkg / "reparto").symlink_to(path, target_is_directory=True)
+            pkg = package_dir(tmp, k, path)
             # once natively first: a first run in a fresh path fills caches (numba's, the
             # bytecode) at tens of billions of instructions under valgrind, and only once
-            subprocess.run(
-                [sys.executable, "-c", _STEPS, "1"], cwd=path, env=_env(pkg), capture_output=True, check=True
-            )
+            subprocess.run([sys.executable, "-c", _STEPS, "1"], cwd=path, env=env(pkg), capture_output=True, check=True)
             short, long = (
                 count(path, pkg, n, Path(tmp) / f"{k}.{n}.cg") for n in (FIRST_STEPS, FIRST_STEPS + args.steps)
             )
